@@ -1,0 +1,34 @@
+# Everything runs from a venv in .venv, built from the registries on first use.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: setup demo test test-all bench clean
+
+$(STAMP): requirements.txt setup.py
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements.txt
+	$(PY) -m pip install -q --no-deps -e .
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+# The main job: a capture scenario (the Venus optimum of Table 3).
+demo: $(STAMP)
+	$(VENV)/bin/tether-capture simulate --planet venus --theta0-deg 95 --rate0-deg-s 0.16 --line-density-kg-km 0.371
+
+# CI=true (as CI sets it) also runs the long reproductions marked slow.
+test: $(STAMP)
+	$(PY) -m pytest -q $(if $(filter true,$(CI)),-m "slow or not slow",)
+
+# The long reproductions too (marked slow).
+test-all: $(STAMP)
+	$(PY) -m pytest -q -m "slow or not slow"
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_core.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,1 @@
+"""Analyses built on the core: trajectories, tables, searches, control optimisation."""

@@ -1,0 +1,411 @@
+"""Compiled DOP853 (Dormand-Prince 8(5,3)) with 7th-order dense output.
+
+The same algorithm and step-size control as ``scipy.integrate.DOP853`` (Hairer,
+Norsett & Wanner, Sec. II), compiled with numba and specialised to the model's
+right-hand side, so that a whole flyby costs well under a millisecond.
+
+The integrator stores only the accepted steps (ts, ys). Dense-output
+coefficients of a step are rebuilt on demand by ``dense_coefficients``: the
+extremum searches need them on a handful of steps, not on all of them, which
+saves the three extra stages per step that a fully dense solution costs.
+The coefficient layout is scipy's ``Dop853DenseOutput.F`` so that the scipy
+reference path can feed its own interpolants into the same searches.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# The Butcher tableau is scipy's, taken at import so that the two paths cannot
+# drift apart.
+from scipy.integrate._ivp import dop853_coefficients as _coef
+
+from .kernels import quantity, rhs
+
+N_STAGES = _coef.N_STAGES                      # 12
+N_STAGES_EXTENDED = _coef.N_STAGES_EXTENDED    # 16
+INTERPOLATOR_POWER = _coef.INTERPOLATOR_POWER  # 7
+A = np.ascontiguousarray(_coef.A)
+B = np.ascontiguousarray(_coef.B)
+C = np.ascontiguousarray(_coef.C)
+E3 = np.ascontiguousarray(_coef.E3)
+E5 = np.ascontiguousarray(_coef.E5)
+D = np.ascontiguousarray(_coef.D)
+
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+ERROR_EXPONENT = -1.0 / 8.0   # error estimator order 7
+
+STATUS_OK = 0
+STATUS_TOO_SMALL_STEP = 1
+STATUS_MAX_STEPS = 2
+STATUS_NON_FINITE = 3
+
+N_STATE = 6
+
+
+@njit(cache=True)
+def _stages(f, y, fy, h, p, nf, nl, K, y_new, tmp):
+    """One DOP853 step: stages into K, the 8th-order result into y_new."""
+    n = y.shape[0]
+    for j in range(n):
+        K[0, j] = fy[j]
+    for s in range(1, N_STAGES):
+        for j in range(n):
+            acc = 0.0
+            for r in range(s):
+                acc += A[s, r] * K[r, j]
+            tmp[j] = y[j] + h * acc
+        rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
+    for j in range(n):
+        acc = 0.0
+        for r in range(N_STAGES):
+            acc += B[r] * K[r, j]
+        y_new[j] = y[j] + h * acc
+    rhs(f + h, y_new, p, nf, nl, K[N_STAGES])
+
+
+@njit(cache=True)
+def _error_norm(K, h, y, y_new, rtol, atol):
+    n = y.shape[0]
+    e5sum = 0.0
+    e3sum = 0.0
+    for j in range(n):
+        scale = atol + max(abs(y[j]), abs(y_new[j])) * rtol
+        e5 = 0.0
+        e3 = 0.0
+        for r in range(N_STAGES + 1):
+            e5 += E5[r] * K[r, j]
+            e3 += E3[r] * K[r, j]
+        e5 /= scale
+        e3 /= scale
+        e5sum += e5 * e5
+        e3sum += e3 * e3
+    if e5sum == 0.0 and e3sum == 0.0:
+        return 0.0
+    denom = e5sum + 0.01 * e3sum
+    return abs(h) * e5sum / math.sqrt(denom * n)
+
+
+@njit(cache=True)
+def _rms(x, scale):
+    acc = 0.0
+    for j in range(x.shape[0]):
+        v = x[j] / scale[j]
+        acc += v * v
+    return math.sqrt(acc / x.shape[0])
+
+
+@njit(cache=True)
+def initial_step(f0, y0, fy0, f1, p, nf, nl, rtol, atol):
+    """scipy's select_initial_step (Hairer et al. II.4) for order 7."""
+    n = y0.shape[0]
+    interval = abs(f1 - f0)
+    if interval == 0.0:
+        return 0.0
+    direction = 1.0 if f1 > f0 else -1.0
+    scale = np.empty(n)
+    for j in range(n):
+        scale[j] = atol + abs(y0[j]) * rtol
+    d0 = _rms(y0, scale)
+    d1 = _rms(fy0, scale)
+    if d0 < 1e-5 or d1 < 1e-5:
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    y1 = np.empty(n)
+    for j in range(n):
+        y1[j] = y0[j] + h0 * direction * fy0[j]
+    fy1 = np.empty(n)
+    rhs(f0 + h0 * direction, y1, p, nf, nl, fy1)
+    diff = np.empty(n)
+    for j in range(n):
+        diff[j] = fy1[j] - fy0[j]
+    d2 = _rms(diff, scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    return min(100.0 * h0, h1, interval)
+
+
+@njit(cache=True)
+def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
+    """Integrate eqs (13)-(15) from f0 to f1.
+
+    Returns (ts, ys, nfev, status, h_next): the accepted steps, the number of
+    right-hand-side evaluations, a STATUS_* code and the step size to start a
+    continuation with. ``h_start`` <= 0 selects the initial step automatically.
+    """
+    n = y0.shape[0]
+    cap = 256
+    ts = np.empty(cap)
+    ys = np.empty((cap, n))
+    ts[0] = f0
+    for j in range(n):
+        ys[0, j] = y0[j]
+    count = 1
+    direction = 1.0 if f1 >= f0 else -1.0
+    K = np.empty((N_STAGES + 1, n))
+    y = y0.copy()
+    y_new = np.empty(n)
+    tmp = np.empty(n)
+    fy = np.empty(n)
+    rhs(f0, y, p, nf, nl, fy)
+    nfev = 1
+    if f1 == f0:
+        return ts[:1].copy(), ys[:1].copy(), nfev, STATUS_OK, h_start
+    if h_start > 0.0:
+        h_abs = h_start
+    else:
+        h_abs = initial_step(f0, y, fy, f1, p, nf, nl, rtol, atol)
+        nfev += 1
+    f = f0
+    status = STATUS_OK
+    while direction * (f1 - f) > 0.0:
+        if count - 1 >= max_steps:
+            status = STATUS_MAX_STEPS
+            break
+        min_step = 10.0 * abs(np.nextafter(f, direction * np.inf) - f)
+        if h_abs < min_step:
+            h_abs = min_step
+        accepted = False
+        rejected = False
+        while not accepted:
+            if h_abs < min_step:
+                status = STATUS_TOO_SMALL_STEP
+                break
+            h = h_abs * direction
+            f_new = f + h
+            if direction * (f_new - f1) > 0.0:
+                f_new = f1
+            h = f_new - f
+            h_abs = abs(h)
+            _stages(f, y, fy, h, p, nf, nl, K, y_new, tmp)
+            nfev += N_STAGES
+            err = _error_norm(K, h, y, y_new, rtol, atol)
+            if not math.isfinite(err):
+                # a non-finite state: shrink, and give up if that does not help
+                h_abs *= MIN_FACTOR
+                rejected = True
+                continue
+            if err < 1.0:
+                if err == 0.0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                accepted = True
+            else:
+                h_abs *= max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                rejected = True
+        if not accepted:
+            break
+        f = f_new
+        for j in range(n):
+            y[j] = y_new[j]
+            fy[j] = K[N_STAGES, j]
+        if count == cap:
+            cap *= 2
+            ts2 = np.empty(cap)
+            ys2 = np.empty((cap, n))
+            ts2[:count] = ts[:count]
+            ys2[:count] = ys[:count]
+            ts = ts2
+            ys = ys2
+        ts[count] = f
+        for j in range(n):
+            ys[count, j] = y[j]
+        count += 1
+    for j in range(n):
+        if not math.isfinite(y[j]):
+            status = STATUS_NON_FINITE
+    return ts[:count].copy(), ys[:count].copy(), nfev, status, h_abs
+
+
+@njit(cache=True)
+def dense_coefficients(ts, ys, k, p, nf, nl, F):
+    """Rebuild step k's dense-output coefficients (scipy's F layout) into F.
+
+    Redoes the step's 12 stages from (ts[k], ys[k]) and adds the 3 extra
+    interpolation stages: 16 evaluations; returns that count.
+    """
+    n = ys.shape[1]
+    f = ts[k]
+    h = ts[k + 1] - f
+    y = ys[k]
+    y_new = ys[k + 1]
+    K = np.empty((N_STAGES_EXTENDED, n))
+    tmp = np.empty(n)
+    fy = np.empty(n)
+    rhs(f, y, p, nf, nl, fy)
+    # bitwise the same stages as the accepted step (same f, y, h), so stage 12
+    # is the derivative at the stored ys[k + 1]
+    _stages(f, y, fy, h, p, nf, nl, K, np.empty(n), tmp)
+    for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
+        for j in range(n):
+            acc = 0.0
+            for r in range(s):
+                acc += A[s, r] * K[r, j]
+            tmp[j] = y[j] + h * acc
+        rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
+    for j in range(n):
+        dlt = y_new[j] - y[j]
+        F[0, j] = dlt
+        F[1, j] = h * K[0, j] - dlt
+        F[2, j] = 2.0 * dlt - h * (K[N_STAGES, j] + K[0, j])
+        for i in range(INTERPOLATOR_POWER - 3):
+            acc = 0.0
+            for r in range(N_STAGES_EXTENDED):
+                acc += D[i, r] * K[r, j]
+            F[3 + i, j] = h * acc
+    return 1 + N_STAGES + 1 + (N_STAGES_EXTENDED - N_STAGES - 1)
+
+
+@njit(cache=True)
+def dense_eval(F, f_old, h, y_old, f, out):
+    """Evaluate a step's interpolant at f (scipy's Dop853DenseOutput)."""
+    x = (f - f_old) / h
+    n = y_old.shape[0]
+    for j in range(n):
+        out[j] = 0.0
+    for i in range(INTERPOLATOR_POWER):
+        Fi = F[INTERPOLATOR_POWER - 1 - i]
+        for j in range(n):
+            out[j] += Fi[j]
+            if i % 2 == 0:
+                out[j] *= x
+            else:
+                out[j] *= 1.0 - x
+    for j in range(n):
+        out[j] += y_old[j]
+
+
+# --- the continuous solution: (ts, ys) plus lazily built coefficients -----------
+@njit(cache=True)
+def new_dense_store(n_steps, n):
+    """Coefficient store for a solution: (Fs, have) with have[k] = 0 until built."""
+    return np.zeros((max(n_steps, 1), INTERPOLATOR_POWER, n)), np.zeros(max(n_steps, 1), np.int8)
+
+
+@njit(cache=True)
+def ensure_dense(k, ts, ys, Fs, have, p, nf, nl):
+    if have[k] == 0:
+        dense_coefficients(ts, ys, k, p, nf, nl, Fs[k])
+        have[k] = 1
+        return 16
+    return 0
+
+
+@njit(cache=True)
+def step_index(ts, f):
+    """Index k of the step [ts[k], ts[k+1]] holding f (clamped); ts increasing."""
+    n = ts.shape[0]
+    if f <= ts[0]:
+        return 0
+    if f >= ts[n - 1]:
+        return n - 2
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ts[mid] <= f:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def state_at(f, ts, ys, Fs, have, p, nf, nl, out):
+    """The continuous solution at f; returns the evaluations spent building it."""
+    k = step_index(ts, f)
+    spent = ensure_dense(k, ts, ys, Fs, have, p, nf, nl)
+    dense_eval(Fs[k], ts[k], ts[k + 1] - ts[k], ys[k], f, out)
+    return spent
+
+
+INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+@njit(cache=True)
+def extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol):
+    """Largest value of sign*quantity(q) on [fa, fb] of the continuous solution.
+
+    Samples the accepted steps, then refines the best sample by golden-section
+    search on the dense output between its neighbours. Returns
+    (value of quantity q, f where it is reached, evaluations spent).
+    """
+    n = ys.shape[1]
+    y = np.empty(n)
+    spent = state_at(fa, ts, ys, Fs, have, p, nf, nl, y)
+    best_f = fa
+    best = sign * quantity(q, fa, y, p, nf, nl)
+    prev_f = fa
+    left = fa
+    right = fa
+    k0 = step_index(ts, fa)
+    for k in range(k0 + 1, ts.shape[0]):
+        fk = ts[k]
+        if fk >= fb:
+            break
+        v = sign * quantity(q, fk, ys[k], p, nf, nl)
+        if v > best:
+            best = v
+            best_f = fk
+            left = prev_f
+        prev_f = fk
+    spent += state_at(fb, ts, ys, Fs, have, p, nf, nl, y)
+    vb = sign * quantity(q, fb, y, p, nf, nl)
+    if vb > best:
+        best = vb
+        best_f = fb
+        left = prev_f
+    # the bracket around the best sample: its neighbouring samples
+    if best_f == fa:
+        left = fa
+    right = fb
+    k_best = step_index(ts, best_f)
+    if best_f < fb:
+        for k in range(k_best + 1, ts.shape[0]):
+            if ts[k] > best_f:
+                right = min(ts[k], fb)
+                break
+    # golden-section search for the maximum of sign*q on [left, right]
+    a = left
+    b = right
+    c = b - INV_PHI * (b - a)
+    d = a + INV_PHI * (b - a)
+    spent += state_at(c, ts, ys, Fs, have, p, nf, nl, y)
+    vc = sign * quantity(q, c, y, p, nf, nl)
+    spent += state_at(d, ts, ys, Fs, have, p, nf, nl, y)
+    vd = sign * quantity(q, d, y, p, nf, nl)
+    while b - a > xtol:
+        if vc > vd:
+            b = d
+            d = c
+            vd = vc
+            c = b - INV_PHI * (b - a)
+            spent += state_at(c, ts, ys, Fs, have, p, nf, nl, y)
+            vc = sign * quantity(q, c, y, p, nf, nl)
+        else:
+            a = c
+            c = d
+            vc = vd
+            d = a + INV_PHI * (b - a)
+            spent += state_at(d, ts, ys, Fs, have, p, nf, nl, y)
+            vd = sign * quantity(q, d, y, p, nf, nl)
+    if vc > vd:
+        v_in, f_in = vc, c
+    else:
+        v_in, f_in = vd, d
+    if v_in > best:
+        best = v_in
+        best_f = f_in
+    return sign * best, best_f, spent

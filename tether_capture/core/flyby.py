@@ -1,0 +1,326 @@
+"""A tethered flyby: problem definition, integration on either path, summaries.
+
+``Flyby`` holds a conic, a tether system, initial conditions and a length-mode;
+``solve`` integrates it with the compiled DOP853 (default) or with
+``scipy.integrate.solve_ivp`` (the reference path), both at rtol = atol = 1e-9
+unless told otherwise, and returns a ``Solution``: the accepted steps plus a
+continuous (dense) solution on which extrema are located.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import dop853, errors, kernels as K
+from .arrival import Arrival
+from .conic import Conic
+from .system import TetherSystem
+
+INTEGRATORS = ("compiled", "scipy")
+DEFAULT_TOLERANCE = 1e-9
+CAPTURE_ECCENTRICITY = 0.995
+MAX_STEPS = 1_000_000
+EXTREMUM_XTOL = 1e-10   # rad of true anomaly
+
+
+class IntegrationError(RuntimeError):
+    """The integrator could not reach the end of the span."""
+
+
+@dataclass(frozen=True)
+class InitialConditions:
+    """Libration and length at the start (SI; rates are d/dt).
+
+    ``theta_rate`` is dtheta/dt, relative to the local vertical (see the model
+    notes: this reading reproduces Table 3).
+    """
+
+    theta: float = 0.0          # rad
+    theta_rate: float = 0.0     # rad/s
+    phi: float = 0.0            # rad
+    phi_rate: float = 0.0       # rad/s
+    length_ratio: float = 1.0   # lambda0 = l0 / L
+    length_rate: float = 0.0    # dl/dt, m/s
+
+    def __post_init__(self):
+        object.__setattr__(self, "theta", errors.finite("theta0_rad", self.theta))
+        object.__setattr__(self, "theta_rate", errors.finite("theta_rate0_rad_s", self.theta_rate))
+        object.__setattr__(self, "phi", errors.in_range(
+            "phi0_rad", self.phi, -0.5 * math.pi, 0.5 * math.pi, low_open=True, high_open=True))
+        object.__setattr__(self, "phi_rate", errors.finite("phi_rate0_rad_s", self.phi_rate))
+        object.__setattr__(self, "length_ratio", errors.positive("length_ratio0", self.length_ratio))
+        object.__setattr__(self, "length_rate", errors.finite("length_rate0_m_s", self.length_rate))
+
+
+@dataclass(frozen=True)
+class LengthControl:
+    """How the length evolves: rigid, eq (43)'s law to a commanded length, or a held tension."""
+
+    mode: int = K.MODE_RIGID
+    k1: float = 0.0
+    k2: float = 0.0
+    node_true_anomaly: tuple = ()    # rad, increasing
+    node_length_ratio: tuple = ()    # lambda_c at the nodes
+    held_tension: float = 0.0        # N
+
+    def __post_init__(self):
+        if self.mode not in (K.MODE_RIGID, K.MODE_LENGTH_LAW, K.MODE_HELD_TENSION):
+            raise errors.InputError("length_mode", self.mode, "0 (rigid), 1 (law), 2 (held tension)")
+        if self.mode == K.MODE_LENGTH_LAW:
+            errors.positive("k1", self.k1)
+            errors.positive("k2", self.k2)
+            if len(self.node_true_anomaly) < 2 or len(self.node_true_anomaly) != len(self.node_length_ratio):
+                raise errors.InputError("length_nodes", len(self.node_length_ratio),
+                                        "at least 2 nodes, as many anomalies as values")
+            for v in self.node_length_ratio:
+                errors.positive("length_node", v)
+            if np.any(np.diff(np.asarray(self.node_true_anomaly, float)) <= 0.0):
+                raise errors.InputError("node_true_anomaly", self.node_true_anomaly, "strictly increasing")
+        if self.mode == K.MODE_HELD_TENSION:
+            errors.finite("held_tension_n", self.held_tension)
+
+    @classmethod
+    def law(cls, k1, k2, f_start, f_end, node_length_ratio):
+        """Eq (43) with lambda_c linear between nodes spread evenly over [f_start, f_end]."""
+        nodes = tuple(float(v) for v in node_length_ratio)
+        if len(nodes) < 2:
+            raise errors.InputError("nodes", len(nodes), "an integer >= 2")
+        return cls(K.MODE_LENGTH_LAW, k1, k2,
+                   tuple(np.linspace(f_start, f_end, len(nodes)).tolist()), nodes)
+
+    @property
+    def varies_length(self) -> bool:
+        return self.mode != K.MODE_RIGID
+
+
+RIGID = LengthControl()
+
+
+@dataclass(frozen=True)
+class Flyby:
+    """One simulation problem: conic, tether system, initial state, span, length mode."""
+
+    conic: Conic
+    system: TetherSystem
+    initial: InitialConditions
+    f_start: float            # rad
+    f_end: float              # rad
+    control: LengthControl = RIGID
+
+    def __post_init__(self):
+        object.__setattr__(self, "f_start", errors.finite("f_start_rad", self.f_start))
+        object.__setattr__(self, "f_end", errors.finite("f_end_rad", self.f_end))
+        if not self.f_end > self.f_start:
+            raise errors.InputError("f_end_rad", self.f_end, f"> f_start_rad = {self.f_start:g}")
+        if self.conic.eccentricity > 1.0:
+            lim = self.conic.asymptote_anomaly
+            if self.f_start <= -lim or self.f_end >= lim:
+                raise errors.InputError("true_anomaly_span", (self.f_start, self.f_end),
+                                        f"inside the asymptotes (-{lim:.6g}, {lim:.6g}) rad")
+        longest = self.system.length * self.initial.length_ratio
+        if longest >= self.conic.periapsis_radius:
+            raise errors.InputError("tether_length_m", longest,
+                                    f"< periapsis radius {self.conic.periapsis_radius:g} m")
+        if self.control.mode == K.MODE_RIGID and self.initial.length_rate != 0.0:
+            raise errors.InputError("length_rate0_m_s", self.initial.length_rate,
+                                    "0 for a rigid (fixed-length) tether")
+
+    @classmethod
+    def hyperbolic(cls, arrival: Arrival, system: TetherSystem, initial: InitialConditions,
+                   margin_rad: float = math.radians(30.0), control: LengthControl = RIGID):
+        """The paper's flyby: from f0 = margin - acos(-1/e) to -f0 (Table 1)."""
+        conic = arrival.conic
+        f0 = conic.flyby_start_anomaly(errors.in_range(
+            "asymptote_margin_rad", margin_rad, 0.0, conic.asymptote_anomaly, low_open=True, high_open=True))
+        return cls(conic, system, initial, f0, -f0, control)
+
+    def with_system(self, system: TetherSystem) -> "Flyby":
+        return replace(self, system=system)
+
+    def with_control(self, control: LengthControl) -> "Flyby":
+        return replace(self, control=control)
+
+    def with_initial(self, initial: InitialConditions) -> "Flyby":
+        return replace(self, initial=initial)
+
+    def params(self) -> np.ndarray:
+        p = np.zeros(K.N_PARAMS)
+        p[K.P_ECC] = self.conic.eccentricity
+        p[K.P_MU] = self.conic.mu
+        p[K.P_SLR] = self.conic.semi_latus_rectum
+        p[K.P_M1] = self.system.main_mass
+        p[K.P_M2] = self.system.payload_mass
+        p[K.P_LENGTH] = self.system.length
+        K.set_tether_mass(p, self.system.tether_mass)
+        p[K.P_MODE] = self.control.mode
+        p[K.P_K1] = self.control.k1
+        p[K.P_K2] = self.control.k2
+        p[K.P_TENSION_HOLD] = self.control.held_tension
+        return p
+
+    def nodes(self):
+        return (np.asarray(self.control.node_true_anomaly, dtype=float),
+                np.asarray(self.control.node_length_ratio, dtype=float))
+
+    def initial_state(self) -> np.ndarray:
+        """Nondimensional state at f_start: rates divided by df/dt there."""
+        fd = self.conic.anomaly_rate(self.f_start)
+        ic = self.initial
+        return np.array([ic.theta, ic.theta_rate / fd, ic.phi, ic.phi_rate / fd,
+                         ic.length_ratio, ic.length_rate / (self.system.length * fd)])
+
+
+@dataclass
+class Solution:
+    """Accepted steps (ts, ys) and the continuous solution built over them."""
+
+    ts: np.ndarray
+    ys: np.ndarray
+    Fs: np.ndarray
+    have: np.ndarray
+    p: np.ndarray
+    node_f: np.ndarray
+    node_lambda: np.ndarray
+    nfev: int
+    wall_s: float
+    integrator: str
+    flyby: Flyby | None = None
+    dense_evaluations: int = 0
+
+    @property
+    def rhs_evaluations(self) -> int:
+        return self.nfev + self.dense_evaluations
+
+    @property
+    def f_start(self) -> float:
+        return float(self.ts[0])
+
+    @property
+    def f_end(self) -> float:
+        return float(self.ts[-1])
+
+    def state_at(self, f: float) -> np.ndarray:
+        out = np.empty(self.ys.shape[1])
+        self.dense_evaluations += dop853.state_at(
+            f, self.ts, self.ys, self.Fs, self.have, self.p, self.node_f, self.node_lambda, out)
+        return out
+
+    def sample(self, fs) -> np.ndarray:
+        return np.array([self.state_at(float(f)) for f in np.atleast_1d(fs)])
+
+    def extremum(self, q: int, sign: float, fa: float | None = None, fb: float | None = None):
+        """(value, f) of the max (sign=+1) or min (sign=-1) of quantity q on [fa, fb]."""
+        fa = self.f_start if fa is None else max(fa, self.f_start)
+        fb = self.f_end if fb is None else min(fb, self.f_end)
+        v, f, spent = dop853.extremum(q, float(sign), fa, fb, self.ts, self.ys, self.Fs, self.have,
+                                      self.p, self.node_f, self.node_lambda, EXTREMUM_XTOL)
+        self.dense_evaluations += int(spent)
+        return float(v), float(f)
+
+    def quantity(self, q: int, f: float, y=None) -> float:
+        y = self.state_at(f) if y is None else y
+        return float(K.quantity(q, f, y, self.p, self.node_f, self.node_lambda))
+
+
+def _solve_compiled(y0, f0, f1, p, nf, nl, rtol, atol):
+    ts, ys, nfev, status, _ = dop853.integrate(f0, f1, y0, p, nf, nl, rtol, atol, 0.0, MAX_STEPS)
+    if status != dop853.STATUS_OK:
+        raise IntegrationError(f"compiled DOP853 stopped at f = {ts[-1]:.6g} rad (status {status})")
+    Fs, have = dop853.new_dense_store(len(ts) - 1, ys.shape[1])
+    return ts, ys, Fs, have, int(nfev)
+
+
+def _solve_scipy(y0, f0, f1, p, nf, nl, rtol, atol):
+    from scipy.integrate import solve_ivp
+
+    def fun(f, y):
+        dy = np.empty(6)
+        K.rhs(f, y, p, nf, nl, dy)
+        return dy
+
+    res = solve_ivp(fun, (f0, f1), y0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
+    if res.status != 0 or not np.all(np.isfinite(res.y[:, -1])):
+        raise IntegrationError(f"scipy DOP853 failed: {res.message}")
+    ts = np.ascontiguousarray(res.t)
+    ys = np.ascontiguousarray(res.y.T)
+    Fs = np.ascontiguousarray(np.array([ip.F for ip in res.sol.interpolants]))
+    have = np.ones(len(ts) - 1, dtype=np.int8)
+    return ts, ys, Fs, have, int(res.nfev)
+
+
+def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,
+          atol: float = DEFAULT_TOLERANCE, params: np.ndarray | None = None,
+          f_end: float | None = None) -> Solution:
+    """Integrate ``flyby`` from f_start to f_end (default: the flyby's end)."""
+    if integrator not in INTEGRATORS:
+        raise errors.InputError("integrator", integrator, "compiled or scipy")
+    errors.in_range("rtol", rtol, 1e-14, 1e-2)
+    errors.in_range("atol", atol, 1e-16, 1e-2)
+    p = flyby.params() if params is None else params
+    nf, nl = flyby.nodes()
+    y0 = flyby.initial_state()
+    f1 = flyby.f_end if f_end is None else f_end
+    t0 = time.perf_counter()
+    run = _solve_compiled if integrator == "compiled" else _solve_scipy
+    ts, ys, Fs, have, nfev = run(y0, flyby.f_start, f1, p, nf, nl, rtol, atol)
+    return Solution(ts, ys, Fs, have, p, nf, nl, nfev, time.perf_counter() - t0, integrator, flyby)
+
+
+@dataclass(frozen=True)
+class FlybySummary:
+    e2_min: float                 # payload's osculating eccentricity, minimum over the span
+    f_at_e2_min: float            # rad
+    e1_at_e2_min: float           # main spacecraft's eccentricity at that point
+    tension_max: float            # eq (29), N
+    f_at_tension_max: float       # rad
+    tension_min: float            # eq (29), N
+    f_at_tension_min: float       # rad
+    rhs_evaluations: int
+    steps: int
+    wall_s: float
+
+    @property
+    def captured(self) -> bool:
+        return self.e2_min < CAPTURE_ECCENTRICITY
+
+
+def summarize(sol: Solution) -> FlybySummary:
+    t0 = time.perf_counter()
+    e2, fe = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
+    tmax, fmax = sol.extremum(K.Q_TENSION_CM, +1.0)
+    tmin, fmin = sol.extremum(K.Q_TENSION_CM, -1.0)
+    e1 = sol.quantity(K.Q_MAIN_ECC, fe)
+    return FlybySummary(e2, fe, e1, tmax, fmax, tmin, fmin, sol.rhs_evaluations,
+                        len(sol.ts) - 1, sol.wall_s + time.perf_counter() - t0)
+
+
+def simulate(flyby: Flyby, integrator: str = "compiled", rtol=DEFAULT_TOLERANCE,
+             atol=DEFAULT_TOLERANCE):
+    """Integrate and summarise one flyby: (Solution, FlybySummary)."""
+    sol = solve(flyby, integrator, rtol, atol)
+    return sol, summarize(sol)
+
+
+def body_elements(sol: Solution, f: float, body: int, y=None) -> dict:
+    """Osculating elements of an end mass (BODY_MAIN or BODY_PAYLOAD) at f."""
+    y = sol.state_at(f) if y is None else y
+    return elements_of(f, y, sol.p, body)
+
+
+def elements_of(f, y, p, body) -> dict:
+    pos = np.empty(3)
+    vel = np.empty(3)
+    K.body_state(f, np.asarray(y, float), p, body, pos, vel)
+    return point_elements(pos, vel, p[K.P_MU])
+
+
+def point_elements(pos, vel, mu) -> dict:
+    el = np.empty(7)
+    K.orbital_elements(np.asarray(pos, float), np.asarray(vel, float), float(mu), el)
+    return {"a_m": float(el[0]), "e": float(el[1]), "i_rad": float(el[2]),
+            "periapsis_m": float(el[3]), "apoapsis_m": float(el[4]),
+            "energy_j_kg": float(el[5]), "periapsis_latitude_rad": float(el[6]),
+            "position_m": [float(v) for v in pos], "velocity_m_s": [float(v) for v in vel]}

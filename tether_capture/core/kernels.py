@@ -1,0 +1,362 @@
+"""Compiled physics kernels: every equation of the model, written once.
+
+All functions here are numba ``njit`` functions on plain floats and arrays, so
+that the compiled integrator calls them at machine speed and the scipy
+reference path calls the very same functions. Equation numbers refer to the
+paper (Williams/Blanksby-style dumbbell model of tethered planetary capture).
+
+State vector ``y`` (independent variable: the centre of mass's true anomaly f,
+primes are d/df):  y = [theta, theta', phi, phi', lambda, lambda']
+with theta the in-plane and phi the out-of-plane libration angle (rad) and
+lambda = l / L the nondimensional tether length.
+
+System parameters travel in one float64 array ``p`` indexed by the constants
+below; commanded-length nodes travel as two arrays (true anomaly, lambda_c).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# --- layout of the parameter vector -------------------------------------------
+P_ECC = 0          # eccentricity of the centre of mass's conic
+P_MU = 1           # gravitational parameter, m^3/s^2
+P_SLR = 2          # semi-latus rectum of the conic, m
+P_M1 = 3           # main spacecraft mass, kg
+P_M2 = 4           # payload mass, kg
+P_MT = 5           # tether mass, kg
+P_LENGTH = 6       # nominal tether length L, m
+P_LINE_DENSITY = 7  # rho*A, kg/m
+P_PHI2 = 8
+P_PHI3 = 9
+P_PHI4 = 10
+P_MODE = 11        # length mode, see MODE_*
+P_K1 = 12          # eq (43) length gain
+P_K2 = 13          # eq (43) length-rate gain
+P_TENSION_HOLD = 14  # held control tension, N (MODE_HELD_TENSION)
+P_MASS = 15        # total mass m = m1 + m2 + mt
+N_PARAMS = 16
+
+MODE_RIGID = 0         # u = u0: the length stays as it is (fixed-length tether)
+MODE_LENGTH_LAW = 1    # eq (43): u = u0 + k1 (lambda - lambda_c) + k2 lambda'
+MODE_HELD_TENSION = 2  # dimensional tension held constant (zero-order hold)
+
+# quantities that the extremum search understands
+Q_PAYLOAD_ECC = 0
+Q_MAIN_ECC = 1
+Q_TENSION_CM = 2       # eq (29)
+Q_REEL_RATE = 3        # dl/dt, m/s
+Q_CONTROL_TENSION = 4  # T of eq (15), N
+Q_LENGTH = 5           # l, m
+
+BODY_MAIN = 1
+BODY_PAYLOAD = 2
+
+
+@njit(cache=True)
+def mass_parameters(m1, m2, mt):
+    """Total mass, reduced mass m* and eqs (7)-(10): returns (m, m*, Phi1..Phi4)."""
+    m = m1 + m2 + mt
+    mstar = (m1 + 0.5 * mt) * (m2 + 0.5 * mt) / m - mt / 6.0
+    phi1 = mstar / m
+    phi2 = m1 * (m2 + 0.5 * mt) / (m * mstar)
+    phi3 = (2.0 * m1 - m) * (0.5 * mt) / (m1 * (m2 + mt))
+    phi4 = (m2 + 0.5 * mt) / (m2 + mt)
+    return m, mstar, phi1, phi2, phi3, phi4
+
+
+@njit(cache=True)
+def set_tether_mass(p, mt):
+    """Put a tether mass into ``p``: line density and the mass parameters follow."""
+    m, mstar, phi1, phi2, phi3, phi4 = mass_parameters(p[P_M1], p[P_M2], mt)
+    p[P_MT] = mt
+    p[P_MASS] = m
+    p[P_LINE_DENSITY] = mt / p[P_LENGTH]
+    p[P_PHI2] = phi2
+    p[P_PHI3] = phi3
+    p[P_PHI4] = phi4
+
+
+@njit(cache=True)
+def distances_from_masses(l, m1, m2, mt):
+    """r1, r2: m1 sits at x = -r1 and m2 at x = +r2 from the centre of mass (m)."""
+    m = m1 + m2 + mt
+    return l * (m2 + 0.5 * mt) / m, l * (m1 + 0.5 * mt) / m
+
+
+@njit(cache=True)
+def end_mass_distances(p, lam):
+    """Distances of m1 and m2 from the centre of mass at lambda = l / L (m)."""
+    return distances_from_masses(lam * p[P_LENGTH], p[P_M1], p[P_M2], p[P_MT])
+
+
+# --- the centre of mass's Keplerian conic, eqs (11)-(12) -----------------------
+@njit(cache=True)
+def conic_radius(f, ecc, slr):
+    return slr / (1.0 + ecc * math.cos(f))
+
+
+@njit(cache=True)
+def conic_anomaly_rate(f, ecc, mu, slr):
+    """df/dt of eq (12), written with the semi-latus rectum p = a(1 - e^2)."""
+    kappa = 1.0 + ecc * math.cos(f)
+    return math.sqrt(mu / (slr * slr * slr)) * kappa * kappa
+
+
+@njit(cache=True)
+def conic_radial_rate(f, ecc, mu, slr):
+    return math.sqrt(mu / slr) * ecc * math.sin(f)
+
+
+# --- control ------------------------------------------------------------------
+@njit(cache=True)
+def commanded_length(f, node_f, node_lambda):
+    """lambda_c(f): linear between nodes, held flat outside them."""
+    n = node_f.shape[0]
+    if n == 0:
+        return 1.0
+    if f <= node_f[0]:
+        return node_lambda[0]
+    if f >= node_f[n - 1]:
+        return node_lambda[n - 1]
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if node_f[mid] <= f:
+            lo = mid
+        else:
+            hi = mid
+    w = (f - node_f[lo]) / (node_f[hi] - node_f[lo])
+    return node_lambda[lo] + w * (node_lambda[hi] - node_lambda[lo])
+
+
+@njit(cache=True)
+def tension_scale(f, p):
+    """N per unit of nondimensional tension u: m1 (m2 + mt) / m * L * fdot^2."""
+    fd = conic_anomaly_rate(f, p[P_ECC], p[P_MU], p[P_SLR])
+    return p[P_M1] * (p[P_M2] + p[P_MT]) / p[P_MASS] * p[P_LENGTH] * fd * fd
+
+
+@njit(cache=True)
+def length_acceleration_free(f, y, p):
+    """Eq (15) without the tension term: u0, the u that makes lambda'' = 0."""
+    ecc = p[P_ECC]
+    kappa = 1.0 + ecc * math.cos(f)
+    esk = ecc * math.sin(f) / kappa
+    w = y[1] + 1.0
+    cth = math.cos(y[0])
+    cph = math.cos(y[2])
+    lam = y[4]
+    dlam = y[5]
+    return (2.0 * esk * dlam - p[P_PHI3] * dlam * dlam / lam
+            + p[P_PHI4] * lam * (y[3] * y[3] + w * w * cph * cph
+                                 + (3.0 * cth * cth * cph * cph - 1.0) / kappa))
+
+
+@njit(cache=True)
+def control_input(f, y, p, node_f, node_lambda):
+    """Nondimensional control tension u in the current mode (eq 43 for the law)."""
+    return control_input_from_free(f, y, p, node_f, node_lambda,
+                                   length_acceleration_free(f, y, p))
+
+
+@njit(cache=True)
+def control_input_from_free(f, y, p, node_f, node_lambda, u0):
+    """u given u0 (eq 43's zero-acceleration input), so callers compute u0 once."""
+    mode = int(p[P_MODE])
+    if mode == MODE_LENGTH_LAW:
+        lam_c = commanded_length(f, node_f, node_lambda)
+        return u0 + p[P_K1] * (y[4] - lam_c) + p[P_K2] * y[5]
+    if mode == MODE_HELD_TENSION:
+        return p[P_TENSION_HOLD] / tension_scale(f, p)
+    return u0
+
+
+# --- equations of motion (13)-(15) -------------------------------------------
+@njit(cache=True)
+def rhs(f, y, p, node_f, node_lambda, dy):
+    """Eqs (13)-(15) in true anomaly; writes dy/df into ``dy``."""
+    ecc = p[P_ECC]
+    kappa = 1.0 + ecc * math.cos(f)
+    esk = ecc * math.sin(f) / kappa
+    th = y[0]
+    w = y[1] + 1.0
+    ph = y[2]
+    dph = y[3]
+    lam = y[4]
+    dlam = y[5]
+    sth = math.sin(th)
+    cth = math.cos(th)
+    sph = math.sin(ph)
+    cph = math.cos(ph)
+    rate_ratio = p[P_PHI2] * dlam / lam
+    dy[0] = y[1]
+    # eq (13)
+    dy[1] = 2.0 * w * (esk + dph * sph / cph - rate_ratio) - 3.0 / kappa * sth * cth
+    dy[2] = dph
+    # eq (14)
+    dy[3] = (2.0 * esk * dph - 2.0 * rate_ratio * dph
+             - (w * w + 3.0 / kappa * cth * cth) * sph * cph)
+    dy[4] = dlam
+    # eq (15): lambda'' = (free terms) - u
+    if int(p[P_MODE]) == MODE_RIGID:
+        dy[5] = 0.0
+    else:
+        u0 = length_acceleration_free(f, y, p)
+        dy[5] = u0 - control_input_from_free(f, y, p, node_f, node_lambda, u0)
+
+
+# --- end-mass kinematics (16)-(17) and osculating elements (19)-(20) -----------
+@njit(cache=True)
+def body_state(f, y, p, body, pos, vel):
+    """Inertial position and velocity of an end mass, eqs (16)-(17).
+
+    body = BODY_MAIN (m1 at x = -r1) or BODY_PAYLOAD (m2 at x = +r2). The length
+    rate enters through dx/dt, since r1 and r2 scale with l.
+    """
+    ecc = p[P_ECC]
+    mu = p[P_MU]
+    slr = p[P_SLR]
+    R = conic_radius(f, ecc, slr)
+    fd = conic_anomaly_rate(f, ecc, mu, slr)
+    Rd = conic_radial_rate(f, ecc, mu, slr)
+    r1, r2 = end_mass_distances(p, y[4])
+    if body == BODY_MAIN:
+        x = -r1
+    else:
+        x = r2
+    # dx/dt = x * (dl/dt) / l = x * lambda' * fdot / lambda
+    xd = x * y[5] * fd / y[4]
+    th = y[0]
+    ph = y[2]
+    thd = y[1] * fd
+    phd = y[3] * fd
+    cf = math.cos(f)
+    sf = math.sin(f)
+    ca = math.cos(f + th)
+    sa = math.sin(f + th)
+    cph = math.cos(ph)
+    sph = math.sin(ph)
+    pos[0] = R * cf + x * cph * ca
+    pos[1] = R * sf + x * cph * sa
+    pos[2] = x * sph
+    spin = fd + thd
+    vel[0] = Rd * cf - R * fd * sf + xd * cph * ca - x * phd * sph * ca - x * spin * cph * sa
+    vel[1] = Rd * sf + R * fd * cf + xd * cph * sa - x * phd * sph * sa + x * spin * cph * ca
+    vel[2] = xd * sph + x * phd * cph
+
+
+@njit(cache=True)
+def orbital_elements(pos, vel, mu, out):
+    """Osculating elements of a point mass.
+
+    out = [a (m, eq 19; < 0 when unbound), e (eq 20), i (rad, from h = R x V, not
+    eq 21), periapsis radius (m), apoapsis radius (m, inf when unbound),
+    specific energy (J/kg, eq 18), latitude of periapsis (rad, what eq 21 gives)].
+    """
+    r = math.sqrt(pos[0] * pos[0] + pos[1] * pos[1] + pos[2] * pos[2])
+    v2 = vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2]
+    rv = pos[0] * vel[0] + pos[1] * vel[1] + pos[2] * vel[2]
+    c = v2 - mu / r
+    ex = (c * pos[0] - rv * vel[0]) / mu
+    ey = (c * pos[1] - rv * vel[1]) / mu
+    ez = (c * pos[2] - rv * vel[2]) / mu
+    ecc = math.sqrt(ex * ex + ey * ey + ez * ez)
+    hx = pos[1] * vel[2] - pos[2] * vel[1]
+    hy = pos[2] * vel[0] - pos[0] * vel[2]
+    hz = pos[0] * vel[1] - pos[1] * vel[0]
+    h = math.sqrt(hx * hx + hy * hy + hz * hz)
+    energy = 0.5 * v2 - mu / r
+    a = r / (2.0 - r * v2 / mu)
+    slr = h * h / mu
+    out[0] = a
+    out[1] = ecc
+    out[2] = math.acos(min(1.0, max(-1.0, hz / h)))
+    out[3] = slr / (1.0 + ecc)
+    out[4] = slr / (1.0 - ecc) if ecc < 1.0 else math.inf
+    out[5] = energy
+    out[6] = math.atan2(ez, math.sqrt(ex * ex + ey * ey))
+
+
+@njit(cache=True)
+def body_eccentricity(f, y, p, body):
+    pos = np.empty(3)
+    vel = np.empty(3)
+    body_state(f, y, p, body, pos, vel)
+    el = np.empty(7)
+    orbital_elements(pos, vel, p[P_MU], el)
+    return el[1]
+
+
+# --- tension: eqs (28), (29) and the control tension of eq (15) -------------------
+@njit(cache=True)
+def tension_cm(f, y, p):
+    """Eq (29): the tether's maximum tension, at the centre of mass (N)."""
+    ecc = p[P_ECC]
+    mu = p[P_MU]
+    slr = p[P_SLR]
+    R = conic_radius(f, ecc, slr)
+    fd = conic_anomaly_rate(f, ecc, mu, slr)
+    r1, _ = end_mass_distances(p, y[4])
+    m1 = p[P_M1]
+    rho_a = p[P_LINE_DENSITY]
+    cc = math.cos(y[2]) * math.cos(y[0])
+    spin = fd * (1.0 + y[1])
+    phd = fd * y[3]
+    omega2 = phd * phd + spin * spin * math.cos(y[2]) ** 2
+    R1 = math.sqrt(R * R + r1 * r1 - 2.0 * R * r1 * cc)
+    return (r1 * (m1 + rho_a * 0.5 * r1) * omega2
+            - mu / R * (m1 / R * cc + rho_a * (1.0 + r1 / R * cc))
+            + mu / R1 * (rho_a + m1 * (R * cc - r1) / (R1 * R1)))
+
+
+@njit(cache=True)
+def end_tensions(f, y, p):
+    """Tension at m1 (eq 28) and, by the same derivation, at m2 (N)."""
+    ecc = p[P_ECC]
+    mu = p[P_MU]
+    slr = p[P_SLR]
+    R = conic_radius(f, ecc, slr)
+    fd = conic_anomaly_rate(f, ecc, mu, slr)
+    r1, r2 = end_mass_distances(p, y[4])
+    cc = math.cos(y[2]) * math.cos(y[0])
+    spin = fd * (1.0 + y[1])
+    phd = fd * y[3]
+    omega2 = phd * phd + spin * spin * math.cos(y[2]) ** 2
+    g_cm = mu / (R * R) * cc
+    R1 = math.sqrt(R * R + r1 * r1 - 2.0 * R * r1 * cc)
+    R2 = math.sqrt(R * R + r2 * r2 + 2.0 * R * r2 * cc)
+    t1 = p[P_M1] * (r1 * omega2 - g_cm + mu * (R * cc - r1) / (R1 * R1 * R1))
+    t2 = p[P_M2] * (r2 * omega2 + g_cm - mu * (R * cc + r2) / (R2 * R2 * R2))
+    return t1, t2
+
+
+@njit(cache=True)
+def control_tension(f, y, p, node_f, node_lambda):
+    """The control tension T of eq (15), N."""
+    return control_input(f, y, p, node_f, node_lambda) * tension_scale(f, p)
+
+
+@njit(cache=True)
+def reel_rate(f, y, p):
+    """dl/dt = lambda' * L * fdot (m/s)."""
+    return y[5] * p[P_LENGTH] * conic_anomaly_rate(f, p[P_ECC], p[P_MU], p[P_SLR])
+
+
+@njit(cache=True)
+def quantity(q, f, y, p, node_f, node_lambda):
+    """The scalar ``q`` (one of Q_*) at (f, y): what extremum searches look at."""
+    if q == Q_PAYLOAD_ECC:
+        return body_eccentricity(f, y, p, BODY_PAYLOAD)
+    if q == Q_MAIN_ECC:
+        return body_eccentricity(f, y, p, BODY_MAIN)
+    if q == Q_TENSION_CM:
+        return tension_cm(f, y, p)
+    if q == Q_REEL_RATE:
+        return reel_rate(f, y, p)
+    if q == Q_CONTROL_TENSION:
+        return control_tension(f, y, p, node_f, node_lambda)
+    return y[4] * p[P_LENGTH]

@@ -1,0 +1,117 @@
+"""The paper's data (Tables 1 and 2) from config/, loaded and validated."""
+from __future__ import annotations
+
+import math
+import re
+import sys
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import yaml
+
+from .core import Arrival, InputError, Material, TetherSystem
+from .core import errors
+
+PLANETS = ("venus", "earth", "mars", "jupiter", "saturn", "uranus", "neptune")
+
+
+def config_dir() -> Path:
+    """config/ beside the package (checkout, editable install) or installed share/."""
+    here = Path(__file__).resolve().parent.parent / "config"
+    if (here / "planets.yaml").is_file():
+        return here
+    installed = Path(sys.prefix) / "share" / "tether_capture" / "config"
+    if (installed / "planets.yaml").is_file():
+        return installed
+    raise FileNotFoundError(f"tether_capture config/ not found at {here} or {installed}")
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads 1e5 and 6.55e6 as floats (YAML 1.2), not strings."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def parse_yaml(text: str, what: str, source: str = "<text>"):
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise InputError(what, source, f"valid YAML (parse error{where})") from None
+
+
+def load_yaml(path: Path, what: str):
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise InputError(what, str(path), f"a readable file ({exc.strerror})") from None
+    return parse_yaml(text, what, str(path))
+
+
+@dataclass(frozen=True)
+class PaperSystem:
+    """Table 1 plus eq (37)'s constants."""
+
+    main_mass: float
+    payload_mass: float
+    length: float
+    material: Material
+    specific_impulse: float
+    standard_gravity: float
+    asymptote_margin_rad: float
+
+    def system(self, length: float | None = None, tether_mass: float = 0.0) -> TetherSystem:
+        return TetherSystem(self.main_mass, self.payload_mass,
+                            self.length if length is None else length, tether_mass)
+
+
+@lru_cache(maxsize=None)
+def paper_system() -> PaperSystem:
+    raw = load_yaml(config_dir() / "system.yaml", "system_file")
+    def get(key):
+        if key not in raw:
+            raise InputError(key, None, "present in config/system.yaml")
+        return raw[key]
+    return PaperSystem(
+        errors.positive("main_spacecraft_mass_kg", get("main_spacecraft_mass_kg")),
+        errors.positive("payload_mass_kg", get("payload_mass_kg")),
+        errors.positive("tether_length_m", get("tether_length_m")),
+        Material(get("tether_strength_pa"), get("tether_density_kg_m3"), get("safety_factor")),
+        errors.positive("specific_impulse_s", get("specific_impulse_s")),
+        errors.positive("standard_gravity_m_s2", get("standard_gravity_m_s2")),
+        math.radians(errors.in_range("asymptote_margin_deg", get("asymptote_margin_deg"), 0.0, 90.0,
+                                     low_open=True)),
+    )
+
+
+@lru_cache(maxsize=None)
+def _planet_table() -> dict:
+    raw = load_yaml(config_dir() / "planets.yaml", "planets_file")
+    table = {}
+    for name, row in raw["planets"].items():
+        table[name] = Arrival(row["mu_m3_s2"], row["v_inf_m_s"], row["periapsis_radius_m"])
+    return table
+
+
+def planet_names() -> tuple:
+    return tuple(_planet_table())
+
+
+def arrival(planet: str) -> Arrival:
+    """Table 2's arrival for ``planet`` (lower-case name)."""
+    table = _planet_table()
+    key = str(planet).strip().lower()
+    if key not in table:
+        raise InputError("planet", planet, "one of " + ", ".join(table))
+    return table[key]
