@@ -38,6 +38,14 @@ def _add_flyby_args(ap, rate_required=True):
     ap.add_argument("--length-km", type=float, default=None, help="tether length (default: Table 1, 100 km)")
     ap.add_argument("--phi0-deg", type=float, default=0.0, help="initial out-of-plane angle, (-90, 90)")
     ap.add_argument("--phi-rate0-deg-s", type=float, default=0.0, help="initial out-of-plane rate")
+    ap.add_argument("--main-mass-kg", type=float, default=None, help="m1 (default: Table 1, 8000 kg)")
+    ap.add_argument("--payload-mass-kg", type=float, default=None, help="m2 (default: Table 1, 800 kg)")
+    ap.add_argument("--strength-pa", type=float, default=None, help="sigma_ut (default 4 GPa)")
+    ap.add_argument("--density-kg-m3", type=float, default=None, help="rho (default 970 kg/m^3)")
+    ap.add_argument("--safety-factor", type=float, default=None, help="F >= 1 (default 1.5)")
+    ap.add_argument("--v-inf-km-s", type=float, default=None, help="override Table 2's v_inf")
+    ap.add_argument("--periapsis-km", type=float, default=None, help="override Table 2's r_p")
+    ap.add_argument("--mu-m3-s2", type=float, default=None, help="override Table 2's mu")
     ap.add_argument("--integrator", choices=("compiled", "scipy"), default="compiled")
     ap.add_argument("--rtol", type=float, default=1e-9)
     ap.add_argument("--atol", type=float, default=1e-9)
@@ -88,18 +96,36 @@ def _emit(args, obj, text):
 
 def flyby_from_args(args):
     """The Flyby that --planet/--theta0-deg/... describe (Table 1 for the rest)."""
+    from dataclasses import replace
+
     from . import data
-    from .core import Flyby, InitialConditions, errors
+    from .core import Arrival, Flyby, InitialConditions, Material, errors
 
     ps = data.paper_system()
     arrival = data.arrival(args.planet)
+    if args.v_inf_km_s is not None or args.periapsis_km is not None or args.mu_m3_s2 is not None:
+        arrival = Arrival(
+            arrival.mu if args.mu_m3_s2 is None else errors.positive("mu_m3_s2", args.mu_m3_s2),
+            arrival.v_infinity if args.v_inf_km_s is None else errors.positive(
+                "v_inf_km_s (a flyby needs a hyperbolic arrival)", args.v_inf_km_s) * 1e3,
+            arrival.periapsis_radius if args.periapsis_km is None else errors.positive(
+                "periapsis_km", args.periapsis_km) * 1e3)
+    material = Material(
+        ps.material.strength if args.strength_pa is None else args.strength_pa,
+        ps.material.density if args.density_kg_m3 is None else args.density_kg_m3,
+        ps.material.safety_factor if args.safety_factor is None else args.safety_factor)
+    ps = replace(ps, material=material,
+                 main_mass=ps.main_mass if args.main_mass_kg is None else errors.positive(
+                     "main_mass_kg", args.main_mass_kg),
+                 payload_mass=ps.payload_mass if args.payload_mass_kg is None else errors.positive(
+                     "payload_mass_kg", args.payload_mass_kg))
     length = ps.length if args.length_km is None else errors.positive("length_km", args.length_km) * 1e3
     ic = InitialConditions(
         theta=math.radians(errors.finite("theta0_deg", args.theta0_deg)),
         theta_rate=math.radians(errors.finite("rate0_deg_s", args.rate0_deg_s)),
         phi=math.radians(errors.in_range("phi0_deg", args.phi0_deg, -90.0, 90.0, low_open=True, high_open=True)),
         phi_rate=math.radians(errors.finite("phi_rate0_deg_s", args.phi_rate0_deg_s)))
-    return Flyby.hyperbolic(arrival, ps.system(length), ic, ps.asymptote_margin_rad), ps
+    return Flyby.hyperbolic(arrival, ps.system(length), ic, ps.asymptote_margin_rad), ps, arrival
 
 
 def cmd_arrival(args):
@@ -128,7 +154,7 @@ def cmd_simulate(args):
     from .core.system import area_from_diameter
     from .outputs import ensure_writable_dir, save_figure, write_json, write_table
 
-    flyby, ps = flyby_from_args(args)
+    flyby, ps, _ = flyby_from_args(args)
     if args.diameter_mm is not None:
         d = errors.non_negative("diameter_mm", args.diameter_mm) * 1e-3
         mt = ps.material.density * area_from_diameter(d) * flyby.system.length
@@ -182,12 +208,10 @@ def sizing_dict(r) -> dict:
 
 
 def cmd_size(args):
-    from . import data
     from .core import size_tether
 
-    flyby, ps = flyby_from_args(args)
+    flyby, ps, arr = flyby_from_args(args)
     r = size_tether(flyby, ps.material, args.integrator, args.rtol, args.atol)
-    arr = data.arrival(args.planet)
     m_prop = arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)
     out = sizing_dict(r)
     out.update({"planet": args.planet.lower(), "m_prop_kg": m_prop,

@@ -3,6 +3,7 @@
 Everything above it (command line, analyses, ROS nodes) calls these functions;
 no equation of the paper is written anywhere else.
 """
+from . import _numba_cache  # noqa: F401  (must precede every numba-compiled module)
 from .arrival import Arrival
 from .conic import Conic
 from .errors import InputError

@@ -269,22 +269,19 @@ def dense_coefficients(ts, ys, k, p, nf, nl, F):
 
 
 @njit(cache=True)
-def dense_eval(F, f_old, h, y_old, f, out):
-    """Evaluate a step's interpolant at f (scipy's Dop853DenseOutput)."""
+def dense_eval(Fs, k, f_old, h, ys, f, out):
+    """Evaluate step k's interpolant at f (scipy's Dop853DenseOutput), index by index."""
     x = (f - f_old) / h
-    n = y_old.shape[0]
+    n = ys.shape[1]
     for j in range(n):
-        out[j] = 0.0
-    for i in range(INTERPOLATOR_POWER):
-        Fi = F[INTERPOLATOR_POWER - 1 - i]
-        for j in range(n):
-            out[j] += Fi[j]
+        acc = 0.0
+        for i in range(INTERPOLATOR_POWER):
+            acc += Fs[k, INTERPOLATOR_POWER - 1 - i, j]
             if i % 2 == 0:
-                out[j] *= x
+                acc *= x
             else:
-                out[j] *= 1.0 - x
-    for j in range(n):
-        out[j] += y_old[j]
+                acc *= 1.0 - x
+        out[j] = acc + ys[k, j]
 
 
 # --- the continuous solution: (ts, ys) plus lazily built coefficients -----------
@@ -327,7 +324,7 @@ def state_at(f, ts, ys, Fs, have, p, nf, nl, out):
     """The continuous solution at f; returns the evaluations spent building it."""
     k = step_index(ts, f)
     spent = ensure_dense(k, ts, ys, Fs, have, p, nf, nl)
-    dense_eval(Fs[k], ts[k], ts[k + 1] - ts[k], ys[k], f, out)
+    dense_eval(Fs, k, ts[k], ts[k + 1] - ts[k], ys, f, out)
     return spent
 
 

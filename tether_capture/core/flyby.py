@@ -236,9 +236,13 @@ def _solve_compiled(y0, f0, f1, p, nf, nl, rtol, atol):
 def _solve_scipy(y0, f0, f1, p, nf, nl, rtol, atol):
     from scipy.integrate import solve_ivp
 
+    # The same source as the compiled kernel, run by the Python interpreter: an
+    # independent integrator on the one written-down model.
+    rhs_python = K.rhs.py_func
+
     def fun(f, y):
         dy = np.empty(6)
-        K.rhs(f, y, p, nf, nl, dy)
+        rhs_python(f, y, p, nf, nl, dy)
         return dy
 
     res = solve_ivp(fun, (f0, f1), y0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)

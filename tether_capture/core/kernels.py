@@ -211,8 +211,8 @@ def rhs(f, y, p, node_f, node_lambda, dy):
 
 # --- end-mass kinematics (16)-(17) and osculating elements (19)-(20) -----------
 @njit(cache=True)
-def body_state(f, y, p, body, pos, vel):
-    """Inertial position and velocity of an end mass, eqs (16)-(17).
+def body_position_velocity(f, y, p, body):
+    """Inertial position and velocity of an end mass, eqs (16)-(17), as a 6-tuple.
 
     body = BODY_MAIN (m1 at x = -r1) or BODY_PAYLOAD (m2 at x = +r2). The length
     rate enters through dx/dt, since r1 and r2 scale with l.
@@ -232,7 +232,6 @@ def body_state(f, y, p, body, pos, vel):
     xd = x * y[5] * fd / y[4]
     th = y[0]
     ph = y[2]
-    thd = y[1] * fd
     phd = y[3] * fd
     cf = math.cos(f)
     sf = math.sin(f)
@@ -240,13 +239,35 @@ def body_state(f, y, p, body, pos, vel):
     sa = math.sin(f + th)
     cph = math.cos(ph)
     sph = math.sin(ph)
-    pos[0] = R * cf + x * cph * ca
-    pos[1] = R * sf + x * cph * sa
-    pos[2] = x * sph
-    spin = fd + thd
-    vel[0] = Rd * cf - R * fd * sf + xd * cph * ca - x * phd * sph * ca - x * spin * cph * sa
-    vel[1] = Rd * sf + R * fd * cf + xd * cph * sa - x * phd * sph * sa + x * spin * cph * ca
-    vel[2] = xd * sph + x * phd * cph
+    spin = fd + y[1] * fd
+    return (R * cf + x * cph * ca,
+            R * sf + x * cph * sa,
+            x * sph,
+            Rd * cf - R * fd * sf + xd * cph * ca - x * phd * sph * ca - x * spin * cph * sa,
+            Rd * sf + R * fd * cf + xd * cph * sa - x * phd * sph * sa + x * spin * cph * ca,
+            xd * sph + x * phd * cph)
+
+
+@njit(cache=True)
+def body_state(f, y, p, body, pos, vel):
+    """body_position_velocity into two 3-arrays."""
+    px, py, pz, vx, vy, vz = body_position_velocity(f, y, p, body)
+    pos[0] = px
+    pos[1] = py
+    pos[2] = pz
+    vel[0] = vx
+    vel[1] = vy
+    vel[2] = vz
+
+
+@njit(cache=True)
+def eccentricity_vector(px, py, pz, vx, vy, vz, mu):
+    """Eq (20): e = ((V^2 - mu/R) R - (R.V) V) / mu."""
+    r = math.sqrt(px * px + py * py + pz * pz)
+    v2 = vx * vx + vy * vy + vz * vz
+    rv = px * vx + py * vy + pz * vz
+    c = v2 - mu / r
+    return (c * px - rv * vx) / mu, (c * py - rv * vy) / mu, (c * pz - rv * vz) / mu
 
 
 @njit(cache=True)
@@ -259,36 +280,27 @@ def orbital_elements(pos, vel, mu, out):
     """
     r = math.sqrt(pos[0] * pos[0] + pos[1] * pos[1] + pos[2] * pos[2])
     v2 = vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2]
-    rv = pos[0] * vel[0] + pos[1] * vel[1] + pos[2] * vel[2]
-    c = v2 - mu / r
-    ex = (c * pos[0] - rv * vel[0]) / mu
-    ey = (c * pos[1] - rv * vel[1]) / mu
-    ez = (c * pos[2] - rv * vel[2]) / mu
+    ex, ey, ez = eccentricity_vector(pos[0], pos[1], pos[2], vel[0], vel[1], vel[2], mu)
     ecc = math.sqrt(ex * ex + ey * ey + ez * ez)
     hx = pos[1] * vel[2] - pos[2] * vel[1]
     hy = pos[2] * vel[0] - pos[0] * vel[2]
     hz = pos[0] * vel[1] - pos[1] * vel[0]
     h = math.sqrt(hx * hx + hy * hy + hz * hz)
-    energy = 0.5 * v2 - mu / r
-    a = r / (2.0 - r * v2 / mu)
     slr = h * h / mu
-    out[0] = a
+    out[0] = r / (2.0 - r * v2 / mu)
     out[1] = ecc
     out[2] = math.acos(min(1.0, max(-1.0, hz / h)))
     out[3] = slr / (1.0 + ecc)
     out[4] = slr / (1.0 - ecc) if ecc < 1.0 else math.inf
-    out[5] = energy
+    out[5] = 0.5 * v2 - mu / r
     out[6] = math.atan2(ez, math.sqrt(ex * ex + ey * ey))
 
 
 @njit(cache=True)
 def body_eccentricity(f, y, p, body):
-    pos = np.empty(3)
-    vel = np.empty(3)
-    body_state(f, y, p, body, pos, vel)
-    el = np.empty(7)
-    orbital_elements(pos, vel, p[P_MU], el)
-    return el[1]
+    px, py, pz, vx, vy, vz = body_position_velocity(f, y, p, body)
+    ex, ey, ez = eccentricity_vector(px, py, pz, vx, vy, vz, p[P_MU])
+    return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
 # --- tension: eqs (28), (29) and the control tension of eq (15) -------------------

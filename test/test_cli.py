@@ -1,0 +1,114 @@
+"""The command line: JSON contracts and bad input (one line, exit status 2)."""
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tether_capture import cli
+
+VENUS = ["--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "0.16"]
+
+
+def run(capsys, *argv):
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_arrival_json(capsys):
+    code, out, _ = run(capsys, "arrival", "--json")
+    assert code == 0
+    obj = json.loads(out)
+    rows = {r["planet"]: r for r in obj["planets"]}
+    assert set(rows) == {"venus", "earth", "mars", "jupiter", "saturn", "uranus", "neptune"}
+    assert round(rows["mars"]["e"], 3) == 1.640
+    assert round(rows["venus"]["m_prop_kg"], 1) == 104.7
+
+
+def test_size_json(capsys):
+    code, out, _ = run(capsys, "size", *VENUS, "--json")
+    assert code == 0
+    obj = json.loads(out)
+    for key in ("diameter_mm", "tether_mass_kg", "e2_min", "f_at_e2_min_deg", "tension_max_n",
+                "tension_min_n", "iterations"):
+        assert key in obj
+    assert obj["tether_mass_kg"] == pytest.approx(37.1, rel=5e-3)
+
+
+def test_simulate_writes_outputs(capsys, tmp_path):
+    prefix = tmp_path / "v"
+    code, out, _ = run(capsys, "simulate", *VENUS, "--line-density-kg-km", "0.371", "--out", str(prefix),
+                       "--json", "--samples", "201")
+    assert code == 0
+    obj = json.loads(out)
+    for key in ("e2_min", "f_at_e2_min_deg", "tension_max_n", "rhs_evaluations", "wall_s"):
+        assert key in obj
+    assert obj["e2_min"] < 0.995
+    lines = Path(obj["trajectory_file"]).read_text().splitlines()
+    assert len(lines) == 202 and lines[0].startswith("true_anomaly_rad,time_s")
+    assert Path(obj["figure_file"]).stat().st_size > 10_000
+    assert json.loads(Path(obj["summary_file"]).read_text())["e2_min"] == obj["e2_min"]
+
+
+def test_simulate_npz_and_scipy(capsys, tmp_path):
+    import numpy as np
+    code, out, _ = run(capsys, "simulate", *VENUS, "--out", str(tmp_path / "s"), "--format", "npz",
+                       "--integrator", "scipy", "--no-plot", "--json")
+    assert code == 0
+    obj = json.loads(out)
+    with np.load(obj["trajectory_file"]) as z:
+        assert z["payload_eccentricity"].shape == (1001,)
+
+
+BAD = [
+    (["size", "--planet", "pluto", "--theta0-deg", "0", "--rate0-deg-s", "0"], "planet"),
+    (["size", *VENUS, "--main-mass-kg", "0"], "main_mass_kg"),
+    (["size", *VENUS, "--payload-mass-kg", "-800"], "payload_mass_kg"),
+    (["size", *VENUS, "--length-km", "0"], "length_km"),
+    (["size", *VENUS, "--length-km", "-5"], "length_km"),
+    (["size", "--planet", "venus", "--theta0-deg", "nan", "--rate0-deg-s", "0.16"], "theta0_deg"),
+    (["size", "--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "inf"], "rate0_deg_s"),
+    (["size", *VENUS, "--strength-pa", "0"], "tether_strength_pa"),
+    (["size", *VENUS, "--strength-pa=-4e9"], "tether_strength_pa"),
+    (["size", *VENUS, "--safety-factor", "0.9"], "safety_factor"),
+    (["size", *VENUS, "--density-kg-m3", "0"], "tether_density_kg_m3"),
+    (["size", *VENUS, "--v-inf-km-s", "0"], "v_inf_km_s"),
+    (["size", *VENUS, "--phi0-deg", "90"], "phi0_deg"),
+    (["size", *VENUS, "--length-km", "7000"], "tether_length_m"),
+    (["simulate", *VENUS, "--line-density-kg-km", "-1"], "line_density_kg_km"),
+    (["simulate", *VENUS, "--samples", "1"], "samples"),
+    (["size", *VENUS, "--integrator", "euler"], "--integrator"),
+    (["size", "--planet", "venus"], "--theta0-deg"),
+    (["size", *VENUS, "--rtol", "0"], "rtol"),
+]
+
+
+@pytest.mark.parametrize("argv,name", BAD, ids=[b[1] + str(i) for i, b in enumerate(BAD)])
+def test_bad_input_one_line_exit_2(capsys, argv, name):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert name in lines[0]
+    assert "Traceback" not in err
+
+
+def test_bad_input_exit_status_of_the_console_script(tmp_path):
+    exe = Path(sys.executable).with_name("tether-capture")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "tether_capture.cli"]
+    proc = subprocess.run(cmd + ["size", "--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "0.16",
+                                 "--main-mass-kg", "-1"], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "main_mass_kg" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_unwritable_output_is_refused_before_the_run(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = run(capsys, "simulate", *VENUS, "--out", str(blocker / "sub" / "x"))
+    assert code == 2 and "out" in err

@@ -1,0 +1,54 @@
+"""The core refuses bad values with one-line errors naming the parameter."""
+import math
+
+import pytest
+
+from tether_capture.core import (Arrival, Conic, Flyby, InitialConditions, InputError, LengthControl,
+                                 Material, TetherSystem)
+
+
+@pytest.mark.parametrize("args,name", [
+    ((0.0, 800.0, 1e5), "main_spacecraft_mass_kg"),
+    ((8000.0, -1.0, 1e5), "payload_mass_kg"),
+    ((8000.0, 800.0, 0.0), "tether_length_m"),
+    ((8000.0, 800.0, float("inf")), "tether_length_m"),
+    ((8000.0, 800.0, 1e5, float("nan")), "tether_mass_kg"),
+])
+def test_system(args, name):
+    with pytest.raises(InputError, match=name) as exc:
+        TetherSystem(*args)
+    assert "\n" not in str(exc.value) and "allowed" in str(exc.value)
+
+
+@pytest.mark.parametrize("args,name", [((0.0, 970.0, 1.5), "strength"), ((4e9, -1.0, 1.5), "density"),
+                                       ((4e9, 970.0, 0.99), "safety_factor")])
+def test_material(args, name):
+    with pytest.raises(InputError, match=name):
+        Material(*args)
+
+
+def test_bound_arrival_is_not_a_flyby():
+    with pytest.raises(InputError, match="eccentricity.*> 1"):
+        Conic(3.25e14, 0.5, 6.55e6).flyby_start_anomaly(math.radians(30))
+
+
+def test_span_outside_the_asymptotes():
+    conic = Arrival(3.25e14, 2710.0, 6.55e6).conic
+    with pytest.raises(InputError, match="true_anomaly_span"):
+        Flyby(conic, TetherSystem(8000, 800, 1e5), InitialConditions(), -3.0, 1.0)
+
+
+def test_control_validation():
+    with pytest.raises(InputError, match="nodes"):
+        LengthControl.law(100, 10, -1, 1, [1.0])
+    with pytest.raises(InputError, match="k1"):
+        LengthControl.law(0, 10, -1, 1, [1.0, 1.0])
+    with pytest.raises(InputError, match="k2"):
+        LengthControl.law(100, -1, -1, 1, [1.0, 1.0])
+    with pytest.raises(InputError, match="length_node"):
+        LengthControl.law(100, 10, -1, 1, [1.0, -1.0])
+
+
+def test_phi_at_the_singularity():
+    with pytest.raises(InputError, match="phi0_rad"):
+        InitialConditions(phi=math.pi / 2)

@@ -1,0 +1,37 @@
+"""Where numba keeps the compiled core: a directory keyed by the core's source.
+
+numba's own cache invalidates a function when ITS file changes, not when a
+function it calls (in another file) changes, so a cached integrator could keep
+an old right-hand side. Keying the cache directory by a hash of every core
+source file makes any edit start from a clean cache; otherwise the compile is
+paid once per machine. A NUMBA_CACHE_DIR set by the user wins.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+
+def configure() -> str | None:
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return os.environ["NUMBA_CACHE_DIR"]
+    import numba
+
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for src in sorted(here.glob("*.py")):
+        digest.update(src.name.encode())
+        digest.update(src.read_bytes())
+    digest.update(numba.__version__.encode())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    target = base / "tether_capture" / f"numba-{digest.hexdigest()[:16]}"
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None   # numba falls back to its default locations
+    numba.config.CACHE_DIR = str(target)
+    return str(target)
+
+
+CACHE_DIR = configure()
