@@ -6,18 +6,22 @@ STAMP := $(VENV)/.installed
 
 .PHONY: setup demo test test-all bench clean
 
-$(STAMP): requirements.txt setup.py
+MSGS := msg_defs/tether_capture_msgs
+MSG_SOURCES := $(wildcard $(MSGS)/msg/*.msg) $(MSGS)/CMakeLists.txt $(MSGS)/package.xml $(MSGS)/pyproject.toml
+
+$(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -r requirements.txt
+	$(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS)
 	$(PY) -m pip install -q --no-deps -e .
 	touch $(STAMP)
 
 setup: $(STAMP)
 
-# The main job: a capture scenario (the Venus optimum of Table 3).
+# The main job: a capture scenario (the Venus optimum of Table 3) through the node suite.
 demo: $(STAMP)
-	$(VENV)/bin/tether-capture simulate --planet venus --theta0-deg 95 --rate0-deg-s 0.16 --line-density-kg-km 0.371
+	$(VENV)/bin/tether-capture run config/scenarios/table3_venus.yaml
 
 # CI=true (as CI sets it) also runs the long reproductions marked slow.
 test: $(STAMP)

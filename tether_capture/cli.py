@@ -72,6 +72,15 @@ def build_parser():
     z = sub.add_parser("size", help="tether sizing for one initial condition (eqs 30-31)")
     _add_flyby_args(z)
 
+    r = sub.add_parser("run", help="a scenario through the ROS 2 node suite, in one process")
+    r.add_argument("scenario", help="a scenario file (ROS params YAML), e.g. config/scenarios/table3_venus.yaml")
+    r.add_argument("--no-controller", action="store_true", help="leave tension_command to an outside node")
+    r.add_argument("--mode", choices=("lockstep", "free_run"), default=None, help="override the scenario's mode")
+    r.add_argument("--step-s", type=float, default=None, help="override the scenario's step")
+    r.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID for this run")
+    r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--json", action="store_true")
+
     for name, mod in _EXTENSIONS:
         mod_register = _import(mod).register
         mod_register(sub)
@@ -226,7 +235,81 @@ def cmd_size(args):
     return EXIT_OK
 
 
-COMMANDS = {"arrival": cmd_arrival, "simulate": cmd_simulate, "size": cmd_size}
+def cmd_run(args):
+    from .core import errors
+    from .scenario import load_scenario
+
+    scen = load_scenario(args.scenario)
+    if args.mode is not None:
+        scen = scen.with_values(mode=args.mode)
+    if args.step_s is not None:
+        scen = scen.with_values(step_s=args.step_s)
+    if args.domain_id is not None:
+        errors.in_range("domain_id", args.domain_id, 0, 232)
+    from .ros.bringup import run_suite, summary_dict
+
+    bar = _progress_bar(scen, args)
+    try:
+        result = run_suite(scen, builtin_controller=not args.no_controller, domain_id=args.domain_id,
+                           progress=bar.update_state if bar else None)
+    finally:
+        if bar:
+            bar.close()
+    out = summary_dict(result)
+    out["scenario"] = str(args.scenario)
+    if result.start_failed:
+        msg = "tether-capture: run did not start: no controller answered (is the outside controller running?)"
+        return _finish_run(args, out, msg, EXIT_FAILED)
+    lines = [f"{Path(args.scenario).name}: {result.steps} steps in {result.wall_s:.2f} s "
+             f"({out['steps_per_s']:.0f} steps/s, {scen['mode']})"]
+    rel = out["release"]
+    if rel is not None:
+        lines.append(f"  release at step {rel['step']}, t = {rel['time_s']:.1f} s, f = {rel['true_anomaly_deg']:.3f} deg, "
+                     f"tension {rel['tension_cm_n']:.1f} N")
+        for name in ("payload", "main"):
+            b = rel[name]
+            apo = "unbound" if b["apoapsis_m"] is None else f"apoapsis {b['apoapsis_m'] / 1e3:,.0f} km"
+            lines.append(f"  {name:8s} e = {b['e']:.6f}, a = {b['a_m'] / 1e3:,.1f} km, i = {b['i_deg']:.4f} deg, "
+                         f"periapsis {b['periapsis_m'] / 1e3:,.1f} km, {apo}")
+    else:
+        lines.append("  no release: the payload's eccentricity never met the release policy")
+    if result.fault:
+        lines.append(f"  FAULT: {result.fault_name}")
+    lines.append("  CAPTURED" if result.captured else "  NOT captured")
+    return _finish_run(args, out, "\n".join(lines), EXIT_OK if result.captured else EXIT_FAILED)
+
+
+def _finish_run(args, out, text, code):
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+    else:
+        print(text)
+    return code
+
+
+class _Bar:
+    def __init__(self, total):
+        from tqdm import tqdm
+        self.bar = tqdm(total=total, unit="step", file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
+        self.last = 0
+
+    def update_state(self, s):
+        if s.step - self.last >= 200 or s.finished:
+            self.bar.update(s.step - self.last)
+            self.last = s.step
+
+    def close(self):
+        self.bar.close()
+
+
+def _progress_bar(scen, args):
+    if args.no_progress:
+        return None
+    from .incore import make_stepper
+    return _Bar(make_stepper(scen).n_steps)
+
+
+COMMANDS = {"arrival": cmd_arrival, "simulate": cmd_simulate, "size": cmd_size, "run": cmd_run}
 
 
 def main(argv=None) -> int:

@@ -155,3 +155,36 @@ class Conic:
         pos = np.array([R * c, R * s, 0.0])
         vel = np.array([Rd * c - R * fd * s, Rd * s + R * fd * c, 0.0])
         return pos, vel
+
+
+class KeplerBody:
+    """A point mass on its own Keplerian orbit (after the tether is cut)."""
+
+    def __init__(self, position, velocity, mu: float):
+        r0 = np.asarray(position, dtype=float)
+        v0 = np.asarray(velocity, dtype=float)
+        self.mu = float(mu)
+        h = np.cross(r0, v0)
+        hn = float(np.linalg.norm(h))
+        if not hn > 0.0:
+            raise errors.InputError("angular_momentum", hn, "> 0 (a body not on a radial line)")
+        rn = float(np.linalg.norm(r0))
+        e_vec = ((v0 @ v0 - self.mu / rn) * r0 - (r0 @ v0) * v0) / self.mu
+        self.eccentricity = float(np.linalg.norm(e_vec))
+        self.slr = hn * hn / self.mu
+        w = h / hn
+        p_hat = e_vec / self.eccentricity if self.eccentricity > 1e-12 else r0 / rn
+        self._p = p_hat
+        self._q = np.cross(w, p_hat)
+        nu0 = math.atan2(float(r0 @ self._q), float(r0 @ self._p))
+        self._t0 = time_from_periapsis(nu0, self.eccentricity, self.mu, self.slr)
+
+    def state_after(self, dt: float):
+        """Position (m) and velocity (m/s) ``dt`` seconds after the initial state."""
+        nu = true_anomaly_at(self._t0 + dt, self.eccentricity, self.mu, self.slr)
+        c, s = math.cos(nu), math.sin(nu)
+        r = self.slr / (1.0 + self.eccentricity * c)
+        k = math.sqrt(self.mu / self.slr)
+        pos = r * (c * self._p + s * self._q)
+        vel = k * (-s * self._p + (self.eccentricity + c) * self._q)
+        return pos, vel

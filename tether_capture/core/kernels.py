@@ -372,3 +372,57 @@ def quantity(q, f, y, p, node_f, node_lambda):
     if q == Q_CONTROL_TENSION:
         return control_tension(f, y, p, node_f, node_lambda)
     return y[4] * p[P_LENGTH]
+
+
+# --- one call for everything a published state carries ---------------------------
+S_RADIUS = 0
+S_RADIAL_RATE = 1
+S_ANOMALY_RATE = 2
+S_THETA_RATE = 3
+S_PHI_RATE = 4
+S_LENGTH = 5
+S_LENGTH_RATE = 6
+S_TENSION_CM = 7
+S_CONTROL_TENSION = 8
+S_ZERO_ACCEL_TENSION = 9
+S_TENSION_PER_U = 10
+S_PAYLOAD = 11   # 13 values: 7 elements (orbital_elements order), position, velocity
+S_MAIN = 24      # 13 values, likewise
+N_SNAPSHOT = 37
+
+
+@njit(cache=True)
+def _body_into(f, y, p, body, out, at):
+    pos = np.empty(3)
+    vel = np.empty(3)
+    body_state(f, y, p, body, pos, vel)
+    el = np.empty(7)
+    orbital_elements(pos, vel, p[P_MU], el)
+    for i in range(7):
+        out[at + i] = el[i]
+    for i in range(3):
+        out[at + 7 + i] = pos[i]
+        out[at + 10 + i] = vel[i]
+
+
+@njit(cache=True)
+def snapshot(f, y, p, node_f, node_lambda, out):
+    """Every derived quantity of the state at (f, y), SI units, into ``out`` (S_* layout)."""
+    ecc = p[P_ECC]
+    mu = p[P_MU]
+    slr = p[P_SLR]
+    fd = conic_anomaly_rate(f, ecc, mu, slr)
+    scale = tension_scale(f, p)
+    out[S_RADIUS] = conic_radius(f, ecc, slr)
+    out[S_RADIAL_RATE] = conic_radial_rate(f, ecc, mu, slr)
+    out[S_ANOMALY_RATE] = fd
+    out[S_THETA_RATE] = y[1] * fd
+    out[S_PHI_RATE] = y[3] * fd
+    out[S_LENGTH] = y[4] * p[P_LENGTH]
+    out[S_LENGTH_RATE] = y[5] * p[P_LENGTH] * fd
+    out[S_TENSION_CM] = tension_cm(f, y, p)
+    out[S_CONTROL_TENSION] = control_input(f, y, p, node_f, node_lambda) * scale
+    out[S_ZERO_ACCEL_TENSION] = length_acceleration_free(f, y, p) * scale
+    out[S_TENSION_PER_U] = scale
+    _body_into(f, y, p, BODY_PAYLOAD, out, S_PAYLOAD)
+    _body_into(f, y, p, BODY_MAIN, out, S_MAIN)

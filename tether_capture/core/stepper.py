@@ -1,0 +1,253 @@
+"""Fixed-step (in time) flyby propagation with a zero-order-hold tension input.
+
+This is what the dynamics node runs: step k+1 integrates eqs (13)-(15) from the
+state at step k with the tension commanded for step k held constant (or with a
+rigid length when nobody controls the tension). After a release the tether is
+cut and both end masses fly their own Keplerian orbits.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import dop853, errors, kernels as K
+from .conic import KeplerBody, true_anomaly_at
+from .flyby import DEFAULT_TOLERANCE, Flyby
+
+FAULT_NONE = 0
+FAULT_SLACK_TETHER = 1
+FAULT_INTEGRATION = 2
+FAULT_BAD_COMMAND = 3
+FAULT_COMMAND_TIMEOUT = 4
+
+FAULT_NAMES = {FAULT_NONE: "none", FAULT_SLACK_TETHER: "slack tether (tension <= 0)",
+               FAULT_INTEGRATION: "integration failed", FAULT_BAD_COMMAND: "bad tension command",
+               FAULT_COMMAND_TIMEOUT: "controller silent (watchdog)"}
+
+MAX_STEPS_PER_INTERVAL = 100_000
+
+
+class BadCommand(ValueError):
+    """A tension command that must not reach the integrator."""
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """An end mass's osculating elements and inertial state (SI)."""
+
+    semi_major_axis: float
+    eccentricity: float
+    inclination: float
+    periapsis_radius: float
+    apoapsis_radius: float
+    specific_energy: float
+    position: tuple
+    velocity: tuple
+
+    @classmethod
+    def from_array(cls, a, at):
+        return cls(float(a[at]), float(a[at + 1]), float(a[at + 2]), float(a[at + 3]), float(a[at + 4]),
+                   float(a[at + 5]), (float(a[at + 7]), float(a[at + 8]), float(a[at + 9])),
+                   (float(a[at + 10]), float(a[at + 11]), float(a[at + 12])))
+
+    def as_dict(self) -> dict:
+        return {"a_m": self.semi_major_axis, "e": self.eccentricity, "i_deg": math.degrees(self.inclination),
+                "periapsis_m": self.periapsis_radius,
+                "apoapsis_m": self.apoapsis_radius if math.isfinite(self.apoapsis_radius) else None,
+                "specific_energy_j_kg": self.specific_energy}
+
+
+@dataclass(frozen=True)
+class StepState:
+    """Everything the dynamics node publishes for one step (SI units)."""
+
+    step: int
+    sim_time: float               # s since the start of the flyby (the /clock time)
+    true_anomaly: float
+    time_from_periapsis: float
+    radius: float
+    radial_rate: float
+    true_anomaly_rate: float
+    theta: float
+    theta_rate: float
+    phi: float
+    phi_rate: float
+    length: float
+    length_rate: float
+    nominal_length: float
+    control_tension: float
+    tension_cm: float
+    zero_acceleration_tension: float
+    tension_per_unit_u: float
+    payload: BodyState
+    main_spacecraft: BodyState
+    released: bool
+    tension_controlled: bool
+    fault: int
+    stale_commands: int
+    rejected_commands: int
+    finished: bool
+    nondimensional: tuple = field(repr=False, default=())   # (theta, theta', phi, phi', lambda, lambda')
+
+
+class FlybyStepper:
+    """Advance a flyby in steps of ``step_s`` seconds of simulation time."""
+
+    def __init__(self, flyby: Flyby, step_s: float, tension_controlled: bool,
+                 rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE):
+        self.flyby = flyby
+        self.step_s = errors.in_range("step_s", step_s, 0.0, 3600.0, low_open=True)
+        self.tension_controlled = bool(tension_controlled)
+        self.rtol = float(rtol)
+        self.atol = float(atol)
+        self.p = flyby.params()
+        self.p[K.P_MODE] = K.MODE_HELD_TENSION if self.tension_controlled else K.MODE_RIGID
+        self.nf = np.zeros(0)
+        self.nl = np.zeros(0)
+        c = flyby.conic
+        self._ecc, self._mu, self._slr = c.eccentricity, c.mu, c.semi_latus_rectum
+        self.t_start = c.time_from_periapsis(flyby.f_start)
+        self.duration = c.time_from_periapsis(flyby.f_end) - self.t_start
+        self.n_steps = max(1, int(math.ceil(self.duration / self.step_s - 1e-9)))
+        self.k = 0
+        self.f = flyby.f_start
+        self.y = flyby.initial_state()
+        self._h = 0.0
+        self.rhs_evaluations = 0
+        self.fault = FAULT_NONE
+        self.stale_commands = 0
+        self.rejected_commands = 0
+        self.released = False
+        self.release_step = None
+        self._bodies = None
+        self._release_time = 0.0
+        self._snap = np.empty(K.N_SNAPSHOT)
+        self._frozen = None
+        # before any command, the tension that holds the length
+        self.applied_tension = float(K.length_acceleration_free(self.f, self.y, self.p)
+                                     * K.tension_scale(self.f, self.p))
+
+    # --- time ---------------------------------------------------------------
+    def sim_time(self, k: int | None = None) -> float:
+        k = self.k if k is None else k
+        return min(k * self.step_s, self.duration)
+
+    def step_at_time(self, sim_time: float) -> int:
+        """The step index whose simulation time is ``sim_time`` (as published on /clock)."""
+        return min(int(round(sim_time / self.step_s)), self.n_steps)
+
+    def true_anomaly_of_step(self, k: int) -> float:
+        return true_anomaly_at(self.t_start + self.sim_time(k), self._ecc, self._mu, self._slr)
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.n_steps or self.fault != FAULT_NONE
+
+    # --- state --------------------------------------------------------------
+    def state(self) -> StepState:
+        t = self.sim_time()
+        if not self.released:
+            K.snapshot(self.f, self.y, self.p, self.nf, self.nl, self._snap)
+            s = self._snap
+            if not self.tension_controlled:
+                control = float(s[K.S_CONTROL_TENSION])
+            else:
+                control = self.applied_tension
+            payload = BodyState.from_array(s, K.S_PAYLOAD)
+            main = BodyState.from_array(s, K.S_MAIN)
+        else:
+            s = self._frozen
+            control = 0.0
+            payload = self._body_now(0, t)
+            main = self._body_now(1, t)
+        fd = K.conic_anomaly_rate(self.f, self._ecc, self._mu, self._slr)
+        return StepState(
+            step=self.k, sim_time=t, true_anomaly=self.f, time_from_periapsis=self.t_start + t,
+            radius=K.conic_radius(self.f, self._ecc, self._slr),
+            radial_rate=K.conic_radial_rate(self.f, self._ecc, self._mu, self._slr), true_anomaly_rate=fd,
+            theta=float(self.y[0]), theta_rate=float(s[K.S_THETA_RATE]), phi=float(self.y[2]),
+            phi_rate=float(s[K.S_PHI_RATE]), length=float(s[K.S_LENGTH]), length_rate=float(s[K.S_LENGTH_RATE]),
+            nominal_length=float(self.p[K.P_LENGTH]), control_tension=control,
+            tension_cm=0.0 if self.released else float(s[K.S_TENSION_CM]),
+            zero_acceleration_tension=0.0 if self.released else float(s[K.S_ZERO_ACCEL_TENSION]),
+            tension_per_unit_u=float(s[K.S_TENSION_PER_U]), payload=payload, main_spacecraft=main,
+            released=self.released, tension_controlled=self.tension_controlled, fault=self.fault,
+            stale_commands=self.stale_commands, rejected_commands=self.rejected_commands,
+            finished=self.done, nondimensional=tuple(float(v) for v in self.y))
+
+    def _body_now(self, which: int, t: float) -> BodyState:
+        pos, vel = self._bodies[which].state_after(t - self._release_time)
+        el = np.empty(7)
+        K.orbital_elements(pos, vel, self._mu, el)
+        arr = np.concatenate([el, pos, vel])
+        return BodyState.from_array(arr, 0)
+
+    # --- commands -----------------------------------------------------------
+    @staticmethod
+    def check_tension(tension, tension_max: float = math.inf) -> float:
+        """A usable tension command (N) or BadCommand: finite, > 0, <= tension_max."""
+        try:
+            t = float(tension)
+        except (TypeError, ValueError):
+            raise BadCommand(f"tension = {tension!r} is not a number") from None
+        if not math.isfinite(t) or t <= 0.0 or t > tension_max:
+            raise BadCommand(f"tension = {t!r} N is invalid: allowed (0, {tension_max:g}] N")
+        return t
+
+    # --- stepping -------------------------------------------------------------
+    def advance(self, tension: float | None = None) -> StepState:
+        """Integrate to the next step; ``tension`` (N) is held over it when tension-controlled."""
+        if self.done:
+            raise RuntimeError("the flyby is over")
+        k_next = self.k + 1
+        f_next = self.true_anomaly_of_step(k_next)
+        if not self.released:
+            if self.tension_controlled:
+                if tension is not None:
+                    self.applied_tension = self.check_tension(tension)
+                self.p[K.P_TENSION_HOLD] = self.applied_tension
+            ts, ys, nfev, status, h = dop853.integrate(self.f, f_next, self.y, self.p, self.nf, self.nl,
+                                                       self.rtol, self.atol, self._h, MAX_STEPS_PER_INTERVAL)
+            self.rhs_evaluations += int(nfev)
+            if status != dop853.STATUS_OK or not np.all(np.isfinite(ys[-1])) or ys[-1][4] <= 0.0:
+                self.fault = FAULT_INTEGRATION
+                return self.state()
+            self._h = h
+            self.y = ys[-1].copy()
+        self.f = f_next
+        self.k = k_next
+        if not self.released:
+            K.snapshot(self.f, self.y, self.p, self.nf, self.nl, self._snap)
+            held = self.applied_tension if self.tension_controlled else self._snap[K.S_CONTROL_TENSION]
+            if held <= 0.0 or self._snap[K.S_TENSION_CM] <= 0.0:
+                self.fault = FAULT_SLACK_TETHER
+        return self.state()
+
+    def reject(self, fault: int | None = None):
+        """Count a refused command; with ``fault`` the run ends with that fault."""
+        self.rejected_commands += 1
+        if fault is not None:
+            self.fault = fault
+
+    def stop(self, fault: int):
+        self.fault = fault
+
+    def release(self) -> StepState:
+        """Cut the tether at the current step: from now on two Keplerian bodies.
+
+        Returns the state at the cut (tether still attached, its tension included).
+        """
+        if self.released:
+            return self.state()
+        at_cut = self.state()
+        K.snapshot(self.f, self.y, self.p, self.nf, self.nl, self._snap)
+        s = self._snap
+        self._bodies = (KeplerBody(s[K.S_PAYLOAD + 7:K.S_PAYLOAD + 10], s[K.S_PAYLOAD + 10:K.S_PAYLOAD + 13], self._mu),
+                        KeplerBody(s[K.S_MAIN + 7:K.S_MAIN + 10], s[K.S_MAIN + 10:K.S_MAIN + 13], self._mu))
+        self._frozen = s.copy()
+        self._release_time = self.sim_time()
+        self.released = True
+        self.release_step = self.k
+        return at_cut

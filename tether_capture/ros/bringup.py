@@ -1,0 +1,129 @@
+"""Single-process bringup: the suite's nodes in one EventsExecutor (there is no ros2 launch)."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+from . import environment
+
+import rclpy
+from rclpy.experimental import EventsExecutor
+
+from ..core.stepper import FAULT_NAMES, StepState
+from ..scenario import Scenario
+from .controller_node import ControllerNode
+from .dynamics_node import RELEASE_PARTICIPANT, DynamicsNode
+from .length_profile_node import LengthProfileNode
+from .release_node import ReleaseNode
+
+
+@dataclass
+class SuiteResult:
+    captured: bool
+    steps: int
+    wall_s: float
+    release: StepState | None
+    final: StepState | None
+    fault: int
+    start_failed: bool
+    saturated_steps: int = 0
+    rejected_commands: int = 0
+    stale_commands: int = 0
+    states: list = field(default_factory=list, repr=False)
+    extra: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def fault_name(self) -> str:
+        return FAULT_NAMES.get(self.fault, str(self.fault))
+
+
+def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None, keep_states: bool = False,
+              domain_id: int | None = None, extra_nodes=(), participants=(RELEASE_PARTICIPANT,),
+              start_subscribers: int | None = None, start_timeout_s: float = 30.0,
+              interrupt=None) -> SuiteResult:
+    """Run ``scen`` through the node suite in this process and return its outcome.
+
+    ``builtin_controller=False`` leaves tension_command to an outside node.
+    ``progress(state)`` is called after every step; ``extra_nodes`` are callables
+    ``(context) -> Node`` added to the executor (a recorder, a test probe).
+    ``interrupt()`` returning True stops the run early (the outputs stay valid).
+    """
+    environment.prepare(domain_id=domain_id)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    states = []
+    done = {"flag": False}
+
+    def on_state(s):
+        if keep_states:
+            states.append(s)
+        if progress is not None:
+            progress(s)
+
+    def on_finished(_node):
+        done["flag"] = True
+
+    nodes = []
+    executor = EventsExecutor(context=context)
+    try:
+        release = ReleaseNode(scen, context=context)
+        nodes.append(release)
+        controller = None
+        if scen["controller"]:
+            nodes.append(LengthProfileNode(scen, context=context))
+            if builtin_controller:
+                controller = ControllerNode(scen, context=context)
+                nodes.append(controller)
+        for make in extra_nodes:
+            nodes.append(make(context))
+        n_subs = start_subscribers
+        if n_subs is None:
+            # the release monitor; with a controlled length also a controller (built in or outside)
+            n_subs = 1 + (1 if scen["controller"] else 0) + len(extra_nodes)
+        dynamics = DynamicsNode(scen, participants=participants, start_subscribers=n_subs,
+                                start_timeout_s=start_timeout_s, context=context, on_state=on_state,
+                                on_finished=on_finished)
+        nodes.append(dynamics)
+        for n in nodes:
+            executor.add_node(n)
+        t0 = time.perf_counter()
+        while not done["flag"] and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+            if interrupt is not None and interrupt():
+                break
+        wall = time.perf_counter() - t0
+        st = dynamics.stepper
+        final = dynamics.last_state
+        rel = dynamics.release_state
+        captured = (rel is not None and rel.payload.eccentricity < scen["capture_eccentricity"]
+                    and st.fault == 0)
+        return SuiteResult(captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
+                           controller.saturated_steps if controller else 0, st.rejected_commands,
+                           st.stale_commands, states, {"nodes": {n.get_name(): n for n in nodes}})
+    finally:
+        for n in nodes:
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        rclpy.shutdown(context=context)
+
+
+def summary_dict(result: SuiteResult) -> dict:
+    def body(b):
+        return {"a_m": b.semi_major_axis, "e": b.eccentricity, "i_deg": math.degrees(b.inclination),
+                "periapsis_m": b.periapsis_radius,
+                "apoapsis_m": b.apoapsis_radius if math.isfinite(b.apoapsis_radius) else None}
+
+    rel = result.release
+    out = {"captured": result.captured, "steps": result.steps, "wall_s": result.wall_s,
+           "steps_per_s": result.steps / result.wall_s if result.wall_s > 0 else None,
+           "fault": result.fault, "fault_name": result.fault_name,
+           "stale_commands": result.stale_commands, "rejected_commands": result.rejected_commands,
+           "saturated_steps": result.saturated_steps, "release": None}
+    if rel is not None:
+        out["release"] = {"step": rel.step, "true_anomaly_deg": math.degrees(rel.true_anomaly),
+                          "time_s": rel.sim_time, "time_from_periapsis_s": rel.time_from_periapsis,
+                          "tension_cm_n": rel.tension_cm, "payload": body(rel.payload),
+                          "main": body(rel.main_spacecraft)}
+    return out

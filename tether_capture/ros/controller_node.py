@@ -1,0 +1,62 @@
+"""tether_controller: the tension law of eq (43) on TetherState and LengthCommand.
+
+For each state k (tether not cut, tension-controlled) it waits for the
+LengthCommand answering step k, evaluates the law with the core and publishes a
+TensionCommand for step k, clamped to [tension_min_n, tension_max_n].
+Any node speaking the same topics can replace it (docs/interfaces.md).
+"""
+from __future__ import annotations
+
+from . import environment  # noqa: F401
+from rclpy.node import Node
+from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
+
+from ..core.control import TensionLaw
+from ..scenario import Scenario
+from . import qos
+from .convert import nondimensional_state
+from .parameters import declare_scenario, overrides
+
+
+class ControllerNode(Node):
+    def __init__(self, scen: Scenario, *, context=None, name: str = "tether_controller"):
+        super().__init__(name, context=context, parameter_overrides=overrides(scen))
+        self.scen = declare_scenario(self, scen)
+        self.law = TensionLaw(self.scen.flyby().params(), self.scen["k1"], self.scen["k2"],
+                              self.scen["tension_min_n"], self.scen["tension_max_n"])
+        self.saturated_steps = 0
+        self._states = {}
+        self._lengths = {}
+        self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_state, qos.STREAM)
+        self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_length, qos.STREAM)
+
+    def _on_state(self, msg: TetherState):
+        if msg.released or msg.finished or msg.length_mode != TetherState.LENGTH_MODE_TENSION:
+            return
+        self._states[msg.step] = msg
+        self._answer(msg.step)
+
+    def _on_length(self, msg: LengthCommand):
+        self._lengths[msg.step] = msg
+        self._answer(msg.step)
+
+    def _answer(self, step: int):
+        state = self._states.get(step)
+        length = self._lengths.get(step)
+        if state is None or length is None:
+            return
+        # forget what is older than this step: lockstep never goes back
+        self._states = {k: v for k, v in self._states.items() if k > step}
+        self._lengths = {k: v for k, v in self._lengths.items() if k > step}
+        d = self.law.decide(state.true_anomaly, nondimensional_state(state), length.length / state.nominal_length)
+        if d.saturated:
+            self.saturated_steps += 1
+        cmd = TensionCommand()
+        cmd.header.stamp = state.header.stamp
+        cmd.header.frame_id = state.header.frame_id
+        cmd.step = step
+        cmd.tension = d.tension
+        cmd.saturated = d.saturated
+        cmd.unsaturated_tension = d.unsaturated
+        self.pub.publish(cmd)
