@@ -33,6 +33,7 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_core.py
+	$(PY) benchmarks/bench_suite.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -1,6 +1,15 @@
 import math
+import os
+import random
+import tempfile
 
 import pytest
+
+# ROS isolation for the whole test session: our own domain, localhost discovery,
+# logs in a temporary directory (set before anything imports rclpy).
+os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(30, 200))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="tether_capture_test_roslog_")
 
 from tether_capture import data
 from tether_capture.core import Flyby, InitialConditions

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -12,10 +13,24 @@ from rclpy.experimental import EventsExecutor
 
 from ..core.stepper import FAULT_NAMES, StepState
 from ..scenario import Scenario
+from . import qos
 from .controller_node import ControllerNode
 from .dynamics_node import RELEASE_PARTICIPANT, DynamicsNode
 from .length_profile_node import LengthProfileNode
 from .release_node import ReleaseNode
+
+
+def events_executor(context):
+    """rclpy's EventsExecutor; it enables faulthandler on sys.stderr, which must be a real file."""
+    saved = sys.stderr
+    try:
+        sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        sys.stderr = sys.__stderr__
+    try:
+        return EventsExecutor(context=context)
+    finally:
+        sys.stderr = saved
 
 
 @dataclass
@@ -41,13 +56,15 @@ class SuiteResult:
 def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None, keep_states: bool = False,
               domain_id: int | None = None, extra_nodes=(), participants=(RELEASE_PARTICIPANT,),
               start_subscribers: int | None = None, start_timeout_s: float = 30.0,
-              interrupt=None) -> SuiteResult:
+              interrupt=None, executor: str = "events") -> SuiteResult:
     """Run ``scen`` through the node suite in this process and return its outcome.
 
     ``builtin_controller=False`` leaves tension_command to an outside node.
     ``progress(state)`` is called after every step; ``extra_nodes`` are callables
     ``(context) -> Node`` added to the executor (a recorder, a test probe).
     ``interrupt()`` returning True stops the run early (the outputs stay valid).
+    ``executor``: "events" (rclpy's EventsExecutor, the default) or "single"
+    (SingleThreadedExecutor, for comparison).
     """
     environment.prepare(domain_id=domain_id)
     context = rclpy.Context()
@@ -65,7 +82,11 @@ def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None,
         done["flag"] = True
 
     nodes = []
-    executor = EventsExecutor(context=context)
+    if executor == "events":
+        executor = events_executor(context)
+    else:
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor(context=context)
     try:
         release = ReleaseNode(scen, context=context)
         nodes.append(release)
@@ -79,8 +100,10 @@ def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None,
             nodes.append(make(context))
         n_subs = start_subscribers
         if n_subs is None:
-            # the release monitor; with a controlled length also a controller (built in or outside)
-            n_subs = 1 + (1 if scen["controller"] else 0) + len(extra_nodes)
+            # every state subscription of this process's nodes, and an outside controller's
+            n_subs = sum(1 for n in nodes for sub in n.subscriptions if sub.topic_name.lstrip("/") == qos.TOPIC_STATE)
+            if scen["controller"] and not builtin_controller:
+                n_subs += 1
         dynamics = DynamicsNode(scen, participants=participants, start_subscribers=n_subs,
                                 start_timeout_s=start_timeout_s, context=context, on_state=on_state,
                                 on_finished=on_finished)
@@ -93,6 +116,7 @@ def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None,
             if interrupt is not None and interrupt():
                 break
         wall = time.perf_counter() - t0
+        _drain(executor)
         st = dynamics.stepper
         final = dynamics.last_state
         rel = dynamics.release_state
@@ -107,6 +131,16 @@ def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None,
             n.destroy_node()
         executor.shutdown()
         rclpy.shutdown(context=context)
+
+
+def _drain(executor, quiet_s: float = 0.05, limit_s: float = 2.0):
+    """Deliver what is still in flight (the final state to a probe or recorder)."""
+    t_end = time.monotonic() + limit_s
+    while time.monotonic() < t_end:
+        t = time.monotonic()
+        executor.spin_once(timeout_sec=quiet_s)
+        if time.monotonic() - t >= quiet_s * 0.9:
+            return   # nothing arrived for a while
 
 
 def summary_dict(result: SuiteResult) -> dict:

@@ -1,0 +1,89 @@
+"""Helpers for node-suite tests: probe nodes and fake controllers (in this process)."""
+import math
+from pathlib import Path
+
+from tether_capture.ros import environment  # noqa: F401
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
+
+from tether_capture.ros import qos
+from tether_capture.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "config" / "scenarios"
+
+
+def scenario(name, **changes):
+    s = load_scenario(SCENARIOS / f"{name}.yaml")
+    return s.with_values(**changes) if changes else s
+
+
+class Probe(Node):
+    """Records every TetherState (raw bytes and decoded) and every /clock tick."""
+
+    def __init__(self, context, use_sim_time=False):
+        super().__init__("test_probe", context=context,
+                         parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)])
+        self.raw = []
+        self.clock = []
+        self.sim_now_at_state = []
+        self.states = []
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self.on_raw, qos.STREAM, raw=True)
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self.on_state, qos.STREAM)
+        self.create_subscription(Clock, qos.TOPIC_CLOCK, self.on_clock, qos.CLOCK)
+
+    def on_raw(self, data):
+        self.raw.append(bytes(data))
+
+    def on_state(self, msg):
+        self.states.append(msg)
+        self.sim_now_at_state.append(self.get_clock().now().nanoseconds)
+
+    def on_clock(self, msg):
+        self.clock.append(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
+
+
+class ScriptedController(Node):
+    """Answers each state with the eq-43 law from the message fields, or with scripted values.
+
+    ``script(step)`` returns None (answer with the law), "silent" (do not answer) or a
+    tension value to send as it is.
+    """
+
+    def __init__(self, context, k1, k2, script=lambda step: None):
+        super().__init__("scripted_controller", context=context)
+        self.k1, self.k2, self.script = k1, k2, script
+        self.lengths = {}
+        self.states = {}
+        self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self.on_state, qos.STREAM)
+        self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self.on_length, qos.STREAM)
+
+    def on_state(self, m):
+        if m.released or m.finished:
+            return
+        self.states[m.step] = m
+        self._go(m.step)
+
+    def on_length(self, m):
+        self.lengths[m.step] = m.length
+        self._go(m.step)
+
+    def _go(self, k):
+        if k not in self.states or k not in self.lengths:
+            return
+        m = self.states.pop(k)
+        lc = self.lengths.pop(k)
+        action = self.script(k)
+        if action == "silent":
+            return
+        if action is None:
+            L = m.nominal_length
+            u = self.k1 * (m.length - lc) / L + self.k2 * m.length_rate / (L * m.true_anomaly_rate)
+            action = m.zero_acceleration_tension + m.tension_per_unit_u * u
+        cmd = TensionCommand()
+        cmd.step = k
+        cmd.tension = float(action)
+        self.pub.publish(cmd)
