@@ -212,3 +212,15 @@ def test_swap_in_controller_in_a_separate_process(tmp_path, venus_controlled):
     assert r.captured and r.fault == FAULT_NONE and r.stale_commands == 0
     assert r.release.payload.eccentricity == pytest.approx(venus_controlled.release.payload.eccentricity, abs=1e-6)
     assert proc.returncode == 0, proc.stderr.read()
+
+
+def test_slack_tether_is_a_fault():
+    # a tether across the local vertical with no spin, far from periapsis (cos f < 0):
+    # gravity gradient and centrifugal terms compress it, eq (29) goes negative
+    scen = scenario("table3_venus", theta0_deg=90.0, theta_rate0_deg_s=0.0, step_s=50.0)
+    core = run_in_core(scen)
+    from tether_capture.core.stepper import FAULT_SLACK_TETHER
+    assert core.fault == FAULT_SLACK_TETHER
+    r = run_suite(scen)
+    assert r.fault == FAULT_SLACK_TETHER and r.steps == core.steps and not r.captured
+    assert r.final.finished and r.final.tension_cm <= 0.0

@@ -78,8 +78,36 @@ def build_parser():
     r.add_argument("--mode", choices=("lockstep", "free_run"), default=None, help="override the scenario's mode")
     r.add_argument("--step-s", type=float, default=None, help="override the scenario's step")
     r.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID for this run")
+    r.add_argument("--record", default=None, metavar="BAG", help="record every topic to a new rosbag2 bag")
+    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage (default mcap)")
+    r.add_argument("--tension-from", default=None, metavar="BAG",
+                   help="open loop: play a recorded bag's tension_command stream instead of the controller")
+    r.add_argument("--length-from", default=None, metavar="BAG",
+                   help="open loop: play a recorded bag's length_command stream instead of the profile")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--json", action="store_true")
+
+    b = sub.add_parser("bag", help="inspect, plot or export a recorded bag")
+    bsub = b.add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
+    bi = bsub.add_parser("info", help="topics, counts, duration, release and orbits")
+    bi.add_argument("bag")
+    bi.add_argument("--json", action="store_true")
+    bp = bsub.add_parser("plot", help="PNG figures like the paper's Figs. 10, 11, 15-18")
+    bp.add_argument("bag")
+    bp.add_argument("--out", default=None, help="directory for the figures (default: BAG_plots)")
+    bp.add_argument("--json", action="store_true")
+    be = bsub.add_parser("export", help="CSV files of the recorded topics")
+    be.add_argument("bag")
+    be.add_argument("--csv", action="store_true", required=True)
+    be.add_argument("--out", default=None, help="directory (default: BAG_csv)")
+    be.add_argument("--json", action="store_true")
+
+    rp = sub.add_parser("replay", help="re-run a bag's scenario and compare state by state")
+    rp.add_argument("bag")
+    rp.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance per field")
+    rp.add_argument("--atol", type=float, default=1e-12, help="absolute tolerance per field")
+    rp.add_argument("--no-progress", action="store_true")
+    rp.add_argument("--json", action="store_true")
 
     for name, mod in _EXTENSIONS:
         mod_register = _import(mod).register
@@ -246,17 +274,66 @@ def cmd_run(args):
         scen = scen.with_values(step_s=args.step_s)
     if args.domain_id is not None:
         errors.in_range("domain_id", args.domain_id, 0, 232)
+    from . import bag as bagmod
+    from .incore import make_stepper
+
+    extra, length_node, builtin = [], None, not args.no_controller
+    if args.tension_from or args.length_from:
+        if not scen["controller"]:
+            raise errors.InputError("tension_from/length_from", args.tension_from or args.length_from,
+                                    "a scenario with controller: true")
+    if args.tension_from:
+        rec = bagmod.read_bag(args.tension_from)
+        commands = {m.step: (m.tension, m.saturated, m.unsaturated_tension)
+                    for _, m in rec.messages.get("/tension_command", [])}
+        if not commands:
+            raise errors.InputError("tension_from", args.tension_from, "a bag with tension_command messages")
+        builtin = False
+    if args.length_from:
+        rec = bagmod.read_bag(args.length_from)
+        lengths = {m.step: m.length for _, m in rec.messages.get("/length_command", [])}
+        if not lengths:
+            raise errors.InputError("length_from", args.length_from, "a bag with length_command messages")
+    if args.record:
+        n_steps = make_stepper(scen).n_steps
+        bagmod.check_output_location(args.record, args.storage,
+                                     bagmod.expected_bag_bytes(n_steps, scen["controller"]))
     from .ros.bringup import run_suite, summary_dict
 
+    if args.tension_from:
+        from .ros.playback_node import TensionPlaybackNode
+        extra.append(lambda ctx: TensionPlaybackNode(commands, context=ctx))
+    if args.length_from:
+        from .ros.playback_node import LengthPlaybackNode
+        length_node = lambda ctx: LengthPlaybackNode(scen, lengths, context=ctx)  # noqa: E731
+    if args.record:
+        from .ros.recorder_node import RecorderNode
+        run_options = {"builtin_controller": builtin and not args.no_controller,
+                       "tension_from": args.tension_from, "length_from": args.length_from}
+        extra.append(lambda ctx: RecorderNode(args.record, scenario_yaml=bagmod.scenario_yaml_text(scen),
+                                              storage=args.storage, run_options=run_options, context=ctx))
+    stop = _StopOnSignal()
     bar = _progress_bar(scen, args)
     try:
-        result = run_suite(scen, builtin_controller=not args.no_controller, domain_id=args.domain_id,
-                           progress=bar.update_state if bar else None)
+        result = run_suite(scen, builtin_controller=builtin, domain_id=args.domain_id,
+                           progress=bar.update_state if bar else None, extra_nodes=extra,
+                           length_node=length_node, interrupt=stop)
     finally:
+        stop.restore()
         if bar:
             bar.close()
     out = summary_dict(result)
     out["scenario"] = str(args.scenario)
+    if args.record:
+        out["bag"] = str(args.record)
+    if stop.signum is not None:
+        out["interrupted"] = True
+        msg = (f"tether-capture: stopped by signal {stop.signum} at step {result.steps}"
+               + (f"; the bag {args.record} is closed and readable" if args.record else ""))
+        if args.json:
+            print(json.dumps(out, allow_nan=False))
+        print(msg, file=sys.stderr)
+        return 128 + stop.signum
     if result.start_failed:
         msg = "tether-capture: run did not start: no controller answered (is the outside controller running?)"
         return _finish_run(args, out, msg, EXIT_FAILED)
@@ -287,6 +364,31 @@ def _finish_run(args, out, text, code):
     return code
 
 
+class _StopOnSignal:
+    """SIGINT/SIGTERM stop the run between steps; outputs are then closed properly."""
+
+    def __init__(self):
+        import signal
+        self.signum = None
+        self._saved = {}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._saved[sig] = signal.signal(sig, self._handle)
+            except ValueError:   # not the main thread
+                pass
+
+    def _handle(self, signum, _frame):
+        self.signum = signum
+
+    def __call__(self):
+        return self.signum is not None
+
+    def restore(self):
+        import signal
+        for sig, handler in self._saved.items():
+            signal.signal(sig, handler)
+
+
 class _Bar:
     def __init__(self, total):
         from tqdm import tqdm
@@ -309,7 +411,68 @@ def _progress_bar(scen, args):
     return _Bar(make_stepper(scen).n_steps)
 
 
-COMMANDS = {"arrival": cmd_arrival, "simulate": cmd_simulate, "size": cmd_size, "run": cmd_run}
+def cmd_bag(args):
+    from . import bag as bagmod
+
+    if args.bag_command == "info":
+        out = bagmod.info(args.bag)
+        lines = [f"{out['bag']}: {out['steps']} states over {out['duration_s']:.1f} s of simulation time "
+                 f"(tether_capture {out['version'] or 'unknown'})"]
+        for t, n in out["topics"].items():
+            lines.append(f"  {t:28s} {n:8d}")
+        rel = out["release"]
+        if rel:
+            lines.append(f"  release at step {rel['step']}, f = {rel['true_anomaly_deg']:.3f} deg ({rel['reason']}), "
+                         f"tension {rel['tension_cm_n']:.1f} N")
+            for name in ("payload", "main"):
+                bd = rel[name]
+                apo = "unbound" if bd["apoapsis_m"] is None else f"apoapsis {bd['apoapsis_m'] / 1e3:,.0f} km"
+                lines.append(f"    {name:8s} e = {bd['e']:.6f}, a = {bd['a_m'] / 1e3:,.1f} km, "
+                             f"i = {bd['i_deg']:.4f} deg, periapsis {bd['periapsis_m'] / 1e3:,.1f} km, {apo}")
+        else:
+            lines.append("  no release")
+        lines.append("  captured" if out["captured"] else "  not captured")
+        _emit(args, out, "\n".join(lines))
+        return EXIT_OK
+    if args.bag_command == "plot":
+        from .analysis.bag_figures import plot_bag
+        out_dir = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip("/") + "_plots")
+        files = plot_bag(args.bag, out_dir)
+        _emit(args, {"figures": files}, "\n".join(f"wrote {f}" for f in files))
+        return EXIT_OK
+    out_dir = Path(args.out) if args.out else Path(str(Path(args.bag)).rstrip("/") + "_csv")
+    files = bagmod.export_csv(args.bag, out_dir)
+    _emit(args, {"files": files}, "\n".join(f"wrote {f}" for f in files))
+    return EXIT_OK
+
+
+def cmd_replay(args):
+    from .replay import replay
+
+    div, contents, result = replay(args.bag, args.rtol, args.atol)
+    out = {"bag": str(args.bag), "states_recorded": len(contents.states), "states_replayed": len(result.states),
+           "identical_within_tolerance": div is None,
+           "divergence": None if div is None else {"step": div.step, "field": div.field,
+                                                  "recorded": _jsonable(div.recorded),
+                                                  "replayed": _jsonable(div.replayed)}}
+    if div is None:
+        _emit(args, out, f"replay of {args.bag}: {len(contents.states)} states agree "
+                         f"(rtol {args.rtol:g}, atol {args.atol:g})")
+        return EXIT_OK
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+    print(f"tether-capture: replay diverges at {div}", file=sys.stderr)
+    return EXIT_FAILED
+
+
+def _jsonable(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return v
+
+
+COMMANDS = {"arrival": cmd_arrival, "simulate": cmd_simulate, "size": cmd_size, "run": cmd_run,
+            "bag": cmd_bag, "replay": cmd_replay}
 
 
 def main(argv=None) -> int:

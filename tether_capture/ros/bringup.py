@@ -10,6 +10,7 @@ from . import environment
 
 import rclpy
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from ..core.stepper import FAULT_NAMES, StepState
 from ..scenario import Scenario
@@ -56,19 +57,21 @@ class SuiteResult:
 def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None, keep_states: bool = False,
               domain_id: int | None = None, extra_nodes=(), participants=(RELEASE_PARTICIPANT,),
               start_subscribers: int | None = None, start_timeout_s: float = 30.0,
-              interrupt=None, executor: str = "events") -> SuiteResult:
+              interrupt=None, executor: str = "events", length_node=None) -> SuiteResult:
     """Run ``scen`` through the node suite in this process and return its outcome.
 
     ``builtin_controller=False`` leaves tension_command to an outside node.
     ``progress(state)`` is called after every step; ``extra_nodes`` are callables
     ``(context) -> Node`` added to the executor (a recorder, a test probe).
     ``interrupt()`` returning True stops the run early (the outputs stay valid).
+    ``length_node``: a callable ``(context) -> Node`` that replaces the length profile.
     ``executor``: "events" (rclpy's EventsExecutor, the default) or "single"
     (SingleThreadedExecutor, for comparison).
     """
     environment.prepare(domain_id=domain_id)
     context = rclpy.Context()
-    rclpy.init(context=context)
+    # signals are the caller's business (the command line stops cleanly on SIGINT/SIGTERM)
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     states = []
     done = {"flag": False}
 
@@ -92,21 +95,26 @@ def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None,
         nodes.append(release)
         controller = None
         if scen["controller"]:
-            nodes.append(LengthProfileNode(scen, context=context))
+            if length_node is None:
+                nodes.append(LengthProfileNode(scen, context=context))
             if builtin_controller:
                 controller = ControllerNode(scen, context=context)
                 nodes.append(controller)
+        if scen["controller"] and length_node is not None:
+            nodes.append(length_node(context))
         for make in extra_nodes:
             nodes.append(make(context))
         n_subs = start_subscribers
         if n_subs is None:
             # every state subscription of this process's nodes, and an outside controller's
-            n_subs = sum(1 for n in nodes for sub in n.subscriptions if sub.topic_name.lstrip("/") == qos.TOPIC_STATE)
-            if scen["controller"] and not builtin_controller:
-                n_subs += 1
+            n_subs = sum(1 for n in nodes for sub in list(n.subscriptions) + getattr(n, "tap_subscriptions", [])
+                         if sub.topic_name.lstrip("/") == qos.TOPIC_STATE)
+            local_tension = any(pub.topic_name.lstrip("/") == qos.TOPIC_TENSION for n in nodes for pub in n.publishers)
+            if scen["controller"] and not local_tension:
+                n_subs += 1   # the controller is in another process
         dynamics = DynamicsNode(scen, participants=participants, start_subscribers=n_subs,
                                 start_timeout_s=start_timeout_s, context=context, on_state=on_state,
-                                on_finished=on_finished)
+                                on_finished=on_finished, stop_requested=interrupt)
         nodes.append(dynamics)
         for n in nodes:
             executor.add_node(n)
@@ -126,6 +134,10 @@ def run_suite(scen: Scenario, *, builtin_controller: bool = True, progress=None,
                            controller.saturated_steps if controller else 0, st.rejected_commands,
                            st.stale_commands, states, {"nodes": {n.get_name(): n for n in nodes}})
     finally:
+        for n in nodes:
+            close = getattr(n, "close", None)
+            if close is not None:
+                close()   # a recorder: the bag is complete and readable whatever stopped the run
         for n in nodes:
             executor.remove_node(n)
             n.destroy_node()

@@ -25,6 +25,7 @@ class ControllerNode(Node):
         self.law = TensionLaw(self.scen.flyby().params(), self.scen["k1"], self.scen["k2"],
                               self.scen["tension_min_n"], self.scen["tension_max_n"])
         self.saturated_steps = 0
+        self.published_commands = 0
         self._states = {}
         self._lengths = {}
         self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
@@ -60,3 +61,4 @@ class ControllerNode(Node):
         cmd.saturated = d.saturated
         cmd.unsaturated_tension = d.unsaturated
         self.pub.publish(cmd)
+        self.published_commands += 1

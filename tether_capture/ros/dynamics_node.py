@@ -28,7 +28,7 @@ RELEASE_PARTICIPANT = "release_monitor"
 class DynamicsNode(Node):
     def __init__(self, scen: Scenario, *, participants=(RELEASE_PARTICIPANT,), start_subscribers: int = 1,
                  start_timeout_s: float = 30.0, context=None, on_state=None, on_finished=None,
-                 name: str = "tether_dynamics"):
+                 stop_requested=None, name: str = "tether_dynamics"):
         super().__init__(name, context=context, parameter_overrides=overrides(scen))
         self.scen = declare_scenario(self, scen)
         self.stepper: FlybyStepper = make_stepper(self.scen)
@@ -38,6 +38,8 @@ class DynamicsNode(Node):
         self.start_timeout_s = float(start_timeout_s)
         self.on_state = on_state
         self.on_finished = on_finished
+        self.stop_requested = stop_requested   # checked before every step: a signal stops the run here
+        self.interrupted = False
         self.started = False
         self.finished = False
         self.start_failed = False
@@ -51,6 +53,7 @@ class DynamicsNode(Node):
         self._published_wall = 0.0
         self._created_wall = time.monotonic()
         self._msg = None                   # one message object, refilled every step
+        self.published_states = 0
 
         self.state_pub = self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM)
         self.clock_pub = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)
@@ -113,6 +116,7 @@ class DynamicsNode(Node):
         self.clock_pub.publish(clock)
         self._msg = state_msg(s, self._msg)
         self.state_pub.publish(self._msg)
+        self.published_states += 1
         self._published_wall = time.monotonic()
         if self.on_state is not None:
             self.on_state(s)
@@ -120,6 +124,10 @@ class DynamicsNode(Node):
             self._finish()
 
     def _advance(self, tension):
+        if self.stop_requested is not None and self.stop_requested():
+            self.interrupted = True
+            self._finish()
+            return
         self._acks = set()
         self._tension = None
         self._publish(self.stepper.advance(tension))

@@ -27,6 +27,7 @@ class LengthProfileNode(Node):
         self.profile = self.scen.length_profile()
         self.timeline = make_stepper(self.scen)
         self.nominal_length = self.scen["tether_length_m"]
+        self.published_commands = 0
         self.pub = self.create_publisher(LengthCommand, qos.TOPIC_LENGTH, qos.STREAM)
         self.create_subscription(Clock, qos.TOPIC_CLOCK, self._on_clock, qos.CLOCK)
 
@@ -38,3 +39,4 @@ class LengthProfileNode(Node):
         cmd.step = k
         cmd.length = commanded_length_ratio(self.profile, self.timeline.true_anomaly_of_step(k)) * self.nominal_length
         self.pub.publish(cmd)
+        self.published_commands += 1

@@ -24,6 +24,7 @@ class ReleaseNode(Node):
         self.scen = declare_scenario(self, scen)
         self.monitor = make_release_monitor(self.scen)
         self.event: ReleaseEvent | None = None
+        self.published_acks = 0
         self.ack_pub = self.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM)
         self.release_pub = self.create_publisher(ReleaseEvent, qos.TOPIC_RELEASE, qos.LATCHED)
         self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_state, qos.STREAM)
@@ -56,3 +57,4 @@ class ReleaseNode(Node):
         ack.step = msg.step
         ack.participant = self.get_name()
         self.ack_pub.publish(ack)
+        self.published_acks += 1

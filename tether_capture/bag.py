@@ -1,0 +1,398 @@
+"""Rosbag2 bags of the suite, written and read with the pure-Python ``rosbags`` library.
+
+No ROS runtime is needed to read what the suite writes: the message definitions
+are embedded in the bag, and so are the resolved scenario (every parameter) and
+the software version, in the bag's metadata (``custom_data``) and on the topic
+``/tether_capture/scenario`` (std_msgs/String, one message at t = 0), so that the
+MCAP file alone says how to reproduce the run.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import struct
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from . import __version__
+from .core import InputError
+
+SCENARIO_TOPIC = "/tether_capture/scenario"
+# an MCAP Message record: opcode, record length, channel id, sequence, log time, publish time
+_MCAP_MESSAGE = struct.Struct("<BQHIQQ")
+CUSTOM_SCENARIO = "tether_capture.scenario"
+CUSTOM_VERSION = "tether_capture.version"
+CUSTOM_RUN = "tether_capture.run"            # JSON: how the run was composed (built-in controller, ...)
+STORAGES = ("mcap", "sqlite3")
+MSG_PACKAGE = "tether_capture_msgs"
+
+# what the suite publishes: topic -> type (as recorded, absolute names)
+SUITE_TOPICS = {
+    "/tether_state": "tether_capture_msgs/msg/TetherState",
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/tension_command": "tether_capture_msgs/msg/TensionCommand",
+    "/length_command": "tether_capture_msgs/msg/LengthCommand",
+    "/step_ack": "tether_capture_msgs/msg/StepAck",
+    "/release_event": "tether_capture_msgs/msg/ReleaseEvent",
+}
+
+
+def _msg_dirs():
+    yield Path(sys.prefix) / "share" / MSG_PACKAGE / "msg"
+    for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if p:
+            yield Path(p) / "share" / MSG_PACKAGE / "msg"
+    yield Path(__file__).resolve().parent.parent / "msg_defs" / MSG_PACKAGE / "msg"
+
+
+def suite_message_definitions() -> dict:
+    """{type name: .msg text} of the suite's own messages."""
+    for d in _msg_dirs():
+        files = sorted(d.glob("*.msg"))
+        if files:
+            return {f"{MSG_PACKAGE}/msg/{f.stem}": f.read_text() for f in files}
+    raise FileNotFoundError(f"no {MSG_PACKAGE} .msg files found")
+
+
+def typestore(extra_definitions: dict | None = None):
+    """A ROS 2 Jazzy typestore with the suite's types (and any given definitions) registered."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    add = {}
+    for name, text in (extra_definitions or suite_message_definitions()).items():
+        add.update(get_types_from_msg(text, name))
+    store.register(add)
+    return store
+
+
+def check_output_location(path, storage: str = "mcap", expected_bytes: int = 0) -> Path:
+    """Refuse, before a run starts, a bag path that cannot be written."""
+    path = Path(path)
+    if storage not in STORAGES:
+        raise InputError("storage", storage, "mcap or sqlite3")
+    if path.exists():
+        raise InputError("record", str(path), "a path that does not exist yet (a bag is a new directory)")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError("record", str(path), f"a path in an existing directory ({parent} does not exist)")
+    try:   # really try: permissions alone say nothing to root, nor about read-only mounts
+        probe = tempfile.mkdtemp(prefix=".tether_capture_probe_", dir=parent)
+        os.rmdir(probe)
+    except OSError as exc:
+        raise InputError("record", str(path),
+                         f"a path in a writable directory ({parent}: {exc.strerror})") from None
+    free = shutil.disk_usage(parent).free
+    if free < max(expected_bytes, 1 << 20):
+        raise InputError("record", str(path), f"a location with at least {max(expected_bytes, 1 << 20)} bytes "
+                                              f"free ({free} free)")
+    return path
+
+
+def expected_bag_bytes(steps: int, controlled: bool) -> int:
+    """A generous estimate of a bag's size: about 1.3 kB of messages per step."""
+    return int((steps + 10) * (1400 if controlled else 1100) * 1.5)
+
+
+class BagWriter:
+    """Writes raw (serialized) messages into a rosbag2 bag; ``flush()`` bounds what a kill loses."""
+
+    def __init__(self, path, storage: str = "mcap", scenario_yaml: str = "", topics=None, run_options=None):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        self.path = Path(path)
+        self.storage = storage
+        self.store = typestore()
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self.writer = Writer(self.path, version=9, storage_plugin=plugin)
+        self.writer.set_custom_data(CUSTOM_SCENARIO, scenario_yaml)
+        self.writer.set_custom_data(CUSTOM_VERSION, __version__)
+        self.writer.set_custom_data(CUSTOM_RUN, json.dumps(run_options or {}))
+        self.writer.open()
+        self.connections = {}
+        for topic, msgtype in (topics or SUITE_TOPICS).items():
+            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
+        self.counts = {t: 0 for t in self.connections}
+        st = self.writer.storage
+        # the fast path knows rosbags 0.11's MCAP writer; anything else goes through Writer.write
+        self._fast = (storage == "mcap" and all(hasattr(st, a) for a in (
+            "chunk", "channel_stats", "message_start_time", "message_end_time", "close_chunk"))
+            and hasattr(self.writer, "counts"))
+        conn = self.writer.add_connection(SCENARIO_TOPIC, "std_msgs/msg/String", typestore=self.store)
+        String = self.store.types["std_msgs/msg/String"]
+        self.writer.write(conn, 0, self.store.serialize_cdr(String(data=scenario_yaml), "std_msgs/msg/String"))
+        self.closed = False
+
+    def write(self, topic: str, timestamp_ns: int, data) -> None:
+        conn = self.connections[topic]
+        if self._fast:
+            self._mcap_write(conn.id, timestamp_ns, data)
+            w = self.writer
+            w.counts[conn.id] += 1
+            if timestamp_ns < w.min_timestamp:
+                w.min_timestamp = timestamp_ns
+            if timestamp_ns > w.max_timestamp:
+                w.max_timestamp = timestamp_ns
+        else:
+            self.writer.write(conn, timestamp_ns, data)
+        self.counts[topic] += 1
+
+    def write_many(self, records) -> None:
+        """Write [(topic, timestamp_ns, data), ...] in order (the recorder's batches)."""
+        if not self._fast:
+            for topic, ts, data in records:
+                self.write(topic, ts, data)
+            return
+        st = self.writer.storage
+        w = self.writer
+        pack = _MCAP_MESSAGE.pack
+        conns = self.connections
+        counts = self.counts
+        for topic, ts, data in records:
+            cid = conns[topic].id
+            chunk = st.chunk
+            bio = chunk.bio
+            if ts < chunk.message_start_time:
+                chunk.message_start_time = ts
+            if ts > chunk.message_end_time:
+                chunk.message_end_time = ts
+            chunk.msgs[cid].append((ts, bio.tell()))
+            bio.write(pack(0x05, 22 + len(data), cid, 0, ts, ts))
+            bio.write(data)
+            st.channel_stats[cid] += 1
+            w.counts[cid] += 1
+            counts[topic] += 1
+            if bio.tell() > 1 << 20:
+                st.close_chunk()
+        if records:
+            t_first, t_last = records[0][1], records[-1][1]
+            st.message_start_time = min(st.message_start_time, t_first)
+            st.message_end_time = max(st.message_end_time, t_last)
+            w.min_timestamp = min(w.min_timestamp, t_first)
+            w.max_timestamp = max(w.max_timestamp, t_last)
+
+    def _mcap_write(self, cid: int, ts: int, data) -> None:
+        """rosbags' McapWriter.write with one struct.pack per message (it is the hot path)."""
+        st = self.writer.storage
+        chunk = st.chunk
+        if ts < st.message_start_time:
+            st.message_start_time = ts
+        if ts > st.message_end_time:
+            st.message_end_time = ts
+        if ts < chunk.message_start_time:
+            chunk.message_start_time = ts
+        if ts > chunk.message_end_time:
+            chunk.message_end_time = ts
+        st.channel_stats[cid] += 1
+        bio = chunk.bio
+        chunk.msgs[cid].append((ts, bio.tell()))
+        bio.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), cid, 0, ts, ts))
+        bio.write(data)
+        if bio.tell() > 1 << 20:
+            st.close_chunk()
+
+    def flush(self) -> None:
+        """Push what is buffered to the file (for MCAP: close the pending chunk)."""
+        st = self.writer.storage
+        if self.storage == "mcap":
+            if st.chunk.bio.tell():
+                st.close_chunk()
+            st.bio.flush()
+        else:
+            st.conn.commit()
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+
+
+@dataclass
+class BagContents:
+    path: Path
+    counts: dict            # topic -> message count
+    duration_s: float
+    scenario_yaml: str
+    version: str
+    states: list            # decoded TetherState messages, in order
+    release: object | None  # the decoded ReleaseEvent
+    messages: dict          # topic -> list of (timestamp_ns, decoded message) for the small topics
+    run_options: dict       # how the run was composed (see CUSTOM_RUN)
+
+
+def _embedded_definitions(reader) -> dict:
+    defs = {}
+    for c in reader.connections:
+        if c.msgtype.startswith(MSG_PACKAGE + "/") and c.msgdef and c.msgdef.data:
+            defs.update(_split_msgdef(c.msgtype, c.msgdef.data))
+    return defs
+
+
+def _split_msgdef(msgtype: str, text: str) -> dict:
+    """A ros2msg definition with its dependencies (separated by ===, 'MSG: pkg/Name' headers)."""
+    out = {}
+    parts = text.split("=" * 80 + "\n")
+    out[msgtype] = parts[0]
+    for part in parts[1:]:
+        header, _, body = part.partition("\n")
+        if header.startswith("MSG: "):
+            name = header[5:].strip()
+            if "/msg/" not in name:
+                pkg, _, short = name.partition("/")
+                name = f"{pkg}/msg/{short}"
+            if name.startswith(MSG_PACKAGE + "/"):
+                out[name] = body
+    return out
+
+
+def _custom_data(path: Path) -> dict:
+    """The bag's metadata.yaml custom_data (empty for a lone storage file)."""
+    meta = path / "metadata.yaml" if path.is_dir() else path.parent / "metadata.yaml"
+    try:
+        doc = yaml.safe_load(meta.read_text())
+        return dict(doc["rosbag2_bagfile_information"].get("custom_data") or {})
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return {}
+
+
+def read_bag(path, keep_topics=("/tension_command", "/length_command", "/release_event")) -> BagContents:
+    """Everything in a suite bag, decoded with the definitions the bag itself carries."""
+    from rosbags.highlevel import AnyReader
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError("bag", str(path), "an existing rosbag2 directory or file")
+    try:
+        reader_cm = AnyReader([path])
+        reader_cm.open()
+    except Exception as exc:  # rosbags raises its own error types for unreadable bags
+        raise InputError("bag", str(path), f"a readable rosbag2 bag ({type(exc).__name__}: {exc})") from None
+    try:
+        defs = _embedded_definitions(reader_cm)
+        store = typestore(defs or None)
+        counts = {}
+        for c in reader_cm.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+        scenario_yaml = ""
+        version = ""
+        custom = _custom_data(path)
+        scenario_yaml = custom.get(CUSTOM_SCENARIO, "")
+        version = custom.get(CUSTOM_VERSION, "")
+        try:
+            run_options = json.loads(custom.get(CUSTOM_RUN, "{}"))
+        except ValueError:
+            run_options = {}
+        states, messages, release = [], {t: [] for t in keep_topics}, None
+        t_min, t_max = None, None
+        for conn, ts, raw in reader_cm.messages():
+            if conn.topic == SCENARIO_TOPIC:
+                if not scenario_yaml:
+                    scenario_yaml = store.deserialize_cdr(raw, conn.msgtype).data
+                continue
+            t_min = ts if t_min is None else min(t_min, ts)
+            t_max = ts if t_max is None else max(t_max, ts)
+            if conn.topic == "/tether_state":
+                states.append(store.deserialize_cdr(raw, conn.msgtype))
+            elif conn.topic in messages:
+                msg = store.deserialize_cdr(raw, conn.msgtype)
+                messages[conn.topic].append((ts, msg))
+                if conn.topic == "/release_event":
+                    release = msg
+        duration = 0.0 if t_min is None else (t_max - t_min) * 1e-9
+        return BagContents(path, counts, duration, scenario_yaml, version, states, release, messages, run_options)
+    finally:
+        reader_cm.close()
+
+
+def scenario_of(contents: BagContents):
+    from .scenario import scenario_from_dict
+
+    if not contents.scenario_yaml:
+        raise InputError("bag", str(contents.path), "a bag recorded by tether-capture (no scenario embedded)")
+    raw = yaml.safe_load(contents.scenario_yaml)
+    return scenario_from_dict(raw["/**"]["ros__parameters"], f"{contents.path} (embedded)")
+
+
+def scenario_yaml_text(scen) -> str:
+    return yaml.safe_dump(scen.as_params_file(), sort_keys=False)
+
+
+def _elements(m) -> dict:
+    return {"a_m": m.semi_major_axis, "e": m.eccentricity, "i_deg": math.degrees(m.inclination),
+            "periapsis_m": m.periapsis_radius,
+            "apoapsis_m": m.apoapsis_radius if math.isfinite(m.apoapsis_radius) else None}
+
+
+def info(path) -> dict:
+    c = read_bag(path)
+    out = {"bag": str(c.path), "version": c.version, "duration_s": c.duration_s,
+           "topics": {t: n for t, n in sorted(c.counts.items())}, "steps": len(c.states),
+           "captured": None, "release": None, "fault": c.states[-1].fault if c.states else None}
+    if c.release is not None:
+        r = c.release
+        out["release"] = {"step": r.step, "true_anomaly_deg": math.degrees(r.true_anomaly),
+                          "time_from_periapsis_s": r.time_from_periapsis, "tension_cm_n": r.tension_cm,
+                          "reason": r.reason, "payload": _elements(r.payload), "main": _elements(r.main_spacecraft)}
+    if c.states:
+        try:
+            threshold = scenario_of(c)["capture_eccentricity"]
+        except InputError:
+            threshold = 0.995
+        out["captured"] = bool(c.release is not None and c.release.payload.eccentricity < threshold
+                               and c.states[-1].fault == 0)
+    return out
+
+
+STATE_COLUMNS = None
+
+
+def state_rows(states) -> list:
+    """Flat dicts of decoded TetherState messages (rosbags' or rclpy's objects alike)."""
+    rows = []
+    for m in states:
+        row = {"sim_time_s": m.header.stamp.sec + m.header.stamp.nanosec * 1e-9}
+        for f in ("step", "true_anomaly", "time_from_periapsis", "radius", "radial_rate", "true_anomaly_rate",
+                  "theta", "theta_rate", "phi", "phi_rate", "length", "length_rate", "nominal_length",
+                  "control_tension", "tension_cm", "zero_acceleration_tension", "tension_per_unit_u",
+                  "released", "length_mode", "fault", "stale_commands", "rejected_commands", "finished"):
+            v = getattr(m, f)
+            row[f] = int(v) if isinstance(v, bool) else v
+        for body in ("payload", "main_spacecraft"):
+            b = getattr(m, body)
+            for f in ("semi_major_axis", "eccentricity", "inclination", "periapsis_radius", "apoapsis_radius",
+                      "specific_energy"):
+                row[f"{body}_{f}"] = getattr(b, f)
+            for v in ("position", "velocity"):
+                vec = getattr(b, v)
+                row[f"{body}_{v}_x"], row[f"{body}_{v}_y"], row[f"{body}_{v}_z"] = vec.x, vec.y, vec.z
+        rows.append(row)
+    return rows
+
+
+def export_csv(path, out_dir) -> list:
+    """One CSV per topic of interest: tether_state (flattened), commands, release."""
+    from .outputs import ensure_writable_dir, write_table
+
+    c = read_bag(path)
+    out = ensure_writable_dir(Path(out_dir), "out")
+    written = []
+    rows = state_rows(c.states)
+    if rows:
+        written.append(write_table(out / "tether_state.csv", {k: [r[k] for r in rows] for k in rows[0]}))
+    ten = c.messages.get("/tension_command", [])
+    if ten:
+        written.append(write_table(out / "tension_command.csv", {
+            "stamp_ns": [t for t, _ in ten], "step": [m.step for _, m in ten], "tension": [m.tension for _, m in ten],
+            "saturated": [int(m.saturated) for _, m in ten],
+            "unsaturated_tension": [m.unsaturated_tension for _, m in ten]}))
+    ln = c.messages.get("/length_command", [])
+    if ln:
+        written.append(write_table(out / "length_command.csv", {
+            "stamp_ns": [t for t, _ in ln], "step": [m.step for _, m in ln], "length": [m.length for _, m in ln]}))
+    return [str(p) for p in written]

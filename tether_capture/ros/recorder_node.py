@@ -1,0 +1,97 @@
+"""bag_recorder: writes every topic of the suite, /clock included, into a rosbag2 bag.
+
+The subscriptions are raw (nothing is decoded) and live on an inner node that no
+executor serves: a timer takes whatever has arrived every ``poll_interval_s``,
+in one batch. Taking from the reader's history costs about a fifth of having the
+executor call back once per message, which keeps recording cheap for the lockstep
+suite. The readers keep every message (KEEP_ALL, reliable) until taken.
+
+Every message of the suite starts with a std_msgs/Header or a Time, so its
+simulation-time stamp is read from the serialized bytes and used as the bag
+timestamp: a bag replays on the simulation's time line.
+
+What a SIGKILL can lose: the messages not yet written to the file, at most
+``flush_interval_s`` (1 s) of wall time of the run. SIGINT and SIGTERM close the
+bag properly and lose nothing.
+"""
+from __future__ import annotations
+
+import struct
+
+from . import environment  # noqa: F401
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
+from rosgraph_msgs.msg import Clock
+from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, TensionCommand, TetherState
+
+from ..bag import BagWriter
+from . import qos
+
+FLUSH_INTERVAL_S = 1.0
+POLL_INTERVAL_S = 0.005
+
+# topic, type, QoS; the order breaks ties between equal stamps (a clock tick before its state)
+_TOPICS = ((qos.TOPIC_CLOCK, Clock, qos.CLOCK), (qos.TOPIC_STATE, TetherState, qos.STREAM),
+           (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM), (qos.TOPIC_TENSION, TensionCommand, qos.STREAM),
+           (qos.TOPIC_ACK, StepAck, qos.STREAM), (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED))
+_STAMP = struct.Struct("<iI")   # after the 4-byte CDR encapsulation header: sec, nanosec
+
+
+def _keep_all(profile: QoSProfile) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=profile.reliability,
+                      durability=profile.durability)
+
+
+class RecorderNode(Node):
+    def __init__(self, path, *, scenario_yaml: str, storage: str = "mcap", run_options=None, context=None,
+                 flush_interval_s: float = FLUSH_INTERVAL_S, poll_interval_s: float = POLL_INTERVAL_S,
+                 name: str = "bag_recorder"):
+        super().__init__(name, context=context)
+        self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options)
+        self._tap = Node(name + "_tap", context=context)   # never added to an executor
+        self._readers = []
+        for order, (topic, msgtype, profile) in enumerate(_TOPICS):
+            sub = self._tap.create_subscription(msgtype, topic, lambda _m: None, _keep_all(profile), raw=True)
+            self._readers.append((order, "/" + topic.lstrip("/"), sub.handle, msgtype))
+        self.tap_subscriptions = list(self._tap.subscriptions)
+        self.create_timer(poll_interval_s, self.poll)
+        self.create_timer(flush_interval_s, self.flush)
+
+    def poll(self) -> int:
+        """Take everything that has arrived and write it, in time order; returns the count."""
+        if self.bag.closed:
+            return 0
+        batch = []
+        for order, topic, handle, msgtype in self._readers:
+            while True:
+                taken = handle.take_message(msgtype, True)
+                if taken is None:
+                    break
+                data = taken[0]
+                sec, nsec = _STAMP.unpack_from(data, 4)
+                batch.append((sec * 1_000_000_000 + nsec, order, len(batch), topic, data))
+        if batch:
+            batch.sort()
+            self.bag.write_many([(topic, ts, data) for ts, _, _, topic, data in batch])
+        return len(batch)
+
+    def flush(self):
+        """Everything received so far onto the disk."""
+        if not self.bag.closed:
+            self.poll()
+            self.bag.flush()
+
+    @property
+    def counts(self) -> dict:
+        return dict(self.bag.counts)
+
+    def close(self):
+        if not self.bag.closed:
+            while self.poll():
+                pass
+            self.bag.close()
+
+    def destroy_node(self):
+        self.close()
+        self._tap.destroy_node()
+        return super().destroy_node()
