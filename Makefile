@@ -34,6 +34,7 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_core.py
 	$(PY) benchmarks/bench_suite.py
+	$(PY) benchmarks/bench_record.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
