@@ -52,6 +52,35 @@ def _add_flyby_args(ap, rate_required=True):
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
+def _add_grid_args(ap):
+    ap.add_argument("--theta-step-deg", type=float, default=5.0)
+    ap.add_argument("--rate-step-deg-s", type=float, default=0.01)
+    ap.add_argument("--rate-max-deg-s", type=float, default=0.40)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--scheduler", default=None, help="a Dask scheduler address")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--json", action="store_true")
+
+
+def _grid_kw(args):
+    return {"theta_step_deg": args.theta_step_deg, "rate_step_deg_s": args.rate_step_deg_s,
+            "rate_max_deg_s": args.rate_max_deg_s}
+
+
+def _parse_lengths(text):
+    from .core import InputError
+    try:
+        if ":" in text:
+            a, b, c = (float(x) for x in text.split(":"))
+            if c <= 0 or b < a:
+                raise ValueError
+            return [round(a + k * c, 9) for k in range(int(math.floor((b - a) / c + 1e-9)) + 1)]
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError("lengths_km", text, "FROM:TO:STEP with STEP > 0 and TO >= FROM, or a comma list") from None
+
+
 def build_parser():
     ap = _Parser(prog="tether-capture", description="Tethered planetary capture: simulation, sizing, ROS 2 node suite.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -101,6 +130,55 @@ def build_parser():
     be.add_argument("--csv", action="store_true", required=True)
     be.add_argument("--out", default=None, help="directory (default: BAG_csv)")
     be.add_argument("--json", action="store_true")
+
+    se = sub.add_parser("search", help="Table 3: exhaustive search for the minimum tether mass")
+    se.add_argument("--planet", default="all", help="a planet or 'all'")
+    se.add_argument("--length-km", type=float, default=100.0)
+    se.add_argument("--theta-step-deg", type=float, default=5.0)
+    se.add_argument("--rate-step-deg-s", type=float, default=0.01)
+    se.add_argument("--rate-max-deg-s", type=float, default=0.40)
+    se.add_argument("--rate-min-deg-s", type=float, default=0.0)
+    se.add_argument("--integrator", choices=("compiled", "scipy"), default="compiled")
+    se.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    se.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")
+    se.add_argument("--out", default=None, help="output directory (default out/search_<planet>_<length>km)")
+    se.add_argument("--fresh", action="store_true", help="discard finished chunks in --out")
+    se.add_argument("--no-progress", action="store_true")
+    se.add_argument("--json", action="store_true")
+
+    sw = sub.add_parser("sweep-length", help="Figs. 6-8: optimum mass, θ0 and rate against tether length")
+    sw.add_argument("--planet", default="all")
+    sw.add_argument("--lengths-km", default="100:140:5", help="FROM:TO:STEP or a comma list (default 100:140:5)")
+    _add_grid_args(sw)
+
+    mp = sub.add_parser("map", help="maps: contour (Fig. 9), sensitivity (Fig. 12), inclination (Figs. 13-14), "
+                                    "propellant (Fig. 5)")
+    msub = mp.add_subparsers(dest="map_command", required=True, parser_class=_Parser)
+    mc = msub.add_parser("contour", help="Fig. 9: tether mass contours with the capture boundary")
+    mc.add_argument("--planet", default="venus")
+    mc.add_argument("--length-km", type=float, default=100.0)
+    _add_grid_args(mc)
+    ms = msub.add_parser("sensitivity", help="Fig. 12: min e2 against θ0 and against the rate")
+    ms.add_argument("--planet", default="venus")
+    ms.add_argument("--theta0-deg", type=float, default=95.0)
+    ms.add_argument("--rate0-deg-s", type=float, default=0.16)
+    ms.add_argument("--tether-mass-kg", type=float, default=37.1)
+    ms.add_argument("--theta-step-deg", type=float, default=0.5)
+    ms.add_argument("--rate-step-deg-s", type=float, default=0.001)
+    ms.add_argument("--out", default=None)
+    ms.add_argument("--json", action="store_true")
+    mi = msub.add_parser("inclination", help="Figs. 13-14: inclination change over (θ0, φ0), and histories")
+    mi.add_argument("--planet", default="venus")
+    mi.add_argument("--rate0-deg-s", type=float, default=0.16)
+    mi.add_argument("--tether-mass-kg", type=float, default=37.1)
+    mi.add_argument("--theta-step-deg", type=float, default=5.0)
+    mi.add_argument("--phi-max-deg", type=float, default=20.0)
+    mi.add_argument("--phi-step-deg", type=float, default=1.0)
+    mi.add_argument("--out", default=None)
+    mi.add_argument("--json", action="store_true")
+    mq = msub.add_parser("propellant", help="Fig. 5: optimum tether mass against propellant, every planet")
+    mq.add_argument("--length-km", type=float, default=100.0)
+    _add_grid_args(mq)
 
     rp = sub.add_parser("replay", help="re-run a bag's scenario and compare state by state")
     rp.add_argument("bag")
@@ -465,6 +543,106 @@ def cmd_replay(args):
     return EXIT_FAILED
 
 
+def cmd_search(args):
+    from .analysis import search as S
+    from .core import errors
+    from .outputs import write_json
+
+    if args.workers is not None:
+        errors.integer_at_least("workers", args.workers, 1)
+    grid = S.make_grid(args.planet.lower(), args.length_km, args.theta_step_deg, args.rate_step_deg_s,
+                       args.rate_max_deg_s, args.rate_min_deg_s, args.integrator)
+    out_dir = Path(args.out) if args.out else Path("out") / f"search_{args.planet.lower()}_{args.length_km:g}km"
+    bar = None if args.no_progress else S.Progress(len(grid.thetas_deg))
+    stop = _StopOnSignal()
+    t0 = time.perf_counter()
+    try:
+        tables = S.run_search(grid, out_dir, scheduler=args.scheduler, workers=args.workers,
+                              progress=bar, interrupt=stop, fresh=args.fresh)
+    except S.SearchInterrupted as exc:
+        print(f"tether-capture: search stopped: {exc}; run the same command again to resume", file=sys.stderr)
+        return 128 + (stop.signum or 2)
+    finally:
+        stop.restore()
+        if bar:
+            bar.close()
+    wall = time.perf_counter() - t0
+    rows = S.summary(grid, tables)
+    grid_file = S.write_grid(out_dir, grid, tables)
+    result = {"results": rows, "points": grid.points, "wall_s": wall, "grid_file": str(grid_file),
+              "out_dir": str(out_dir)}
+    write_json(out_dir / "summary.json", result)
+    _emit(args, result, S.table_text(rows) + f"\n{grid.points} points in {wall:.1f} s; wrote {grid_file}, "
+                                             f"{out_dir / 'summary.json'}")
+    return EXIT_OK
+
+
+def _with_search_errors(fn):
+    from .analysis import search as S
+    stop = _StopOnSignal()
+    try:
+        return fn(stop)
+    except S.SearchInterrupted as exc:
+        print(f"tether-capture: stopped: {exc}; run the same command again to resume", file=sys.stderr)
+        return None
+    finally:
+        stop.restore()
+
+
+def cmd_sweep(args):
+    from .analysis import maps, search as S
+
+    lengths = _parse_lengths(args.lengths_km)
+    out = Path(args.out) if args.out else Path("out") / f"sweep_{args.planet.lower()}"
+    bar = None if args.no_progress else S.Progress(int(round(360 / args.theta_step_deg)), "sweep")
+    res = _with_search_errors(lambda stop: maps.sweep_length(
+        args.planet.lower(), lengths, out, grid_kw=_grid_kw(args), scheduler=args.scheduler,
+        workers=args.workers, progress=bar, interrupt=stop))
+    if bar:
+        bar.close()
+    if res is None:
+        return EXIT_INTERRUPTED
+    _emit(args, res, S.table_text(res["rows"]) + f"\nwrote {res['csv']}, {res['figure']}")
+    return EXIT_OK
+
+
+def cmd_map(args):
+    from .analysis import maps, search as S
+
+    kind = args.map_command
+    out = Path(args.out) if args.out else Path("out") / f"map_{kind}_{getattr(args, 'planet', 'all')}"
+    if kind in ("contour", "propellant"):
+        bar = None if args.no_progress else S.Progress(int(round(360 / args.theta_step_deg)), kind)
+        if kind == "contour":
+            res = _with_search_errors(lambda stop: maps.contour_map(
+                args.planet.lower(), args.length_km, out, grid_kw=_grid_kw(args), scheduler=args.scheduler,
+                workers=args.workers, progress=bar, interrupt=stop))
+        else:
+            def job(stop):
+                grid = S.make_grid("all", args.length_km, **_grid_kw(args))
+                tables = S.run_search(grid, out / "search", scheduler=args.scheduler, workers=args.workers,
+                                      progress=bar, interrupt=stop)
+                rows = S.summary(grid, tables)
+                r = maps.propellant_chart(rows, out)
+                r["results"] = rows
+                return r
+            res = _with_search_errors(job)
+        if bar:
+            bar.close()
+        if res is None:
+            return EXIT_INTERRUPTED
+    elif kind == "sensitivity":
+        res = maps.sensitivity(args.planet.lower(), args.theta0_deg, args.rate0_deg_s, args.tether_mass_kg, out,
+                               theta_step_deg=args.theta_step_deg, rate_step_deg_s=args.rate_step_deg_s)
+    else:
+        res = maps.inclination_map(args.planet.lower(), args.rate0_deg_s, args.tether_mass_kg, out,
+                                   theta_step_deg=args.theta_step_deg, phi_max_deg=args.phi_max_deg,
+                                   phi_step_deg=args.phi_step_deg)
+    files = res.get("figures") or [res.get("figure")]
+    _emit(args, res, "\n".join(f"wrote {f}" for f in files if f))
+    return EXIT_OK
+
+
 def _jsonable(v):
     if isinstance(v, float) and not math.isfinite(v):
         return str(v)
@@ -472,7 +650,8 @@ def _jsonable(v):
 
 
 COMMANDS = {"arrival": cmd_arrival, "simulate": cmd_simulate, "size": cmd_size, "run": cmd_run,
-            "bag": cmd_bag, "replay": cmd_replay}
+            "bag": cmd_bag, "replay": cmd_replay, "search": cmd_search, "sweep-length": cmd_sweep,
+            "map": cmd_map}
 
 
 def main(argv=None) -> int:

@@ -323,20 +323,22 @@ def step_index(ts, f):
 def state_at(f, ts, ys, Fs, have, p, nf, nl, out):
     """The continuous solution at f; returns the evaluations spent building it."""
     k = step_index(ts, f)
+    for kk in (k, k + 1):
+        if f == ts[kk]:   # an accepted step: no interpolant needed
+            for j in range(ys.shape[1]):
+                out[j] = ys[kk, j]
+            return 0
     spent = ensure_dense(k, ts, ys, Fs, have, p, nf, nl)
     dense_eval(Fs, k, ts[k], ts[k + 1] - ts[k], ys, f, out)
     return spent
-
-
-INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @njit(cache=True)
 def extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol):
     """Largest value of sign*quantity(q) on [fa, fb] of the continuous solution.
 
-    Samples the accepted steps, then refines the best sample by golden-section
-    search on the dense output between its neighbours. Returns
+    Samples the accepted steps, then refines the best sample by Brent's method
+    on the dense output between its neighbours. Returns
     (value of quantity q, f where it is reached, evaluations spent).
     """
     n = ys.shape[1]
@@ -374,35 +376,64 @@ def extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol):
             if ts[k] > best_f:
                 right = min(ts[k], fb)
                 break
-    # golden-section search for the maximum of sign*q on [left, right]
+    # Brent's method (golden section with parabolic steps, as scipy's fminbound) for the
+    # maximum of sign*q on [left, right]: a handful of dense evaluations
     a = left
     b = right
-    c = b - INV_PHI * (b - a)
-    d = a + INV_PHI * (b - a)
-    spent += state_at(c, ts, ys, Fs, have, p, nf, nl, y)
-    vc = sign * quantity(q, c, y, p, nf, nl)
-    spent += state_at(d, ts, ys, Fs, have, p, nf, nl, y)
-    vd = sign * quantity(q, d, y, p, nf, nl)
-    while b - a > xtol:
-        if vc > vd:
-            b = d
-            d = c
-            vd = vc
-            c = b - INV_PHI * (b - a)
-            spent += state_at(c, ts, ys, Fs, have, p, nf, nl, y)
-            vc = sign * quantity(q, c, y, p, nf, nl)
+    x = w = v = a + 0.3819660112501051 * (b - a)
+    spent += state_at(x, ts, ys, Fs, have, p, nf, nl, y)
+    fx = -sign * quantity(q, x, y, p, nf, nl)
+    fw = fv = fx
+    d = 0.0
+    e = 0.0
+    for _ in range(200):
+        xm = 0.5 * (a + b)
+        tol1 = 1.4901161193847656e-08 * abs(x) + xtol / 3.0
+        tol2 = 2.0 * tol1
+        if abs(x - xm) <= tol2 - 0.5 * (b - a):
+            break
+        golden = True
+        if abs(e) > tol1:
+            r = (x - w) * (fx - fv)
+            qq = (x - v) * (fx - fw)
+            pp = (x - v) * qq - (x - w) * r
+            qq = 2.0 * (qq - r)
+            if qq > 0.0:
+                pp = -pp
+            qq = abs(qq)
+            r = e
+            e = d
+            if abs(pp) < abs(0.5 * qq * r) and pp > qq * (a - x) and pp < qq * (b - x):
+                d = pp / qq
+                u = x + d
+                if (u - a) < tol2 or (b - u) < tol2:
+                    d = tol1 if xm >= x else -tol1
+                golden = False
+        if golden:
+            e = (b - x) if x < xm else (a - x)
+            d = 0.3819660112501051 * e
+        u = x + (d if abs(d) >= tol1 else (tol1 if d > 0 else -tol1))
+        spent += state_at(u, ts, ys, Fs, have, p, nf, nl, y)
+        fu = -sign * quantity(q, u, y, p, nf, nl)
+        if fu <= fx:
+            if u >= x:
+                a = x
+            else:
+                b = x
+            v, fv = w, fw
+            w, fw = x, fx
+            x, fx = u, fu
         else:
-            a = c
-            c = d
-            vc = vd
-            d = a + INV_PHI * (b - a)
-            spent += state_at(d, ts, ys, Fs, have, p, nf, nl, y)
-            vd = sign * quantity(q, d, y, p, nf, nl)
-    if vc > vd:
-        v_in, f_in = vc, c
-    else:
-        v_in, f_in = vd, d
-    if v_in > best:
-        best = v_in
-        best_f = f_in
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, fv = w, fw
+                w, fw = u, fu
+            elif fu <= fv or v == x or v == w:
+                v, fv = u, fu
+    if -fx > best:
+        best = -fx
+        best_f = x
     return sign * best, best_f, spent

@@ -1,0 +1,269 @@
+"""Length sweep (Figs. 6-8), mass contours (Fig. 9), sensitivity (Fig. 12),
+out-of-plane effects (Figs. 13-14) and tether against propellant (Fig. 5).
+
+Each function writes its data (CSV/NPZ) and a PNG into ``out_dir`` and returns a
+dict that says what it found and where the files are.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import data
+from ..core import BODY_MAIN, BODY_PAYLOAD, Flyby, InitialConditions, errors, solve, summarize
+from ..core import kernels as K
+from ..outputs import ensure_writable_dir, save_figure, write_json, write_table
+from . import search as S
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _flyby(planet, theta0_deg, rate_deg_s, length_m=None, tether_mass=0.0, phi0_deg=0.0, phi_rate_deg_s=0.0):
+    ps = data.paper_system()
+    ic = InitialConditions(math.radians(theta0_deg), math.radians(rate_deg_s), math.radians(phi0_deg),
+                           math.radians(phi_rate_deg_s))
+    return Flyby.hyperbolic(data.arrival(planet), ps.system(length_m, tether_mass), ic, ps.asymptote_margin_rad)
+
+
+# --- Figs. 6-8 -------------------------------------------------------------------
+def sweep_length(planets, lengths_km, out_dir, *, grid_kw=None, scheduler=None, workers=None, progress=None,
+                 interrupt=None) -> dict:
+    out = ensure_writable_dir(Path(out_dir), "out")
+    rows = []
+    for L in lengths_km:
+        grid = S.make_grid(planets, L, **(grid_kw or {}))
+        tables = S.run_search(grid, out / f"L{L:g}km", scheduler=scheduler, workers=workers,
+                              progress=progress, interrupt=interrupt)
+        rows.extend(S.summary(grid, tables))
+    names = sorted({r["planet"] for r in rows}, key=data.PLANETS.index)
+    cols = {"planet_index": [], "length_km": [], "theta0_deg": [], "rate0_deg_s": [], "tether_mass_kg": [],
+            "diameter_mm": []}
+    for r in rows:
+        if r["tether_mass_kg"] is None:
+            continue
+        cols["planet_index"].append(data.PLANETS.index(r["planet"]))
+        for k in ("length_km", "theta0_deg", "rate0_deg_s", "tether_mass_kg", "diameter_mm"):
+            cols[k].append(r[k])
+    csv = write_table(out / "length_sweep.csv", cols)
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 10), sharex=True)
+    for name in names:
+        rr = [r for r in rows if r["planet"] == name and r["tether_mass_kg"] is not None]
+        x = [r["length_km"] for r in rr]
+        axes[0].plot(x, [r["tether_mass_kg"] for r in rr], "o-", label=name)
+        axes[1].plot(x, [r["theta0_deg"] for r in rr], "o-", label=name)
+        axes[2].plot(x, [r["rate0_deg_s"] for r in rr], "o-", label=name)
+    axes[0].set_ylabel("optimum tether mass [kg]")
+    axes[1].set_ylabel("optimal initial angle θ0 [deg]")
+    axes[2].set_ylabel("optimal initial rate dθ/dt0 [deg/s]")
+    axes[2].set_xlabel("tether length [km]")
+    axes[0].legend(fontsize=8, ncol=2)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("Optimum configurations against tether length (Figs. 6, 7, 8)")
+    fig.tight_layout()
+    png = save_figure(fig, out / "length_sweep.png")
+    plt.close(fig)
+    result = {"rows": rows, "csv": str(csv), "figure": str(png)}
+    write_json(out / "length_sweep.json", result)
+    return result
+
+
+# --- Fig. 9 ------------------------------------------------------------------------
+def contour_map(planet, length_km, out_dir, *, grid_kw=None, scheduler=None, workers=None, progress=None,
+                interrupt=None) -> dict:
+    out = ensure_writable_dir(Path(out_dir), "out")
+    grid = S.make_grid(planet, length_km, **(grid_kw or {}))
+    tables = S.run_search(grid, out / "search", scheduler=scheduler, workers=workers, progress=progress,
+                          interrupt=interrupt)[planet]
+    S.write_grid(out, grid, {planet: tables})
+    opt = S.optimum(grid, tables)
+    feas = S.feasible(tables)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    TH, R = np.meshgrid(grid.thetas_deg, grid.rates_deg_s)
+    mass = np.where(feas, tables["tether_mass_kg"], np.nan)
+    cs = ax.contourf(TH, R, mass, levels=20, cmap="viridis")
+    fig.colorbar(cs, ax=ax, label="tether mass where capture is possible [kg]")
+    ax.contour(TH, R, tables["e2_min"], levels=[0.995], colors="r", linewidths=1.0)
+    ax.plot([], [], "r-", label="capture boundary (min e2 = 0.995)")
+    if opt is not None:
+        j, i = opt
+        ax.plot(grid.thetas_deg[i], grid.rates_deg_s[j], "w*", ms=14, mec="k",
+                label=f"global minimum {tables['tether_mass_kg'][j, i]:.1f} kg")
+    ax.set_xlabel("initial angle θ0 [deg]")
+    ax.set_ylabel("initial rate dθ/dt0 [deg/s]")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(f"{planet.capitalize()}: tether mass contours, {length_km:g}-km tether (Fig. 9)")
+    fig.tight_layout()
+    png = save_figure(fig, out / "mass_contours.png")
+    plt.close(fig)
+    res = {"planet": planet, "figure": str(png), "grid_file": str(out / "grid.npz"),
+           "feasible_points": int(feas.sum())}
+    if opt is not None:
+        j, i = opt
+        res.update({"theta0_deg": float(grid.thetas_deg[i]), "rate0_deg_s": float(grid.rates_deg_s[j]),
+                    "tether_mass_kg": float(tables["tether_mass_kg"][j, i])})
+    write_json(out / "mass_contours.json", res)
+    return res
+
+
+# --- Fig. 12 -----------------------------------------------------------------------
+def min_eccentricity(planet, theta0_deg, rate_deg_s, tether_mass, length_m=None) -> float:
+    return summarize(solve(_flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass))).e2_min
+
+
+def capture_window(thetas, e2, threshold=0.995):
+    """The contiguous intervals of theta where e2 < threshold: [(first, last), ...]."""
+    out, start, prev = [], None, None
+    for t, e in zip(thetas, e2):
+        if e < threshold and start is None:
+            start = t
+        if e >= threshold and start is not None:
+            out.append((float(start), float(prev)))
+            start = None
+        prev = t
+    if start is not None:
+        out.append((float(start), float(prev)))
+    return out
+
+
+def sensitivity(planet, theta0_deg, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=0.5,
+                rate_step_deg_s=0.001, rate_max_deg_s=0.40, length_km=None) -> dict:
+    out = ensure_writable_dir(Path(out_dir), "out")
+    L = None if length_km is None else errors.positive("length_km", length_km) * 1e3
+    thetas = np.arange(0.0, 360.0, errors.positive("theta_step_deg", theta_step_deg))
+    rates = np.arange(0.0, rate_max_deg_s + 1e-12, errors.positive("rate_step_deg_s", rate_step_deg_s))
+    e_th = np.array([min_eccentricity(planet, t, rate_deg_s, tether_mass, L) for t in thetas])
+    e_r = np.array([min_eccentricity(planet, theta0_deg, r, tether_mass, L) for r in rates])
+    write_table(out / "e2_vs_theta0.csv", {"theta0_deg": thetas, "e2_min": e_th})
+    write_table(out / "e2_vs_rate0.csv", {"rate0_deg_s": rates, "e2_min": e_r})
+    minima = [float(rates[i]) for i in range(1, len(rates) - 1) if e_r[i] < e_r[i - 1] and e_r[i] < e_r[i + 1]]
+    window = capture_window(thetas, e_th)
+    plt = _plt()
+    figs = []
+    for x, y, xl, name, title in (
+            (thetas, e_th, "initial angle θ0 [deg]", "e2_vs_theta0.png",
+             f"a) dθ/dt0 = {rate_deg_s:g} deg/s"),
+            (rates, e_r, "initial rate dθ/dt0 [deg/s]", "e2_vs_rate0.png", f"b) θ0 = {theta0_deg:g} deg")):
+        fig, ax = plt.subplots(figsize=(7.5, 4.2))
+        ax.plot(x, y)
+        ax.axhline(0.995, color="r", lw=0.8, ls="--", label="capture threshold 0.995")
+        ax.set_xlabel(xl)
+        ax.set_ylabel("minimum achievable payload eccentricity")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title(f"{planet.capitalize()}: {title}, mt = {tether_mass:.1f} kg (Fig. 12)")
+        fig.tight_layout()
+        figs.append(str(save_figure(fig, out / name)))
+        plt.close(fig)
+    res = {"planet": planet, "capture_windows_deg": window, "rate_local_minima_deg_s": minima,
+           "max_e2_change_per_0.01_deg_s": float(np.max(np.abs(e_r[10:] - e_r[:-10]))) if len(e_r) > 10 else None,
+           "figures": figs}
+    write_json(out / "sensitivity.json", res)
+    return res
+
+
+# --- Figs. 13-14 ---------------------------------------------------------------------
+def release_inclination(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_m=None):
+    """(payload inclination at its min-e2 point (rad), that min e2)."""
+    sol = solve(_flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass, phi0_deg))
+    e2, f = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
+    y = sol.state_at(f)
+    pos, vel, el = np.empty(3), np.empty(3), np.empty(7)
+    K.body_state(f, y, sol.p, BODY_PAYLOAD, pos, vel)
+    K.orbital_elements(pos, vel, sol.p[K.P_MU], el)
+    return float(el[2]), float(e2)
+
+
+def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=5.0, phi_max_deg=20.0,
+                    phi_step_deg=1.0, history=(110.0, 0.16, 10.0, 0.0)) -> dict:
+    out = ensure_writable_dir(Path(out_dir), "out")
+    thetas = np.arange(0.0, 180.0 + 1e-9, errors.positive("theta_step_deg", theta_step_deg))
+    phis = np.arange(0.0, errors.in_range("phi_max_deg", phi_max_deg, 0.0, 89.0) + 1e-9,
+                     errors.positive("phi_step_deg", phi_step_deg))
+    inc = np.empty((len(phis), len(thetas)))
+    e2 = np.empty_like(inc)
+    for a, ph in enumerate(phis):
+        for b, th in enumerate(thetas):
+            inc[a, b], e2[a, b] = release_inclination(planet, th, rate_deg_s, ph, tether_mass)
+    np.savez(out / "inclination_map.npz", thetas_deg=thetas, phis_deg=phis, inclination_rad=inc, e2_min=e2)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 5))
+    TH, PH = np.meshgrid(thetas, phis)
+    cs = ax.contourf(TH, PH, np.degrees(inc), levels=20, cmap="magma")
+    fig.colorbar(cs, ax=ax, label="payload inclination change at release [deg]")
+    ax.contour(TH, PH, e2, levels=[0.995], colors="c", linewidths=1.2)
+    ax.plot([], [], "c-", label="capture boundary (min e2 = 0.995)")
+    ax.set_xlabel("initial in-plane angle θ0 [deg]")
+    ax.set_ylabel("initial out-of-plane angle φ0 [deg]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{planet.capitalize()}: inclination change at the optimum release point, "
+                 f"dθ/dt0 = {rate_deg_s:g} deg/s (Fig. 13)")
+    fig.tight_layout()
+    png13 = save_figure(fig, out / "inclination_map.png")
+    plt.close(fig)
+    # Fig. 14: histories of inclination and eccentricity of both end masses
+    th, rt, ph, phr = history
+    sol = solve(_flyby(planet, th, rt, None, tether_mass, ph, phr))
+    fs = np.linspace(sol.f_start, sol.f_end, 1201)
+    hist = {"true_anomaly_deg": np.degrees(fs)}
+    for name, body in (("payload", BODY_PAYLOAD), ("main", BODY_MAIN)):
+        i_arr, e_arr = np.empty(len(fs)), np.empty(len(fs))
+        for n, f in enumerate(fs):
+            y = sol.state_at(f)
+            pos, vel, el = np.empty(3), np.empty(3), np.empty(7)
+            K.body_state(f, y, sol.p, body, pos, vel)
+            K.orbital_elements(pos, vel, sol.p[K.P_MU], el)
+            i_arr[n], e_arr[n] = math.degrees(el[2]), el[1]
+        hist[f"{name}_inclination_deg"] = i_arr
+        hist[f"{name}_eccentricity"] = e_arr
+    write_table(out / "histories.csv", hist)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 7), sharex=True)
+    for name, c in (("payload", "C0"), ("main", "C1")):
+        a1.plot(hist["true_anomaly_deg"], hist[f"{name}_inclination_deg"], c, label=name)
+        a2.plot(hist["true_anomaly_deg"], hist[f"{name}_eccentricity"], c, label=name)
+    a2.axhline(0.995, color="k", lw=0.8, ls="--")
+    a1.set_ylabel("orbit inclination [deg]")
+    a2.set_ylabel("orbit eccentricity")
+    a2.set_xlabel("true anomaly of the centre of mass [deg]")
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{planet.capitalize()}: (θ0, dθ/dt0, φ0, dφ/dt0) = ({th:g} deg, {rt:g} deg/s, {ph:g} deg, "
+                 f"{phr:g}) (Fig. 14)")
+    fig.tight_layout()
+    png14 = save_figure(fig, out / "histories.png")
+    plt.close(fig)
+    res = {"planet": planet, "figures": [str(png13), str(png14)],
+           "max_inclination_deg_where_captured": float(np.degrees(np.max(np.where(e2 < 0.995, inc, 0.0)))),
+           "history_max_payload_inclination_deg": float(np.max(hist["payload_inclination_deg"]))}
+    write_json(out / "inclination.json", res)
+    return res
+
+
+# --- Fig. 5 ----------------------------------------------------------------------------
+def propellant_chart(rows: list, out_dir) -> dict:
+    out = ensure_writable_dir(Path(out_dir), "out")
+    plt = _plt()
+    names = [r["planet"] for r in rows]
+    x = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.bar(x - 0.2, [r["tether_mass_kg"] or 0 for r in rows], 0.4, label="tether (optimum, 100 km)")
+    ax.bar(x + 0.2, [r["m_prop_kg"] for r in rows], 0.4, label="chemical propellant, Isp 300 s")
+    ax.set_xticks(x, [n.capitalize() for n in names])
+    ax.set_ylabel("mass for an 800-kg payload capture [kg]")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    ax.set_title("Tether mass against propellant mass (Fig. 5)")
+    fig.tight_layout()
+    png = save_figure(fig, out / "tether_vs_propellant.png")
+    plt.close(fig)
+    return {"figure": str(png)}

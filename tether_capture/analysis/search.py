@@ -1,0 +1,337 @@
+"""Exhaustive search for the minimum tether mass (Table 3, Figs. 5-9), local or on Dask.
+
+The grid over (theta0, dtheta0/dt) is cut into chunks (one planet, one rate, all
+angles); every grid point gets the full sizing of eqs (30)-(31). Finished chunks
+are written to ``OUT/chunks/`` as they come, so that an interrupted search keeps
+them and a rerun with the same parameters resumes from them.
+
+Execution: local processes on all cores (default), or a Dask distributed cluster
+(``scheduler=ADDRESS``); both run the same ``evaluate_chunk``.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core import InputError, errors
+
+FIELDS = ("tether_mass_kg", "diameter_mm", "e2_min", "f_at_e2_min_deg", "tension_max_n", "tension_min_n",
+          "iterations", "converged")
+
+
+def evaluate_chunk(spec: dict) -> dict:
+    """Size the tether at every (theta0, rate) of one chunk. Runs in a worker process."""
+    from .. import data
+    from ..core import Flyby, InitialConditions, Material, size_tether
+
+    ps = data.paper_system()
+    arrival = data.arrival(spec["planet"])
+    system = ps.system(spec["length_m"])
+    material = Material(*spec["material"]) if spec.get("material") else ps.material
+    rate = math.radians(spec["rate_deg_s"])
+    out = {k: np.empty(len(spec["thetas_deg"])) for k in FIELDS}
+    for i, th in enumerate(spec["thetas_deg"]):
+        fb = Flyby.hyperbolic(arrival, system, InitialConditions(math.radians(th), rate), ps.asymptote_margin_rad)
+        r = size_tether(fb, material, spec.get("integrator", "compiled"))
+        out["tether_mass_kg"][i] = r.tether_mass
+        out["diameter_mm"][i] = r.diameter * 1e3
+        out["e2_min"][i] = r.e2_min
+        out["f_at_e2_min_deg"][i] = math.degrees(r.f_at_e2_min)
+        out["tension_max_n"][i] = r.tension_max
+        out["tension_min_n"][i] = r.tension_min
+        out["iterations"][i] = r.iterations
+        out["converged"][i] = float(r.converged)
+    return {"key": spec["key"], "arrays": out}
+
+
+@dataclass
+class Grid:
+    planets: tuple
+    length_m: float
+    thetas_deg: np.ndarray
+    rates_deg_s: np.ndarray
+    integrator: str = "compiled"
+
+    def chunks(self):
+        for planet in self.planets:
+            for j, rate in enumerate(self.rates_deg_s):
+                yield {"key": f"{planet}_{j:04d}", "planet": planet, "length_m": self.length_m,
+                       "rate_deg_s": float(rate), "rate_index": j, "thetas_deg": [float(t) for t in self.thetas_deg],
+                       "integrator": self.integrator}
+
+    @property
+    def points(self) -> int:
+        return len(self.planets) * len(self.thetas_deg) * len(self.rates_deg_s)
+
+    def manifest(self) -> dict:
+        return {"planets": list(self.planets), "length_m": self.length_m,
+                "thetas_deg": [float(t) for t in self.thetas_deg],
+                "rates_deg_s": [float(r) for r in self.rates_deg_s], "integrator": self.integrator}
+
+
+def make_grid(planets, length_km=100.0, theta_step_deg=5.0, rate_step_deg_s=0.01, rate_max_deg_s=0.40,
+              rate_min_deg_s=0.0, integrator="compiled") -> Grid:
+    from .. import data
+
+    names = list(data.planet_names()) if planets in ("all", ["all"], ("all",)) else (
+        [planets] if isinstance(planets, str) else list(planets))
+    for p in names:
+        data.arrival(p)   # unknown planet -> InputError
+    length = errors.positive("length_km", length_km) * 1e3
+    th_step = errors.in_range("theta_step_deg", theta_step_deg, 0.0, 360.0, low_open=True)
+    r_step = errors.positive("rate_step_deg_s", rate_step_deg_s)
+    r_max = errors.finite("rate_max_deg_s", rate_max_deg_s)
+    r_min = errors.finite("rate_min_deg_s", rate_min_deg_s)
+    if r_max < r_min:
+        raise InputError("rate_max_deg_s", rate_max_deg_s, f">= rate_min_deg_s = {r_min:g} (an empty range)")
+    n_th = int(round(360.0 / th_step))
+    thetas = np.round(np.arange(n_th) * th_step, 10)
+    n_r = int(math.floor((r_max - r_min) / r_step + 1e-9)) + 1
+    rates = np.round(r_min + np.arange(n_r) * r_step, 10)
+    if n_th < 1 or n_r < 1:
+        raise InputError("grid", (n_th, n_r), "at least one point")
+    return Grid(tuple(p.lower() for p in names), length, thetas, rates, integrator)
+
+
+class SearchInterrupted(Exception):
+    pass
+
+
+def _manifest_hash(manifest: dict) -> str:
+    return hashlib.sha256(json.dumps(manifest, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _prepare_out(out_dir: Path, grid: Grid, fresh: bool) -> Path:
+    from ..outputs import ensure_writable_dir, write_json
+
+    out_dir = ensure_writable_dir(out_dir, "out")
+    chunk_dir = out_dir / "chunks"
+    man = grid.manifest()
+    man_path = out_dir / "manifest.json"
+    if man_path.exists() and not fresh:
+        old = json.loads(man_path.read_text())
+        if _manifest_hash(old) != _manifest_hash(man):
+            raise InputError("out", str(out_dir), "a directory of a search with the same parameters "
+                                                  "(or use --fresh to start over)")
+    if fresh and chunk_dir.exists():
+        for f in chunk_dir.glob("*.npz"):
+            f.unlink()
+    chunk_dir.mkdir(exist_ok=True)
+    write_json(man_path, man)
+    return chunk_dir
+
+
+def _save_chunk(chunk_dir: Path, key: str, arrays: dict):
+    tmp = chunk_dir / f".{key}.tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, chunk_dir / f"{key}.npz")
+
+
+def _load_chunk(chunk_dir: Path, key: str):
+    path = chunk_dir / f"{key}.npz"
+    if not path.exists():
+        return None
+    try:
+        with np.load(path) as z:
+            return {k: z[k].copy() for k in FIELDS}
+    except (OSError, ValueError, KeyError):
+        return None   # a damaged chunk is simply recomputed
+
+
+def _local_runner(workers):
+    pool = ProcessPoolExecutor(max_workers=workers)
+
+    def submit(spec):
+        return pool.submit(evaluate_chunk, spec)
+
+    def done(futures, timeout):
+        finished, _ = wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
+        return finished
+
+    def close(cancel):
+        pool.shutdown(wait=not cancel, cancel_futures=cancel)
+
+    return submit, done, close
+
+
+def _dask_runner(address):
+    try:
+        from distributed import Client, wait as dwait
+    except ImportError:
+        raise InputError("scheduler", address, "available only with the 'distributed' package installed") from None
+    try:
+        client = address if hasattr(address, "submit") else Client(address, timeout="5s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError("scheduler", address, f"a reachable Dask scheduler ({type(exc).__name__})") from None
+
+    def submit(spec):
+        return client.submit(evaluate_chunk, spec, pure=False)
+
+    def done(futures, timeout):
+        try:
+            res = dwait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED")
+        except Exception:   # distributed raises its own TimeoutError subclass
+            return set()
+        return set(res.done)
+
+    def close(cancel):
+        if cancel:
+            for f in list(getattr(client, "futures", {}).values()):
+                f.cancel()
+        if not hasattr(address, "submit"):
+            client.close()
+
+    return submit, done, close
+
+
+def run_search(grid: Grid, out_dir, *, scheduler=None, workers=None, progress=None, interrupt=None,
+               fresh: bool = False) -> dict:
+    """Evaluate every chunk not yet on disk; returns {planet: {field: 2-D array [rate, theta]}}."""
+    chunk_dir = _prepare_out(Path(out_dir), grid, fresh)
+    specs = list(grid.chunks())
+    results = {}
+    todo = []
+    for spec in specs:
+        arrays = _load_chunk(chunk_dir, spec["key"])
+        if arrays is None:
+            todo.append(spec)
+        else:
+            results[spec["key"]] = arrays
+    if progress:
+        progress(len(specs) - len(todo), len(specs), resumed=True)
+    if todo:
+        if scheduler is not None:
+            submit, done, close = _dask_runner(scheduler)
+        else:
+            submit, done, close = _local_runner(workers or os.cpu_count() or 1)
+        pending = {}
+        queue = list(todo)
+        limit = 4 * (workers or os.cpu_count() or 1) if scheduler is None else len(queue)
+        cancelled = False
+        try:
+            while queue or pending:
+                while queue and len(pending) < limit:
+                    spec = queue.pop(0)
+                    pending[submit(spec)] = spec
+                for fut in done(set(pending), 0.2):
+                    spec = pending.pop(fut)
+                    res = fut.result()
+                    _save_chunk(chunk_dir, res["key"], res["arrays"])
+                    results[res["key"]] = res["arrays"]
+                    if progress:
+                        progress(len(results), len(specs))
+                if interrupt is not None and interrupt():
+                    cancelled = True
+                    raise SearchInterrupted(f"{len(results)} of {len(specs)} chunks finished and kept")
+        except KeyboardInterrupt:
+            cancelled = True
+            raise SearchInterrupted(f"{len(results)} of {len(specs)} chunks finished and kept") from None
+        finally:
+            close(cancelled)
+    return assemble(grid, results)
+
+
+def assemble(grid: Grid, results: dict) -> dict:
+    out = {}
+    for planet in grid.planets:
+        tables = {k: np.empty((len(grid.rates_deg_s), len(grid.thetas_deg))) for k in FIELDS}
+        for j in range(len(grid.rates_deg_s)):
+            arrays = results[f"{planet}_{j:04d}"]
+            for k in FIELDS:
+                tables[k][j] = arrays[k]
+        out[planet] = tables
+    return out
+
+
+def feasible(tables: dict) -> np.ndarray:
+    """Eq (38)'s constraints: min e2 < 0.995 and min T > 0 (the strength one is the sizing)."""
+    return (tables["e2_min"] < 0.995) & (tables["tension_min_n"] > 0.0)
+
+
+def optimum(grid: Grid, tables: dict):
+    """(rate index, theta index) of the least tether mass among feasible points, or None."""
+    mass = np.where(feasible(tables), tables["tether_mass_kg"], np.inf)
+    if not np.isfinite(mass).any():
+        return None
+    j, i = np.unravel_index(int(np.argmin(mass)), mass.shape)
+    return int(j), int(i)
+
+
+def summary(grid: Grid, planet_tables: dict) -> list:
+    from .. import data
+
+    ps = data.paper_system()
+    rows = []
+    for planet, tables in planet_tables.items():
+        opt = optimum(grid, tables)
+        arr = data.arrival(planet)
+        m_prop = arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)
+        if opt is None:
+            rows.append({"planet": planet, "theta0_deg": None, "rate0_deg_s": None, "diameter_mm": None,
+                         "tether_mass_kg": None, "mass_saving_pct": None, "m_prop_kg": m_prop,
+                         "feasible_points": 0})
+            continue
+        j, i = opt
+        mt = float(tables["tether_mass_kg"][j, i])
+        rows.append({"planet": planet, "theta0_deg": float(grid.thetas_deg[i]),
+                     "rate0_deg_s": float(grid.rates_deg_s[j]), "diameter_mm": float(tables["diameter_mm"][j, i]),
+                     "tether_mass_kg": mt, "mass_saving_pct": 100.0 * (m_prop - mt) / m_prop,
+                     "e2_min": float(tables["e2_min"][j, i]), "m_prop_kg": m_prop,
+                     "feasible_points": int(feasible(tables).sum()), "length_km": grid.length_m / 1e3})
+    return rows
+
+
+def write_grid(out_dir: Path, grid: Grid, planet_tables: dict) -> Path:
+    arrays = {"thetas_deg": grid.thetas_deg, "rates_deg_s": grid.rates_deg_s}
+    for planet, tables in planet_tables.items():
+        for k, v in tables.items():
+            arrays[f"{planet}__{k}"] = v
+    path = Path(out_dir) / "grid.npz"
+    tmp = Path(out_dir) / ".grid.tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+    return path
+
+
+def table_text(rows: list) -> str:
+    lines = [f"{'planet':8s} {'L km':>5s} {'θ0 deg':>7s} {'θ̇0 deg/s':>9s} {'d mm':>7s} {'mt kg':>7s} "
+             f"{'saving %':>8s} {'m_prop kg':>9s}"]
+    for r in rows:
+        if r["tether_mass_kg"] is None:
+            lines.append(f"{r['planet']:8s}  no feasible point on this grid")
+            continue
+        lines.append(f"{r['planet']:8s} {r['length_km']:5.0f} {r['theta0_deg']:7.0f} {r['rate0_deg_s']:9.2f} "
+                     f"{r['diameter_mm']:7.4f} {r['tether_mass_kg']:7.1f} {r['mass_saving_pct']:8.1f} "
+                     f"{r['m_prop_kg']:9.1f}")
+    return "\n".join(lines)
+
+
+class Progress:
+    """A tqdm bar over chunks, with ETA."""
+
+    def __init__(self, total_points_per_chunk: int, label: str = "search"):
+        self.bar = None
+        self.per_chunk = total_points_per_chunk
+        self.label = label
+
+    def __call__(self, done, total, resumed=False):
+        import sys
+
+        from tqdm import tqdm
+        if self.bar is None:
+            self.bar = tqdm(total=total * self.per_chunk, unit="pt", file=sys.stderr, desc=self.label,
+                            mininterval=0.5, dynamic_ncols=True, initial=done * self.per_chunk)
+            return
+        self.bar.update(done * self.per_chunk - self.bar.n)   # update() honours mininterval
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
