@@ -1,0 +1,459 @@
+"""Controlled capture (Table 4, Figs. 15-18): optimise the commanded length.
+
+The closed loop is eqs (13)-(15) with the tension law of eq (43); the commanded
+length lambda_c(f) is linear between n nodes spread evenly over the flyby. The
+optimiser minimises J = max |dl/dt| up to the release point (the payload's
+minimum osculating eccentricity) subject to min e2 <= 0.995 and T > 0 up to the
+release, both as penalties (simulated annealing cannot take constraints).
+
+While the tension stays positive the law makes the length obey
+lambda'' = -k1 (lambda - lambda_c) - k2 lambda': the reel rate is linear in the
+node values. The polish uses that: along any direction d in node space the
+reel rate scales with the step, so the least J that still captures along d is
+found by a one-dimensional root search on e2 alone.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import data
+from ..core import (Flyby, InitialConditions, InputError, IntegrationError, LengthControl, Material, errors,
+                    size_tether, solve)
+from ..core import kernels as K
+from ..core.system import diameter_from_area
+
+OPTIMIZERS = ("dual_annealing", "differential_evolution", "polish")
+
+CASE_SCHEMA = {
+    # name: (type, default (None = required))
+    "planet": (str, None),
+    "tether_length_m": (float, None),
+    "tether_line_density_kg_m": (float, None),
+    "theta0_deg": (float, None),
+    "theta_rate0_deg_s": (float, 0.0),
+    "nodes": (int, None),
+    "k1": (float, 100.0),
+    "k2": (float, 10.0),
+    "node_bounds": (list, [0.9, 1.1]),
+    "capture_eccentricity": (float, 0.995),
+    "design_margin": (float, 2e-4),
+    "length_cap_m": (float, 0.0),
+    "optimizer": (str, "dual_annealing"),
+    "seed": (int, 1),
+    "max_evaluations": (int, 20000),
+    "time_limit_s": (float, 300.0),
+    "target_reel_rate_m_s": (float, 0.0),
+}
+
+
+@dataclass(frozen=True)
+class ControlCase:
+    values: dict
+    source: str = "<dict>"
+
+    def __getitem__(self, k):
+        return self.values[k]
+
+    @property
+    def bounds(self):
+        return tuple(self.values["node_bounds"])
+
+    def flyby(self, node_values=None) -> Flyby:
+        v = self.values
+        ps = data.paper_system()
+        system = ps.system(v["tether_length_m"], v["tether_line_density_kg_m"] * v["tether_length_m"])
+        ic = InitialConditions(math.radians(v["theta0_deg"]), math.radians(v["theta_rate0_deg_s"]))
+        fb = Flyby.hyperbolic(data.arrival(v["planet"]), system, ic, ps.asymptote_margin_rad)
+        nodes = np.ones(v["nodes"]) if node_values is None else np.asarray(node_values, float)
+        return fb.with_control(LengthControl.law(v["k1"], v["k2"], fb.f_start, fb.f_end, nodes))
+
+
+def case_from_dict(raw: dict, source="<dict>") -> ControlCase:
+    if not isinstance(raw, dict):
+        raise InputError("case_file", source, "a mapping of parameter: value")
+    for k in raw:
+        if k not in CASE_SCHEMA:
+            raise InputError(str(k), raw[k], "a known case parameter (" + ", ".join(CASE_SCHEMA) + ")")
+    v = {}
+    for k, (kind, default) in CASE_SCHEMA.items():
+        if k not in raw:
+            if default is None:
+                raise InputError(k, None, "present (required)")
+            v[k] = list(default) if isinstance(default, list) else default
+            continue
+        x = raw[k]
+        if kind is float:
+            v[k] = errors.finite(k, x)
+        elif kind is int:
+            if isinstance(x, bool) or not isinstance(x, int):
+                raise InputError(k, x, "an integer")
+            v[k] = x
+        elif kind is str:
+            if not isinstance(x, str):
+                raise InputError(k, x, "a string")
+            v[k] = x.strip().lower()
+        else:
+            if not isinstance(x, list) or len(x) != 2:
+                raise InputError(k, x, "[lower, upper]")
+            v[k] = [errors.finite(k, x[0]), errors.finite(k, x[1])]
+    data.arrival(v["planet"])
+    errors.positive("tether_length_m", v["tether_length_m"])
+    errors.non_negative("tether_line_density_kg_m", v["tether_line_density_kg_m"])
+    if v["nodes"] < 2:
+        raise InputError("nodes", v["nodes"], "an integer >= 2")
+    errors.positive("k1", v["k1"])
+    errors.positive("k2", v["k2"])
+    lo, hi = v["node_bounds"]
+    if not (0.0 < lo < hi):
+        raise InputError("node_bounds", v["node_bounds"], "0 < lower < upper")
+    errors.in_range("capture_eccentricity", v["capture_eccentricity"], 0.0, 1.0, low_open=True, high_open=True)
+    errors.in_range("design_margin", v["design_margin"], 0.0, 0.1)
+    errors.non_negative("length_cap_m", v["length_cap_m"])
+    if v["optimizer"] not in OPTIMIZERS:
+        raise InputError("optimizer", v["optimizer"], "one of " + ", ".join(OPTIMIZERS))
+    if v["max_evaluations"] < 1:
+        raise InputError("max_evaluations", v["max_evaluations"], "an integer >= 1")
+    errors.positive("time_limit_s", v["time_limit_s"])
+    errors.non_negative("target_reel_rate_m_s", v["target_reel_rate_m_s"])
+    case = ControlCase(v, source)
+    case.flyby()
+    return case
+
+
+def load_case(path) -> ControlCase:
+    raw = data.load_yaml(Path(path), "case_file")
+    return case_from_dict(raw or {}, str(path))
+
+
+@dataclass
+class Evaluation:
+    node_values: np.ndarray
+    captured: bool
+    e2_at_release: float
+    release_true_anomaly: float      # rad
+    max_reel_rate: float             # m/s, J, up to the release
+    tension_min: float               # N, control tension up to the release
+    tension_max: float               # N
+    tension_cm_max: float            # N, eq (29) up to the release
+    length_min: float                # m, up to the release
+    length_max: float                # m
+    ok: bool = True                  # the integration reached the end
+
+    def as_dict(self, case: ControlCase | None = None) -> dict:
+        return {"captured": self.captured, "max_reel_rate_m_s": self.max_reel_rate,
+                "e2_at_release": self.e2_at_release,
+                "release_true_anomaly_deg": math.degrees(self.release_true_anomaly),
+                "length_min_m": self.length_min, "length_max_m": self.length_max,
+                "tension_min_n": self.tension_min, "tension_max_n": self.tension_max,
+                "tension_cm_max_n": self.tension_cm_max, "node_values": [float(x) for x in self.node_values]}
+
+
+def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluation:
+    """The closed loop for one set of node values: J, e2 at release, tension and length ranges."""
+    x = np.asarray(node_values, float)
+    try:
+        sol = solve(case.flyby(x), integrator)
+    except (IntegrationError, InputError):
+        return Evaluation(x, False, math.inf, 0.0, math.inf, -math.inf, math.inf, math.inf, 0.0, math.inf, False)
+    e2, f_rel = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
+    rmax, _ = sol.extremum(K.Q_REEL_RATE, 1.0, fb=f_rel)
+    rmin, _ = sol.extremum(K.Q_REEL_RATE, -1.0, fb=f_rel)
+    tmin, _ = sol.extremum(K.Q_CONTROL_TENSION, -1.0, fb=f_rel)
+    tmax, _ = sol.extremum(K.Q_CONTROL_TENSION, 1.0, fb=f_rel)
+    tcm, _ = sol.extremum(K.Q_TENSION_CM, 1.0, fb=f_rel)
+    lmin, _ = sol.extremum(K.Q_LENGTH, -1.0, fb=f_rel)
+    lmax, _ = sol.extremum(K.Q_LENGTH, 1.0, fb=f_rel)
+    captured = e2 < case["capture_eccentricity"] and tmin > 0.0
+    return Evaluation(x, captured, e2, f_rel, max(abs(rmax), abs(rmin)), tmin, tmax, tcm, lmin, lmax)
+
+
+def penalised(case: ControlCase, ev: Evaluation) -> float:
+    """J plus penalties for the constraints (design margin on e2, T > 0, the length cap)."""
+    if not ev.ok:
+        return 1e6
+    target = case["capture_eccentricity"] - case["design_margin"]
+    pen = 0.0
+    if ev.e2_at_release > target:
+        pen += 1e4 * (ev.e2_at_release - target) + 50.0
+    if ev.tension_min <= 0.0:
+        pen += 1.0 * (1.0 - ev.tension_min) + 50.0
+    cap = case["length_cap_m"]
+    if cap > 0.0 and ev.length_max > cap:
+        pen += 1e-2 * (ev.length_max - cap) + 50.0
+    return ev.max_reel_rate + pen
+
+
+class _Budget(Exception):
+    pass
+
+
+@dataclass
+class OptimizationResult:
+    best: Evaluation
+    evaluations: int
+    wall_s: float
+    method: str
+    history: list = field(default_factory=list, repr=False)
+
+    @property
+    def captured(self) -> bool:
+        return self.best.captured
+
+
+def optimize(case: ControlCase, method: str | None = None, progress=None, interrupt=None,
+             global_fraction: float = 0.5, restarts: int = 3) -> OptimizationResult:
+    """Minimise J for ``case``; seeded and reproducible for a given evaluation budget.
+
+    Stage 1 (dual_annealing or differential_evolution, the paper's method class) searches
+    the node box globally on the penalised objective with part of the budget; stage 2
+    polishes the best profile found, and a few seeded restarts, with SLSQP on the
+    epigraph form (see slsqp_polish). ``polish`` skips stage 1.
+    """
+    from scipy import optimize as so
+
+    method = method or case["optimizer"]
+    if method not in OPTIMIZERS:
+        raise InputError("optimizer", method, "one of " + ", ".join(OPTIMIZERS))
+    n = case["nodes"]
+    lo, hi = case.bounds
+    t0 = time.perf_counter()
+    state = {"n": 0, "best": None, "best_val": math.inf, "limit": case["max_evaluations"]}
+    history = []
+    t_limit = case["time_limit_s"]
+    target = case["target_reel_rate_m_s"]
+
+    def good(ev):
+        return ev is not None and ev.captured and \
+            ev.e2_at_release <= case["capture_eccentricity"] - case["design_margin"]
+
+    def f(x):
+        if state["n"] >= state["limit"] or time.perf_counter() - t0 > t_limit or (interrupt and interrupt()):
+            raise _Budget
+        ev = evaluate(case, x)
+        val = penalised(case, ev)
+        state["n"] += 1
+        if val < state["best_val"]:
+            state["best_val"] = val
+            state["best"] = ev
+            history.append((state["n"], val))
+        if progress:
+            progress(state["n"], case["max_evaluations"], state["best"])
+        if target > 0 and good(state["best"]) and state["best"].max_reel_rate <= target:
+            raise _Budget
+        return val
+
+    x0 = np.ones(n)
+    if method != "polish":
+        state["limit"] = max(1, int(global_fraction * case["max_evaluations"]))
+        try:
+            if method == "dual_annealing":
+                so.dual_annealing(f, [(lo, hi)] * n, seed=case["seed"], x0=x0, maxfun=state["limit"],
+                                  no_local_search=True)
+            else:
+                so.differential_evolution(f, [(lo, hi)] * n, seed=case["seed"], maxiter=10**6, popsize=8, tol=0,
+                                          polish=False, init="sobol", x0=x0)
+        except _Budget:
+            pass
+        state["limit"] = case["max_evaluations"]
+    rng = np.random.default_rng(case["seed"])
+    starts = ([state["best"].node_values] if state["best"] is not None else []) + [x0] + [
+        np.clip(1.0 + 0.02 * rng.standard_normal(n), lo, hi) for _ in range(restarts)]
+    for start in starts:
+        try:
+            slsqp_polish(case, start, f)
+        except _Budget:
+            break
+    best = state["best"] if state["best"] is not None else evaluate(case, x0)
+    return OptimizationResult(best, state["n"], time.perf_counter() - t0, method, history)
+
+
+def reel_rate_basis(case: ControlCase, fs):
+    """(R, Lam): reel rate (m/s) = R @ (x - 1) and length (m) = L + Lam @ (x - 1) at fs.
+
+    Exact, not a linearisation: under the law the length obeys a linear ODE driven by
+    the nodes, whatever the libration does."""
+    n = case["nodes"]
+    R = np.empty((len(fs), n))
+    Lam = np.empty((len(fs), n))
+    delta = 0.01
+    L = case["tether_length_m"]
+    for i in range(n):
+        x = np.ones(n)
+        x[i] += delta
+        sol = solve(case.flyby(x))
+        R[:, i] = [sol.quantity(K.Q_REEL_RATE, float(f)) / delta for f in fs]
+        Lam[:, i] = [(sol.quantity(K.Q_LENGTH, float(f)) - L) / delta for f in fs]
+    return R, Lam
+
+
+def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
+    """Least J near x0 by SLSQP on the epigraph form: minimise t subject to
+    |R (x - 1)| <= t on a grid up to the release (linear), e2 <= target and T > 0 (nonlinear).
+    ``f(x)`` is the counted, penalised objective (it records the best evaluation)."""
+    from scipy import optimize as so
+
+    n = case["nodes"]
+    lo, hi = case.bounds
+    target = case["capture_eccentricity"] - case["design_margin"]
+    cache = {}
+
+    def ev(x):
+        key = tuple(np.round(x, 13))
+        if key not in cache:
+            f(x)
+            cache[key] = evaluate(case, x)
+        return cache[key]
+
+    def fd_grad(fun, x, h=1e-4):
+        g = np.empty(n)
+        f0 = fun(x)
+        for i in range(n):
+            xp = x.copy()
+            xp[i] += h if xp[i] + h <= hi else -h
+            g[i] = (fun(xp) - f0) / (xp[i] - x[i])
+        return g
+
+    x = np.clip(np.asarray(x0, float), lo, hi)
+    for _ in range(rounds):
+        e0 = ev(x)
+        f_rel = e0.release_true_anomaly if e0.ok else 0.0
+        fb = case.flyby(x)
+        fs = np.linspace(fb.f_start, f_rel, grid)
+        R, Lam = reel_rate_basis(case, fs)
+        z0 = np.append(x, np.max(np.abs(R @ (x - 1.0))))
+        I = np.hstack([-R, np.ones((len(fs), 1))])
+        J = np.hstack([R, np.ones((len(fs), 1))])
+        e2f = lambda z: target - ev(z[:-1]).e2_at_release              # noqa: E731
+        tf = lambda z: ev(z[:-1]).tension_min - 1.0                      # noqa: E731
+        cons = [
+            {"type": "ineq", "fun": lambda z: z[-1] - R @ (z[:-1] - 1.0), "jac": lambda z: I},
+            {"type": "ineq", "fun": lambda z: z[-1] + R @ (z[:-1] - 1.0), "jac": lambda z: J},
+            {"type": "ineq", "fun": e2f,
+             "jac": lambda z: np.append(fd_grad(lambda xx: target - ev(xx).e2_at_release, z[:-1]), 0.0)},
+            {"type": "ineq", "fun": tf,
+             "jac": lambda z: np.append(fd_grad(lambda xx: ev(xx).tension_min, z[:-1]), 0.0)},
+        ]
+        cap = case["length_cap_m"]
+        if cap > 0.0:
+            L = case["tether_length_m"]
+            C = np.hstack([-Lam, np.zeros((len(fs), 1))])
+            cons.append({"type": "ineq", "fun": lambda z: cap - L - Lam @ (z[:-1] - 1.0), "jac": lambda z: C})
+        res = so.minimize(lambda z: z[-1], z0, jac=lambda z: np.append(np.zeros(n), 1.0), method="SLSQP",
+                          bounds=[(lo, hi)] * n + [(0.0, None)], constraints=cons,
+                          options={"maxiter": 60, "ftol": 1e-7})
+        x_new = np.clip(res.x[:-1], lo, hi)
+        if np.allclose(x_new, x, atol=1e-7):
+            break
+        x = x_new
+    return x
+
+
+def sized_mass(case: ControlCase, ev: Evaluation) -> dict:
+    """Tether mass for the controlled manoeuvre: A from the peak tension up to release (eq 30),
+    mt = rho A l_max (eq 31 at the longest length reached); and the paper's reading, the
+    design line density times l_max."""
+    mat: Material = data.paper_system().material
+    area = mat.area_for(ev.tension_cm_max)
+    return {"tether_mass_kg": mat.density * area * ev.length_max, "diameter_mm": diameter_from_area(area) * 1e3,
+            "line_density_mass_kg": case["tether_line_density_kg_m"] * ev.length_max}
+
+
+def scenario_for(case: ControlCase, ev: Evaluation, step_s: float = 1.0) -> dict:
+    """A node-suite scenario that plays the optimised profile (params-file layout)."""
+    v = case.values
+    params = {"planet": v["planet"], "tether_length_m": v["tether_length_m"],
+              "tether_mass_kg": v["tether_line_density_kg_m"] * v["tether_length_m"],
+              "theta0_deg": v["theta0_deg"], "theta_rate0_deg_s": v["theta_rate0_deg_s"], "step_s": step_s,
+              "mode": "lockstep", "controller": True, "k1": v["k1"], "k2": v["k2"],
+              "length_profile": [float(x) for x in ev.node_values],
+              "capture_eccentricity": v["capture_eccentricity"]}
+    return {"/**": {"ros__parameters": params}}
+
+
+def uncontrolled_scan(planet, length_m, line_density, rate_deg_s=0.0, step_deg=1.0):
+    """min e2 against theta0 for a rigid tether: (theta0 of the least min e2, that e2)."""
+    ps = data.paper_system()
+    best = (None, math.inf)
+    for th in np.arange(0.0, 360.0, step_deg):
+        fb = Flyby.hyperbolic(data.arrival(planet), ps.system(length_m, line_density * length_m),
+                              InitialConditions(math.radians(th), math.radians(rate_deg_s)), ps.asymptote_margin_rad)
+        sol = solve(fb)
+        e2, _ = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
+        if e2 < best[1]:
+            best = (float(th), float(e2))
+    return best
+
+
+PAPER_REEL_RATE_M_S = {"table4_case1": 100.0, "table4_case2": 135.0}
+
+
+def histories(case: ControlCase, node_values, samples: int = 1201) -> dict:
+    """Payload eccentricity, control tension, length and reel rate against true anomaly,
+    with the control (node_values) and without it (rigid length)."""
+    out = {}
+    for label, fb in (("controlled", case.flyby(node_values)),
+                      ("uncontrolled", case.flyby().with_control(LengthControl()))):
+        sol = solve(fb)
+        fs = np.linspace(sol.f_start, sol.f_end, samples)
+        cols = {q: np.empty(samples) for q in ("e2", "tension", "length", "reel")}
+        for i, f in enumerate(fs):
+            y = sol.state_at(f)
+            cols["e2"][i] = sol.quantity(K.Q_PAYLOAD_ECC, f, y)
+            cols["tension"][i] = sol.quantity(K.Q_CONTROL_TENSION, f, y)
+            cols["length"][i] = sol.quantity(K.Q_LENGTH, f, y)
+            cols["reel"][i] = sol.quantity(K.Q_REEL_RATE, f, y)
+        cols["f_deg"] = np.degrees(fs)
+        out[label] = cols
+    return out
+
+
+def control_figures(case: ControlCase, ev: Evaluation, out_dir: Path, name: str) -> list:
+    """Figs. 15-18: (a) payload eccentricity, (b) control tension; length and reel rate."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..outputs import save_figure
+
+    h = histories(case, ev.node_values)
+    f_rel = math.degrees(ev.release_true_anomaly)
+    files = []
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 7), sharex=True)
+    for label, style in (("uncontrolled", "C7--"), ("controlled", "C0-")):
+        a1.plot(h[label]["f_deg"], h[label]["e2"], style, label=f"{label}")
+        a2.plot(h[label]["f_deg"], h[label]["tension"], style, label=f"{label}")
+    a1.axhline(case["capture_eccentricity"], color="k", lw=0.8, ls=":", label="capture threshold")
+    for ax in (a1, a2):
+        ax.axvline(f_rel, color="r", lw=0.8, ls=":", label="release")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    a1.set_ylabel("payload eccentricity e2")
+    a1.set_ylim(min(0.98, np.min(h["controlled"]["e2"]) - 0.005), 1.3)
+    a2.set_ylabel("control tension at the deployer [N]")
+    a2.set_xlabel("true anomaly of the centre of mass [deg]")
+    fig.suptitle(f"{name}: controlled capture, payload eccentricity and control tension (Figs. 15, 17)")
+    fig.tight_layout()
+    files.append(str(save_figure(fig, out_dir / f"{name}_eccentricity_tension.png")))
+    plt.close(fig)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 7), sharex=True)
+    a1.plot(h["controlled"]["f_deg"], h["controlled"]["length"] / 1e3, "C0-", label="controlled")
+    a1.plot(h["uncontrolled"]["f_deg"], h["uncontrolled"]["length"] / 1e3, "C7--", label="uncontrolled")
+    a2.plot(h["controlled"]["f_deg"], h["controlled"]["reel"], "C2-", label="controlled")
+    for ax in (a1, a2):
+        ax.axvline(f_rel, color="r", lw=0.8, ls=":", label="release")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    a1.set_ylabel("tether length [km]")
+    a2.set_ylabel("reel rate dl/dt [m/s]")
+    a2.set_xlabel("true anomaly of the centre of mass [deg]")
+    fig.suptitle(f"{name}: length and reel rate, max |dl/dt| = {ev.max_reel_rate:.2f} m/s up to release "
+                 f"(Figs. 16, 18)")
+    fig.tight_layout()
+    files.append(str(save_figure(fig, out_dir / f"{name}_length_reel_rate.png")))
+    plt.close(fig)
+    return files
