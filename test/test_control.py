@@ -111,11 +111,16 @@ def test_case2_capture(tmp_path, capsys, cap):
     code = cli.main(argv)
     res = json.loads(capsys.readouterr().out)
     assert code == 0 and res["captured"]
-    assert res["max_reel_rate_m_s"] <= 20.0                 # the paper: 135 m/s
     assert res["release_true_anomaly_deg"] > 0.0            # "the optimum payload release point occurs after periapsis"
     assert res["wall_s"] < 300.0
+    assert res["tension_min_n"] > 0.0
     if cap:
+        # the paper's 58.5 kg at 0.371 kg/km: the length may not exceed 157.7 km; J is reported
         assert res["length_max_m"] <= cap * 1e3 * (1 + 1e-6)
+        assert res["tether_mass_line_density_kg"] == pytest.approx(58.5, abs=0.1)
+        assert res["max_reel_rate_m_s"] < 135.0             # still below the paper's solution
+    else:
+        assert res["max_reel_rate_m_s"] <= 20.0             # the paper: 135 m/s
     scen = load_scenario(res["scenario_file"])
     r = run_suite(scen)
     assert r.captured

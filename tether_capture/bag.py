@@ -224,6 +224,7 @@ class BagContents:
     release: object | None  # the decoded ReleaseEvent
     messages: dict          # topic -> list of (timestamp_ns, decoded message) for the small topics
     run_options: dict       # how the run was composed (see CUSTOM_RUN)
+    recovered: bool = False  # read from a recording that was killed (no metadata, no footer)
 
 
 def _embedded_definitions(reader) -> dict:
@@ -272,6 +273,9 @@ def read_bag(path, keep_topics=("/tension_command", "/length_command", "/release
         reader_cm = AnyReader([path])
         reader_cm.open()
     except Exception as exc:  # rosbags raises its own error types for unreadable bags
+        recovered = recover_mcap(path, keep_topics)
+        if recovered is not None:
+            return recovered
         raise InputError("bag", str(path), f"a readable rosbag2 bag ({type(exc).__name__}: {exc})") from None
     try:
         defs = _embedded_definitions(reader_cm)
@@ -310,6 +314,63 @@ def read_bag(path, keep_topics=("/tension_command", "/length_command", "/release
         reader_cm.close()
 
 
+def recover_mcap(path: Path, keep_topics=("/tension_command", "/length_command", "/release_event")):
+    """What a killed recording left: the messages of every chunk that reached the file.
+
+    A bag whose writer never closed has no metadata.yaml and its MCAP no summary or
+    footer; the records before the cut are intact and are read in order.
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    files = [path] if path.is_file() else sorted(path.glob("*.mcap"))
+    if not files:
+        return None
+    schemas, channels = {}, {}
+    states, messages, release = [], {t: [] for t in keep_topics}, None
+    counts, scenario_yaml = {}, ""
+    store = None
+    t_min = t_max = None
+    with open(files[0], "rb") as fh:
+        try:
+            for rec in StreamReader(fh, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message) and rec.channel_id in channels:
+                    ch = channels[rec.channel_id]
+                    counts[ch.topic] = counts.get(ch.topic, 0) + 1
+                    if store is None:
+                        defs = {}
+                        for sc in schemas.values():
+                            if sc.name.startswith(MSG_PACKAGE + "/"):
+                                defs.update(_split_msgdef(sc.name, sc.data.decode()))
+                        store = typestore(defs or None)
+                    msgtype = schemas[ch.schema_id].name
+                    if ch.topic == SCENARIO_TOPIC:
+                        scenario_yaml = store.deserialize_cdr(rec.data, msgtype).data
+                        continue
+                    ts = rec.log_time
+                    t_min = ts if t_min is None else min(t_min, ts)
+                    t_max = ts if t_max is None else max(t_max, ts)
+                    if ch.topic == "/tether_state":
+                        states.append(store.deserialize_cdr(rec.data, msgtype))
+                    elif ch.topic in messages:
+                        m = store.deserialize_cdr(rec.data, msgtype)
+                        messages[ch.topic].append((ts, m))
+                        if ch.topic == "/release_event":
+                            release = m
+        except Exception:   # the cut: a truncated record, a missing footer
+            pass
+    if not channels:
+        return None
+    duration = 0.0 if t_min is None else (t_max - t_min) * 1e-9
+    contents = BagContents(path, counts, duration, scenario_yaml, "", states, release, messages, {})
+    contents.recovered = True
+    return contents
+
+
 def scenario_of(contents: BagContents):
     from .scenario import scenario_from_dict
 
@@ -331,7 +392,7 @@ def _elements(m) -> dict:
 
 def info(path) -> dict:
     c = read_bag(path)
-    out = {"bag": str(c.path), "version": c.version, "duration_s": c.duration_s,
+    out = {"bag": str(c.path), "version": c.version, "duration_s": c.duration_s, "recovered": c.recovered,
            "topics": {t: n for t, n in sorted(c.counts.items())}, "steps": len(c.states),
            "captured": None, "release": None, "fault": c.states[-1].fault if c.states else None}
     if c.release is not None:

@@ -7,6 +7,8 @@ Any node speaking the same topics can replace it (docs/interfaces.md).
 """
 from __future__ import annotations
 
+import math
+
 from . import environment  # noqa: F401
 from rclpy.node import Node
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
@@ -26,6 +28,9 @@ class ControllerNode(Node):
                               self.scen["tension_min_n"], self.scen["tension_max_n"])
         self.saturated_steps = 0
         self.published_commands = 0
+        self.rejected_lengths = 0          # non-finite or out-of-range length commands, refused
+        self._last_length = self.scen["tether_length_m"]
+        self._answered = -1
         self._states = {}
         self._lengths = {}
         self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
@@ -35,11 +40,25 @@ class ControllerNode(Node):
     def _on_state(self, msg: TetherState):
         if msg.released or msg.finished or msg.length_mode != TetherState.LENGTH_MODE_TENSION:
             return
+        if msg.step <= self._answered:
+            return
         self._states[msg.step] = msg
         self._answer(msg.step)
 
     def _on_length(self, msg: LengthCommand):
-        self._lengths[msg.step] = msg
+        L = self.scen["tether_length_m"]
+        value = msg.length
+        if not (math.isfinite(value) and 0.5 * L <= value <= 2.0 * L):
+            # refused: the law never sees it; the last valid command stands in for it
+            self.rejected_lengths += 1
+            self.get_logger().warning(f"length command {value!r} m for step {msg.step} refused: "
+                                      f"allowed [{0.5 * L:g}, {2.0 * L:g}] m")
+            value = self._last_length
+        self._last_length = value
+        if msg.step <= self._answered or len(self._lengths) > 1000:
+            self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
+            return
+        self._lengths[msg.step] = value
         self._answer(msg.step)
 
     def _answer(self, step: int):
@@ -47,10 +66,11 @@ class ControllerNode(Node):
         length = self._lengths.get(step)
         if state is None or length is None:
             return
+        self._answered = step
         # forget what is older than this step: lockstep never goes back
         self._states = {k: v for k, v in self._states.items() if k > step}
         self._lengths = {k: v for k, v in self._lengths.items() if k > step}
-        d = self.law.decide(state.true_anomaly, nondimensional_state(state), length.length / state.nominal_length)
+        d = self.law.decide(state.true_anomaly, nondimensional_state(state), length / state.nominal_length)
         if d.saturated:
             self.saturated_steps += 1
         cmd = TensionCommand()

@@ -59,7 +59,7 @@ class DynamicsNode(Node):
         self.clock_pub = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)
         self.create_subscription(TensionCommand, qos.TOPIC_TENSION, self._on_tension, qos.STREAM)
         self.create_subscription(StepAck, qos.TOPIC_ACK, self._on_ack, qos.STREAM)
-        self.create_subscription(ReleaseEvent, qos.TOPIC_RELEASE, self._on_release, qos.LATCHED)
+        self.create_subscription(ReleaseEvent, qos.TOPIC_RELEASE, self._on_release, qos.LATCHED_READER)
         self._start_timer = self.create_timer(0.01, self._try_start)
         self._tick_timer = None
         if self.lockstep:

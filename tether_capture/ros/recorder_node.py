@@ -33,7 +33,7 @@ POLL_INTERVAL_S = 0.005
 # topic, type, QoS; the order breaks ties between equal stamps (a clock tick before its state)
 _TOPICS = ((qos.TOPIC_CLOCK, Clock, qos.CLOCK), (qos.TOPIC_STATE, TetherState, qos.STREAM),
            (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM), (qos.TOPIC_TENSION, TensionCommand, qos.STREAM),
-           (qos.TOPIC_ACK, StepAck, qos.STREAM), (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED))
+           (qos.TOPIC_ACK, StepAck, qos.STREAM), (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED_READER))
 _STAMP = struct.Struct("<iI")   # after the 4-byte CDR encapsulation header: sec, nanosec
 
 
