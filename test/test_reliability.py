@@ -279,6 +279,6 @@ def test_the_reliability_table_names_real_tests():
     rows = [line for line in doc.splitlines() if re.match(r"\| \d+ \|", line)]
     assert len(rows) >= 20
     for name in names:
-        if name.endswith("_py"):
-            continue
+        if (root / f"{name}.py").exists():
+            continue   # a test file's name
         assert f"def {name}" in sources or name.rstrip("_") in sources, name
