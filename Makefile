@@ -35,6 +35,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_core.py
 	$(PY) benchmarks/bench_suite.py
 	$(PY) benchmarks/bench_record.py
+	$(PY) benchmarks/bench_search.py
+	$(PY) benchmarks/bench_control.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

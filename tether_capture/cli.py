@@ -190,6 +190,11 @@ def build_parser():
     oc.add_argument("--no-progress", action="store_true")
     oc.add_argument("--json", action="store_true")
 
+    rr = sub.add_parser("report", help="the paper reproduction report (Markdown + HTML + PNG)")
+    rr.add_argument("outdir")
+    rr.add_argument("--quick", action="store_true", help="reduced resolution, about a minute")
+    rr.add_argument("--json", action="store_true")
+
     rp = sub.add_parser("replay", help="re-run a bag's scenario and compare state by state")
     rp.add_argument("bag")
     rp.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance per field")
@@ -729,6 +734,18 @@ def cmd_optimize_control(args):
     return EXIT_OK if ev.captured else EXIT_FAILED
 
 
+def cmd_report(args):
+    from .analysis.report import write_report
+    from .outputs import ensure_writable_dir
+
+    ensure_writable_dir(Path(args.outdir), "outdir")
+    say = (lambda m: print(f"report: {m}", file=sys.stderr)) if not args.json else (lambda m: None)
+    res = write_report(args.outdir, quick=args.quick, progress=say)
+    _emit(args, res, f"wrote {res['report_md']}, {res['report_html']} ({len(res['figures'])} figures) "
+                     f"in {res['wall_s']:.0f} s")
+    return EXIT_OK
+
+
 def _jsonable(v):
     if isinstance(v, float) and not math.isfinite(v):
         return str(v)
@@ -737,7 +754,8 @@ def _jsonable(v):
 
 COMMANDS = {"arrival": cmd_arrival, "simulate": cmd_simulate, "size": cmd_size, "run": cmd_run,
             "bag": cmd_bag, "replay": cmd_replay, "search": cmd_search, "sweep-length": cmd_sweep,
-            "map": cmd_map, "optimize-control": cmd_optimize_control}
+            "map": cmd_map, "optimize-control": cmd_optimize_control,
+            "report": cmd_report}
 
 
 def main(argv=None) -> int:

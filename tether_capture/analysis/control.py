@@ -418,8 +418,9 @@ def control_figures(case: ControlCase, ev: Evaluation, out_dir: Path, name: str)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..outputs import save_figure
+    from ..outputs import ensure_writable_dir, save_figure
 
+    out_dir = ensure_writable_dir(Path(out_dir), "out")
     h = histories(case, ev.node_values)
     f_rel = math.degrees(ev.release_true_anomaly)
     files = []

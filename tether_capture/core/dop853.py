@@ -22,7 +22,7 @@ from numba import njit
 # drift apart.
 from scipy.integrate._ivp import dop853_coefficients as _coef
 
-from .kernels import quantity, rhs
+from .kernels import interval_index, quantity, rhs
 
 N_STAGES = _coef.N_STAGES                      # 12
 N_STAGES_EXTENDED = _coef.N_STAGES_EXTENDED    # 16
@@ -303,20 +303,7 @@ def ensure_dense(k, ts, ys, Fs, have, p, nf, nl):
 @njit(cache=True)
 def step_index(ts, f):
     """Index k of the step [ts[k], ts[k+1]] holding f (clamped); ts increasing."""
-    n = ts.shape[0]
-    if f <= ts[0]:
-        return 0
-    if f >= ts[n - 1]:
-        return n - 2
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ts[mid] <= f:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return interval_index(ts, f)
 
 
 @njit(cache=True)

@@ -112,6 +112,25 @@ def conic_radial_rate(f, ecc, mu, slr):
 
 # --- control ------------------------------------------------------------------
 @njit(cache=True)
+def interval_index(xs, x):
+    """k with xs[k] <= x < xs[k+1] (xs increasing), clamped to [0, len(xs) - 2]."""
+    n = xs.shape[0]
+    if x <= xs[0]:
+        return 0
+    if x >= xs[n - 1]:
+        return n - 2
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
 def commanded_length(f, node_f, node_lambda):
     """lambda_c(f): linear between nodes, held flat outside them."""
     n = node_f.shape[0]
@@ -121,14 +140,8 @@ def commanded_length(f, node_f, node_lambda):
         return node_lambda[0]
     if f >= node_f[n - 1]:
         return node_lambda[n - 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if node_f[mid] <= f:
-            lo = mid
-        else:
-            hi = mid
+    lo = interval_index(node_f, f)
+    hi = lo + 1
     w = (f - node_f[lo]) / (node_f[hi] - node_f[lo])
     return node_lambda[lo] + w * (node_lambda[hi] - node_lambda[lo])
 
@@ -305,20 +318,27 @@ def body_eccentricity(f, y, p, body):
 
 # --- tension: eqs (28), (29) and the control tension of eq (15) -------------------
 @njit(cache=True)
-def tension_cm(f, y, p):
-    """Eq (29): the tether's maximum tension, at the centre of mass (N)."""
+def _tension_geometry(f, y, p):
+    """What eqs (28)-(29) share: R, r1, r2, cos(phi)cos(theta), the squared rotation rate."""
     ecc = p[P_ECC]
-    mu = p[P_MU]
     slr = p[P_SLR]
     R = conic_radius(f, ecc, slr)
-    fd = conic_anomaly_rate(f, ecc, mu, slr)
-    r1, _ = end_mass_distances(p, y[4])
-    m1 = p[P_M1]
-    rho_a = p[P_LINE_DENSITY]
+    fd = conic_anomaly_rate(f, ecc, p[P_MU], slr)
+    r1, r2 = end_mass_distances(p, y[4])
     cc = math.cos(y[2]) * math.cos(y[0])
     spin = fd * (1.0 + y[1])
     phd = fd * y[3]
     omega2 = phd * phd + spin * spin * math.cos(y[2]) ** 2
+    return R, r1, r2, cc, omega2
+
+
+@njit(cache=True)
+def tension_cm(f, y, p):
+    """Eq (29): the tether's maximum tension, at the centre of mass (N)."""
+    mu = p[P_MU]
+    R, r1, _, cc, omega2 = _tension_geometry(f, y, p)
+    m1 = p[P_M1]
+    rho_a = p[P_LINE_DENSITY]
     R1 = math.sqrt(R * R + r1 * r1 - 2.0 * R * r1 * cc)
     return (r1 * (m1 + rho_a * 0.5 * r1) * omega2
             - mu / R * (m1 / R * cc + rho_a * (1.0 + r1 / R * cc))
@@ -328,16 +348,8 @@ def tension_cm(f, y, p):
 @njit(cache=True)
 def end_tensions(f, y, p):
     """Tension at m1 (eq 28) and, by the same derivation, at m2 (N)."""
-    ecc = p[P_ECC]
     mu = p[P_MU]
-    slr = p[P_SLR]
-    R = conic_radius(f, ecc, slr)
-    fd = conic_anomaly_rate(f, ecc, mu, slr)
-    r1, r2 = end_mass_distances(p, y[4])
-    cc = math.cos(y[2]) * math.cos(y[0])
-    spin = fd * (1.0 + y[1])
-    phd = fd * y[3]
-    omega2 = phd * phd + spin * spin * math.cos(y[2]) ** 2
+    R, r1, r2, cc, omega2 = _tension_geometry(f, y, p)
     g_cm = mu / (R * R) * cc
     R1 = math.sqrt(R * R + r1 * r1 - 2.0 * R * r1 * cc)
     R2 = math.sqrt(R * R + r2 * r2 + 2.0 * R * r2 * cc)

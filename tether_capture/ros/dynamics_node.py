@@ -192,17 +192,23 @@ class DynamicsNode(Node):
             return
         self._advance(self._tension if self.expects_tension else None)
 
+    def _stale_step_ends_run(self) -> bool:
+        """Count a step on a held command; past max_stale_steps in a row the watchdog faults."""
+        self.stepper.stale_commands += 1
+        self._consecutive_stale += 1
+        if self._consecutive_stale > self.scen["max_stale_steps"]:
+            self.get_logger().error("controller silent: watchdog ends the run")
+            self._fault(FAULT_COMMAND_TIMEOUT)
+            return True
+        return False
+
     def _watchdog_tick(self):
         if not self.started or self.finished:
             return
         if time.monotonic() - self._published_wall < self.scen["command_timeout_s"]:
             return
         # somebody has not answered step k in time: hold the last command
-        self.stepper.stale_commands += 1
-        self._consecutive_stale += 1
-        if self._consecutive_stale > self.scen["max_stale_steps"]:
-            self.get_logger().error("controller silent: watchdog ends the run")
-            self._fault(FAULT_COMMAND_TIMEOUT)
+        if self._stale_step_ends_run():
             return
         self.get_logger().warning(f"step {self.stepper.k}: no answer in {self.scen['command_timeout_s']} s, "
                                   "holding the last tension")
@@ -214,11 +220,7 @@ class DynamicsNode(Node):
         tension = None
         if self.expects_tension:
             if self._latest is None or self._latest[0] < self.stepper.k:
-                self.stepper.stale_commands += 1
-                self._consecutive_stale += 1
-                if self._consecutive_stale > self.scen["max_stale_steps"]:
-                    self.get_logger().error("controller silent: watchdog ends the run")
-                    self._fault(FAULT_COMMAND_TIMEOUT)
+                if self._stale_step_ends_run():
                     return
             else:
                 self._consecutive_stale = 0
