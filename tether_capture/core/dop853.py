@@ -48,17 +48,23 @@ N_STATE = 6
 
 
 @njit(cache=True)
+def _stage_state(s, y, h, K, tmp):
+    """tmp = y + h * sum_{r < s} A[s, r] K[r]: the state at which stage s is evaluated."""
+    for j in range(y.shape[0]):
+        acc = 0.0
+        for r in range(s):
+            acc += A[s, r] * K[r, j]
+        tmp[j] = y[j] + h * acc
+
+
+@njit(cache=True)
 def _stages(f, y, fy, h, p, nf, nl, K, y_new, tmp):
     """One DOP853 step: stages into K, the 8th-order result into y_new."""
     n = y.shape[0]
     for j in range(n):
         K[0, j] = fy[j]
     for s in range(1, N_STAGES):
-        for j in range(n):
-            acc = 0.0
-            for r in range(s):
-                acc += A[s, r] * K[r, j]
-            tmp[j] = y[j] + h * acc
+        _stage_state(s, y, h, K, tmp)
         rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
     for j in range(n):
         acc = 0.0
@@ -249,11 +255,7 @@ def dense_coefficients(ts, ys, k, p, nf, nl, F):
     # is the derivative at the stored ys[k + 1]
     _stages(f, y, fy, h, p, nf, nl, K, np.empty(n), tmp)
     for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
-        for j in range(n):
-            acc = 0.0
-            for r in range(s):
-                acc += A[s, r] * K[r, j]
-            tmp[j] = y[j] + h * acc
+        _stage_state(s, y, h, K, tmp)
         rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
     for j in range(n):
         dlt = y_new[j] - y[j]
