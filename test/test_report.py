@@ -24,7 +24,7 @@ def test_quick_report_tables_and_marks(quick_report):
     summary = md.split("## Summary")[1]
     for item, good in res["verdicts"].items():
         assert f"| {item} | {OK if good else NO} |" in summary
-    assert Path(res["report_html"]).read_text().count("<img") == len(res["figures"]) >= 14
+    assert Path(res["report_html"]).read_text().count("<img") == len(res["figures"]) >= 15
     for f in res["figures"]:
         assert Path(f).read_bytes()[:4] == b"\x89PNG"
     assert "Readings of the paper" in md and "Run time" in md

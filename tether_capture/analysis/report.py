@@ -144,7 +144,40 @@ def _fig4(rep: Report):
     fig.tight_layout()
     p = save_figure(fig, rep.fig_dir / "fig4a.png")
     plt.close(fig)
-    return p, spins
+    # Fig. 4b: snapshots of the tether along the e = 1.5 orbit, tether enlarged
+    conic = Conic(venus.mu, 1.5, venus.periapsis_radius)
+    system = TetherSystem(8000.0, 800.0, 1e5, 0.0)
+    sol = solve(Flyby(conic, system, InitialConditions(), -2.0, 2.0))
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    fs = np.linspace(-2.0, 2.0, 400)
+    R = np.array([conic.radius(f) for f in fs])
+    ax.plot(R * np.cos(fs) / 1e3, R * np.sin(fs) / 1e3, color="0.6", lw=0.8, label="centre of mass")
+    ax.add_patch(plt.Circle((0, 0), 0.9 * venus.periapsis_radius / 1e3, color="0.85", zorder=0))
+    r1, r2 = system.distances()
+    scale = 0.08 * float(np.max(R)) / system.length
+    inertial = {}
+    for f in np.linspace(-2.0, 2.0, 25):
+        th = sol.state_at(f)[0]
+        a = f + th
+        inertial[round(float(f), 6)] = a
+        x, y = conic.radius(f) * math.cos(f), conic.radius(f) * math.sin(f)
+        ax.plot([(x - scale * r1 * math.cos(a)) / 1e3, (x + scale * r2 * math.cos(a)) / 1e3],
+                [(y - scale * r1 * math.sin(a)) / 1e3, (y + scale * r2 * math.sin(a)) / 1e3], "k-", lw=1.2)
+        ax.plot((x + scale * r2 * math.cos(a)) / 1e3, (y + scale * r2 * math.sin(a)) / 1e3, "o", color="C0", ms=3)
+    ax.plot([], [], "o", color="C0", ms=3, label="payload end")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [km]")
+    ax.set_ylabel("y [km]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="center left")
+    ax.set_title("Tether orientation, e = 1.5, θ0 = θ'0 = 0 (tether enlarged; Fig. 4b)")
+    fig.tight_layout()
+    p_b = save_figure(fig, rep.fig_dir / "fig4b.png")
+    plt.close(fig)
+    keys = sorted(inertial)
+    before = abs(inertial[0.0] - inertial[keys[0]])
+    after = abs(inertial[keys[-1]] - inertial[0.0])
+    return p, spins, p_b, before, after
 
 
 def write_report(out_dir, quick: bool = False, progress=print) -> dict:
@@ -210,10 +243,13 @@ def write_report(out_dir, quick: bool = False, progress=print) -> dict:
 
     # --- Fig. 4 -----------------------------------------------------------------------
     progress("Fig. 4")
-    p4, spins = _fig4(rep)
+    p4, spins, p4b, before, after = _fig4(rep)
     rep.fig(p4, "Fig. 4a — the tether swings negatively before periapsis and starts spinning after it, "
             "faster for larger e: "
             f"{mark(spins[2.0] > spins[1.5] > spins[1.1] > 0)}", "fig4a.png")
+    rep.fig(p4b, "Fig. 4b — the tether barely rotates (in inertial space) on approach and commences rotation "
+            f"at periapsis: turned {math.degrees(before):.0f}° before, {math.degrees(after):.0f}° after "
+            f"{mark(after > 3 * before)}", "fig4b.png")
 
     # --- Figs. 6-8 ------------------------------------------------------------------------
     progress("Figs. 6-8 (length sweep)")
