@@ -1,5 +1,4 @@
 """Helpers for node-suite tests: probe nodes and fake controllers (in this process)."""
-import math
 from pathlib import Path
 
 from tether_capture.ros import environment  # noqa: F401

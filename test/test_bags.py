@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from suite_helpers import SCENARIOS, scenario
 from tether_capture import bag as bagmod

@@ -1,7 +1,5 @@
 """The command line: JSON contracts and bad input (one line, exit status 2)."""
 import json
-import math
-import os
 import subprocess
 import sys
 from pathlib import Path

@@ -1,6 +1,5 @@
 """Controlled capture (Table 4): the closed loop, the optimiser, the suite playing its profiles."""
 import json
-import math
 from pathlib import Path
 
 import numpy as np

@@ -1,5 +1,4 @@
 """The compiled DOP853 and scipy's solve_ivp give the same answers."""
-import math
 
 import pytest
 

@@ -8,7 +8,6 @@ from conftest import paper_flyby
 from tether_capture.core import (BODY_MAIN, BODY_PAYLOAD, Conic, Flyby, InitialConditions,
                                  LengthControl, TetherSystem, elements_of, point_elements, solve)
 from tether_capture.core import kernels as K
-from tether_capture.core.conic import time_from_periapsis, true_anomaly_at
 
 MU = 3.986e14
 R_CIRC = 7.0e6

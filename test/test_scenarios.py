@@ -1,6 +1,5 @@
 """Scenario files: the shipped ones load; bad ones are refused with one clear line."""
 import json
-import textwrap
 
 import pytest
 

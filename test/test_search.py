@@ -8,7 +8,6 @@ import pytest
 from conftest import TABLE3
 from tether_capture import cli
 from tether_capture.analysis import maps, search as S
-from tether_capture.core import InputError
 
 
 @pytest.fixture(scope="module")

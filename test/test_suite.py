@@ -6,11 +6,10 @@ import sys
 import textwrap
 import time
 
-import numpy as np
 import pytest
 
-from suite_helpers import ROOT, Probe, ScriptedController, scenario
-from tether_capture.core import kernels as K, solve, summarize
+from suite_helpers import Probe, ScriptedController, scenario
+from tether_capture.core import solve, summarize
 from tether_capture.core.stepper import FAULT_BAD_COMMAND, FAULT_COMMAND_TIMEOUT, FAULT_NONE
 from tether_capture.incore import run_in_core
 from tether_capture.ros.bringup import run_suite

@@ -22,6 +22,7 @@ import yaml
 
 from . import __version__
 from .core import InputError
+from .core.stepper import elements_summary
 
 SCENARIO_TOPIC = "/tether_capture/scenario"
 # an MCAP Message record: opcode, record length, channel id, sequence, log time, publish time
@@ -130,24 +131,14 @@ class BagWriter:
         self.closed = False
 
     def write(self, topic: str, timestamp_ns: int, data) -> None:
-        conn = self.connections[topic]
-        if self._fast:
-            self._mcap_write(conn.id, timestamp_ns, data)
-            w = self.writer
-            w.counts[conn.id] += 1
-            if timestamp_ns < w.min_timestamp:
-                w.min_timestamp = timestamp_ns
-            if timestamp_ns > w.max_timestamp:
-                w.max_timestamp = timestamp_ns
-        else:
-            self.writer.write(conn, timestamp_ns, data)
-        self.counts[topic] += 1
+        self.write_many([(topic, timestamp_ns, data)])
 
     def write_many(self, records) -> None:
         """Write [(topic, timestamp_ns, data), ...] in order (the recorder's batches)."""
         if not self._fast:
             for topic, ts, data in records:
-                self.write(topic, ts, data)
+                self.writer.write(self.connections[topic], ts, data)
+                self.counts[topic] += 1
             return
         st = self.writer.storage
         w = self.writer
@@ -176,26 +167,6 @@ class BagWriter:
             st.message_end_time = max(st.message_end_time, t_last)
             w.min_timestamp = min(w.min_timestamp, t_first)
             w.max_timestamp = max(w.max_timestamp, t_last)
-
-    def _mcap_write(self, cid: int, ts: int, data) -> None:
-        """rosbags' McapWriter.write with one struct.pack per message (it is the hot path)."""
-        st = self.writer.storage
-        chunk = st.chunk
-        if ts < st.message_start_time:
-            st.message_start_time = ts
-        if ts > st.message_end_time:
-            st.message_end_time = ts
-        if ts < chunk.message_start_time:
-            chunk.message_start_time = ts
-        if ts > chunk.message_end_time:
-            chunk.message_end_time = ts
-        st.channel_stats[cid] += 1
-        bio = chunk.bio
-        chunk.msgs[cid].append((ts, bio.tell()))
-        bio.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), cid, 0, ts, ts))
-        bio.write(data)
-        if bio.tell() > 1 << 20:
-            st.close_chunk()
 
     def flush(self) -> None:
         """Push what is buffered to the file (for MCAP: close the pending chunk)."""
@@ -384,12 +355,6 @@ def scenario_yaml_text(scen) -> str:
     return yaml.safe_dump(scen.as_params_file(), sort_keys=False)
 
 
-def _elements(m) -> dict:
-    return {"a_m": m.semi_major_axis, "e": m.eccentricity, "i_deg": math.degrees(m.inclination),
-            "periapsis_m": m.periapsis_radius,
-            "apoapsis_m": m.apoapsis_radius if math.isfinite(m.apoapsis_radius) else None}
-
-
 def info(path) -> dict:
     c = read_bag(path)
     out = {"bag": str(c.path), "version": c.version, "duration_s": c.duration_s, "recovered": c.recovered,
@@ -399,7 +364,8 @@ def info(path) -> dict:
         r = c.release
         out["release"] = {"step": r.step, "true_anomaly_deg": math.degrees(r.true_anomaly),
                           "time_from_periapsis_s": r.time_from_periapsis, "tension_cm_n": r.tension_cm,
-                          "reason": r.reason, "payload": _elements(r.payload), "main": _elements(r.main_spacecraft)}
+                          "reason": r.reason, "payload": elements_summary(r.payload),
+                          "main": elements_summary(r.main_spacecraft)}
     if c.states:
         try:
             threshold = scenario_of(c)["capture_eccentricity"]
@@ -408,9 +374,6 @@ def info(path) -> dict:
         out["captured"] = bool(c.release is not None and c.release.payload.eccentricity < threshold
                                and c.states[-1].fault == 0)
     return out
-
-
-STATE_COLUMNS = None
 
 
 def state_rows(states) -> list:

@@ -429,32 +429,33 @@ def cmd_run(args):
         return 128 + stop.signum
     if result.start_failed:
         msg = "tether-capture: run did not start: no controller answered (is the outside controller running?)"
-        return _finish_run(args, out, msg, EXIT_FAILED)
+        _emit(args, out, msg)
+        return EXIT_FAILED
     lines = [f"{Path(args.scenario).name}: {result.steps} steps in {result.wall_s:.2f} s "
              f"({out['steps_per_s']:.0f} steps/s, {scen['mode']})"]
     rel = out["release"]
     if rel is not None:
         lines.append(f"  release at step {rel['step']}, t = {rel['time_s']:.1f} s, f = {rel['true_anomaly_deg']:.3f} deg, "
                      f"tension {rel['tension_cm_n']:.1f} N")
-        for name in ("payload", "main"):
-            b = rel[name]
-            apo = "unbound" if b["apoapsis_m"] is None else f"apoapsis {b['apoapsis_m'] / 1e3:,.0f} km"
-            lines.append(f"  {name:8s} e = {b['e']:.6f}, a = {b['a_m'] / 1e3:,.1f} km, i = {b['i_deg']:.4f} deg, "
-                         f"periapsis {b['periapsis_m'] / 1e3:,.1f} km, {apo}")
+        lines += _orbit_lines(rel, "  ")
     else:
         lines.append("  no release: the payload's eccentricity never met the release policy")
     if result.fault:
         lines.append(f"  FAULT: {result.fault_name}")
     lines.append("  CAPTURED" if result.captured else "  NOT captured")
-    return _finish_run(args, out, "\n".join(lines), EXIT_OK if result.captured else EXIT_FAILED)
+    _emit(args, out, "\n".join(lines))
+    return EXIT_OK if result.captured else EXIT_FAILED
 
 
-def _finish_run(args, out, text, code):
-    if args.json:
-        print(json.dumps(out, allow_nan=False))
-    else:
-        print(text)
-    return code
+def _orbit_lines(release: dict, indent: str) -> list:
+    """One line per body of a release summary's orbits (payload, main)."""
+    lines = []
+    for name in ("payload", "main"):
+        b = release[name]
+        apo = "unbound" if b["apoapsis_m"] is None else f"apoapsis {b['apoapsis_m'] / 1e3:,.0f} km"
+        lines.append(f"{indent}{name:8s} e = {b['e']:.6f}, a = {b['a_m'] / 1e3:,.1f} km, i = {b['i_deg']:.4f} deg, "
+                     f"periapsis {b['periapsis_m'] / 1e3:,.1f} km, {apo}")
+    return lines
 
 
 class _StopOnSignal:
@@ -517,11 +518,7 @@ def cmd_bag(args):
         if rel:
             lines.append(f"  release at step {rel['step']}, f = {rel['true_anomaly_deg']:.3f} deg ({rel['reason']}), "
                          f"tension {rel['tension_cm_n']:.1f} N")
-            for name in ("payload", "main"):
-                bd = rel[name]
-                apo = "unbound" if bd["apoapsis_m"] is None else f"apoapsis {bd['apoapsis_m'] / 1e3:,.0f} km"
-                lines.append(f"    {name:8s} e = {bd['e']:.6f}, a = {bd['a_m'] / 1e3:,.1f} km, "
-                             f"i = {bd['i_deg']:.4f} deg, periapsis {bd['periapsis_m'] / 1e3:,.1f} km, {apo}")
+            lines += _orbit_lines(rel, "    ")
         else:
             lines.append("  no release")
         lines.append("  captured" if out["captured"] else "  not captured")

@@ -1,15 +1,11 @@
 """Replay a recorded bag: re-run its embedded scenario and compare state by state."""
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 
 from . import bag as bagmod
 from .core import InputError
-
-CUSTOM_RUN = "tether_capture.run"
-
 
 @dataclass
 class Divergence:

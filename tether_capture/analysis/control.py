@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import data
 from ..core import (Flyby, InitialConditions, InputError, IntegrationError, LengthControl, Material, errors,
-                    size_tether, solve)
+                    solve)
 from ..core import kernels as K
 from ..core.system import diameter_from_area
 

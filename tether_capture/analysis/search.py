@@ -14,7 +14,6 @@ import hashlib
 import json
 import math
 import os
-import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path

@@ -53,10 +53,15 @@ class BodyState:
                    (float(a[at + 10]), float(a[at + 11]), float(a[at + 12])))
 
     def as_dict(self) -> dict:
-        return {"a_m": self.semi_major_axis, "e": self.eccentricity, "i_deg": math.degrees(self.inclination),
-                "periapsis_m": self.periapsis_radius,
-                "apoapsis_m": self.apoapsis_radius if math.isfinite(self.apoapsis_radius) else None,
-                "specific_energy_j_kg": self.specific_energy}
+        return elements_summary(self)
+
+
+def elements_summary(b) -> dict:
+    """The JSON summary of an orbit: a BodyState, or an OrbitalElements message (rclpy's or rosbags')."""
+    return {"a_m": b.semi_major_axis, "e": b.eccentricity, "i_deg": math.degrees(b.inclination),
+            "periapsis_m": b.periapsis_radius,
+            "apoapsis_m": b.apoapsis_radius if math.isfinite(b.apoapsis_radius) else None,
+            "specific_energy_j_kg": b.specific_energy}
 
 
 @dataclass(frozen=True)

@@ -156,11 +156,6 @@ def _drain(executor, quiet_s: float = 0.05, limit_s: float = 2.0):
 
 
 def summary_dict(result: SuiteResult) -> dict:
-    def body(b):
-        return {"a_m": b.semi_major_axis, "e": b.eccentricity, "i_deg": math.degrees(b.inclination),
-                "periapsis_m": b.periapsis_radius,
-                "apoapsis_m": b.apoapsis_radius if math.isfinite(b.apoapsis_radius) else None}
-
     rel = result.release
     out = {"captured": result.captured, "steps": result.steps, "wall_s": result.wall_s,
            "steps_per_s": result.steps / result.wall_s if result.wall_s > 0 else None,
@@ -170,6 +165,6 @@ def summary_dict(result: SuiteResult) -> dict:
     if rel is not None:
         out["release"] = {"step": rel.step, "true_anomaly_deg": math.degrees(rel.true_anomaly),
                           "time_s": rel.sim_time, "time_from_periapsis_s": rel.time_from_periapsis,
-                          "tension_cm_n": rel.tension_cm, "payload": body(rel.payload),
-                          "main": body(rel.main_spacecraft)}
+                          "tension_cm_n": rel.tension_cm, "payload": rel.payload.as_dict(),
+                          "main": rel.main_spacecraft.as_dict()}
     return out

@@ -1,7 +1,6 @@
 """Core states <-> messages. No physics here: only unit-free copying."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -32,13 +31,6 @@ def elements_msg(b: BodyState, m: OrbitalElements | None = None) -> OrbitalEleme
     m.position.x, m.position.y, m.position.z = b.position
     m.velocity.x, m.velocity.y, m.velocity.z = b.velocity
     return m
-
-
-def elements_dict(m: OrbitalElements) -> dict:
-    return {"a_m": m.semi_major_axis, "e": m.eccentricity, "i_deg": math.degrees(m.inclination),
-            "periapsis_m": m.periapsis_radius,
-            "apoapsis_m": m.apoapsis_radius if math.isfinite(m.apoapsis_radius) else None,
-            "specific_energy_j_kg": m.specific_energy}
 
 
 def state_msg(s: StepState, m: TetherState | None = None) -> TetherState:
@@ -79,26 +71,3 @@ def nondimensional_state(m: TetherState) -> np.ndarray:
     fd = m.true_anomaly_rate
     L = m.nominal_length
     return np.array([m.theta, m.theta_rate / fd, m.phi, m.phi_rate / fd, m.length / L, m.length_rate / (L * fd)])
-
-
-STATE_FIELDS = ("step", "true_anomaly", "time_from_periapsis", "radius", "radial_rate", "true_anomaly_rate",
-                "theta", "theta_rate", "phi", "phi_rate", "length", "length_rate", "nominal_length",
-                "control_tension", "tension_cm", "zero_acceleration_tension", "tension_per_unit_u",
-                "released", "length_mode", "fault", "stale_commands", "rejected_commands", "finished")
-ELEMENT_FIELDS = ("semi_major_axis", "eccentricity", "inclination", "periapsis_radius", "apoapsis_radius",
-                  "specific_energy")
-
-
-def state_row(m: TetherState) -> dict:
-    """A flat dict of a state message (for comparisons, CSV export)."""
-    row = {"sim_time": stamp_seconds(m.header.stamp)}
-    for f in STATE_FIELDS:
-        row[f] = getattr(m, f)
-    for body in ("payload", "main_spacecraft"):
-        b = getattr(m, body)
-        for f in ELEMENT_FIELDS:
-            row[f"{body}_{f}"] = getattr(b, f)
-        for v in ("position", "velocity"):
-            vec = getattr(b, v)
-            row[f"{body}_{v}_x"], row[f"{body}_{v}_y"], row[f"{body}_{v}_z"] = vec.x, vec.y, vec.z
-    return row
