@@ -1,0 +1,302 @@
+"""What every command of the ``tether-capture`` command line shares: exit statuses, the strict
+argument parser, the one-JSON-object output, signals, and the option groups several commands take.
+
+Imports only the standard library at load time (``tether-capture --help`` starts fast); the core and
+analyses are imported inside the functions that need them.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import signal
+import sys
+
+EXIT_OK = 0
+EXIT_FAILED = 1        # the run worked but its goal was not met (e.g. no capture)
+EXIT_BAD_INPUT = 2
+EXIT_NOT_STARTED = 3   # run: the node suite's participants did not all appear (FAULT_START_TIMEOUT)
+EXIT_INTERRUPTED = 130
+
+
+class UsageError(Exception):
+    pass
+
+
+class Interrupted(BaseException):
+    """SIGTERM (or SIGINT) while a command without its own stop handling runs."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+# Numbers typed on the command line: ASCII digits only (float("٩٥") would be 95.0), bounded
+# length (5000 digits is not a number anybody means), nan/inf let through to be refused by
+# the parameter's own check, which names its range.
+_FLOAT_TEXT = re.compile(r"[+-]?(?:(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,4})?|nan|inf|infinity)",
+                         re.ASCII | re.IGNORECASE)
+_INT_TEXT = re.compile(r"[+-]?\d{1,18}", re.ASCII)
+MAX_NUMBER_CHARS = 64
+
+
+def strict_number(text: str, kind):
+    if len(text) > MAX_NUMBER_CHARS:
+        raise ValueError(f"a number of at most {MAX_NUMBER_CHARS} characters")
+    if kind is int:
+        if not _INT_TEXT.fullmatch(text):
+            raise ValueError("an integer (ASCII digits, at most 18)")
+        return int(text)
+    if not _FLOAT_TEXT.fullmatch(text):
+        raise ValueError("a decimal number (ASCII digits)")
+    return float(text)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line and exit status 2, and numbers are strict."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+    def _get_value(self, action, arg_string):
+        if action.type in (float, int):
+            from ..core.errors import short_repr
+            try:
+                return strict_number(arg_string, action.type)
+            except ValueError as exc:
+                raise argparse.ArgumentError(action, f"invalid value {short_repr(arg_string)}: allowed {exc}") from None
+        return super()._get_value(action, arg_string)
+
+
+def json_safe(obj):
+    """JSON has no NaN or infinity: such a number (a bag's claim, a failed run) becomes a string."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else str(obj)
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
+def emit(args, obj, text):
+    if getattr(args, "json", False):
+        print(json.dumps(json_safe(obj), allow_nan=False))
+    else:
+        print(text)
+
+
+def jsonable(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return v
+
+
+MAX_ERROR_CHARS = 299
+
+
+def fail(message: str, status: int, want_json: bool, **extra) -> int:
+    """The one line on stderr (and with --json the one JSON object on stdout) of a failure."""
+    from ..core.errors import shorten
+    line = shorten(message, MAX_ERROR_CHARS)
+    if want_json:
+        obj = {"error": line, "exit_status": status}
+        obj.update(extra)
+        print(json.dumps(obj, allow_nan=False), flush=True)
+    print(line, file=sys.stderr, flush=True)
+    return status
+
+
+class StopOnSignal:
+    """SIGINT/SIGTERM stop the run between steps; outputs are then closed properly."""
+
+    def __init__(self):
+        import signal
+        self.signum = None
+        self._saved = {}
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._saved[sig] = signal.signal(sig, self._handle)
+            except ValueError:   # not the main thread
+                pass
+
+    def _handle(self, signum, _frame):
+        self.signum = signum
+
+    def __call__(self):
+        return self.signum is not None
+
+    def restore(self):
+        import signal
+        for sig, handler in self._saved.items():
+            signal.signal(sig, handler)
+
+
+def set_domain_id(domain_id):
+    """ROS_DOMAIN_ID for this command's suite runs (0..232), set before anything starts rclpy."""
+    from ..core import errors
+    errors.in_range("domain_id", domain_id, 0, 232)
+    os.environ["ROS_DOMAIN_ID"] = str(int(domain_id))
+
+
+def add_capture_args(ap):
+    """--capture bound|margin|stable and the stable rule's k (core/capture.py)."""
+    ap.add_argument("--capture", choices=("bound", "margin", "stable"), default="margin",
+                    help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), or bound with apoapsis <= k Hill radii")
+    ap.add_argument("--hill-fraction", type=float, default=None,
+                    help="k of --capture stable (default 0.5, prograde stability, Hamilton & Burns 1991)")
+
+
+def capture_rule(args):
+    """(criterion, k) from --capture/--hill-fraction, k validated."""
+    from ..core import errors
+    from ..core.capture import STABLE_HILL_FRACTION
+    k = STABLE_HILL_FRACTION if args.hill_fraction is None else errors.in_range(
+        "hill_fraction", args.hill_fraction, 0.0, 10.0, low_open=True)
+    return args.capture, k
+
+
+def hill_fields(planet: str, apoapsis_m) -> dict:
+    """The payload's apoapsis against the planet's Hill radius, for every output."""
+    from .. import data
+    from ..analysis.search import apoapsis_hill_json
+    hill = data.hill_radius(planet)
+    apo = math.inf if apoapsis_m is None else float(apoapsis_m)
+    return {"hill_radius_m": hill, "apoapsis_m": apo if math.isfinite(apo) else None,
+            "apoapsis_hill": apoapsis_hill_json(apo, hill)}
+
+
+def hill_text(h: dict) -> str:
+    if h["apoapsis_hill"] is None:
+        return f"payload unbound (Hill radius {h['hill_radius_m'] / 1e9:.3f} million km)"
+    return (f"payload apoapsis {h['apoapsis_m'] / 1e9:.3f} million km = {h['apoapsis_hill']:.3f} Hill radii "
+            f"(r_H {h['hill_radius_m'] / 1e9:.3f} million km)")
+
+
+def verdict(args, e2, hill: dict, tension_ok=True) -> bool:
+    from ..core.capture import is_captured
+    crit, k = capture_rule(args)
+    q = math.inf if hill["apoapsis_hill"] is None else hill["apoapsis_hill"]
+    return bool(is_captured(crit, e2, q, k) and tension_ok)
+
+
+def orbit_lines(release: dict, indent: str) -> list:
+    """One line per body of a release summary's orbits (payload, main)."""
+    lines = []
+    for name in ("payload", "main"):
+        b = release[name]
+        apo = "unbound" if b["apoapsis_m"] is None else f"apoapsis {b['apoapsis_m'] / 1e3:,.0f} km"
+        lines.append(f"{indent}{name:8s} e = {b['e']:.6f}, a = {b['a_m'] / 1e3:,.1f} km, i = {b['i_deg']:.4f} deg, "
+                     f"periapsis {b['periapsis_m'] / 1e3:,.1f} km, {apo}")
+    return lines
+
+
+def add_grid_args(ap):
+    ap.add_argument("--theta-step-deg", type=float, default=5.0)
+    ap.add_argument("--rate-step-deg-s", type=float, default=0.01)
+    ap.add_argument("--rate-max-deg-s", type=float, default=0.40)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--scheduler", default=None, help="a Dask scheduler address")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--json", action="store_true")
+
+
+def grid_kw(args):
+    return {"theta_step_deg": args.theta_step_deg, "rate_step_deg_s": args.rate_step_deg_s,
+            "rate_max_deg_s": args.rate_max_deg_s}
+
+
+def with_search_errors(fn, args=None):
+    from ..analysis import search as S
+    stop = StopOnSignal()
+    try:
+        return fn(stop)
+    except S.SearchInterrupted as exc:
+        status = fail(f"tether-capture: stopped: {exc}; run the same command again to resume",
+                       128 + (stop.signum or signal.SIGINT), bool(getattr(args, "json", False)), interrupted=True)
+        if args is not None:
+            args.interrupted_status = status
+        return None
+    finally:
+        stop.restore()
+
+
+def add_flyby_args(ap, rate_required=True):
+    ap.add_argument("--planet", required=True, help="venus, earth, mars, jupiter, saturn, uranus, neptune")
+    ap.add_argument("--theta0-deg", type=float, required=True, help="initial in-plane libration angle")
+    ap.add_argument("--rate0-deg-s", type=float, required=rate_required, default=0.0,
+                    help="initial in-plane libration rate dθ/dt (relative to the local vertical)")
+    ap.add_argument("--length-km", type=float, default=None, help="tether length (default: Table 1, 100 km)")
+    ap.add_argument("--phi0-deg", type=float, default=0.0, help="initial out-of-plane angle, (-90, 90)")
+    ap.add_argument("--phi-rate0-deg-s", type=float, default=0.0, help="initial out-of-plane rate")
+    ap.add_argument("--main-mass-kg", type=float, default=None, help="m1 (default: Table 1, 8000 kg)")
+    ap.add_argument("--payload-mass-kg", type=float, default=None, help="m2 (default: Table 1, 800 kg)")
+    ap.add_argument("--strength-pa", type=float, default=None, help="sigma_ut (default 4 GPa)")
+    ap.add_argument("--density-kg-m3", type=float, default=None, help="rho (default 970 kg/m^3)")
+    ap.add_argument("--safety-factor", type=float, default=None, help="F >= 1 (default 1.5)")
+    ap.add_argument("--v-inf-km-s", type=float, default=None, help="override Table 2's v_inf")
+    ap.add_argument("--periapsis-km", type=float, default=None, help="override Table 2's r_p")
+    ap.add_argument("--mu-m3-s2", type=float, default=None, help="override Table 2's mu")
+    ap.add_argument("--integrator", choices=("compiled", "scipy"), default="compiled")
+    ap.add_argument("--rtol", type=float, default=1e-9)
+    ap.add_argument("--atol", type=float, default=1e-9)
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    add_capture_args(ap)
+    ap.add_argument("--gravity", choices=("second-order", "exact"), default="second-order",
+                    help="eqs (13)-(15) (default) or exact point-mass gravity with the centre of mass free "
+                         "(core/exact_gravity.py, rigid tether only)")
+
+
+def flyby_from_args(args):
+    """The Flyby that --planet/--theta0-deg/... describe (Table 1 for the rest)."""
+    from dataclasses import replace
+
+    from .. import data
+    from ..core import Arrival, Flyby, InitialConditions, Material, errors
+
+    from ..scenario import MAX_MASS_KG
+
+    ps = data.paper_system()
+    arrival = data.arrival(args.planet)
+    errors.in_range("rtol", args.rtol, 1e-14, 1e-2)
+    errors.in_range("atol", args.atol, 1e-16, 1e-2)
+    if args.v_inf_km_s is not None or args.periapsis_km is not None or args.mu_m3_s2 is not None:
+        arrival = Arrival(
+            arrival.mu if args.mu_m3_s2 is None else errors.in_range("mu_m3_s2", args.mu_m3_s2, 0.0, 1e21,
+                                                                     low_open=True),
+            arrival.v_infinity if args.v_inf_km_s is None else errors.in_range(
+                "v_inf_km_s (a flyby needs a hyperbolic arrival)", args.v_inf_km_s, 0.0, 1e3, low_open=True) * 1e3,
+            arrival.periapsis_radius if args.periapsis_km is None else errors.in_range(
+                "periapsis_km", args.periapsis_km, data.planet_radius(args.planet) / 1e3, 1e10,
+                low_open=True) * 1e3)
+    material = Material(
+        ps.material.strength if args.strength_pa is None else errors.in_range(
+            "tether_strength_pa", args.strength_pa, 0.0, 1e13, low_open=True),
+        ps.material.density if args.density_kg_m3 is None else errors.in_range(
+            "tether_density_kg_m3", args.density_kg_m3, 0.0, 1e5, low_open=True),
+        ps.material.safety_factor if args.safety_factor is None else errors.in_range(
+            "safety_factor", args.safety_factor, 1.0, 100.0))
+    ps = replace(ps, material=material,
+                 main_mass=ps.main_mass if args.main_mass_kg is None else errors.in_range(
+                     "main_mass_kg", args.main_mass_kg, 0.0, MAX_MASS_KG, low_open=True),
+                 payload_mass=ps.payload_mass if args.payload_mass_kg is None else errors.in_range(
+                     "payload_mass_kg", args.payload_mass_kg, 0.0, MAX_MASS_KG, low_open=True))
+    length = ps.length if args.length_km is None else errors.positive("length_km", args.length_km) * 1e3
+    ic = InitialConditions(
+        theta=math.radians(errors.in_range("theta0_deg", args.theta0_deg, -360.0, 360.0)),
+        theta_rate=math.radians(errors.in_range("rate0_deg_s", args.rate0_deg_s, -10.0, 10.0)),
+        phi=math.radians(errors.in_range("phi0_deg", args.phi0_deg, -90.0, 90.0, low_open=True, high_open=True)),
+        phi_rate=math.radians(errors.in_range("phi_rate0_deg_s", args.phi_rate0_deg_s, -10.0, 10.0)))
+    return Flyby.hyperbolic(arrival, ps.system(length), ic, ps.asymptote_margin_rad), ps, arrival
+
+
+def exact_dict(r) -> dict:
+    return {"gravity": r.gravity, "diameter_mm": r.diameter * 1e3 if math.isfinite(r.diameter) else None,
+            "tether_mass_kg": r.tether_mass,
+            "e2_min": r.e2_min, "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_max_n": r.tension_max,
+            "f_at_tension_max_deg": math.degrees(r.f_at_tension_max), "tension_min_n": r.tension_min,
+            "iterations": r.iterations, "converged": r.converged, "rhs_evaluations": r.rhs_evaluations,
+            "wall_s": r.wall_s}

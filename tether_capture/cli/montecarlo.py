@@ -1,0 +1,58 @@
+"""``tether-capture montecarlo``: Monte Carlo dispersions: capture probability and robust tether mass."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ._common import EXIT_OK, emit, StopOnSignal
+
+NAME = "montecarlo"
+HELP = "Monte Carlo dispersions: capture probability and robust tether mass"
+
+
+def add_arguments(mo):
+    mo.add_argument("dispersions", help="a dispersion file, e.g. config/montecarlo/venus_optimum_realistic.yaml")
+    mo.add_argument("--samples", type=int, default=None, help="override the file's sample count")
+    mo.add_argument("--seed", type=int, default=None, help="override the file's seed")
+    mog = mo.add_mutually_exclusive_group()
+    mog.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    mog.add_argument("--scheduler", default=None, help="a Dask scheduler address")
+    mo.add_argument("--out", default=None, help="output directory (default out/montecarlo_<file>)")
+    mo.add_argument("--fresh", action="store_true", help="discard finished chunks in --out")
+    mo.add_argument("--no-progress", action="store_true")
+    mo.add_argument("--json", action="store_true")
+
+
+def main(args):
+    from dataclasses import replace
+
+    from ..analysis import montecarlo as M
+    from ..analysis.search import SearchInterrupted
+    from ..core import errors
+
+    study = M.load_study(args.dispersions)
+    if args.samples is not None:
+        study = replace(study, samples=errors.integer_at_least("samples", args.samples, 1))
+        errors.cost("samples", args.samples, args.samples, M.MAX_SAMPLES, "samples")
+    if args.seed is not None:
+        study = replace(study, seed=errors.integer_at_least("seed", args.seed, 0))
+    if args.workers is not None:
+        errors.integer_at_least("workers", args.workers, 1)
+    out = Path(args.out) if args.out else Path("out") / f"montecarlo_{Path(args.dispersions).stem}"
+    bar = None if args.no_progress else M.Progress(M.chunk_specs(study))
+    stop = StopOnSignal()
+    try:
+        res = M.run(study, out, scheduler=args.scheduler, workers=args.workers, progress=bar, interrupt=stop,
+                    fresh=args.fresh)
+    except SearchInterrupted as exc:
+        print(f"tether-capture: montecarlo stopped: {exc}; run the same command again to resume", file=sys.stderr)
+        return 128 + (stop.signum or 2)
+    finally:
+        stop.restore()
+        if bar:
+            bar.close()
+    stats = M.statistics(res)
+    files = M.write_outputs(res, stats, out)
+    stats.update(wall_s=res.wall_s, files=files, out_dir=str(out))
+    emit(args, M._clean(stats), M.summary_text(stats, files) + f"\n  {res.wall_s:.1f} s")
+    return EXIT_OK

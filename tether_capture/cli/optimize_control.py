@@ -1,0 +1,107 @@
+"""``tether-capture optimize-control``: Table 4: commanded-length optimisation for a controlled capture."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ._common import EXIT_OK, EXIT_FAILED, emit, StopOnSignal
+
+NAME = "optimize-control"
+HELP = "Table 4: commanded-length optimisation for a controlled capture"
+
+
+def add_arguments(oc):
+    oc.add_argument("case", help="a case file, e.g. config/control/table4_case1.yaml")
+    oc.add_argument("--optimizer", choices=("dual_annealing", "differential_evolution", "polish"), default=None)
+    oc.add_argument("--seed", type=int, default=None)
+    oc.add_argument("--max-evaluations", type=int, default=None)
+    oc.add_argument("--length-cap-km", type=float, default=None, help="cap on the tether length up to release")
+    oc.add_argument("--out", default=None, help="output directory (default out/control_<case>)")
+    oc.add_argument("--no-progress", action="store_true")
+    oc.add_argument("--json", action="store_true")
+    oc.add_argument("--capture", choices=("bound", "margin", "stable"), default=None,
+                    help="capture rule (default: the case file's, margin)")
+    oc.add_argument("--hill-fraction", type=float, default=None, help="k of --capture stable (default 0.5)")
+
+
+def main(args):
+    import yaml
+
+    from .. import data
+    from ..analysis import control as C
+    from ..core import errors
+    from ..outputs import ensure_writable_dir, write_json
+
+    case = C.load_case(args.case)
+    changes = {}
+    if args.optimizer:
+        changes["optimizer"] = args.optimizer
+    if args.seed is not None:
+        changes["seed"] = args.seed
+    if args.max_evaluations is not None:
+        changes["max_evaluations"] = args.max_evaluations
+    if args.length_cap_km is not None:
+        changes["length_cap_m"] = errors.positive("length_cap_km", args.length_cap_km) * 1e3
+    if args.capture is not None:
+        changes["capture"] = args.capture
+    if args.hill_fraction is not None:
+        changes["hill_fraction"] = args.hill_fraction
+    if changes:
+        case = C.case_from_dict(dict(case.values, **changes), case.source)
+    name = Path(args.case).stem
+    out = ensure_writable_dir(Path(args.out) if args.out else Path("out") / f"control_{name}", "out")
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+        bar = tqdm(total=case["max_evaluations"], unit="sim", file=sys.stderr, mininterval=0.5, desc=name)
+
+    def progress(n, total, best):
+        if bar is not None and (n - bar.n >= 200 or n == total):
+            bar.update(n - bar.n)
+            if best is not None:
+                bar.set_postfix_str(f"J {best.max_reel_rate:.3f} m/s, e2 {best.e2_at_release:.5f}", refresh=False)
+
+    stop = StopOnSignal()
+    try:
+        res = C.optimize(case, progress=progress, interrupt=stop)
+    finally:
+        stop.restore()
+        if bar is not None:
+            bar.close()
+    ev = res.best
+    uncontrolled = C.evaluate(case, [1.0] * case["nodes"])
+    ps = data.paper_system()
+    m_prop = data.arrival(case["planet"]).propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)
+    sized = C.sized_mass(case, ev)
+    # an interrupted optimisation writes beside, never over, a finished result in the same --out
+    tag = name if stop.signum is None else f"{name}_interrupted"
+    scen_path = out / f"{tag}_optimized.yaml"
+    scen_path.write_text("# written by tether-capture optimize-control: the optimised commanded length\n"
+                         + yaml.safe_dump(C.scenario_for(case, ev), sort_keys=False))
+    # figures take seconds: an interrupted run leaves its numbers and stops
+    figures = C.control_figures(case, ev, out, tag) if stop.signum is None else []
+    result = ev.as_dict()
+    result.update({"tether_mass_kg": sized["tether_mass_kg"], "diameter_mm": sized["diameter_mm"],
+                   "tether_mass_line_density_kg": sized["line_density_mass_kg"], "m_prop_kg": m_prop,
+                   "tether_mass_pct_of_propellant": 100.0 * sized["tether_mass_kg"] / m_prop,
+                   "evaluations": res.evaluations, "wall_s": res.wall_s, "optimizer": res.method,
+                   "uncontrolled_e2_min": uncontrolled.e2_at_release,
+                   "paper_max_reel_rate_m_s": C.PAPER_REEL_RATE_M_S.get(name),
+                   "length_cap_m": case["length_cap_m"] or None,
+                   "scenario_file": str(scen_path), "figures": figures,
+                   "interrupted": stop.signum is not None})
+    write_json(out / f"{tag}_result.json", result)
+    text = (f"{name}: {'CAPTURED' if ev.captured else 'not captured'} with max |dl/dt| = {ev.max_reel_rate:.3f} m/s "
+            f"up to release (paper: {result['paper_max_reel_rate_m_s'] or 'n/a'} m/s); "
+            f"without control min e2 = {uncontrolled.e2_at_release:.5f}\n"
+            f"  release at f = {result['release_true_anomaly_deg']:.2f} deg with e2 = {ev.e2_at_release:.6f}; "
+            f"length {ev.length_min / 1e3:.2f} .. {ev.length_max / 1e3:.2f} km; "
+            f"control tension {ev.tension_min:.1f} .. {ev.tension_max:.1f} N\n"
+            f"  tether sized for this manoeuvre: {sized['tether_mass_kg']:.1f} kg "
+            f"({result['tether_mass_pct_of_propellant']:.0f} % of {m_prop:.1f} kg of propellant); "
+            f"{res.evaluations} simulations in {res.wall_s:.1f} s\n"
+            f"  wrote {scen_path} (tether-capture run it), {', '.join(figures)}")
+    emit(args, result, text)
+    if stop.signum is not None:
+        return 128 + stop.signum
+    return EXIT_OK if ev.captured else EXIT_FAILED

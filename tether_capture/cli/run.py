@@ -1,0 +1,185 @@
+"""``tether-capture run``: a scenario through the ROS 2 node suite, in one process."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ._common import EXIT_OK, EXIT_FAILED, EXIT_NOT_STARTED, emit, StopOnSignal, hill_fields, hill_text, orbit_lines
+
+NAME = "run"
+HELP = "a scenario through the ROS 2 node suite, in one process"
+
+
+def add_arguments(r):
+    r.add_argument("scenario", help="a scenario file (ROS params YAML), e.g. config/scenarios/table3_venus.yaml")
+    r.add_argument("--no-controller", action="store_true", help="leave tension_command to an outside node")
+    r.add_argument("--mode", choices=("lockstep", "free_run"), default=None, help="override the scenario's mode")
+    r.add_argument("--step-s", type=float, default=None, help="override the scenario's step")
+    r.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID for this run")
+    r.add_argument("--record", default=None, metavar="BAG", help="record every topic to a new rosbag2 bag")
+    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage (default mcap)")
+    r.add_argument("--tension-from", default=None, metavar="BAG",
+                   help="open loop: play a recorded bag's tension_command stream instead of the controller")
+    r.add_argument("--length-from", default=None, metavar="BAG",
+                   help="open loop: play a recorded bag's length_command stream instead of the profile")
+    r.add_argument("--namespace", default=None, metavar="NS",
+                   help="run the nodes in namespace NS (their relative topics with it): -r __ns:=NS")
+    r.add_argument("--no-progress", action="store_true")
+    r.add_argument("--json", action="store_true")
+    r.epilog = ("Anything after --ros-args goes to every node: -p name:=value, --params-file F, -r remaps "
+                "(-r release_monitor:__node:=cutter renames one node). The scenario file is each node's "
+                "params file; ROS arguments win over it.")
+
+
+def main(args):
+    from ..core import errors
+    from ..scenario import load_scenario
+
+    scen = load_scenario(args.scenario)
+    # the nodes read the scenario file itself (node-keyed blocks included), then these
+    ros_args = []
+    if args.mode is not None:
+        scen = scen.with_values(mode=args.mode)
+        ros_args += ["-p", f"mode:={args.mode}"]
+    if args.step_s is not None:
+        scen = scen.with_values(step_s=args.step_s)
+        ros_args += ["-p", f"step_s:={float(args.step_s)!r}"]
+    if args.namespace is not None:
+        ros_args += ["-r", f"__ns:={_namespace_arg(args.namespace)}"]
+    ros_args += [a for a in getattr(args, "ros_args", []) if a != "--ros-args"]
+    scen = _with_ros_param_overrides(scen, ros_args)   # what the bag embeds, the bar counts
+    if args.domain_id is not None:
+        errors.in_range("domain_id", args.domain_id, 0, 232)
+    from .. import bag as bagmod
+    from ..incore import make_stepper
+
+    extra, length_node, builtin = [], None, not args.no_controller
+    if args.tension_from or args.length_from:
+        if not scen["controller"]:
+            raise errors.InputError("tension_from/length_from", args.tension_from or args.length_from,
+                                    "a scenario with controller: true")
+    if args.tension_from:
+        rec = bagmod.read_bag(args.tension_from)
+        commands = {m.step: (m.tension, m.saturated, m.unsaturated_tension)
+                    for _, m in rec.messages.get("/tension_command", [])}
+        if not commands:
+            raise errors.InputError("tension_from", args.tension_from, "a bag with tension_command messages")
+        builtin = False
+    if args.length_from:
+        rec = bagmod.read_bag(args.length_from)
+        lengths = {m.step: m.length for _, m in rec.messages.get("/length_command", [])}
+        if not lengths:
+            raise errors.InputError("length_from", args.length_from, "a bag with length_command messages")
+    if args.record:
+        n_steps = make_stepper(scen).n_steps
+        bagmod.check_output_location(args.record, args.storage,
+                                     bagmod.expected_bag_bytes(n_steps, scen["controller"]))
+    from ..ros.bringup import run_suite, summary_dict
+
+    if args.tension_from:
+        from ..ros.playback_node import TensionPlaybackNode
+        extra.append(lambda ctx: TensionPlaybackNode(commands, context=ctx))
+    if args.length_from:
+        from ..ros.playback_node import LengthPlaybackNode
+        length_node = lambda ctx: LengthPlaybackNode(scen, lengths, context=ctx)  # noqa: E731
+    if args.record:
+        from ..ros.recorder_node import RecorderNode
+        run_options = {"builtin_controller": builtin and not args.no_controller,
+                       "tension_from": args.tension_from, "length_from": args.length_from}
+        extra.append(lambda ctx: RecorderNode(args.record, scenario_yaml=bagmod.scenario_yaml_text(scen),
+                                              storage=args.storage, run_options=run_options, context=ctx))
+    stop = StopOnSignal()
+    bar = _progress_bar(scen, args)
+    try:
+        result = run_suite(scen, params_file=args.scenario, ros_args=ros_args, builtin_controller=builtin,
+                           domain_id=args.domain_id, progress=bar.update_state if bar else None,
+                           extra_nodes=extra, length_node=length_node, interrupt=stop,
+                           on_ready=bar.set_total if bar else None)
+    finally:
+        stop.restore()
+        if bar:
+            bar.close()
+    out = summary_dict(result)
+    out["scenario"] = str(args.scenario)
+    if out["release"] is not None:
+        out["release"]["payload"].update(hill_fields(scen["planet"], out["release"]["payload"]["apoapsis_m"]))
+    if args.record:
+        out["bag"] = str(args.record)
+    if stop.signum is not None:
+        out["interrupted"] = True
+        msg = (f"tether-capture: stopped by signal {stop.signum} at step {result.steps}"
+               + (f"; the bag {args.record} is closed and readable" if args.record else ""))
+        if args.json:
+            print(json.dumps(out, allow_nan=False))
+        print(msg, file=sys.stderr)
+        return 128 + stop.signum
+    if result.start_failed:
+        msg = ("tether-capture: run did not start (FAULT_START_TIMEOUT): a participant did not appear within "
+               "start_timeout_s (is the outside controller running? see the log line above)")
+        emit(args, out, msg)
+        return EXIT_NOT_STARTED
+    lines = [f"{Path(args.scenario).name}: {result.steps} steps in {result.wall_s:.2f} s "
+             f"({out['steps_per_s']:.0f} steps/s, {scen['mode']})"]
+    rel = out["release"]
+    if rel is not None:
+        lines.append(f"  release at step {rel['step']}, t = {rel['time_s']:.1f} s, f = {rel['true_anomaly_deg']:.3f} deg, "
+                     f"tension {rel['tension_cm_n']:.1f} N")
+        lines += orbit_lines(rel, "  ")
+        lines.append("  " + hill_text(rel["payload"]))
+    else:
+        lines.append("  no release: the payload's eccentricity never met the release policy")
+    if result.fault:
+        lines.append(f"  FAULT: {result.fault_name}")
+    lines.append("  CAPTURED" if result.captured else "  NOT captured")
+    emit(args, out, "\n".join(lines))
+    return EXIT_OK if result.captured else EXIT_FAILED
+
+
+def _namespace_arg(ns: str) -> str:
+    """A ROS namespace as given to --namespace: absolute, REP-144 tokens."""
+    import re
+    from ..core import errors
+    if not re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)+", ns or ""):
+        raise errors.InputError("namespace", ns, "an absolute ROS namespace such as /sim1 (letters, digits, _)")
+    return ns
+
+
+def _with_ros_param_overrides(scen, ros_args):
+    """``scen`` with the global ``-p name:=value`` of ``ros_args`` applied (the nodes get them too)."""
+    from ..data import parse_yaml
+    from ..scenario import SCHEMA
+    changes = {}
+    for flag, item in zip(ros_args, ros_args[1:]):
+        if flag in ("-p", "--param") and ":=" in item:
+            name, _, text = item.partition(":=")
+            if name in SCHEMA:
+                changes[name] = parse_yaml(text, name)
+    return scen.with_values(**changes) if changes else scen
+
+
+class _Bar:
+    def __init__(self, total):
+        from tqdm import tqdm
+        self.bar = tqdm(total=total, unit="step", file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
+        self.last = 0
+
+    def set_total(self, dynamics):
+        """The step count the running dynamics node will take (ROS arguments may change it)."""
+        self.bar.total = dynamics.stepper.n_steps
+        self.bar.refresh()
+
+    def update_state(self, s):
+        if s.step - self.last >= 200 or s.finished:
+            self.bar.update(s.step - self.last)
+            self.last = s.step
+
+    def close(self):
+        self.bar.close()
+
+
+def _progress_bar(scen, args):
+    if args.no_progress:
+        return None
+    from ..incore import make_stepper
+    return _Bar(make_stepper(scen).n_steps)

@@ -1,0 +1,101 @@
+"""``tether-capture simulate``: one flyby at fixed length; trajectory, summary, figure."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ._common import EXIT_OK, emit, hill_fields, hill_text, verdict, add_flyby_args, flyby_from_args, exact_dict
+
+NAME = "simulate"
+HELP = "one flyby at fixed length; trajectory, summary, figure"
+
+
+def add_arguments(s):
+    add_flyby_args(s)
+    g = s.add_mutually_exclusive_group()
+    g.add_argument("--line-density-kg-km", type=float, default=None, help="tether mass per length (default 0)")
+    g.add_argument("--diameter-mm", type=float, default=None, help="tether diameter, Table 1 material")
+    s.add_argument("--out", default=None, help="output prefix (default: out/simulate_<planet>)")
+    s.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format")
+    s.add_argument("--samples", type=int, default=1001, help="trajectory samples, uniform in true anomaly")
+    s.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
+
+
+def main(args):
+    from ..analysis.trajectory import flyby_figure, trajectory_columns
+    from ..core import BODY_PAYLOAD, body_elements, errors, simulate
+    from ..core.system import area_from_diameter
+    from ..outputs import ensure_writable_dir, save_figure, write_json, write_table
+
+    flyby, ps, _ = flyby_from_args(args)
+    if args.diameter_mm is not None:
+        d = errors.in_range("diameter_mm", args.diameter_mm, 0.0, 1e4) * 1e-3
+        mt = ps.material.density * area_from_diameter(d) * flyby.system.length
+    else:
+        lin = 0.0 if args.line_density_kg_km is None else errors.in_range(
+            "line_density_kg_km", args.line_density_kg_km, 0.0, 1e6)
+        mt = lin * flyby.system.length / 1e3
+    flyby = flyby.with_system(flyby.system.with_tether_mass(mt))
+    samples = errors.integer_at_least("samples", args.samples, 2)
+    errors.cost("samples", samples, samples, 1e7, "samples")
+    out = Path(args.out) if args.out else Path("out") / f"simulate_{args.planet.lower()}"
+    ensure_writable_dir(out.parent if out.parent != Path("") else Path("."), "out")
+    if args.gravity == "exact":
+        return _simulate_exact(args, flyby, mt, samples, out)
+    sol, summ = simulate(flyby, args.integrator, args.rtol, args.atol)
+    traj = write_table(out.with_suffix("." + args.format), trajectory_columns(sol, samples))
+    hill = hill_fields(args.planet, body_elements(sol, summ.f_at_e2_min, BODY_PAYLOAD)["apoapsis_m"])
+    captured = verdict(args, summ.e2_min, hill)
+    result = {
+        "planet": args.planet.lower(), "integrator": args.integrator, "captured": captured,
+        "capture": args.capture, **hill,
+        "e2_min": summ.e2_min, "f_at_e2_min_deg": math.degrees(summ.f_at_e2_min),
+        "e1_at_e2_min": summ.e1_at_e2_min,
+        "tension_max_n": summ.tension_max, "f_at_tension_max_deg": math.degrees(summ.f_at_tension_max),
+        "tension_min_n": summ.tension_min, "tether_mass_kg": mt, "steps": summ.steps,
+        "rhs_evaluations": summ.rhs_evaluations, "wall_s": summ.wall_s,
+        "f_start_deg": math.degrees(flyby.f_start), "f_end_deg": math.degrees(flyby.f_end),
+        "trajectory_file": str(traj),
+    }
+    if not args.no_plot:
+        cols = trajectory_columns(sol, min(samples, 721))
+        fig = flyby_figure(cols, f"{args.planet.capitalize()}: θ0 = {args.theta0_deg:g}°, "
+                                 f"dθ/dt0 = {args.rate0_deg_s:g} deg/s, mt = {mt:.1f} kg", summ.f_at_e2_min)
+        result["figure_file"] = str(save_figure(fig, out.with_suffix(".png")))
+    result["summary_file"] = str(out.with_suffix(".json"))
+    write_json(out.with_suffix(".json"), result)
+    text = (f"{args.planet.capitalize()} flyby, f = {result['f_start_deg']:.2f}° .. {result['f_end_deg']:.2f}°, "
+            f"tether {mt:.2f} kg, {args.integrator} integrator\n"
+            f"  payload min e2 = {summ.e2_min:.6f} at f = {result['f_at_e2_min_deg']:.3f}°  "
+            f"({'captured' if captured else 'not captured'}: --capture {args.capture})\n"
+            f"  {hill_text(hill)}\n"
+            f"  main spacecraft e1 there = {summ.e1_at_e2_min:.6f}\n"
+            f"  tension eq (29): max {summ.tension_max:.1f} N at f = {result['f_at_tension_max_deg']:.2f}°, "
+            f"min {summ.tension_min:.1f} N\n"
+            f"  {summ.steps} steps, {summ.rhs_evaluations} rhs evaluations, {summ.wall_s * 1e3:.3f} ms\n"
+            f"  wrote {result['trajectory_file']}, {result['summary_file']}"
+            + (f", {result['figure_file']}" if "figure_file" in result else ""))
+    emit(args, result, text)
+    return EXIT_OK
+
+
+def _simulate_exact(args, flyby, mt, samples, out):
+    from ..core.exact_gravity import simulate_exact
+    from ..outputs import write_json, write_table
+
+    r = simulate_exact(flyby, "exact", args.integrator, min(args.rtol, 1e-12), min(args.atol, 1e-12))
+    s = r.solution
+    traj = write_table(out.with_suffix("." + args.format), s.columns(samples))
+    hill = hill_fields(args.planet, s.body_elements(r.t_at_e2_min / s.units.time)["apoapsis_m"])
+    result = dict(exact_dict(r), planet=args.planet.lower(), integrator=args.integrator,
+                  captured=verdict(args, r.e2_min, hill), capture=args.capture, trajectory_file=str(traj),
+                  summary_file=str(out.with_suffix(".json")), **hill)
+    write_json(out.with_suffix(".json"), result)
+    text = (f"{args.planet.capitalize()} flyby, exact gravity (centre of mass free), tether {mt:.2f} kg\n"
+            f"  payload min e2 = {r.e2_min:.6f} at f = {result['f_at_e2_min_deg']:.3f}° "
+            f"({'captured' if result['captured'] else 'not captured'}: --capture {args.capture})\n"
+            f"  {hill_text(hill)}\n"
+            f"  tension at the centre of mass: max {r.tension_max:.1f} N, min {r.tension_min:.1f} N\n"
+            f"  wrote {result['trajectory_file']}, {result['summary_file']} (no figure for this model)")
+    emit(args, result, text)
+    return EXIT_OK

@@ -1,0 +1,67 @@
+"""``tether-capture size``: tether sizing for one initial condition (eqs 30-31)."""
+from __future__ import annotations
+
+import math
+
+from ._common import EXIT_OK, emit, hill_fields, hill_text, verdict, add_flyby_args, flyby_from_args, exact_dict
+
+NAME = "size"
+HELP = "tether sizing for one initial condition (eqs 30-31)"
+
+
+def add_arguments(z):
+    add_flyby_args(z)
+
+
+def main(args):
+    from ..core import BODY_PAYLOAD, body_elements, size_tether
+
+    flyby, ps, arr = flyby_from_args(args)
+    if args.gravity == "exact":
+        return _size_exact(args, flyby, ps, arr)
+    r = size_tether(flyby, ps.material, args.integrator, args.rtol, args.atol)
+    m_prop = arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)
+    out = sizing_dict(r)
+    out["gravity"] = args.gravity
+    hill = hill_fields(args.planet, body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)["apoapsis_m"])
+    out.update(hill)
+    out["captured"] = verdict(args, r.e2_min, hill, r.tension_min > 0.0)
+    out["capture"] = args.capture
+    out.update({"planet": args.planet.lower(), "m_prop_kg": m_prop,
+                "mass_saving_pct": 100.0 * (m_prop - r.tether_mass) / m_prop})
+    text = (f"{args.planet.capitalize()}: d = {out['diameter_mm']:.4f} mm, mt = {r.tether_mass:.2f} kg "
+            f"({out['mass_saving_pct']:.1f} % saving against {m_prop:.1f} kg of propellant)\n"
+            f"  min e2 = {r.e2_min:.6f} at f = {out['f_at_e2_min_deg']:.3f}° "
+            f"({'captured' if out['captured'] else 'NOT captured'}: --capture {args.capture}), "
+            f"tension {r.tension_min:.1f} .. {r.tension_max:.1f} N, {r.iterations} iterations, "
+            f"{r.wall_s * 1e3:.2f} ms\n  {hill_text(hill)}")
+    emit(args, out, text)
+    return EXIT_OK
+
+
+def sizing_dict(r) -> dict:
+    return {"diameter_mm": r.diameter * 1e3, "tether_mass_kg": r.tether_mass, "e2_min": r.e2_min,
+            "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_max_n": r.tension_max,
+            "f_at_tension_max_deg": math.degrees(r.f_at_tension_max), "tension_min_n": r.tension_min,
+            "iterations": r.iterations, "converged": r.converged, "captured": r.captured,
+            "rhs_evaluations": r.rhs_evaluations, "wall_s": r.wall_s}
+
+
+def _size_exact(args, flyby, ps, arr):
+    from ..core.exact_gravity import size_exact
+
+    r = size_exact(flyby, ps.material, "exact", args.integrator, min(args.rtol, 1e-12), min(args.atol, 1e-12))
+    m_prop = arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)
+    out = exact_dict(r)
+    hill = hill_fields(args.planet, r.solution.body_elements(r.t_at_e2_min / r.solution.units.time)["apoapsis_m"])
+    out.update(hill)
+    out.update({"captured": verdict(args, r.e2_min, hill, r.tension_min > 0.0), "capture": args.capture,
+                "planet": args.planet.lower(), "m_prop_kg": m_prop,
+                "mass_saving_pct": 100.0 * (m_prop - r.tether_mass) / m_prop})
+    text = (f"{args.planet.capitalize()} (exact gravity, centre of mass free): d = {out['diameter_mm']:.4f} mm, "
+            f"mt = {r.tether_mass:.2f} kg ({out['mass_saving_pct']:.1f} % saving against {m_prop:.1f} kg)\n"
+            f"  min e2 = {r.e2_min:.6f} at f = {out['f_at_e2_min_deg']:.3f}° "
+            f"({'captured' if out['captured'] else 'NOT captured'}: --capture {args.capture}), "
+            f"tension {r.tension_min:.1f} .. {r.tension_max:.1f} N, {r.iterations} iterations\n  {hill_text(hill)}")
+    emit(args, out, text)
+    return EXIT_OK
