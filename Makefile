@@ -34,6 +34,7 @@ test-all: $(STAMP)
 	$(PY) -m pytest -q -m "slow or not slow"
 
 bench: $(STAMP)
+	$(PY) benchmarks/bench_startup.py
 	$(PY) benchmarks/bench_core.py
 	$(PY) benchmarks/bench_suite.py
 	$(PY) benchmarks/bench_record.py

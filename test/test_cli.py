@@ -110,3 +110,34 @@ def test_unwritable_output_is_refused_before_the_run(capsys, tmp_path):
     blocker.write_text("x")
     code, _, err = run(capsys, "simulate", *VENUS, "--out", str(blocker / "sub" / "x"))
     assert code == 2 and "out" in err
+
+
+HEAVY = ("numpy", "numba", "scipy", "rclpy", "matplotlib", "tether_capture.core.flyby")
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["arrival", "--json"]], ids=["help", "arrival"])
+def test_light_commands_start_without_the_heavy_modules(argv):
+    """Issue 15's start-up: --help and arrival load none of numpy, numba, scipy, rclpy (what they
+    cost to import is the start-up time; benchmarks/bench_startup.py times it)."""
+    probe = ("import contextlib, io, json, sys\n"
+             "from tether_capture.cli import main\n"
+             "with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+             "    try:\n"
+             f"        code = main({argv!r})\n"
+             "    except SystemExit as exc:\n"
+             "        code = exc.code\n"
+             f"print(json.dumps([code, sorted(m for m in {HEAVY!r} if m in sys.modules), len(out.getvalue())]))\n")
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    code, loaded, chars = json.loads(proc.stdout)
+    assert code == 0 and chars > 100, proc.stdout
+    assert loaded == [], f"{argv} imported {loaded}"
+
+
+def test_the_command_modules_import_only_the_standard_library():
+    """Each cli/<command>.py loads its heavy modules inside its main(): importing them all (what
+    --help does) adds nothing outside the standard library and the package itself."""
+    probe = ("import sys\nbefore = set(sys.modules)\nimport tether_capture.cli\n"
+             "print(sorted(m for m in set(sys.modules) - before if m.split('.')[0] not in sys.stdlib_module_names "
+             "and not m.startswith('tether_capture.cli') and m != 'tether_capture'))")
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert proc.stdout.strip() == "[]", proc.stdout

@@ -10,27 +10,32 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 
 def configure() -> str | None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return os.environ["NUMBA_CACHE_DIR"]
-    import numba
+    from importlib.metadata import version   # not `import numba`: a command without numba starts fast
 
     here = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     for src in sorted(here.glob("*.py")):
         digest.update(src.name.encode())
         digest.update(src.read_bytes())
-    digest.update(numba.__version__.encode())
+    digest.update(version("numba").encode())
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     target = base / "tether_capture" / f"numba-{digest.hexdigest()[:16]}"
     try:
         target.mkdir(parents=True, exist_ok=True)
     except OSError:
         return None   # numba falls back to its default locations
-    numba.config.CACHE_DIR = str(target)
+    numba = sys.modules.get("numba")
+    if numba is not None:   # imported before the core: numba has read its configuration already
+        numba.config.CACHE_DIR = str(target)
+    else:   # numba reads it when first imported (child processes inherit the same directory)
+        os.environ["NUMBA_CACHE_DIR"] = str(target)
     return str(target)
 
 

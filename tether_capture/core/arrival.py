@@ -5,7 +5,6 @@ import math
 from dataclasses import dataclass
 
 from . import errors
-from .conic import Conic
 
 
 @dataclass(frozen=True)
@@ -27,7 +26,9 @@ class Arrival:
         return self.periapsis_radius * self.v_infinity ** 2 / self.mu + 1.0
 
     @property
-    def conic(self) -> Conic:
+    def conic(self):
+        """The approach hyperbola (core/conic.py, imported here: the arrival table needs no numba)."""
+        from .conic import Conic
         return Conic(self.mu, self.eccentricity, self.periapsis_radius)
 
     @property

@@ -5,7 +5,6 @@ import math
 from dataclasses import dataclass, replace
 
 from . import errors
-from .kernels import distances_from_masses, mass_parameters
 
 
 @dataclass(frozen=True)
@@ -70,6 +69,7 @@ class TetherSystem:
         return self.tether_mass / self.length
 
     def _params(self):
+        from .kernels import mass_parameters   # here: the tables of Table 1 need no numba
         return mass_parameters(self.main_mass, self.payload_mass, self.tether_mass)
 
     @property
@@ -88,5 +88,6 @@ class TetherSystem:
 
     def distances(self, length=None):
         """(r1, r2): distances of m1 and m2 from the centre of mass at length l."""
+        from .kernels import distances_from_masses
         l = self.length if length is None else length
         return distances_from_masses(l, self.main_mass, self.payload_mass, self.tether_mass)
