@@ -13,7 +13,14 @@ import yaml
 from .core import Arrival, InputError, Material, TetherSystem
 from .core import errors
 
-PLANETS = ("venus", "earth", "mars", "jupiter", "saturn", "uranus", "neptune")
+
+
+def __getattr__(name):
+    """``PLANETS``: the planets of config/planets.yaml in file order (the one list; a planet added
+    there is known everywhere)."""
+    if name == "PLANETS":
+        return planet_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def config_dir() -> Path:
@@ -177,6 +184,31 @@ def paper_system() -> PaperSystem:
         math.radians(errors.in_range("asymptote_margin_deg", get("asymptote_margin_deg"), 0.0, 90.0,
                                      low_open=True)),
     )
+
+
+def paper_flyby(planet: str, theta0: float = 0.0, theta_rate0: float = 0.0, phi0: float = 0.0,
+                phi_rate0: float = 0.0, *, length: float | None = None, tether_mass: float = 0.0,
+                system: TetherSystem | None = None, arrival_conditions: Arrival | None = None,
+                margin_rad: float | None = None, control=None):
+    """THE builder: the flyby of the paper's case at ``planet``, as everything builds it (scenarios,
+    control cases, the command line, the analyses, the tests).
+
+    Angles in rad and rates in rad/s (the in-plane rate relative to the local vertical, as Table 3
+    tabulates it); SI otherwise. Unset parts come from the paper: Table 1's system (``length`` and
+    ``tether_mass`` change it, or ``system`` replaces it), Table 2's arrival (``arrival_conditions``
+    replaces it), config/system.yaml's asymptote margin (``margin_rad``). ``control``: a
+    LengthControl, or a function of the uncontrolled flyby returning one.
+    """
+    from .core import Flyby, InitialConditions
+
+    ps = paper_system()
+    fb = Flyby.hyperbolic(arrival(planet) if arrival_conditions is None else arrival_conditions,
+                          ps.system(length, tether_mass) if system is None else system,
+                          InitialConditions(theta0, theta_rate0, phi0, phi_rate0),
+                          ps.asymptote_margin_rad if margin_rad is None else margin_rad)
+    if control is None:
+        return fb
+    return fb.with_control(control(fb) if callable(control) else control)
 
 
 @lru_cache(maxsize=None)

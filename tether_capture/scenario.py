@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from . import data
-from .core import Flyby, InitialConditions, InputError, LengthControl, TetherSystem
+from .core import Flyby, InputError, LengthControl, TetherSystem
 from .core.release import POLICIES
 from .core.capture import DESIGN_MARGIN_ECCENTRICITY
 
@@ -29,7 +29,7 @@ MAX_MASS_KG = 1e12   # far above any spacecraft; 1e308 kg made the first derivat
 # name: (type, default (None = required), check, description)
 #   check: ("range", lo, hi, lo_open, hi_open) | ("choice", options) | None
 SCHEMA = {
-    "planet": (str, None, ("choice", data.PLANETS), "target planet (Table 2)"),
+    "planet": (str, None, ("choice", data.planet_names()), "target planet (Table 2)"),
     "tether_length_m": (float, 100000.0, ("range", 0.0, math.inf, True, True), "nominal length L"),
     "tether_mass_kg": (float, 0.0, ("range", 0.0, MAX_MASS_KG, False, False), "tether mass mt"),
     "main_spacecraft_mass_kg": (float, 8000.0, ("range", 0.0, MAX_MASS_KG, True, False), "m1"),
@@ -104,9 +104,10 @@ LIVE_PARAMETERS = {"tether_controller": ("k1", "k2", "tension_min_n", "tension_m
 ROS_BUILTIN_PARAMETERS = ("use_sim_time",)
 
 
-def check_value(name, value):
-    """``value`` as parameter ``name`` takes it (type converted), or InputError."""
-    kind, _, check, _ = ALL_SCHEMA[name]
+def check_value(name, value, schema=None):
+    """``value`` as parameter ``name`` of ``schema`` (default: the scenario's) takes it (type
+    converted), or InputError."""
+    kind, _, check, _ = (ALL_SCHEMA if schema is None else schema)[name]
     if kind == "names":
         if value is None:
             return []
@@ -180,10 +181,9 @@ class Scenario:
         v = self.get
         system = TetherSystem(v("main_spacecraft_mass_kg"), v("payload_mass_kg"), v("tether_length_m"),
                               v("tether_mass_kg"))
-        ic = (InitialConditions(math.radians(v("theta0_deg")), math.radians(v("theta_rate0_deg_s")),
-                                math.radians(v("phi0_deg")), math.radians(v("phi_rate0_deg_s")))
-              if initial else InitialConditions(0.0, 0.0, 0.0, 0.0))
-        return Flyby.hyperbolic(data.arrival(v("planet")), system, ic, math.radians(v("asymptote_margin_deg")))
+        angles = ([math.radians(v(k)) for k in ("theta0_deg", "theta_rate0_deg_s", "phi0_deg", "phi_rate0_deg_s")]
+                  if initial else [0.0] * 4)
+        return data.paper_flyby(v("planet"), *angles, system=system, margin_rad=math.radians(v("asymptote_margin_deg")))
 
     def length_profile(self, flyby: Flyby | None = None):
         """(node true anomalies rad, node l_c/L): a single value is a constant profile."""
@@ -210,20 +210,29 @@ def _cross_check(values: dict) -> None:
         raise InputError("tension_max_n", values["tension_max_n"], f"> tension_min_n = {values['tension_min_n']:g}")
 
 
-def scenario_from_dict(params: dict, source: str = "<dict>") -> Scenario:
+def schema_values(params: dict, schema: dict, what: str = "ros__parameters",
+                  known: str = "a known parameter (see docs/scenarios.md)") -> dict:
+    """The one input-schema mechanism (scenarios, control cases): every parameter of ``schema``
+    (name: (type, default or None if required, check, description)) checked by ``check_value``,
+    defaults filled in; a name not in ``schema`` is refused with ``known``."""
     if not isinstance(params, dict):
-        raise InputError("ros__parameters", type(params).__name__, "a mapping of parameter: value")
+        raise InputError(what, type(params).__name__, "a mapping of parameter: value")
     for name in params:
-        if name not in SCHEMA:
-            raise InputError(str(name), params[name], "a known parameter (see docs/scenarios.md)")
+        if name not in schema:
+            raise InputError(str(name), params[name], known)
     values = {}
-    for name, (kind, default, _, _) in SCHEMA.items():
+    for name, (kind, default, _, _) in schema.items():
         if name in params:
-            values[name] = check_value(name, params[name])
+            values[name] = check_value(name, params[name], schema)
         elif default is None:
             raise InputError(name, None, "present (required)")
         else:
             values[name] = list(default) if isinstance(default, list) else default
+    return values
+
+
+def scenario_from_dict(params: dict, source: str = "<dict>") -> Scenario:
+    values = schema_values(params, SCHEMA)
     _cross_check(values)
     scen = Scenario(values, source)
     scen.flyby()   # geometry checks (tether longer than r_p, ...)
@@ -301,3 +310,44 @@ def load_scenario(path) -> Scenario:
         if name in merged:
             check_value(name, merged.pop(name))
     return scenario_from_dict(merged, str(path))
+
+
+# --- what the nodes and the in-core runner build from a scenario -------------------------
+def make_release_monitor(scen: Scenario):
+    """The release policy (core/release.py) the release_monitor node and the in-core runner apply."""
+    from .core.release import ReleaseMonitor
+    return ReleaseMonitor(scen["release_policy"], scen["capture_eccentricity"],
+                          math.radians(scen["release_true_anomaly_deg"]))
+
+
+def make_tension_law(scen, params):
+    """Eq (43)'s tension law (core/control.py) of the tether_controller node and the in-core runner:
+    ``scen`` a Scenario or its values (k1, k2, the clamps), ``params`` the model's parameter vector
+    (a stepper's ``p``)."""
+    from .core.control import TensionLaw
+    return TensionLaw(params, scen["k1"], scen["k2"], scen["tension_min_n"], scen["tension_max_n"])
+
+
+def make_stepper(scen: Scenario):
+    """The stepper of tether_dynamics and the in-core runner: rigid (core/stepper.py), exact gravity
+    or elastic, as the scenario says."""
+    from .core.stepper import FlybyStepper
+    if scen["tether_model"] == "elastic":
+        from .core.elastic import Elasticity, elastic_stepper
+        if scen["controller"] or scen["gravity"] == "exact":
+            raise InputError("tether_model", "elastic", "with controller: false and gravity: second-order")
+        el = Elasticity(scen["young_modulus_pa"], scen["damping_ratio"], scen["tabulated_length"],
+                        scen["elastic_start"])
+        return elastic_stepper(scen.flyby(), data.paper_system().material, el, scen["step_s"], scen["rtol"],
+                               scen["atol"])
+    if scen["gravity"] == "exact":
+        from .core.exact_stepper import ExactFlybyStepper
+        return ExactFlybyStepper(scen.flyby(), scen["step_s"], scen["controller"], scen["rtol"], scen["atol"])
+    return FlybyStepper(scen.flyby(), scen["step_s"], scen["controller"], scen["rtol"], scen["atol"])
+
+
+def commanded_length_ratio(scen_profile, f: float) -> float:
+    """l_c / L at true anomaly ``f`` of a scenario's length profile (``Scenario.length_profile``)."""
+    from .core import kernels as K
+    nf, nl = scen_profile
+    return float(K.commanded_length(f, nf, nl))

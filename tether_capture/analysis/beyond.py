@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
-from ..core import BODY_PAYLOAD, Flyby, InitialConditions, body_elements, size_tether
+from ..core import BODY_PAYLOAD, body_elements, size_tether
 from ..core.capture import STABLE_HILL_FRACTION
 from ..core.threebody import DEFAULT_ORBITS, flyby_plane_rotation, propagate, rotate_z
 from ..outputs import ensure_writable_dir, save_figure, write_json
@@ -40,11 +40,8 @@ def stable_rows(grid, tables: dict, k: float = STABLE_HILL_FRACTION) -> list:
 
 def released_payload(planet: str, theta0_deg: float, rate_deg_s: float, length_m: float | None = None):
     """Size the tether at (theta0, rate) and return (sizing, payload elements at the release, min e2)."""
-    ps = data.paper_system()
-    fb = Flyby.hyperbolic(data.arrival(planet), ps.system(length_m),
-                          InitialConditions(math.radians(theta0_deg), math.radians(rate_deg_s)),
-                          ps.asymptote_margin_rad)
-    r = size_tether(fb, ps.material)
+    fb = data.paper_flyby(planet, math.radians(theta0_deg), math.radians(rate_deg_s), length=length_m)
+    r = size_tether(fb, data.paper_system().material)
     return r, body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
 
 
@@ -207,9 +204,7 @@ def elastic_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: fl
     from ..core.capture import DESIGN_MARGIN_ECCENTRICITY
 
     ps = data.paper_system()
-    fb = Flyby.hyperbolic(data.arrival(planet), ps.system(),
-                          InitialConditions(math.radians(theta0_deg), math.radians(rate_deg_s)),
-                          ps.asymptote_margin_rad)
+    fb = data.paper_flyby(planet, math.radians(theta0_deg), math.radians(rate_deg_s))
     rigid = size_tether(fb, ps.material)
     rows = []
     for e in youngs_gpa:

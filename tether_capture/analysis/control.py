@@ -22,36 +22,40 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
-from ..core import (Flyby, InitialConditions, InputError, IntegrationError, LengthControl, Material, errors,
+from ..core import (Flyby, InputError, IntegrationError, LengthControl, Material, errors,
                     solve)
 from ..core import kernels as K
 from ..core.system import diameter_from_area
 from ..core.capture import (BOUND_ECCENTRICITY, CAPTURE_CRITERIA, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
-                            is_captured, meets_design_margin)
+                            is_captured)
 
 OPTIMIZERS = ("dual_annealing", "differential_evolution", "polish")
 
+_INF = math.inf
+# name: (type, default (None = required), check, description): scenario.py's schema mechanism
 CASE_SCHEMA = {
-    # name: (type, default (None = required))
-    "planet": (str, None),
-    "tether_length_m": (float, None),
-    "tether_line_density_kg_m": (float, None),
-    "theta0_deg": (float, None),
-    "theta_rate0_deg_s": (float, 0.0),
-    "nodes": (int, None),
-    "k1": (float, 100.0),
-    "k2": (float, 10.0),
-    "node_bounds": (list, [0.9, 1.1]),
-    "capture_eccentricity": (float, DESIGN_MARGIN_ECCENTRICITY),
-    "design_margin": (float, 2e-4),
-    "length_cap_m": (float, 0.0),
-    "optimizer": (str, "dual_annealing"),
-    "seed": (int, 1),
-    "max_evaluations": (int, 20000),
-    "time_limit_s": (float, 300.0),
-    "target_reel_rate_m_s": (float, 0.0),
-    "capture": (str, "margin"),                    # core/capture.py: bound, margin (e2 < capture_eccentricity), stable
-    "hill_fraction": (float, STABLE_HILL_FRACTION),  # k of the stable rule: apoapsis <= k Hill radii
+    "planet": (str, None, ("choice", data.planet_names()), "target planet (Table 2)"),
+    "tether_length_m": (float, None, ("range", 0.0, _INF, True, True), "nominal length L"),
+    "tether_line_density_kg_m": (float, None, ("range", 0.0, _INF, False, True), "tether mass per length"),
+    "theta0_deg": (float, None, ("range", -360.0, 360.0, False, False), "initial in-plane angle"),
+    "theta_rate0_deg_s": (float, 0.0, ("range", -10.0, 10.0, False, False), "initial dθ/dt"),
+    "nodes": (int, None, ("range", 2, _INF, False, True), "commanded-length nodes over the flyby"),
+    "k1": (float, 100.0, ("range", 0.0, _INF, True, True), "eq (43) length gain"),
+    "k2": (float, 10.0, ("range", 0.0, _INF, True, True), "eq (43) length-rate gain"),
+    "node_bounds": (list, [0.9, 1.1], ("range", 0.0, _INF, True, True), "[lower, upper] of l_c / L at a node"),
+    "capture_eccentricity": (float, DESIGN_MARGIN_ECCENTRICITY, ("range", 0.0, 1.0, True, True),
+                             "capture threshold on e2 (the margin rule)"),
+    "design_margin": (float, 2e-4, ("range", 0.0, 0.1, False, False), "e2 aimed below the threshold by this"),
+    "length_cap_m": (float, 0.0, ("range", 0.0, _INF, False, True), "cap on the length up to release (0: none)"),
+    "optimizer": (str, "dual_annealing", ("choice", OPTIMIZERS), "the optimiser"),
+    "seed": (int, 1, ("range", 0, 2**32 - 1, False, False), "the optimiser's seed"),
+    "max_evaluations": (int, 20000, ("range", 1, _INF, False, True), "simulation budget"),
+    "time_limit_s": (float, 300.0, ("range", 0.0, _INF, True, True), "wall-time budget"),
+    "target_reel_rate_m_s": (float, 0.0, ("range", 0.0, _INF, False, True), "stop at this J (0: none)"),
+    "capture": (str, "margin", ("choice", CAPTURE_CRITERIA),
+                "core/capture.py: bound, margin (e2 < capture_eccentricity), stable"),
+    "hill_fraction": (float, STABLE_HILL_FRACTION, ("range", 0.0, 10.0, True, False),
+                      "k of the stable rule: apoapsis <= k Hill radii"),
 }
 
 
@@ -69,70 +73,21 @@ class ControlCase:
 
     def flyby(self, node_values=None) -> Flyby:
         v = self.values
-        ps = data.paper_system()
-        system = ps.system(v["tether_length_m"], v["tether_line_density_kg_m"] * v["tether_length_m"])
-        ic = InitialConditions(math.radians(v["theta0_deg"]), math.radians(v["theta_rate0_deg_s"]))
-        fb = Flyby.hyperbolic(data.arrival(v["planet"]), system, ic, ps.asymptote_margin_rad)
         nodes = np.ones(v["nodes"]) if node_values is None else np.asarray(node_values, float)
-        return fb.with_control(LengthControl.law(v["k1"], v["k2"], fb.f_start, fb.f_end, nodes))
+        return data.paper_flyby(v["planet"], math.radians(v["theta0_deg"]), math.radians(v["theta_rate0_deg_s"]),
+                                length=v["tether_length_m"],
+                                tether_mass=v["tether_line_density_kg_m"] * v["tether_length_m"],
+                                control=lambda fb: LengthControl.law(v["k1"], v["k2"], fb.f_start, fb.f_end, nodes))
 
 
 def case_from_dict(raw: dict, source="<dict>") -> ControlCase:
-    if not isinstance(raw, dict):
-        raise InputError("case_file", source, "a mapping of parameter: value")
-    for k in raw:
-        if k not in CASE_SCHEMA:
-            raise InputError(str(k), raw[k], "a known case parameter (" + ", ".join(CASE_SCHEMA) + ")")
-    v = {}
-    for k, (kind, default) in CASE_SCHEMA.items():
-        if k not in raw:
-            if default is None:
-                raise InputError(k, None, "present (required)")
-            v[k] = list(default) if isinstance(default, list) else default
-            continue
-        x = raw[k]
-        if kind is float:
-            v[k] = errors.finite(k, x)
-        elif kind is int:
-            if isinstance(x, bool) or not isinstance(x, int):
-                raise InputError(k, x, "an integer")
-            v[k] = x
-        elif kind is str:
-            if not isinstance(x, str):
-                raise InputError(k, x, "a string")
-            v[k] = x.strip().lower()
-        else:
-            if not isinstance(x, list) or len(x) != 2:
-                raise InputError(k, x, "[lower, upper]")
-            v[k] = [errors.finite(k, x[0]), errors.finite(k, x[1])]
-    data.arrival(v["planet"])
-    errors.in_range("theta0_deg", v["theta0_deg"], -360.0, 360.0)
-    errors.in_range("theta_rate0_deg_s", v["theta_rate0_deg_s"], -10.0, 10.0)
-    errors.positive("tether_length_m", v["tether_length_m"])
-    errors.non_negative("tether_line_density_kg_m", v["tether_line_density_kg_m"])
-    if v["nodes"] < 2:
-        raise InputError("nodes", v["nodes"], "an integer >= 2")
-    errors.positive("k1", v["k1"])
-    errors.positive("k2", v["k2"])
-    lo, hi = v["node_bounds"]
-    if not (0.0 < lo < hi):
-        raise InputError("node_bounds", v["node_bounds"], "0 < lower < upper")
-    errors.in_range("capture_eccentricity", v["capture_eccentricity"], 0.0, 1.0, low_open=True, high_open=True)
-    errors.in_range("design_margin", v["design_margin"], 0.0, 0.1)
-    errors.non_negative("length_cap_m", v["length_cap_m"])
-    if v["optimizer"] not in OPTIMIZERS:
-        raise InputError("optimizer", v["optimizer"], "one of " + ", ".join(OPTIMIZERS))
-    if v["max_evaluations"] < 1:
-        raise InputError("max_evaluations", v["max_evaluations"], "an integer >= 1")
+    from ..scenario import schema_values
+
+    v = schema_values(raw, CASE_SCHEMA, "case_file", "a known case parameter (" + ", ".join(CASE_SCHEMA) + ")")
+    if len(v["node_bounds"]) != 2 or not v["node_bounds"][0] < v["node_bounds"][1]:
+        raise InputError("node_bounds", v["node_bounds"], "[lower, upper] with 0 < lower < upper")
     errors.cost("max_evaluations", v["max_evaluations"], v["max_evaluations"], 1e7, "simulations")
     errors.cost("nodes", v["nodes"], v["nodes"], 1000, "nodes")
-    if not 0 <= v["seed"] < 2**32:
-        raise InputError("seed", v["seed"], "an integer in [0, 2^32)")
-    errors.positive("time_limit_s", v["time_limit_s"])
-    errors.non_negative("target_reel_rate_m_s", v["target_reel_rate_m_s"])
-    if v["capture"] not in CAPTURE_CRITERIA:
-        raise InputError("capture", v["capture"], "one of " + ", ".join(CAPTURE_CRITERIA))
-    errors.in_range("hill_fraction", v["hill_fraction"], 0.0, 10.0, low_open=True)
     case = ControlCase(v, source)
     case.flyby()
     return case
@@ -183,11 +138,7 @@ def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluatio
     from ..core import BODY_PAYLOAD, body_elements
     from ..core.hill import apoapsis_over_hill
     q = apoapsis_over_hill(body_elements(sol, f_rel, BODY_PAYLOAD)["apoapsis_m"], data.hill_radius(case["planet"]))
-    if case["capture"] == "margin":
-        ok = meets_design_margin(e2, case["capture_eccentricity"])
-    else:
-        ok = is_captured(case["capture"], e2, q, case["hill_fraction"])
-    captured = ok and tmin > 0.0
+    captured = is_captured(case["capture"], e2, q, case["hill_fraction"], case["capture_eccentricity"]) and tmin > 0.0
     return Evaluation(x, captured, e2, f_rel, max(abs(rmax), abs(rmin)), tmin, tmax, tcm, lmin, lmax,
                       apoapsis_hill=q)
 
@@ -414,11 +365,10 @@ def scenario_for(case: ControlCase, ev: Evaluation, step_s: float = 1.0) -> dict
 
 def uncontrolled_scan(planet, length_m, line_density, rate_deg_s=0.0, step_deg=1.0):
     """min e2 against theta0 for a rigid tether: (theta0 of the least min e2, that e2)."""
-    ps = data.paper_system()
     best = (None, math.inf)
     for th in np.arange(0.0, 360.0, step_deg):
-        fb = Flyby.hyperbolic(data.arrival(planet), ps.system(length_m, line_density * length_m),
-                              InitialConditions(math.radians(th), math.radians(rate_deg_s)), ps.asymptote_margin_rad)
+        fb = data.paper_flyby(planet, math.radians(th), math.radians(rate_deg_s), length=length_m,
+                              tether_mass=line_density * length_m)
         sol = solve(fb)
         e2, _ = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
         if e2 < best[1]:

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
-from ..core import BODY_MAIN, BODY_PAYLOAD, Flyby, InitialConditions, errors, solve, summarize
+from ..core import BODY_MAIN, BODY_PAYLOAD, errors, solve, summarize
 from ..core import kernels as K
 from ..outputs import ensure_writable_dir, save_figure, write_json, write_table
 from . import search as S
@@ -27,10 +27,8 @@ def _plt():
 
 
 def _flyby(planet, theta0_deg, rate_deg_s, length_m=None, tether_mass=0.0, phi0_deg=0.0, phi_rate_deg_s=0.0):
-    ps = data.paper_system()
-    ic = InitialConditions(math.radians(theta0_deg), math.radians(rate_deg_s), math.radians(phi0_deg),
-                           math.radians(phi_rate_deg_s))
-    return Flyby.hyperbolic(data.arrival(planet), ps.system(length_m, tether_mass), ic, ps.asymptote_margin_rad)
+    return data.paper_flyby(planet, *map(math.radians, (theta0_deg, rate_deg_s, phi0_deg, phi_rate_deg_s)),
+                            length=length_m, tether_mass=tether_mass)
 
 
 # --- Figs. 6-8 -------------------------------------------------------------------
@@ -43,13 +41,13 @@ def sweep_length(planets, lengths_km, out_dir, *, grid_kw=None, scheduler=None, 
         tables = S.run_search(grid, out / f"L{L:g}km", scheduler=scheduler, workers=workers,
                               progress=progress, interrupt=interrupt)
         rows.extend(S.summary(grid, tables))
-    names = sorted({r["planet"] for r in rows}, key=data.PLANETS.index)
+    names = sorted({r["planet"] for r in rows}, key=data.planet_names().index)
     cols = {"planet_index": [], "length_km": [], "theta0_deg": [], "rate0_deg_s": [], "tether_mass_kg": [],
             "diameter_mm": []}
     for r in rows:
         if r["tether_mass_kg"] is None:
             continue
-        cols["planet_index"].append(data.PLANETS.index(r["planet"]))
+        cols["planet_index"].append(data.planet_names().index(r["planet"]))
         for k in ("length_km", "theta0_deg", "rate0_deg_s", "tether_mass_kg", "diameter_mm"):
             cols[k].append(r[k])
     csv = write_table(out / "length_sweep.csv", cols)

@@ -38,9 +38,10 @@ FIG12A_WINDOW = (50.0, 108.0)  # deg, "50 deg < θ0 < 108 deg"
 FIG13_POINT = (95.0, 13.0, 0.18)   # θ0, φ0 (deg) and the inclination change (deg) the paper gives
 TUMBLING_E = 0.31             # "the librations become chaotic at orbit eccentricities of about 0.31"
 
+# The readings, with Table 1 and the capture rule filled in from config/ and core/capture.py
 READINGS = """\
-- Arrival (Table 2): eqs (35)-(37) with Isp = 300 s, g = 9.81 m/s², m2 = 800 kg. Eq (36) is the Δv to a
-  parabolic orbit (e = 1), while the tether case asks e2 < 0.995: the paper's modelling choice.
+- Arrival (Table 2): eqs (35)-(37) with Isp = {isp:g} s, g = {g:g} m/s², m2 = {m2:g} kg. Eq (36) is the Δv to a
+  parabolic orbit (e = 1), while the tether case asks e2 < {margin:g}: the paper's modelling choice.
 - Flyby from f0 = 30° − acos(−1/e) to −f0; the tabulated θ̇0 is the libration rate relative to the local
   vertical (θ'0 = θ̇0 / ḟ(f0)).
 - m1 at x = −r1, m2 at x = +r2 with r1 = L(m2 + mt/2)/m, r2 = L(m1 + mt/2)/m.
@@ -48,12 +49,12 @@ READINGS = """\
   r1, r2, m*, Φ1-Φ4 every iteration; Tmax is eq (29)'s maximum over the whole flyby on the continuous
   (dense-output) solution: every integrator step is sampled and every sub-interval whose curvature bound
   can beat the best is refined (a peak inside a step is never missed). Capture for the sizing: the design
-  margin min e2 < 0.995, released at that minimum; where the paper speaks of capture without a margin
+  margin min e2 < {margin:g}, released at that minimum; where the paper speaks of capture without a margin
   (Fig. 12a, Figs. 14-15) it means a bound orbit, e2 < 1.
 - Eq (6) lacks Φ4·l in its gravity-gradient term (eq 15 is used); the inclination comes from h = R × V
   (eq 21 gives the periapsis latitude); with a varying length the end-mass velocity includes ẋ.
 - Controlled capture: u = T / [m1(m2 + mt)ḟ²L/m], eq (43) with u0 the zero-length-acceleration input,
-  λc linear between n nodes over f0 … −f0; J = max |l̇| up to the release point, with min e2 ≤ 0.995 and
+  λc linear between n nodes over f0 … −f0; J = max |l̇| up to the release point, with min e2 ≤ {margin:g} and
   T > 0 as constraints. The paper's reel rates (100 and 135 m/s) are an upper bound to beat.
 - Integration: compiled DOP853 at rtol = atol = 1e-9 (the paper: a variable-order method at 1e-9)."""
 
@@ -249,7 +250,8 @@ def write_report(out_dir, quick: bool = False, progress=print) -> dict:
     rep.p(f"tether_capture {__version__}, Python {platform.python_version()}, "
           f"{'quick' if quick else 'full'} run. Paper: *Tethered Planetary Capture Maneuvers*.")
     rep.h("Readings of the paper used here")
-    rep.p(READINGS)
+    rep.p(READINGS.format(isp=ps.specific_impulse, g=ps.standard_gravity, m2=ps.payload_mass,
+                          margin=DESIGN_MARGIN_ECCENTRICITY))
 
     # --- Table 2 -------------------------------------------------------------------
     progress("Table 2")

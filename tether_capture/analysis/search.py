@@ -31,7 +31,7 @@ FIELDS = ("tether_mass_kg", "diameter_mm", "e2_min", "f_at_e2_min_deg", "tension
 def evaluate_chunk(spec: dict) -> dict:
     """Size the tether at every (theta0, rate) of one chunk. Runs in a worker process."""
     from .. import data
-    from ..core import BODY_PAYLOAD, Flyby, InitialConditions, Material, body_elements, size_tether
+    from ..core import BODY_PAYLOAD, Material, body_elements, size_tether
 
     ps = data.paper_system()
     arrival = data.arrival(spec["planet"])
@@ -40,7 +40,7 @@ def evaluate_chunk(spec: dict) -> dict:
     rate = math.radians(spec["rate_deg_s"])
     out = {k: np.empty(len(spec["thetas_deg"])) for k in FIELDS}
     for i, th in enumerate(spec["thetas_deg"]):
-        fb = Flyby.hyperbolic(arrival, system, InitialConditions(math.radians(th), rate), ps.asymptote_margin_rad)
+        fb = data.paper_flyby(spec["planet"], math.radians(th), rate, system=system, arrival_conditions=arrival)
         r = size_tether(fb, material, spec.get("integrator", "compiled"))
         out["tether_mass_kg"][i] = r.tether_mass
         out["diameter_mm"][i] = r.diameter * 1e3
@@ -84,10 +84,8 @@ def _check_geometry(names, length):
     """The tether must fit every planet's flyby (shorter than its periapsis radius): refused here,
     at the boundary, not in a worker."""
     from .. import data
-    from ..core import Flyby, InitialConditions
-    ps = data.paper_system()
     for p in names:
-        Flyby.hyperbolic(data.arrival(p), ps.system(length), InitialConditions(0.0, 0.0), ps.asymptote_margin_rad)
+        data.paper_flyby(p, length=length)
 
 
 MAX_WORKERS = 256

@@ -255,7 +255,7 @@ def flyby_from_args(args):
     from dataclasses import replace
 
     from .. import data
-    from ..core import Arrival, Flyby, InitialConditions, Material, errors
+    from ..core import Arrival, Material, errors
 
     from ..scenario import MAX_MASS_KG
 
@@ -285,12 +285,11 @@ def flyby_from_args(args):
                  payload_mass=ps.payload_mass if args.payload_mass_kg is None else errors.in_range(
                      "payload_mass_kg", args.payload_mass_kg, 0.0, MAX_MASS_KG, low_open=True))
     length = ps.length if args.length_km is None else errors.positive("length_km", args.length_km) * 1e3
-    ic = InitialConditions(
-        theta=math.radians(errors.in_range("theta0_deg", args.theta0_deg, -360.0, 360.0)),
-        theta_rate=math.radians(errors.in_range("rate0_deg_s", args.rate0_deg_s, -10.0, 10.0)),
-        phi=math.radians(errors.in_range("phi0_deg", args.phi0_deg, -90.0, 90.0, low_open=True, high_open=True)),
-        phi_rate=math.radians(errors.in_range("phi_rate0_deg_s", args.phi_rate0_deg_s, -10.0, 10.0)))
-    return Flyby.hyperbolic(arrival, ps.system(length), ic, ps.asymptote_margin_rad), ps, arrival
+    ic = (math.radians(errors.in_range("theta0_deg", args.theta0_deg, -360.0, 360.0)),
+          math.radians(errors.in_range("rate0_deg_s", args.rate0_deg_s, -10.0, 10.0)),
+          math.radians(errors.in_range("phi0_deg", args.phi0_deg, -90.0, 90.0, low_open=True, high_open=True)),
+          math.radians(errors.in_range("phi_rate0_deg_s", args.phi_rate0_deg_s, -10.0, 10.0)))
+    return data.paper_flyby(args.planet, *ic, system=ps.system(length), arrival_conditions=arrival), ps, arrival
 
 
 def exact_dict(r) -> dict:

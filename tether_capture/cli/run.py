@@ -52,7 +52,7 @@ def main(args):
     if args.domain_id is not None:
         errors.in_range("domain_id", args.domain_id, 0, 232)
     from .. import bag as bagmod
-    from ..incore import make_stepper
+    from ..scenario import make_stepper
 
     extra, length_node, builtin = [], None, not args.no_controller
     if args.tension_from or args.length_from:
@@ -181,5 +181,5 @@ class _Bar:
 def _progress_bar(scen, args):
     if args.no_progress:
         return None
-    from ..incore import make_stepper
+    from ..scenario import make_stepper
     return _Bar(make_stepper(scen).n_steps)

@@ -58,11 +58,20 @@ def is_stable(eccentricity: float, apoapsis_hill_ratio: float, k: float = STABLE
 
 
 def is_captured(criterion: str, eccentricity: float, apoapsis_hill_ratio: float = math.inf,
-                k: float = STABLE_HILL_FRACTION) -> bool:
-    """The single capture rule: ``criterion`` one of CAPTURE_CRITERIA."""
+                k: float = STABLE_HILL_FRACTION, threshold: float = DESIGN_MARGIN_ECCENTRICITY) -> bool:
+    """The single capture rule: ``criterion`` one of CAPTURE_CRITERIA (``threshold``: the margin
+    rule's e2 bound, a scenario's or case's capture_eccentricity)."""
     c = check_criterion(criterion)
     if c == "bound":
         return is_bound(eccentricity)
     if c == "margin":
-        return meets_design_margin(eccentricity)
+        return meets_design_margin(eccentricity, threshold)
     return is_stable(eccentricity, apoapsis_hill_ratio, k)
+
+
+def run_captured(release_eccentricity: float | None, threshold: float = DESIGN_MARGIN_ECCENTRICITY,
+                 fault: int = 0) -> bool:
+    """A simulated run's verdict (the node suite, the in-core runner, a recorded bag): the tether was
+    cut (``release_eccentricity``, the payload's e at the cut, is not None), no fault ended the run,
+    and the cut met the design margin ``threshold`` (the scenario's capture_eccentricity)."""
+    return release_eccentricity is not None and fault == 0 and meets_design_margin(release_eccentricity, threshold)

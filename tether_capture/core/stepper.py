@@ -14,23 +14,27 @@ import numpy as np
 
 from . import dop853, errors, kernels as K
 from .conic import KeplerBody, true_anomaly_at
+from . import msgdefs
 from .flyby import DEFAULT_TOLERANCE, Flyby
 
-FAULT_NONE = 0
-FAULT_SLACK_TETHER = 1
-FAULT_INTEGRATION = 2
-FAULT_BAD_COMMAND = 3
-FAULT_COMMAND_TIMEOUT = 4
-FAULT_START_TIMEOUT = 5       # the participants never all appeared: nothing was integrated
+# The fault codes are TetherState's FAULT_* constants (the .msg file is the one definition).
+_FAULTS = msgdefs.constants("TetherState", "FAULT_")
+FAULT_NONE = _FAULTS["FAULT_NONE"]
+FAULT_SLACK_TETHER = _FAULTS["FAULT_SLACK_TETHER"]
+FAULT_INTEGRATION = _FAULTS["FAULT_INTEGRATION"]
+FAULT_BAD_COMMAND = _FAULTS["FAULT_BAD_COMMAND"]
+FAULT_COMMAND_TIMEOUT = _FAULTS["FAULT_COMMAND_TIMEOUT"]
+FAULT_START_TIMEOUT = _FAULTS["FAULT_START_TIMEOUT"]   # the participants never all appeared: nothing was integrated
 
-# the TetherState.FAULT_* constant of each code, and what it means
-FAULT_NAMES = {FAULT_NONE: "FAULT_NONE", FAULT_SLACK_TETHER: "FAULT_SLACK_TETHER",
-               FAULT_INTEGRATION: "FAULT_INTEGRATION", FAULT_BAD_COMMAND: "FAULT_BAD_COMMAND",
-               FAULT_COMMAND_TIMEOUT: "FAULT_COMMAND_TIMEOUT", FAULT_START_TIMEOUT: "FAULT_START_TIMEOUT"}
-FAULT_DESCRIPTIONS = {FAULT_NONE: "none", FAULT_SLACK_TETHER: "slack tether (tension <= 0)",
-                      FAULT_INTEGRATION: "integration failed", FAULT_BAD_COMMAND: "bad tension command",
-                      FAULT_COMMAND_TIMEOUT: "controller silent (watchdog)",
-                      FAULT_START_TIMEOUT: "participants missing at the start"}
+# the TetherState.FAULT_* constant of each code, and what it means (short; the .msg comment for a
+# code added there alone)
+FAULT_NAMES = {code: name for name, code in _FAULTS.items()}
+_SHORT = {"FAULT_NONE": "none", "FAULT_SLACK_TETHER": "slack tether (tension <= 0)",
+          "FAULT_INTEGRATION": "integration failed", "FAULT_BAD_COMMAND": "bad tension command",
+          "FAULT_COMMAND_TIMEOUT": "controller silent (watchdog)",
+          "FAULT_START_TIMEOUT": "participants missing at the start"}
+FAULT_DESCRIPTIONS = {code: _SHORT.get(name) or msgdefs.constant_comments("TetherState", "FAULT_")[name]
+                      for name, code in _FAULTS.items()}
 
 MAX_STEPS_PER_INTERVAL = 100_000
 MAX_RUN_STEPS = 10_000_000   # the cost guard: a step of 1e-9 s would be a hang, not a run

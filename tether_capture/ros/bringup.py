@@ -24,7 +24,7 @@ from .controller_node import ControllerNode
 from .dynamics_node import START_SETTLE_S, DynamicsNode
 from .length_profile_node import LengthProfileNode
 from .release_node import ReleaseNode
-from ..core.capture import meets_design_margin
+from ..core.capture import run_captured
 
 
 def events_executor(context):
@@ -174,8 +174,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         st = dynamics.stepper
         final = dynamics.last_state
         rel = dynamics.release_state
-        captured = (rel is not None and st.fault == 0
-                    and meets_design_margin(rel.payload.eccentricity, release.scen["capture_eccentricity"]))
+        captured = run_captured(None if rel is None else rel.payload.eccentricity,
+                                release.scen["capture_eccentricity"], st.fault)
         return SuiteResult(captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
                            dynamics.saturated_steps, st.rejected_commands,
                            st.stale_commands, states, {"nodes": {n.get_name(): n for n in nodes},

@@ -17,7 +17,7 @@ from rclpy.node import Node
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from ..core.control import TensionLaw
-from ..scenario import check_value
+from ..scenario import check_value, make_tension_law
 from . import qos
 from .convert import nondimensional_state
 from .parameters import declare_node_parameters, live_update_check
@@ -53,7 +53,7 @@ class ControllerNode(Node):
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
     def _make_law(self, v) -> TensionLaw:
-        return TensionLaw(self._law_params, v["k1"], v["k2"], v["tension_min_n"], v["tension_max_n"])
+        return make_tension_law(v, self._law_params)
 
     def _on_parameters_set(self, params):
         pending = dict(self._pending or {})

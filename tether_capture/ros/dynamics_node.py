@@ -19,7 +19,7 @@ from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, Tensio
 
 from ..core.stepper import (FAULT_BAD_COMMAND, FAULT_COMMAND_TIMEOUT, FAULT_START_TIMEOUT, BadCommand,
                             FlybyStepper, StepState)
-from ..incore import make_stepper
+from ..scenario import make_stepper
 from . import guards, qos
 from .convert import stamp, state_msg
 from .parameters import declare_node_parameters

@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand
 
 from ..core.stepper import FlybyStepper
-from ..incore import commanded_length_ratio
+from ..scenario import commanded_length_ratio
 from . import guards, qos
 from .convert import FRAME_ID, stamp_seconds
 from .parameters import declare_node_parameters

@@ -12,7 +12,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
-from ..incore import make_stepper
+from ..scenario import make_stepper
 from . import guards, qos
 from .convert import FRAME_ID, stamp_seconds
 

@@ -1,18 +1,12 @@
-"""QoS profiles of the suite's topics (documented in docs/interfaces.md)."""
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+"""The suite's topics and their QoS profiles (documented in docs/interfaces.md).
 
-# States and commands: reliable; lockstep keeps at most one message per topic in
-# flight, so the depth only matters in free_run.
-STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
-# The release event: one message, kept for late joiners.
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Readers of the release event keep more than one: a stray event must not push out the real one.
-LATCHED_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.VOLATILE)
+``TOPICS`` is the one topic table: the nodes name their topics from it, the recorder records
+exactly these, and a bag is checked against it (``RECORDED_TYPES``). It is plain data: reading
+it (bag tools, replay) does not load rclpy; the QoS profiles are built at first use.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
 
 TOPIC_STATE = "tether_state"
 TOPIC_TENSION = "tension_command"
@@ -22,21 +16,90 @@ TOPIC_ACK = "step_ack"
 TOPIC_CLOCK = "/clock"
 
 
+class Topic(NamedTuple):
+    name: str          # as the nodes use it: relative (it follows a namespace) or absolute (/clock)
+    type: str          # the message type, package/msg/Name
+    writer_qos: str    # the name of the publishers' profile in this module
+    reader_qos: str    # ... and of a subscriber's that must hear everything (the recorder's)
+
+    @property
+    def recorded_name(self) -> str:
+        """The name in a bag recorded without a namespace."""
+        return "/" + self.name.lstrip("/")
+
+
+# In the recorder's order (messages with the same time stamp are written in this order).
+TOPICS = (
+    Topic(TOPIC_CLOCK, "rosgraph_msgs/msg/Clock", "CLOCK", "CLOCK"),
+    Topic(TOPIC_STATE, "tether_capture_msgs/msg/TetherState", "STREAM", "STREAM"),
+    Topic(TOPIC_LENGTH, "tether_capture_msgs/msg/LengthCommand", "STREAM", "STREAM"),
+    Topic(TOPIC_TENSION, "tether_capture_msgs/msg/TensionCommand", "STREAM", "STREAM"),
+    Topic(TOPIC_ACK, "tether_capture_msgs/msg/StepAck", "STREAM", "STREAM"),
+    Topic(TOPIC_RELEASE, "tether_capture_msgs/msg/ReleaseEvent", "LATCHED", "LATCHED_READER"),
+)
+# recorded topic name -> message type, what a bag of the suite holds
+RECORDED_TYPES = {t.recorded_name: t.type for t in TOPICS}
+
+
+def message_class(topic: Topic):
+    """The rclpy message class of ``topic`` (imports its package)."""
+    import importlib
+    pkg, _, name = topic.type.split("/")
+    from . import environment  # noqa: F401  (before the message packages: a venv install finds them)
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def profile(name: str):
+    """The QoS profile called ``name`` (a Topic's writer_qos or reader_qos)."""
+    return _profiles()[name]
+
+
+_PROFILES = {}
+
+
+def _profiles() -> dict:
+    if not _PROFILES:
+        from . import environment  # noqa: F401
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        _PROFILES.update(
+            # States and commands: reliable; lockstep keeps at most one message per topic in
+            # flight, so the depth only matters in free_run.
+            STREAM=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE),
+            # The release event: one message, kept for late joiners.
+            LATCHED=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL),
+            # Readers of the release event keep more than one: a stray event must not push out the real one.
+            LATCHED_READER=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                                      reliability=ReliabilityPolicy.RELIABLE,
+                                      durability=DurabilityPolicy.TRANSIENT_LOCAL),
+            CLOCK=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE))
+    return _PROFILES
+
+
+def __getattr__(name):
+    """qos.STREAM, qos.LATCHED, qos.LATCHED_READER, qos.CLOCK: built at first use."""
+    if name in ("STREAM", "LATCHED", "LATCHED_READER", "CLOCK"):
+        return _profiles()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def fully_qualified(namespace: str, name: str) -> str:
     return namespace.rstrip("/") + "/" + name
 
 
-def _as_on_the_wire(profile: QoSProfile) -> QoSProfile:
+def _as_on_the_wire(profile):
     """``profile`` as the graph reports an endpoint created with it (unset durations: infinite),
     so that the compatibility check compares like with like."""
     from rclpy.duration import Infinite
-    from rclpy.qos import LivelinessPolicy
+    from rclpy.qos import LivelinessPolicy, QoSProfile
     return QoSProfile(history=profile.history, depth=profile.depth, reliability=profile.reliability,
                       durability=profile.durability, deadline=Infinite, lifespan=Infinite,
                       liveliness=LivelinessPolicy.AUTOMATIC, liveliness_lease_duration=Infinite)
 
 
-def publisher_nodes(node, topic: str, reader_qos: QoSProfile) -> set:
+def publisher_nodes(node, topic: str, reader_qos) -> set:
     """Fully qualified names of the nodes with a publisher on the resolved ``topic`` that a
     reader with ``reader_qos`` can hear (an incompatible-QoS publisher is not one)."""
     from rclpy.qos import QoSCompatibility, qos_check_compatible
@@ -44,7 +107,7 @@ def publisher_nodes(node, topic: str, reader_qos: QoSProfile) -> set:
             if qos_check_compatible(i.qos_profile, _as_on_the_wire(reader_qos))[0] != QoSCompatibility.ERROR}
 
 
-def subscriber_nodes(node, topic: str, writer_qos: QoSProfile) -> set:
+def subscriber_nodes(node, topic: str, writer_qos) -> set:
     """Fully qualified names of the nodes with a subscription on ``topic`` that hears ``writer_qos``."""
     from rclpy.qos import QoSCompatibility, qos_check_compatible
     return {fully_qualified(i.node_namespace, i.node_name) for i in node.get_subscriptions_info_by_topic(topic)

@@ -21,8 +21,6 @@ import struct
 from . import environment  # noqa: F401
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
-from rosgraph_msgs.msg import Clock
-from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, TensionCommand, TetherState
 
 from ..bag import BagWriter
 from . import qos
@@ -30,10 +28,8 @@ from . import qos
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
 
-# topic, type, QoS; the order breaks ties between equal stamps (a clock tick before its state)
-_TOPICS = ((qos.TOPIC_CLOCK, Clock, qos.CLOCK), (qos.TOPIC_STATE, TetherState, qos.STREAM),
-           (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM), (qos.TOPIC_TENSION, TensionCommand, qos.STREAM),
-           (qos.TOPIC_ACK, StepAck, qos.STREAM), (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED_READER))
+# topic, type, QoS, from the one table; its order breaks ties between equal stamps (a clock tick before its state)
+_TOPICS = tuple((t.name, qos.message_class(t), qos.profile(t.reader_qos)) for t in qos.TOPICS)
 _STAMP = struct.Struct("<iI")   # after the 4-byte CDR encapsulation header: sec, nanosec
 
 

@@ -14,7 +14,7 @@ from . import environment  # noqa: F401
 from rclpy.node import Node
 from tether_capture_msgs.msg import ReleaseEvent, StepAck, TetherState
 
-from ..incore import make_release_monitor
+from ..scenario import make_release_monitor
 from . import qos
 from .parameters import declare_node_parameters
 

@@ -1,0 +1,73 @@
+"""The suite's message definitions (tether_capture_msgs/msg/*.msg), read as text.
+
+The .msg files are the interface contract; what the core needs from them (the fault codes of
+TetherState) and what the bag tools need (a message's fields) is taken from here, so that a
+constant or a field is written once, in the .msg file. No ROS import: the files are read from
+the installed share directory (pip or colcon) or from the checkout's msg_defs/.
+"""
+from __future__ import annotations
+
+import os
+import re
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+MSG_PACKAGE = "tether_capture_msgs"
+
+_CONSTANT = re.compile(r"^\s*(\w+)\s+([A-Z][A-Z0-9_]*)\s*=\s*([^#]+?)\s*(?:#\s*(.*))?$")
+_FIELD = re.compile(r"^\s*([\w/]+(?:\[\d*\])?)\s+([a-z][a-z0-9_]*)\b(?!\s*=)")
+_INTEGER_TYPES = ("int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "byte", "char")
+
+
+def msg_dirs():
+    """Where the .msg files may be, in order: this prefix's share, AMENT_PREFIX_PATH's, the checkout."""
+    yield Path(sys.prefix) / "share" / MSG_PACKAGE / "msg"
+    for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if p:
+            yield Path(p) / "share" / MSG_PACKAGE / "msg"
+    yield Path(__file__).resolve().parents[2] / "msg_defs" / MSG_PACKAGE / "msg"
+
+
+@lru_cache(maxsize=None)
+def definition(name: str) -> str:
+    """The text of ``name``.msg (``TetherState``)."""
+    for d in msg_dirs():
+        f = d / f"{name}.msg"
+        if f.is_file():
+            return f.read_text()
+    raise FileNotFoundError(f"{MSG_PACKAGE}/msg/{name}.msg not found in " + ", ".join(map(str, msg_dirs())))
+
+
+def constants(name: str, prefix: str = "") -> dict:
+    """{constant: value} of ``name``.msg whose names start with ``prefix``, in file order."""
+    out = {}
+    for line in definition(name).splitlines():
+        m = _CONSTANT.match(line)
+        if m and m.group(2).startswith(prefix):
+            kind, value = m.group(1), m.group(3)
+            out[m.group(2)] = int(value, 0) if kind in _INTEGER_TYPES else float(value) if "float" in kind else value
+    return out
+
+
+def constant_comments(name: str, prefix: str = "") -> dict:
+    """{constant: its trailing comment} (what the .msg says a fault code means)."""
+    out = {}
+    for line in definition(name).splitlines():
+        m = _CONSTANT.match(line)
+        if m and m.group(2).startswith(prefix):
+            out[m.group(2)] = (m.group(4) or "").strip()
+    return out
+
+
+def fields(name: str) -> list:
+    """[(type, field)] of ``name``.msg in order, constants left out."""
+    out = []
+    for line in definition(name).splitlines():
+        line = line.split("#", 1)[0]
+        if "=" in line:
+            continue
+        m = _FIELD.match(line)
+        if m:
+            out.append((m.group(1), m.group(2)))
+    return out
