@@ -1,4 +1,6 @@
-"""Helpers for node-suite tests: probe nodes and fake controllers (in this process)."""
+"""The tests' shared helpers (the one module: tests import from here, never from conftest):
+the paper's flyby and Table 3, the scenario files, probe nodes and fake controllers."""
+import math
 from pathlib import Path
 
 from tether_capture.ros import environment  # noqa: F401
@@ -7,11 +9,20 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
+from tether_capture import data
+from tether_capture.analysis.report import TABLE3  # noqa: F401  (the paper's Table 3, kept once)
 from tether_capture.ros import qos
 from tether_capture.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "config" / "scenarios"
+
+
+def paper_flyby(planet, theta0_deg, rate_deg_s, length_m=None, tether_mass=0.0, phi0_deg=0.0,
+                phi_rate_deg_s=0.0, control=None):
+    """data.paper_flyby with the angles in degrees as the paper's tables give them."""
+    return data.paper_flyby(planet, *map(math.radians, (theta0_deg, rate_deg_s, phi0_deg, phi_rate_deg_s)),
+                            length=length_m, tether_mass=tether_mass, control=control)
 
 
 def scenario(name, **changes):

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from conftest import paper_flyby
+from suite_helpers import paper_flyby
 from tether_capture import data
 from tether_capture.core import Material, size_tether
 from tether_capture.core.elastic import Elasticity, simulate_elastic, size_elastic

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from numba import njit, prange
 
-from conftest import paper_flyby
+from suite_helpers import paper_flyby
 from tether_capture import data
 from tether_capture.core import Flyby, InitialConditions, dop853, extrema, size_tether, solve, summarize
 from tether_capture.core import kernels as K

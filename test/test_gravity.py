@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import paper_flyby
+from suite_helpers import paper_flyby
 from tether_capture import cli, data
 from tether_capture.core import InputError, simulate, size_tether
 from tether_capture.core.exact_gravity import (gravity_model, invariants, simulate_exact, size_exact,

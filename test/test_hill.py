@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from conftest import TABLE3, paper_flyby
+from suite_helpers import TABLE3, paper_flyby
 from tether_capture import cli, data
 from tether_capture.analysis import search as S
 from tether_capture.core import BODY_PAYLOAD, InputError, body_elements, size_tether

@@ -2,7 +2,7 @@
 
 import pytest
 
-from conftest import paper_flyby
+from suite_helpers import paper_flyby
 from tether_capture.core import LengthControl, summarize, solve
 
 

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import paper_flyby
+from suite_helpers import paper_flyby
 from tether_capture.core import (BODY_MAIN, BODY_PAYLOAD, Conic, Flyby, InitialConditions,
                                  LengthControl, TetherSystem, elements_of, point_elements, solve)
 from tether_capture.core import kernels as K

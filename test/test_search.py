@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import TABLE3
+from suite_helpers import TABLE3
 from tether_capture import cli
 from tether_capture.analysis import maps, search as S
 

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from conftest import TABLE3, paper_flyby
+from suite_helpers import TABLE3, paper_flyby
 from tether_capture import data
 from tether_capture.core import size_tether
 
