@@ -15,6 +15,7 @@ from . import environment
 import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from ..core.stepper import FAULT_NAMES, StepState
 from ..core import InputError
@@ -128,8 +129,11 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         if progress is not None:
             progress(s)
 
+    finished = Future()
+
     def on_finished(_node):
         done["flag"] = True
+        finished.set_result(True)
 
     nodes = []
     if executor == "events":
@@ -166,7 +170,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
             on_ready(dynamics)
         t0 = time.perf_counter()
         while not done["flag"] and context.ok():
-            executor.spin_once(timeout_sec=0.05)
+            # many events per call (one per call costs a Python round trip each, issue 15)
+            executor.spin_until_future_complete(finished, timeout_sec=0.05)
             if interrupt is not None and interrupt():
                 break
         wall = time.perf_counter() - t0

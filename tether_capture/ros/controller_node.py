@@ -11,15 +11,17 @@ Any node speaking the same topics can replace it (docs/interfaces.md).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 from . import environment  # noqa: F401
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from ..core.control import TensionLaw
 from ..scenario import check_value
-from . import qos
-from .convert import nondimensional_state
+from . import qos, wire
+from .convert import FRAME_ID, nondimensional_state
 from .parameters import declare_node_parameters, live_update_check
 
 ROLE = "tether_controller"
@@ -44,11 +46,12 @@ class ControllerNode(Node):
         self._answered = -1
         self._states = {}
         self._lengths = {}
-        self.direct_command = self.state_check = None   # guards.wire (same process)
+        self.direct_command = self.own_state = None   # guards.wire (same process)
         self.rejected_states = 0
         self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
-        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_state, qos.STREAM)
-        self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_length, qos.STREAM)
+        # raw: a wired controller takes the dynamics node's own state object and never decodes the bytes
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_raw_state, qos.STREAM, raw=True)
+        self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length, qos.STREAM, raw=True)
         self.add_on_set_parameters_callback(live_update_check(self.scen, ROLE))
         self.add_post_set_parameters_callback(self._on_parameters_set)
 
@@ -74,32 +77,54 @@ class ControllerNode(Node):
                                f"[{values['tension_min_n']:g}, {values['tension_max_n']:g}] N")
 
     # --- inputs (each topic handled in one place) ------------------------------------
-    def _on_state(self, msg: TetherState):
-        if msg.released or msg.finished or msg.length_mode != TetherState.LENGTH_MODE_TENSION:
+    def _on_raw_state(self, data: bytes):
+        if self.own_state is None:
+            msg = deserialize_message(data, TetherState)
+            if msg.length_mode != TetherState.LENGTH_MODE_TENSION:
+                return
+            stamp = msg.header.stamp
+            self._on_state(_Pending(msg.step, msg.released, msg.finished, stamp.sec, stamp.nanosec,
+                                    msg.header.frame_id, msg), True)
             return
-        if (self.state_check is not None and not self.state_check(msg)) or len(self._states) > 1000:
+        s = self.own_state(data)
+        if s is not None and not s.tension_controlled:
+            return
+        self._on_state(None if s is None else _Pending(s.step, s.released, s.finished, *wire.stamp_parts(s.sim_time),
+                                                       FRAME_ID, s), s is not None)
+
+    def _on_state(self, p, trusted: bool):
+        """``p``: the state to answer (a decoded message or the dynamics node's own state)."""
+        if p is not None and (p.released or p.finished):
+            return
+        if not trusted or len(self._states) > 1000:
             self.rejected_states += 1     # spoofed, or a flood: the store stays bounded
             return
-        if msg.step <= self._answered:
+        if p.step <= self._answered:
             return
-        self._states[msg.step] = msg
-        self._answer(msg.step)
+        self._states[p.step] = p
+        self._answer(p.step)
 
-    def _on_length(self, msg: LengthCommand):
+    def _on_raw_length(self, data: bytes):
+        fields = wire.length_fields(data)
+        if fields is None:
+            self.rejected_lengths += 1
+            return
+        self._on_length(*fields)
+
+    def _on_length(self, step: int, value: float):
         L = self.scen["tether_length_m"]
-        value = msg.length
         if not (math.isfinite(value) and 0.5 * L <= value <= 2.0 * L):
             # refused: the law never sees it; the last valid command stands in for it
             self.rejected_lengths += 1
-            self.get_logger().warning(f"length command {value!r} m for step {msg.step} refused: "
+            self.get_logger().warning(f"length command {value!r} m for step {step} refused: "
                                       f"allowed [{0.5 * L:g}, {2.0 * L:g}] m")
             value = self._last_length
         self._last_length = value
-        if msg.step <= self._answered or len(self._lengths) > 1000:
+        if step <= self._answered or len(self._lengths) > 1000:
             self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
             return
-        self._lengths[msg.step] = value
-        self._answer(msg.step)
+        self._lengths[step] = value
+        self._answer(step)
 
     def _answer(self, step: int):
         state = self._states.get(step)
@@ -112,25 +137,36 @@ class ControllerNode(Node):
         # forget what is older than this step: lockstep never goes back
         self._states = {k: v for k, v in self._states.items() if k > step}
         self._lengths = {k: v for k, v in self._lengths.items() if k > step}
-        d = self.law.decide(state.true_anomaly, nondimensional_state(state), length / state.nominal_length)
+        st = state.state
+        d = self.law.decide(st.true_anomaly, nondimensional_state(st), length / st.nominal_length)
         if d.saturated:
             self.saturated_steps += 1
-        cmd = TensionCommand()
-        cmd.header.stamp = state.header.stamp
-        cmd.header.frame_id = state.header.frame_id
-        cmd.step = step
-        cmd.tension = d.tension
-        cmd.saturated = d.saturated
-        cmd.unsaturated_tension = d.unsaturated
-        cmd.length_command = length
-        cmd.k1 = self.scen["k1"]
-        cmd.k2 = self.scen["k2"]
-        cmd.tension_min = self.scen["tension_min_n"]
-        cmd.tension_max = self.scen["tension_max_n"]
-        self.pub.publish(cmd)
+        v = self.scen.values
+        k1, k2, t_min, t_max = v["k1"], v["k2"], v["tension_min_n"], v["tension_max_n"]
+        if state.frame_id == FRAME_ID:
+            raw = wire.tension_bytes(state.sec, state.nanosec, step, d.tension, d.saturated, d.unsaturated,
+                                     length, k1, k2, t_min, t_max)
+            self.pub.publish(raw)
+        else:
+            cmd = TensionCommand()
+            cmd.header.stamp.sec, cmd.header.stamp.nanosec = state.sec, state.nanosec
+            cmd.header.frame_id = state.frame_id
+            cmd.step = step
+            cmd.tension = d.tension
+            cmd.saturated = d.saturated
+            cmd.unsaturated_tension = d.unsaturated
+            cmd.length_command = length
+            cmd.k1, cmd.k2, cmd.tension_min, cmd.tension_max = k1, k2, t_min, t_max
+            self.pub.publish(cmd)
+            raw = None
         self.published_commands += 1
         if self.direct_command is not None:
-            self.direct_command(cmd)
+            self.direct_command(wire.Tension(step, d.tension, d.saturated, length), raw)
+
+
+# a state waiting for its length command: what the answer needs of it (``state``: the message or
+# the core StepState, both read by nondimensional_state)
+_Pending = namedtuple("_Pending", "step released finished sec nanosec frame_id state")
 
 
 def main(args=None):

@@ -21,7 +21,7 @@ from ..core.stepper import (FAULT_BAD_COMMAND, FAULT_COMMAND_TIMEOUT, FAULT_STAR
                             FlybyStepper, StepState)
 from ..incore import make_stepper
 from . import guards, qos
-from .convert import stamp, state_msg
+from . import wire
 from .parameters import declare_node_parameters
 
 ROLE = "tether_dynamics"
@@ -74,7 +74,7 @@ class DynamicsNode(Node):
         self._created_wall = time.monotonic()
         self._ready_since = None          # when every participant was first seen matched
         self.start_settle_s = start_settle_s
-        self._msg = None                   # one message object, refilled every step
+        self._state_bytes = None           # the last published TetherState, serialized
         self.published_states = 0
 
         self.state_pub = self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM)
@@ -83,15 +83,17 @@ class DynamicsNode(Node):
         self.wired_release = None                   # that release monitor's fully qualified name
         t = self.trusted
         self.tension_sub = self.create_subscription(TensionCommand, qos.TOPIC_TENSION,
-                                                    t.wrap("tension", self._on_tension), qos.STREAM)
+                                                    t.wrap("tension", self._on_tension, msgtype=TensionCommand),
+                                                    qos.STREAM, raw=True)
         self.ack_sub = self.create_subscription(StepAck, qos.TOPIC_ACK, t.wrap(
-            "release_ack", self._on_ack, lambda m: self.resolve_node_name(m.participant) == self.wired_release),
-            qos.STREAM)
+            "release_ack", self._on_ack, lambda m: self.resolve_node_name(m.participant) == self.wired_release,
+            msgtype=StepAck), qos.STREAM, raw=True)
         self.release_sub = self.create_subscription(ReleaseEvent, qos.TOPIC_RELEASE,
                                                     t.wrap("release", self._on_release), qos.LATCHED_READER)
         self.length_sub = None
         if self.stepper.tension_controlled:
-            self.length_sub = self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_length, qos.STREAM)
+            self.length_sub = self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length,
+                                                       qos.STREAM, raw=True)
         self._start_timer = self.create_timer(0.01, self._try_start)
         self._tick_timer = None
         if self.lockstep:
@@ -183,11 +185,10 @@ class DynamicsNode(Node):
 
     def _publish(self, s: StepState):
         self.last_state = s
-        clock = Clock()
-        clock.clock = stamp(s.sim_time)
-        self.clock_pub.publish(clock)
-        self._msg = state_msg(s, self._msg)
-        self.state_pub.publish(self._msg)
+        # serialized directly (ros/wire.py): the bytes state_msg + publish would give, at a fraction
+        self.clock_pub.publish(wire.clock_bytes(s.sim_time))
+        self._state_bytes = wire.state_bytes(s)
+        self.state_pub.publish(self._state_bytes)
         self.published_states += 1
         self._published_wall = time.monotonic()
         if self.on_state is not None:
@@ -238,11 +239,16 @@ class DynamicsNode(Node):
                 return
             self._latest = (msg.step, value, msg.saturated)
 
-    def _on_length(self, msg: LengthCommand):
-        if msg.step < self.stepper.k or len(self._lengths) >= MAX_LENGTHS_KEPT:
+    def _on_raw_length(self, data: bytes):
+        fields = wire.length_fields(data)    # (step, length), read without decoding the message
+        if fields is not None:
+            self._on_length(*fields)
+
+    def _on_length(self, step: int, length: float):
+        if step < self.stepper.k or len(self._lengths) >= MAX_LENGTHS_KEPT:
             return
-        self._lengths.setdefault(msg.step, set()).add(msg.length)
-        if self.lockstep and self._tension is not None and msg.step == self.stepper.k:
+        self._lengths.setdefault(step, set()).add(length)
+        if self.lockstep and self._tension is not None and step == self.stepper.k:
             self._try_advance()
 
     def _length_mismatch(self, msg: TensionCommand):

@@ -15,8 +15,7 @@ from tether_capture_msgs.msg import LengthCommand
 
 from ..core.stepper import FlybyStepper
 from ..incore import commanded_length_ratio
-from . import guards, qos
-from .convert import FRAME_ID, stamp_seconds
+from . import guards, qos, wire
 from .parameters import declare_node_parameters
 
 ROLE = "length_profile"
@@ -34,18 +33,19 @@ class LengthProfileNode(Node):
         self.published_commands = 0
         self.pub = self.create_publisher(LengthCommand, qos.TOPIC_LENGTH, qos.STREAM)
         self.clock_guard = guards.ClockGuard()
-        self.create_subscription(Clock, qos.TOPIC_CLOCK, self._on_clock, qos.CLOCK)
+        # raw both ways (ros/wire.py): a tick's stamp is read, and the command written, by one struct call
+        self.create_subscription(Clock, qos.TOPIC_CLOCK, self._on_clock, qos.CLOCK, raw=True)
 
-    def _on_clock(self, msg: Clock):
-        if not self.clock_guard.accept(msg):
-            return   # a negative or backwards tick (counted)
-        k = self.timeline.step_at_time(stamp_seconds(msg.clock))
-        cmd = LengthCommand()
-        cmd.header.stamp = msg.clock
-        cmd.header.frame_id = FRAME_ID
-        cmd.step = k
-        cmd.length = commanded_length_ratio(self.profile, self.timeline.true_anomaly_of_step(k)) * self.nominal_length
-        self.pub.publish(cmd)
+    def _on_clock(self, data: bytes):
+        stamp = wire.clock_stamp(data)
+        if stamp is None or not self.clock_guard.accept_stamp(*stamp):
+            if stamp is None:
+                self.clock_guard.rejected += 1
+            return   # not a clock message, or a negative or backwards tick (counted)
+        sec, nanosec = stamp
+        k = self.timeline.step_at_time(sec + nanosec * 1e-9)
+        length = commanded_length_ratio(self.profile, self.timeline.true_anomaly_of_step(k)) * self.nominal_length
+        self.pub.publish(wire.length_bytes(sec, nanosec, k, length))
         self.published_commands += 1
 
 

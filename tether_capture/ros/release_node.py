@@ -12,10 +12,12 @@ import math
 
 from . import environment  # noqa: F401
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from tether_capture_msgs.msg import ReleaseEvent, StepAck, TetherState
 
 from ..incore import make_release_monitor
-from . import qos
+from . import qos, wire
+from .convert import FRAME_ID
 from .parameters import declare_node_parameters
 
 ROLE = "release_monitor"
@@ -29,48 +31,75 @@ class ReleaseNode(Node):
         self.monitor = make_release_monitor(self.scen)
         self.event: ReleaseEvent | None = None
         self.published_acks = 0
-        self.direct_release = self.direct_ack = self.state_check = None   # guards.wire (same process)
+        self.direct_release = self.direct_ack = self.own_state = None   # guards.wire (same process)
         self.rejected_states = 0
+        self._participant_cdr = wire.cdr_string(self.participant)
         self.ack_pub = self.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM)
         self.release_pub = self.create_publisher(ReleaseEvent, qos.TOPIC_RELEASE, qos.LATCHED)
-        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_state, qos.STREAM)
+        # raw: a wired monitor takes the dynamics node's own state object and never decodes the bytes
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_raw_state, qos.STREAM, raw=True)
 
-    def _on_state(self, msg: TetherState):
-        if msg.finished:
+    def _on_raw_state(self, data: bytes):
+        if self.own_state is None:
+            self._on_state(deserialize_message(data, TetherState))
             return
-        if self.state_check is not None and not self.state_check(msg):
+        s = self.own_state(data)
+        if s is None:
             self.rejected_states += 1     # not the dynamics node's state: spoofed
             return
-        if not msg.released and self.monitor.update(msg.true_anomaly, msg.payload.eccentricity):
-            ev = ReleaseEvent()
-            ev.header = msg.header
-            ev.step = msg.step
-            ev.time_from_periapsis = msg.time_from_periapsis
-            ev.true_anomaly = msg.true_anomaly
-            ev.tension_cm = msg.tension_cm
-            ev.control_tension = msg.control_tension
-            ev.reason = self.monitor.policy
-            ev.payload_eccentricity = msg.payload.eccentricity
-            ev.payload = msg.payload
-            ev.main_spacecraft = msg.main_spacecraft
-            ev.state = msg
-            self.event = ev
-            self.release_pub.publish(ev)
-            if self.direct_release is not None:
-                self.direct_release(ev)
-            p, m = msg.payload, msg.main_spacecraft
-            self.get_logger().info(
-                f"release at step {msg.step}, f = {math.degrees(msg.true_anomaly):.3f} deg: payload e = "
-                f"{p.eccentricity:.6f}, a = {p.semi_major_axis / 1e3:.1f} km; main e = {m.eccentricity:.6f}")
+        if s.finished:
             return
-        ack = StepAck()
-        ack.header = msg.header
-        ack.step = msg.step
-        ack.participant = self.participant
-        self.ack_pub.publish(ack)
+        if not s.released and self.monitor.update(s.true_anomaly, s.payload.eccentricity):
+            self._release(deserialize_message(data, TetherState))
+            return
+        self._ack(*wire.stamp_parts(s.sim_time), s.step)
+
+    def _on_state(self, msg: TetherState):
+        """A state decoded from the topic (a monitor not wired to an in-process dynamics node)."""
+        if msg.finished:
+            return
+        if not msg.released and self.monitor.update(msg.true_anomaly, msg.payload.eccentricity):
+            self._release(msg)
+            return
+        self._ack(msg.header.stamp.sec, msg.header.stamp.nanosec, msg.step, msg.header.frame_id)
+
+    def _release(self, msg: TetherState):
+        ev = ReleaseEvent()
+        ev.header = msg.header
+        ev.step = msg.step
+        ev.time_from_periapsis = msg.time_from_periapsis
+        ev.true_anomaly = msg.true_anomaly
+        ev.tension_cm = msg.tension_cm
+        ev.control_tension = msg.control_tension
+        ev.reason = self.monitor.policy
+        ev.payload_eccentricity = msg.payload.eccentricity
+        ev.payload = msg.payload
+        ev.main_spacecraft = msg.main_spacecraft
+        ev.state = msg
+        self.event = ev
+        self.release_pub.publish(ev)
+        if self.direct_release is not None:
+            self.direct_release(ev)
+        p, m = msg.payload, msg.main_spacecraft
+        self.get_logger().info(
+            f"release at step {msg.step}, f = {math.degrees(msg.true_anomaly):.3f} deg: payload e = "
+            f"{p.eccentricity:.6f}, a = {p.semi_major_axis / 1e3:.1f} km; main e = {m.eccentricity:.6f}")
+
+    def _ack(self, sec: int, nanosec: int, step: int, frame_id: str = FRAME_ID):
+        """The StepAck of a state, serialized directly (ros/wire.py) unless its frame is not ours."""
+        if frame_id == FRAME_ID:
+            raw = wire.ack_bytes(sec, nanosec, step, self._participant_cdr)
+            self.ack_pub.publish(raw)
+        else:
+            ack = StepAck()
+            ack.header.stamp.sec, ack.header.stamp.nanosec, ack.header.frame_id = sec, nanosec, frame_id
+            ack.step = step
+            ack.participant = self.participant
+            self.ack_pub.publish(ack)
+            raw = None
         self.published_acks += 1
         if self.direct_ack is not None:
-            self.direct_ack(ack)
+            self.direct_ack(wire.Ack(step, self.participant), raw)
 
 
 def main(args=None):

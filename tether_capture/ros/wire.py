@@ -1,0 +1,121 @@
+"""The lockstep hot path's messages as serialized bytes (issue 15).
+
+Building a TetherState with rclpy's checked setters and serializing it costs more than the
+step itself; so does decoding it again in every in-process reader. Here the messages a step
+publishes (TetherState, /clock, StepAck, TensionCommand, LengthCommand) are written straight
+as CDR (little-endian, the layout rmw gives them: the encapsulation header, then each field at
+its natural alignment counted from the end of that header, padding bytes zero) by one
+``struct`` call each, and the in-process readers that are wired to the dynamics node
+(guards.wire) take the dynamics node's own state object instead of decoding its bytes.
+The bytes are those ``rclpy.serialization.serialize_message`` gives for the same message
+(test_golden_stream.py::test_packed_messages_are_rclpys_bytes checks every one against it, and
+the golden stream the whole run). Unit-free copying only, as in convert.py.
+"""
+from __future__ import annotations
+
+import struct
+from collections import namedtuple
+
+from .convert import FRAME_ID
+
+_ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little endian, no options
+
+
+def _cdr_string(text: str) -> bytes:
+    raw = text.encode("utf-8") + b"\x00"
+    return struct.pack("<I", len(raw)) + raw
+
+
+_FRAME = _cdr_string(FRAME_ID)
+_HEADER_END = 8 + len(_FRAME)               # body offset after header.stamp and header.frame_id
+_PAD_TO_U64 = (-_HEADER_END) % 8            # the step (uint64) that follows every header here
+_BODY_AT_STEP = _HEADER_END + _PAD_TO_U64
+
+
+def _fmt(after_header: str) -> struct.Struct:
+    return struct.Struct(f"<4siI{len(_FRAME)}s{_PAD_TO_U64}x" + after_header)
+
+
+# TetherState: step, 16 float64, two OrbitalElements (12 float64 each), released, length_mode,
+# fault, (pad to 4), stale_commands, rejected_commands, finished
+_STATE_BYTES_BEFORE_U32 = _BODY_AT_STEP + 8 + (16 + 24) * 8 + 3
+_STATE = _fmt(f"Q{16 + 24}dBBB{(-_STATE_BYTES_BEFORE_U32) % 4}xIIB")
+_CLOCK = struct.Struct("<4siI")
+_LENGTH = _fmt("Qd")
+# TensionCommand: step, tension, saturated, (pad to 8), unsaturated, length_command, k1, k2, min, max
+_TENSION = _fmt(f"QdB{(-(_BODY_AT_STEP + 17)) % 8}x6d")
+_ACK_HEAD = _fmt("Q")
+
+LENGTH_MODE_RIGID, LENGTH_MODE_TENSION = 0, 1   # TetherState.LENGTH_MODE_*
+
+# What the dynamics node reads of an in-process answer delivered directly (guards.wire)
+Ack = namedtuple("Ack", "step participant")
+Tension = namedtuple("Tension", "step tension saturated length_command")
+
+
+def stamp_parts(sim_time: float) -> tuple:
+    """(sec, nanosec) of a simulation time, as convert.stamp gives them."""
+    ns = int(round(sim_time * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def _elements(b) -> tuple:
+    return (b.semi_major_axis, b.eccentricity, b.inclination, b.periapsis_radius, b.apoapsis_radius,
+            b.specific_energy, *b.position, *b.velocity)
+
+
+def state_bytes(s) -> bytes:
+    """The serialized TetherState of a core StepState (what convert.state_msg would give)."""
+    sec, nsec = stamp_parts(s.sim_time)
+    return _STATE.pack(
+        _ENCAPSULATION, sec, nsec, _FRAME, s.step,
+        s.true_anomaly, s.time_from_periapsis, s.radius, s.radial_rate, s.true_anomaly_rate,
+        s.theta, s.theta_rate, s.phi, s.phi_rate, s.length, s.length_rate, s.nominal_length,
+        s.control_tension, s.tension_cm, s.zero_acceleration_tension, s.tension_per_unit_u,
+        *_elements(s.payload), *_elements(s.main_spacecraft),
+        bool(s.released), LENGTH_MODE_TENSION if s.tension_controlled else LENGTH_MODE_RIGID, s.fault,
+        s.stale_commands, s.rejected_commands, bool(s.finished))
+
+
+def clock_bytes(sim_time: float) -> bytes:
+    return _CLOCK.pack(_ENCAPSULATION, *stamp_parts(sim_time))
+
+
+def length_bytes(sec: int, nanosec: int, step: int, length: float) -> bytes:
+    return _LENGTH.pack(_ENCAPSULATION, sec, nanosec, _FRAME, step, length)
+
+
+def tension_bytes(sec: int, nanosec: int, step: int, tension: float, saturated: bool, unsaturated: float,
+                  length_command: float, k1: float, k2: float, tension_min: float, tension_max: float) -> bytes:
+    return _TENSION.pack(_ENCAPSULATION, sec, nanosec, _FRAME, step, tension, bool(saturated), unsaturated,
+                         length_command, k1, k2, tension_min, tension_max)
+
+
+def ack_bytes(sec: int, nanosec: int, step: int, participant: bytes) -> bytes:
+    """``participant``: the name as _cdr_string gives it (encoded once by the caller)."""
+    return _ACK_HEAD.pack(_ENCAPSULATION, sec, nanosec, _FRAME, step) + participant
+
+
+cdr_string = _cdr_string
+_U32 = struct.Struct("<I")
+_STEP_AND_LENGTH = struct.Struct("<Qd")
+
+
+def length_fields(data: bytes):
+    """(step, length) of a serialized LengthCommand, any frame_id; None when the bytes are not one."""
+    try:
+        if data[:4] != _ENCAPSULATION:
+            return None
+        n = _U32.unpack_from(data, 12)[0]
+        at = 12 + n                       # body offset after the frame_id
+        at += (-at) % 8
+        return _STEP_AND_LENGTH.unpack_from(data, 4 + at)
+    except struct.error:
+        return None
+
+
+def clock_stamp(data: bytes):
+    """(sec, nanosec) of a serialized /clock message; None when the bytes are not one."""
+    if len(data) < 12 or data[:4] != _ENCAPSULATION:
+        return None
+    return _CLOCK.unpack_from(data)[1:]
