@@ -102,3 +102,48 @@ def test_two_suites_on_one_domain_give_their_solo_results(tmp_path):
         assert together[n]["release"]["step"] == solo[n]["release"]["step"]
         assert together[n]["release"]["payload"]["e"] == solo[n]["release"]["payload"]["e"]
         assert together[n]["rejected_commands"] == 0 and together[n]["stale_commands"] == 0
+
+
+class SecondSource(Node):
+    """A second tension source that appears during the run (from step 3 on) and answers every state
+    at once, before the real controller can, with a plausible but wrong tension."""
+
+    def __init__(self, context):
+        super().__init__("second_tension_source", context=context)
+        self.pub = None
+        self.sent = 0
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self.on_state, qos.STREAM)
+
+    def on_state(self, m):
+        if m.finished or m.released or m.step < 3:
+            return
+        if self.pub is None:
+            self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
+        self.pub.publish(TensionCommand(step=m.step, tension=max(1.0, 0.5 * m.zero_acceleration_tension)))
+        self.sent += 1
+
+
+def test_a_second_tension_source_is_rejected_where_the_topic_is_the_only_link():
+    """An outside controller (no in-process link: what `run --no-controller` waits for) is pinned
+    by its publisher GID; a second source's commands are rejected and counted, never integrated."""
+    from suite_helpers import ScriptedController
+    scen = scenario("table3_venus", controller=True, step_s=50.0)
+
+    def outside(ctx):
+        return ScriptedController(ctx, scen["k1"], scen["k2"])
+    solo = run_suite(scen, builtin_controller=False, extra_nodes=[outside])
+    pin = solo.extra["dynamics"].tension_pin
+    assert solo.extra["namespace"] is None and pin.available      # plain names, the topic is the link
+    assert solo.fault == FAULT_NONE and solo.steps > 200 and solo.stale_commands == 0
+    assert pin.rejected == 0 and len(pin.sources) == 1 and pin.pinned in pin.sources
+    second = []
+    r = run_suite(scen, builtin_controller=False,
+                  extra_nodes=[outside, lambda ctx: second.append(SecondSource(ctx)) or second[0]])
+    pin = r.extra["dynamics"].tension_pin
+    assert second[0].sent > 100 and len(pin.sources) == 2
+    # every command of the second source that reached the dynamics was rejected and counted
+    assert pin.rejected >= second[0].sent - 5 and r.extra["foreign_messages"] == pin.rejected
+    assert r.rejected_commands >= pin.rejected
+    # and none was integrated: the run is the solo run, state for state
+    assert r.fault == FAULT_NONE and r.steps == solo.steps and r.stale_commands == 0
+    assert r.final.theta == solo.final.theta and r.final.payload.eccentricity == solo.final.payload.eccentricity

@@ -82,8 +82,13 @@ class DynamicsNode(Node):
         self.trusted = guards.TrustedInputs(self)   # filled by bringup when the nodes share a process
         self.wired_release = None                   # that release monitor's fully qualified name
         t = self.trusted
-        self.tension_sub = self.create_subscription(TensionCommand, qos.TOPIC_TENSION,
-                                                    t.wrap("tension", self._on_tension, msgtype=TensionCommand),
+        on_tension = t.wrap("tension", self._on_tension, msgtype=TensionCommand)
+        self.tension_pin = None     # the one tension source accepted where the topic is the only link
+        if self.stepper.tension_controlled:
+            self.tension_pin = guards.SourcePin(self, TensionCommand, self.resolve_topic_name(qos.TOPIC_TENSION),
+                                                qos.STREAM, on_foreign=t.count_foreign)
+            on_tension = self.tension_pin.wrap(on_tension, active=lambda: self.started and not self.finished)
+        self.tension_sub = self.create_subscription(TensionCommand, qos.TOPIC_TENSION, on_tension,
                                                     qos.STREAM, raw=True)
         self.ack_sub = self.create_subscription(StepAck, qos.TOPIC_ACK, t.wrap(
             "release_ack", self._on_ack, lambda m: self.resolve_node_name(m.participant) == self.wired_release,
@@ -99,6 +104,11 @@ class DynamicsNode(Node):
         if self.lockstep:
             period = min(self.scen["command_timeout_s"] / 4.0, 0.05)
             self._watchdog = self.create_timer(period, self._watchdog_tick)
+
+    def destroy_node(self):
+        if self.tension_pin is not None:
+            self.tension_pin.close()
+        super().destroy_node()
 
     def resolve_node_name(self, name: str) -> str:
         """A node name as a fully qualified one: relative names are taken in this node's namespace."""
@@ -161,6 +171,8 @@ class DynamicsNode(Node):
             return
         self.started = True
         self._start_timer.cancel()
+        if self.tension_pin is not None:
+            self.tension_pin.pin_from_graph()
         self._publish(self.stepper.state())
         if not self.lockstep:
             period = self.scen["step_s"] / self.scen["real_time_factor"]

@@ -14,6 +14,13 @@
   node published last (they then take its state object and decode nothing), so a spoofed
   TetherState is dropped (and counted) too.
 - /clock: a tick with a negative time, or older than the last one, is ignored and counted.
+- A second tension source where the topic is the only link (an outside controller,
+  ``--no-controller``, or a bag played back): ``SourcePin`` reads each command's publisher GID
+  and pins the one source the dynamics node found at the start (or the first to send one);
+  commands from any other publisher are rejected and counted, never acted on. rclpy's
+  EventsExecutor cannot hand a callback its message info (SystemError) and rclpy's message
+  info has no GID, so the command is taken a second time, with its rmw message info, from a
+  subscription of a helper node that no executor spins (rcl_take_serialized_message).
 
 These are hooks, not a new architecture: each node keeps working on its topics alone when
 nothing is wired (an outside controller, a test's scripted node).
@@ -106,18 +113,19 @@ class TrustedInputs:
                 try:
                     msg = deserialize_message(msg, msgtype)
                 except Exception:                   # not a message of its type: nobody's answer
-                    self._foreign()
+                    self.count_foreign()
                     return
             if kind in self.wired and (selector is None or selector(msg)):
                 if self.own_copies.get(kind, 0) > 0:
                     self.own_copies[kind] -= 1      # our own message, already acted on
                     return
-                if self._foreign():
+                if self.count_foreign():
                     return
             handler(msg)
         return on_topic
 
-    def _foreign(self) -> bool:
+    def count_foreign(self) -> bool:
+        """Someone else's message during the run: counted, and True (not acted on)."""
         n = self.node
         if n.started and not n.finished:
             self.foreign_messages += 1
@@ -150,9 +158,168 @@ def wire(dynamics, release=None, controller=None):
         release.own_state = own_state
         t.wired.update({"release", "release_ack"})
     if controller is not None:
+        if dynamics.tension_pin is not None:
+            dynamics.tension_pin.close()     # the direct link decides who the controller is
         controller.direct_command = t.deliver("tension", dynamics._on_tension)
         controller.own_state = own_state
         t.wired.add("tension")
+
+
+class _RclTake:
+    """rcl_take_serialized_message through ctypes: the bytes and the publisher GID of a message."""
+
+    def __init__(self):
+        import ctypes
+        import sys
+        lib = os.path.join(sys.prefix, "lib")
+        self.ct = ctypes
+        rcl = ctypes.CDLL(os.path.join(lib, "librcl.so"))
+        rcu = ctypes.CDLL(os.path.join(lib, "librcutils.so"))
+
+        class Allocator(ctypes.Structure):
+            _fields_ = [(n, ctypes.c_void_p) for n in ("allocate", "deallocate", "reallocate", "zero_allocate",
+                                                       "state")]
+
+        class Uint8Array(ctypes.Structure):     # rcl_serialized_message_t
+            _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
+                        ("buffer_capacity", ctypes.c_size_t), ("allocator", Allocator)]
+
+        class Gid(ctypes.Structure):            # rmw_gid_t (RMW_GID_STORAGE_SIZE 16)
+            _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * 16)]
+
+        class MessageInfo(ctypes.Structure):    # rmw_message_info_t
+            _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
+                        ("publication_sequence_number", ctypes.c_uint64),
+                        ("reception_sequence_number", ctypes.c_uint64), ("publisher_gid", Gid),
+                        ("from_intra_process", ctypes.c_bool)]
+
+        rcu.rcutils_get_default_allocator.restype = Allocator
+        rcu.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(Uint8Array), ctypes.c_size_t,
+                                                 ctypes.POINTER(Allocator)]
+        rcu.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(Uint8Array)]
+        rcl.rcl_take_serialized_message.argtypes = [ctypes.c_void_p, ctypes.POINTER(Uint8Array),
+                                                    ctypes.POINTER(MessageInfo), ctypes.c_void_p]
+        self.rcl, self.rcu, self.MessageInfo = rcl, rcu, MessageInfo
+        self.buffer = Uint8Array()
+        allocator = rcu.rcutils_get_default_allocator()
+        if rcu.rcutils_uint8_array_init(ctypes.byref(self.buffer), 512, ctypes.byref(allocator)) != 0:
+            raise OSError("rcutils_uint8_array_init failed")
+
+    def take(self, subscription):
+        """(bytes, gid) of the next message of ``subscription``, or None when there is none."""
+        info = self.MessageInfo()
+        with subscription.handle:
+            ret = self.rcl.rcl_take_serialized_message(subscription.handle.pointer, self.ct.byref(self.buffer),
+                                                       self.ct.byref(info), None)
+        if ret != 0:
+            return None       # RCL_RET_SUBSCRIPTION_TAKE_FAILED: nothing there
+        return (self.ct.string_at(self.buffer.buffer, self.buffer.buffer_length),
+                bytes(info.publisher_gid.data))
+
+    def close(self):
+        self.rcu.rcutils_uint8_array_fini(self.ct.byref(self.buffer))
+
+
+class SourcePin:
+    """The one publisher whose messages a topic input accepts, told by the publisher GID.
+
+    ``wrap(handler)`` is the callback of a raw subscription on the topic: each arrival triggers
+    taking the messages, with their GIDs, from a second subscription on a helper node that is
+    never spun; those of the pinned publisher go to ``handler(bytes)``, the others are counted
+    (``rejected``, ``on_foreign()``). ``pin_from_graph()`` pins the topic's only publisher (at the
+    start); with several, the first one to send is pinned. Across processes the helper's copy may
+    land a moment after the trigger: a 1 ms retry timer takes it then. Unavailable (another rmw,
+    no librcl): ``available`` is False and ``wrap`` passes everything through, as before.
+    """
+
+    def __init__(self, node, msgtype, topic: str, qos_profile, on_foreign=None):
+        from rclpy.node import Node
+        self.node = node
+        self.topic = topic
+        self.pinned: bytes | None = None
+        self.rejected = 0
+        self.sources: set = set()      # every GID seen sending
+        self.on_foreign = on_foreign
+        self._owed = 0                 # triggers whose message the helper did not have yet
+        self._retry = None
+        self.closed = False
+        try:
+            self._rcl = _RclTake()
+        except (OSError, AttributeError):
+            self._rcl = None
+            self.available = False
+            return
+        self.available = True
+        self._helper = Node(f"{node.get_name()}_source_pin", context=node.context, namespace=node.get_namespace(),
+                            start_parameter_services=False, enable_rosout=False)
+        self._sub = self._helper.create_subscription(msgtype, topic, lambda _m: None, qos_profile, raw=True)
+
+    def pin_from_graph(self):
+        if not self.available or self.pinned is not None:
+            return
+        gids = {bytes(i.endpoint_gid)[:16] for i in self.node.get_publishers_info_by_topic(self.topic)}
+        if len(gids) == 1:
+            self.pinned = gids.pop()
+
+    def wrap(self, handler, active=lambda: True):
+        """``active()``: pinning applies (before the start everything goes to ``handler``, which
+        ignores it, so that nobody is pinned by a message sent before the run)."""
+        if not self.available:
+            return handler
+        self._handler, self._active = handler, active
+
+        def on_topic(data):
+            if self.closed:
+                handler(data)
+                return
+            self._owed += 1
+            self._drain()
+        return on_topic
+
+    def _drain(self):
+        while True:
+            got = self._rcl.take(self._sub)
+            if got is None:
+                break
+            self._owed -= 1     # may go below 0: a drain took a message whose trigger comes next
+            data, gid = got
+            if not self._active():
+                self._handler(data)
+                continue
+            self.sources.add(gid)
+            if self.pinned is None:
+                self.pinned = gid
+            if gid != self.pinned:
+                self.rejected += 1
+                if self.on_foreign is not None:
+                    self.on_foreign()
+                continue
+            self._handler(data)
+        if self._owed > 0 and self._retry is None:
+            self._retries = 0
+            self._retry = self.node.create_timer(0.001, self._on_retry)
+        elif self._owed <= 0 and self._retry is not None:
+            self._stop_retry()
+
+    def _on_retry(self):
+        self._retries += 1
+        if self._retries > 500:      # 0.5 s: that copy is not coming (a dropped sample); stop asking
+            self._owed = 0
+        self._drain()
+
+    def _stop_retry(self):
+        self._retry.cancel()
+        self.node.destroy_timer(self._retry)
+        self._retry = None
+
+    def close(self):
+        if not self.available or self.closed:
+            return
+        self.closed = True
+        if self._retry is not None:
+            self._stop_retry()
+        self._helper.destroy_node()
+        self._rcl.close()
 
 
 def finite_or_none(x):
