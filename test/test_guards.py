@@ -147,3 +147,74 @@ def test_a_second_tension_source_is_rejected_where_the_topic_is_the_only_link():
     # and none was integrated: the run is the solo run, state for state
     assert r.fault == FAULT_NONE and r.steps == solo.steps and r.stale_commands == 0
     assert r.final.theta == solo.final.theta and r.final.payload.eccentricity == solo.final.payload.eccentricity
+
+
+class Flooder(Node):
+    """In the run's own process: on every real state, a burst of ``burst`` TetherStates for future
+    steps and as many TensionCommands (5e4 N, for the current and the next steps); a flood set by
+    counts, not by the machine's speed."""
+
+    def __init__(self, context, burst=30):
+        super().__init__("flooder", context=context)
+        self.state = self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM)
+        self.tension = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
+        self.burst, self.sent = burst, 0
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self.on_state, qos.STREAM)
+
+    def on_state(self, m):
+        if m.payload.eccentricity == 0.5 or m.finished:
+            return       # its own
+        for i in range(self.burst):
+            fake = TetherState(step=m.step + 1 + i, length_mode=TetherState.LENGTH_MODE_TENSION, nominal_length=1e5)
+            fake.payload.eccentricity = 0.5
+            self.state.publish(fake)
+            self.tension.publish(TensionCommand(step=m.step + i % 3, tension=5e4))
+            self.sent += 1
+
+
+def test_an_in_process_flood_leaves_the_result_and_bounded_stores():
+    """A TetherState and TensionCommand flood from another node of the same process: the run still
+    ends with its own result (or the watchdog's fault), every flooded message is counted, and
+    no store grows with the flood (asserted on counts and sizes, not on time)."""
+    scen = scenario("table3_venus", controller=True, step_s=50.0)
+    clean = run_suite(scen)
+    fl, sizes = [], []
+
+    def probe_sizes(s):
+        n = r_nodes["nodes"]
+        sizes.append((len(n["tether_controller"]._states), len(n["tether_controller"]._lengths),
+                      len(n["tether_dynamics"]._lengths),
+                      max([len(d) for d in n["tether_dynamics"].trusted.own_bytes.values()] or [0])))
+    r_nodes = {}
+
+    def on_ready(dyn):
+        r_nodes["nodes"] = {"tether_dynamics": dyn, "tether_controller": ctl_ref[0]}
+    ctl_ref = []
+
+    def flood(ctx):
+        fl.append(Flooder(ctx))
+        return fl[0]
+    import tether_capture.ros.bringup as bringup
+    orig = bringup.ControllerNode
+
+    class Kept(orig):
+        def __init__(self, **kw):
+            super().__init__(**kw)
+            ctl_ref.append(self)
+    bringup.ControllerNode = Kept
+    try:
+        r = run_suite(scen, extra_nodes=[flood], on_ready=on_ready, progress=probe_sizes)
+    finally:
+        bringup.ControllerNode = orig
+    assert fl[0].sent >= 30 * r.steps
+    nodes = r.extra["nodes"]
+    assert r.fault == FAULT_NONE or r.fault_name == "FAULT_COMMAND_TIMEOUT"
+    if r.fault == FAULT_NONE:
+        assert r.steps == clean.steps and r.release.step == clean.release.step
+        assert r.release.payload.eccentricity == clean.release.payload.eccentricity
+    # the flood was seen and refused: spoofed states by both wired readers, commands as foreign
+    assert nodes["release_monitor"].rejected_states >= fl[0].sent - 2 * fl[0].burst
+    assert r.extra["foreign_messages"] >= fl[0].sent - 2 * fl[0].burst
+    # bounded: nothing kept grows with the flood
+    assert sizes and max(s[0] for s in sizes) <= 2 and max(s[1] for s in sizes) <= 2
+    assert max(s[2] for s in sizes) <= 2 and max(s[3] for s in sizes) <= 2

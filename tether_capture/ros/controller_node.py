@@ -80,14 +80,14 @@ class ControllerNode(Node):
     def _on_raw_state(self, data: bytes):
         if self.own_state is None:
             msg = deserialize_message(data, TetherState)
-            if msg.length_mode != TetherState.LENGTH_MODE_TENSION:
+            if msg.length_mode != TetherState.LENGTH_MODE_TENSION and not (msg.released or msg.finished):
                 return
             stamp = msg.header.stamp
             self._on_state(_Pending(msg.step, msg.released, msg.finished, stamp.sec, stamp.nanosec,
                                     msg.header.frame_id, msg), True)
             return
         s = self.own_state(data)
-        if s is not None and not s.tension_controlled:
+        if s is not None and not (s.tension_controlled or s.released or s.finished):
             return
         self._on_state(None if s is None else _Pending(s.step, s.released, s.finished, *wire.stamp_parts(s.sim_time),
                                                        FRAME_ID, s), s is not None)
@@ -95,6 +95,8 @@ class ControllerNode(Node):
     def _on_state(self, p, trusted: bool):
         """``p``: the state to answer (a decoded message or the dynamics node's own state)."""
         if p is not None and (p.released or p.finished):
+            self._lengths.clear()         # nothing more to answer: what waits for an answer goes
+            self._states.clear()
             return
         if not trusted or len(self._states) > 1000:
             self.rejected_states += 1     # spoofed, or a flood: the store stays bounded

@@ -75,6 +75,7 @@ class DynamicsNode(Node):
         self._ready_since = None          # when every participant was first seen matched
         self.start_settle_s = start_settle_s
         self._state_bytes = None           # the last published TetherState, serialized
+        self.previous_state = (None, None)  # (bytes, state) published before it
         self.published_states = 0
 
         self.state_pub = self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM)
@@ -196,6 +197,7 @@ class DynamicsNode(Node):
         return 1 if self.stepper.fault else 0
 
     def _publish(self, s: StepState):
+        self.previous_state = (self._state_bytes, self.last_state)
         self.last_state = s
         # serialized directly (ros/wire.py): the bytes state_msg + publish would give, at a fraction
         self.clock_pub.publish(wire.clock_bytes(s.sim_time))

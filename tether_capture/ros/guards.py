@@ -134,15 +134,22 @@ class TrustedInputs:
         return False
 
 
-def own_state_of(dynamics):
+def own_state_of(dynamics, settled_too: bool = False):
     """``f(raw)``: the dynamics node's last state (its core StepState) when ``raw`` is the bytes it
-    published for it, else None (spoofed, or a state the dynamics node has moved past)."""
+    published for it, else None (spoofed, or a state the dynamics node has moved past).
+    ``settled_too``: also the state before it when that one is released or final (nothing to
+    answer: the controller learns from it that it can forget what it keeps)."""
+    def same(raw, mine):
+        return mine is not None and (raw == mine or (raw[:len(mine)] == mine and len(raw) - len(mine) < 4
+                                                     and not any(raw[len(mine):])))   # a transport may pad
+
     def own_state(raw):
-        mine = dynamics._state_bytes
-        if mine is None:
-            return None
-        if raw == mine or (raw[:len(mine)] == mine and len(raw) - len(mine) < 4 and not any(raw[len(mine):])):
-            return dynamics.last_state          # (a transport may pad to a multiple of 4 bytes)
+        if same(raw, dynamics._state_bytes):
+            return dynamics.last_state
+        if settled_too:
+            mine, state = dynamics.previous_state
+            if state is not None and (state.released or state.finished) and same(raw, mine):
+                return state
         return None
     return own_state
 
@@ -161,7 +168,7 @@ def wire(dynamics, release=None, controller=None):
         if dynamics.tension_pin is not None:
             dynamics.tension_pin.close()     # the direct link decides who the controller is
         controller.direct_command = t.deliver("tension", dynamics._on_tension)
-        controller.own_state = own_state
+        controller.own_state = own_state_of(dynamics, settled_too=True)
         t.wired.add("tension")
 
 
