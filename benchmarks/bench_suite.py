@@ -1,8 +1,15 @@
-"""Lockstep step rate of the whole node suite, Venus flyby at 1 s steps (about 11,000 steps).
+"""Lockstep step rate of the whole node suite against the in-core run, Venus flyby at 1 s steps.
 
-Side by side: the suite on rclpy's EventsExecutor (the default), the same suite on the
-SingleThreadedExecutor, and the in-core run of the same scenario (no messages).
-Run: .venv/bin/python benchmarks/bench_suite.py
+Side by side in one process, for the rigid and the tension-controlled Venus scenario: the
+in-core run (the same stepper, no messages), the suite on rclpy's EventsExecutor (the default;
+best of three, alternated with the in-core run so both see the same load) and, for comparison,
+the suite on the SingleThreadedExecutor (10 s steps). Besides wall-clock rates it prints the
+CPU time per step (every thread of this process, `time.process_time`): on a loaded machine the
+wall clock counts the other processes' time too, the CPU time much less so. The issue-15 targets
+(10,000 rigid, 6,000 controlled steps/s) are absolute: the script says whether the measured wall
+rate meets them, and what the rate would be from the CPU time per step alone (1 / CPU time,
+the rate with a core to itself).
+Run: .venv/bin/python benchmarks/bench_suite.py [--quick]
 """
 from __future__ import annotations
 
@@ -10,6 +17,7 @@ import logging
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -20,30 +28,50 @@ os.environ.setdefault("ROS_DOMAIN_ID", "77")
 
 from _common import machine  # noqa: E402
 
+TARGETS = {"rigid": 10_000, "controlled": 6_000}   # issue 15, steps/s
 
-def main():
+
+def timed(fn):
+    """(result, wall s, CPU s) of one call."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    r = fn()
+    return r, time.perf_counter() - t0, time.process_time() - c0
+
+
+def main(quick: bool = False):
     from tether_capture.incore import run_in_core
     from tether_capture.ros.bringup import run_suite
     from tether_capture.scenario import load_scenario
 
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     base = load_scenario(ROOT / "config" / "scenarios" / "table3_venus.yaml")
-    for label, scen in (("rigid length (no controller)", base),
-                        ("tension-controlled (controller + length profile)", base.with_values(controller=True))):
+    for kind, scen in (("rigid", base), ("controlled", base.with_values(controller=True))):
         run_suite(scen.with_values(step_s=200.0))   # load compiled code, warm up DDS
-        core = run_in_core(scen)
-        ev = min((run_suite(scen) for _ in range(2)), key=lambda r: r.wall_s)   # best of two: shared machine
-        st = run_suite(scen.with_values(step_s=10.0), executor="single")
-        st_rate = st.steps / st.wall_s
-        print(f"{label}: {ev.steps} steps")
-        print(f"  suite, EventsExecutor        {ev.steps / ev.wall_s:8.0f} steps/s   ({ev.wall_s:.2f} s)")
-        print(f"  suite, SingleThreadedExecutor {st_rate:7.0f} steps/s   (10 s steps, {st.steps} steps)   "
-              f"EventsExecutor is {ev.steps / ev.wall_s / st_rate:.1f}x faster")
-        print(f"  in-core, no messages         {core.steps / core.wall_s:8.0f} steps/s   "
-              f"messaging costs {core.wall_s and (ev.wall_s / core.wall_s):.1f}x")
-        print(f"  target 3000 steps/s: {'met' if ev.steps / ev.wall_s >= 3000 else 'NOT met'}")
+        core, suite = [], []
+        for _ in range(2 if quick else 3):
+            core.append(timed(lambda: run_in_core(scen)))
+            suite.append(timed(lambda: run_suite(scen)))
+        c, c_wall, c_cpu = min(core, key=lambda t: t[1])
+        s, s_wall, s_cpu = min(suite, key=lambda t: t[1])
+        steps = s.steps
+        assert c.steps == steps, (c.steps, steps)
+        rate, core_rate = steps / s.wall_s, steps / c.wall_s
+        cpu_us = s_cpu / steps * 1e6
+        print(f"{kind}: {steps} steps")
+        print(f"  in-core, no messages           {core_rate:8.0f} steps/s   CPU {c_cpu / steps * 1e6:6.1f} us/step")
+        print(f"  suite, lockstep, EventsExecutor {rate:7.0f} steps/s   CPU {cpu_us:6.1f} us/step   "
+              f"messaging costs {core_rate / rate:.1f}x the in-core time")
+        if not quick:
+            st = run_suite(scen.with_values(step_s=10.0), executor="single")
+            st_rate = st.steps / st.wall_s
+            print(f"  suite, SingleThreadedExecutor   {st_rate:7.0f} steps/s   (10 s steps, {st.steps} steps)   "
+                  f"EventsExecutor is {rate / st_rate:.1f}x faster")
+        target = TARGETS[kind]
+        print(f"  target {target:,} steps/s: wall {'met' if rate >= target else 'NOT met'} ({rate:,.0f}); "
+              f"from the CPU time per step {1e6 / cpu_us:,.0f} steps/s "
+              f"({'met' if 1e6 / cpu_us >= target else 'NOT met'})")
 
 
 if __name__ == "__main__":
     logging.disable(logging.INFO)
-    main()
+    main(quick="--quick" in sys.argv)
