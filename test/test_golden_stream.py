@@ -143,3 +143,44 @@ if __name__ == "__main__" and "--record" in sys.argv:
     GOLDEN.write_text(json.dumps(out, indent=1, allow_nan=False) + "\n")
     print(f"wrote {GOLDEN}: " + ", ".join(f"{n} {r['topics'][qos.TOPIC_STATE]['count']} states"
                                           for n, r in out["runs"].items()))
+
+
+def test_packed_messages_are_rclpys_bytes():
+    """ros/wire.py's packed messages decode (with rclpy) to the message they stand for and have
+    its serialized length; padding is zero, as in what rmw publishes (rclpy's serialize_message
+    leaves its padding bytes unset, so the bytes themselves are compared on the run's stream)."""
+    import dataclasses
+    from rclpy.serialization import deserialize_message, serialize_message
+    from tether_capture.incore import make_stepper
+    from tether_capture.ros import wire
+    from std_msgs.msg import Header
+    from tether_capture.ros.convert import FRAME_ID, stamp, state_msg
+
+    st = make_stepper(scenario("table4_case1"))
+    for _ in range(30):
+        st.advance(2000.0)
+    s = st.state()
+    odd = dataclasses.replace(s, released=True, fault=3, stale_commands=7, rejected_commands=2**32 - 1,
+                              finished=True, step=2**40, sim_time=12345.678901234)
+
+    def same(raw, msg):
+        assert deserialize_message(raw, type(msg)) == msg and len(raw) == len(serialize_message(msg))
+
+    for state in (s, odd):
+        same(wire.state_bytes(state), state_msg(state))
+    c = Clock()
+    c.clock = stamp(odd.sim_time)
+    same(wire.clock_bytes(odd.sim_time), c)
+    sec, ns = wire.stamp_parts(3.5)
+    same(wire.ack_bytes(sec, ns, 99, wire.cdr_string("/ns/release_monitor")),
+         StepAck(header=Header(stamp=stamp(3.5), frame_id=FRAME_ID), step=99, participant="/ns/release_monitor"))
+    same(wire.tension_bytes(sec, ns, 5, 1.5, True, -3.0, 1e5, 100.0, 10.0, 1.0, 1e5),
+         TensionCommand(header=Header(stamp=stamp(3.5), frame_id=FRAME_ID), step=5, tension=1.5, saturated=True,
+                        unsaturated_tension=-3.0, length_command=1e5, k1=100.0, k2=10.0, tension_min=1.0,
+                        tension_max=1e5))
+    lc = LengthCommand(header=Header(stamp=stamp(3.5), frame_id=FRAME_ID), step=5, length=99999.5)
+    same(wire.length_bytes(sec, ns, 5, 99999.5), lc)
+    # and read back: any frame_id, and a message that is not one
+    lc.header.frame_id = "another_frame_of_odd_length"
+    assert wire.length_fields(serialize_message(lc)) == (5, 99999.5)
+    assert wire.length_fields(b"\x00\x01\x00\x00\xff") is None and wire.clock_stamp(b"xx") is None
