@@ -10,9 +10,17 @@
   their release events, acks and tension commands reach the dynamics node through a direct
   call as well as on the topic; the same inputs arriving on the topic (from anybody else, a
   second tension source, a forged release event) are then rejected and counted, never acted on.
-  States given to the release monitor and the controller are checked against the dynamics
-  node's own last state, so a spoofed TetherState is dropped (and counted) too.
+  States given to the release monitor and the controller must be the bytes the dynamics
+  node published last (they then take its state object and decode nothing), so a spoofed
+  TetherState is dropped (and counted) too.
 - /clock: a tick with a negative time, or older than the last one, is ignored and counted.
+- A second tension source where the topic is the only link (an outside controller,
+  ``--no-controller``, or a bag played back): ``SourcePin`` reads each command's publisher GID
+  and pins the one source the dynamics node found at the start (or the first to send one);
+  commands from any other publisher are rejected and counted, never acted on. rclpy's
+  EventsExecutor cannot hand a callback its message info (SystemError) and rclpy's message
+  info has no GID, so the command is taken a second time, with its rmw message info, from a
+  subscription of a helper node that no executor spins (rcl_take_serialized_message).
 
 These are hooks, not a new architecture: each node keeps working on its topics alone when
 nothing is wired (an outside controller, a test's scripted node).
@@ -23,6 +31,10 @@ import itertools
 import math
 import os
 import secrets
+from collections import deque
+
+from . import environment  # noqa: F401  (before rclpy)
+from rclpy.serialization import deserialize_message
 
 NAMESPACE_PREFIX = "tether_capture_"
 _counter = itertools.count()
@@ -49,8 +61,11 @@ class ClockGuard:
         self.rejected = 0
 
     def accept(self, clock_msg) -> bool:
-        t = clock_msg.clock.sec * 1_000_000_000 + clock_msg.clock.nanosec
-        if clock_msg.clock.sec < 0 or t < self.last_ns:
+        return self.accept_stamp(clock_msg.clock.sec, clock_msg.clock.nanosec)
+
+    def accept_stamp(self, sec: int, nanosec: int) -> bool:
+        t = sec * 1_000_000_000 + nanosec
+        if sec < 0 or t < self.last_ns:
             self.rejected += 1
             return False
         self.last_ns = t
@@ -62,63 +77,256 @@ class TrustedInputs:
 
     A wired node calls the dynamics node directly (``deliver``) and also publishes on the topic
     for everybody else (the recorder, observers); each direct delivery expects its own copy back
-    from the topic, which is dropped silently. Any other message of a wired kind on the topic is
-    someone else's: counted (``foreign_messages`` and the state's ``rejected_commands``) and
-    never acted on. Before the start and after the end messages go to the handler as before
-    (it counts them as ignored).
+    from the topic, which is dropped silently: recognised by its bytes when the delivery gave
+    them (a raw subscription then decodes nothing of its own), else by a count. Any other
+    message of a wired kind on the topic is someone else's: counted (``foreign_messages`` and
+    the state's ``rejected_commands``) and never acted on. Before the start and after the end
+    messages go to the handler as before (it counts them as ignored).
     """
+
+    OWN_BYTES_KEPT = 64     # own copies awaited by their bytes (a copy never seen cannot grow it)
 
     def __init__(self, node):
         self.node = node
         self.wired: set = set()
         self.own_copies: dict = {}
+        self.own_bytes: dict = {}
         self.foreign_messages = 0
 
     def deliver(self, kind: str, handler):
-        def direct(msg):
-            self.own_copies[kind] = self.own_copies.get(kind, 0) + 1
+        def direct(msg, raw: bytes | None = None):
+            if raw is None:
+                self.own_copies[kind] = self.own_copies.get(kind, 0) + 1
+            else:
+                self.own_bytes.setdefault(kind, deque(maxlen=self.OWN_BYTES_KEPT)).append(raw)
             handler(msg)
         return direct
 
-    def wrap(self, kind: str, handler, selector=None):
+    def wrap(self, kind: str, handler, selector=None, msgtype=None):
+        """The topic callback of ``kind``; with ``msgtype`` it takes raw bytes (raw=True)."""
         def on_topic(msg):
+            if msgtype is not None:
+                own = self.own_bytes.get(kind)
+                if own and msg == own[0]:
+                    own.popleft()                   # our own message, already acted on
+                    return
+                try:
+                    msg = deserialize_message(msg, msgtype)
+                except Exception:                   # not a message of its type: nobody's answer
+                    self.count_foreign()
+                    return
             if kind in self.wired and (selector is None or selector(msg)):
                 if self.own_copies.get(kind, 0) > 0:
                     self.own_copies[kind] -= 1      # our own message, already acted on
                     return
-                n = self.node
-                if n.started and not n.finished:
-                    self.foreign_messages += 1
-                    n.stepper.reject()
+                if self.count_foreign():
                     return
             handler(msg)
         return on_topic
 
-
-def state_matches(msg, last) -> bool:
-    """A TetherState is the dynamics node's own when it repeats its last published state."""
-    if last is None:
+    def count_foreign(self) -> bool:
+        """Someone else's message during the run: counted, and True (not acted on)."""
+        n = self.node
+        if n.started and not n.finished:
+            self.foreign_messages += 1
+            n.stepper.reject()
+            return True
         return False
-    return (int(msg.step) == int(last.step) and msg.true_anomaly == last.true_anomaly
-            and msg.payload.eccentricity == last.payload.eccentricity)
+
+
+def own_state_of(dynamics, settled_too: bool = False):
+    """``f(raw)``: the dynamics node's last state (its core StepState) when ``raw`` is the bytes it
+    published for it, else None (spoofed, or a state the dynamics node has moved past).
+    ``settled_too``: also the state before it when that one is released or final (nothing to
+    answer: the controller learns from it that it can forget what it keeps)."""
+    def same(raw, mine):
+        return mine is not None and (raw == mine or (raw[:len(mine)] == mine and len(raw) - len(mine) < 4
+                                                     and not any(raw[len(mine):])))   # a transport may pad
+
+    def own_state(raw):
+        if same(raw, dynamics._state_bytes):
+            return dynamics.last_state
+        if settled_too:
+            mine, state = dynamics.previous_state
+            if state is not None and (state.released or state.finished) and same(raw, mine):
+                return state
+        return None
+    return own_state
 
 
 def wire(dynamics, release=None, controller=None):
     """Connect the in-process release monitor and controller to the dynamics node directly."""
-    def own_state(msg):
-        return state_matches(msg, dynamics._msg)
-
+    own_state = own_state_of(dynamics)
     t = dynamics.trusted
     if release is not None and release.participant in dynamics.participants:
         dynamics.wired_release = release.participant
         release.direct_release = t.deliver("release", dynamics._on_release)
         release.direct_ack = t.deliver("release_ack", dynamics._on_ack)
-        release.state_check = own_state
+        release.own_state = own_state
         t.wired.update({"release", "release_ack"})
     if controller is not None:
+        if dynamics.tension_pin is not None:
+            dynamics.tension_pin.close()     # the direct link decides who the controller is
         controller.direct_command = t.deliver("tension", dynamics._on_tension)
-        controller.state_check = own_state
+        controller.own_state = own_state_of(dynamics, settled_too=True)
         t.wired.add("tension")
+
+
+class _RclTake:
+    """rcl_take_serialized_message through ctypes: the bytes and the publisher GID of a message."""
+
+    def __init__(self):
+        import ctypes
+        import sys
+        lib = os.path.join(sys.prefix, "lib")
+        self.ct = ctypes
+        rcl = ctypes.CDLL(os.path.join(lib, "librcl.so"))
+        rcu = ctypes.CDLL(os.path.join(lib, "librcutils.so"))
+
+        class Allocator(ctypes.Structure):
+            _fields_ = [(n, ctypes.c_void_p) for n in ("allocate", "deallocate", "reallocate", "zero_allocate",
+                                                       "state")]
+
+        class Uint8Array(ctypes.Structure):     # rcl_serialized_message_t
+            _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
+                        ("buffer_capacity", ctypes.c_size_t), ("allocator", Allocator)]
+
+        class Gid(ctypes.Structure):            # rmw_gid_t (RMW_GID_STORAGE_SIZE 16)
+            _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * 16)]
+
+        class MessageInfo(ctypes.Structure):    # rmw_message_info_t
+            _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
+                        ("publication_sequence_number", ctypes.c_uint64),
+                        ("reception_sequence_number", ctypes.c_uint64), ("publisher_gid", Gid),
+                        ("from_intra_process", ctypes.c_bool)]
+
+        rcu.rcutils_get_default_allocator.restype = Allocator
+        rcu.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(Uint8Array), ctypes.c_size_t,
+                                                 ctypes.POINTER(Allocator)]
+        rcu.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(Uint8Array)]
+        rcl.rcl_take_serialized_message.argtypes = [ctypes.c_void_p, ctypes.POINTER(Uint8Array),
+                                                    ctypes.POINTER(MessageInfo), ctypes.c_void_p]
+        self.rcl, self.rcu, self.MessageInfo = rcl, rcu, MessageInfo
+        self.buffer = Uint8Array()
+        allocator = rcu.rcutils_get_default_allocator()
+        if rcu.rcutils_uint8_array_init(ctypes.byref(self.buffer), 512, ctypes.byref(allocator)) != 0:
+            raise OSError("rcutils_uint8_array_init failed")
+
+    def take(self, subscription):
+        """(bytes, gid) of the next message of ``subscription``, or None when there is none."""
+        info = self.MessageInfo()
+        with subscription.handle:
+            ret = self.rcl.rcl_take_serialized_message(subscription.handle.pointer, self.ct.byref(self.buffer),
+                                                       self.ct.byref(info), None)
+        if ret != 0:
+            return None       # RCL_RET_SUBSCRIPTION_TAKE_FAILED: nothing there
+        return (self.ct.string_at(self.buffer.buffer, self.buffer.buffer_length),
+                bytes(info.publisher_gid.data))
+
+    def close(self):
+        self.rcu.rcutils_uint8_array_fini(self.ct.byref(self.buffer))
+
+
+class SourcePin:
+    """The one publisher whose messages a topic input accepts, told by the publisher GID.
+
+    ``wrap(handler)`` is the callback of a raw subscription on the topic: each arrival triggers
+    taking the messages, with their GIDs, from a second subscription on a helper node that is
+    never spun; those of the pinned publisher go to ``handler(bytes)``, the others are counted
+    (``rejected``, ``on_foreign()``). ``pin_from_graph()`` pins the topic's only publisher (at the
+    start); with several, the first one to send is pinned. Across processes the helper's copy may
+    land a moment after the trigger: a 1 ms retry timer takes it then. Unavailable (another rmw,
+    no librcl): ``available`` is False and ``wrap`` passes everything through, as before.
+    """
+
+    def __init__(self, node, msgtype, topic: str, qos_profile, on_foreign=None):
+        from rclpy.node import Node
+        self.node = node
+        self.topic = topic
+        self.pinned: bytes | None = None
+        self.rejected = 0
+        self.sources: set = set()      # every GID seen sending
+        self.on_foreign = on_foreign
+        self._owed = 0                 # triggers whose message the helper did not have yet
+        self._retry = None
+        self.closed = False
+        try:
+            self._rcl = _RclTake()
+        except (OSError, AttributeError):
+            self._rcl = None
+            self.available = False
+            return
+        self.available = True
+        self._helper = Node(f"{node.get_name()}_source_pin", context=node.context, namespace=node.get_namespace(),
+                            start_parameter_services=False, enable_rosout=False)
+        self._sub = self._helper.create_subscription(msgtype, topic, lambda _m: None, qos_profile, raw=True)
+
+    def pin_from_graph(self):
+        if not self.available or self.pinned is not None:
+            return
+        gids = {bytes(i.endpoint_gid)[:16] for i in self.node.get_publishers_info_by_topic(self.topic)}
+        if len(gids) == 1:
+            self.pinned = gids.pop()
+
+    def wrap(self, handler, active=lambda: True):
+        """``active()``: pinning applies (before the start everything goes to ``handler``, which
+        ignores it, so that nobody is pinned by a message sent before the run)."""
+        if not self.available:
+            return handler
+        self._handler, self._active = handler, active
+
+        def on_topic(data):
+            if self.closed:
+                handler(data)
+                return
+            self._owed += 1
+            self._drain()
+        return on_topic
+
+    def _drain(self):
+        while True:
+            got = self._rcl.take(self._sub)
+            if got is None:
+                break
+            self._owed -= 1     # may go below 0: a drain took a message whose trigger comes next
+            data, gid = got
+            if not self._active():
+                self._handler(data)
+                continue
+            self.sources.add(gid)
+            if self.pinned is None:
+                self.pinned = gid
+            if gid != self.pinned:
+                self.rejected += 1
+                if self.on_foreign is not None:
+                    self.on_foreign()
+                continue
+            self._handler(data)
+        if self._owed > 0 and self._retry is None:
+            self._retries = 0
+            self._retry = self.node.create_timer(0.001, self._on_retry)
+        elif self._owed <= 0 and self._retry is not None:
+            self._stop_retry()
+
+    def _on_retry(self):
+        self._retries += 1
+        if self._retries > 500:      # 0.5 s: that copy is not coming (a dropped sample); stop asking
+            self._owed = 0
+        self._drain()
+
+    def _stop_retry(self):
+        self._retry.cancel()
+        self.node.destroy_timer(self._retry)
+        self._retry = None
+
+    def close(self):
+        if not self.available or self.closed:
+            return
+        self.closed = True
+        if self._retry is not None:
+            self._stop_retry()
+        self._helper.destroy_node()
+        self._rcl.close()
 
 
 def finite_or_none(x):
