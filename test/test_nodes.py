@@ -9,7 +9,8 @@ import pytest
 from tether_capture.ros import environment  # noqa: F401
 import rclpy
 from rclpy.parameter import Parameter
-from tether_capture_msgs.msg import LengthCommand, TetherState
+from rclpy.serialization import deserialize_message, serialize_message
+from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from suite_helpers import scenario
 from tether_capture.incore import run_in_core
@@ -45,7 +46,8 @@ def test_release_monitor_node_cuts_at_the_minimum_and_acks_every_other_state(ctx
 
     node = ReleaseNode(context=ctx, parameter_overrides=[Parameter("capture_eccentricity", value=0.995)])
     acks, events = [], []
-    node.direct_ack, node.direct_release = acks.append, events.append
+    node.direct_ack = lambda m, raw=None: acks.append(m)
+    node.direct_release = lambda m, raw=None: events.append(m)
     try:
         fs = [0.05 * k for k in range(13)]                     # the minimum of the parabola at f = 0.30
         for k, f in enumerate(fs):
@@ -63,7 +65,8 @@ def test_release_monitor_node_never_cuts_above_its_threshold(ctx):
 
     node = ReleaseNode(context=ctx, parameter_overrides=[Parameter("capture_eccentricity", value=0.97)])
     acks, events = [], []
-    node.direct_ack, node.direct_release = acks.append, events.append
+    node.direct_ack = lambda m, raw=None: acks.append(m)
+    node.direct_release = lambda m, raw=None: events.append(m)
     try:
         for k in range(13):
             node._on_state(state(k, 0.05 * k, 0.98 + (0.05 * k - 0.30) ** 2))
@@ -81,18 +84,24 @@ def test_tension_law_node_answers_with_the_documented_law(ctx):
     stepper = make_stepper(scen)
     node = ControllerNode(context=ctx, parameter_overrides=overrides(scen, "tether_controller"))
     commands = []
-    node.direct_command = commands.append
+
+    class Capture:          # what the node publishes on tension_command, decoded
+        def publish(self, m):
+            commands.append(deserialize_message(bytes(m), TensionCommand) if isinstance(m, (bytes, bytearray, memoryview)) else m)
+
+    node.pub = Capture()
     try:
         for _ in range(3):
             stepper.advance(None if not commands else commands[-1].tension)
         msg = state_msg(stepper.state())
         assert msg.length_mode == TetherState.LENGTH_MODE_TENSION
         lc = 1.02 * msg.nominal_length
-        node._on_state(msg)
+        node._on_raw_state(serialize_message(msg))                  # as the raw subscription hands it over
         assert commands == []                                  # waits for the length command of that step
         cmd = LengthCommand()
         cmd.step, cmd.length = msg.step, lc
-        node._on_length(cmd)
+        cmd.header.frame_id = msg.header.frame_id
+        node._on_raw_length(serialize_message(cmd))
         assert len(commands) == 1 and commands[0].step == msg.step
         L, fd = msg.nominal_length, msg.true_anomaly_rate
         law = msg.zero_acceleration_tension + msg.tension_per_unit_u * (
