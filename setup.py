@@ -26,8 +26,8 @@ setup(
     ],
     python_requires=">=3.10",
     # the runtime Python dependencies (package.xml lists them and the ROS ones for rosdep/colcon)
-    install_requires=["numpy", "scipy", "numba", "pyyaml", "matplotlib", "tqdm", "rosbags>=0.11,<0.12",
-                      "mcap>=1.1"],
+    install_requires=["numpy", "scipy", "numba", "pyyaml", "matplotlib", "tqdm", "rosbags>=0.11",
+                      "mcap>=1.6"],
     extras_require={"test": ["pytest", "hypothesis"], "distributed": ["dask[distributed]"]},
     zip_safe=False,
     maintainer="tether_capture developers",

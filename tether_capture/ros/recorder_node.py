@@ -10,6 +10,12 @@ Every message of the suite starts with a std_msgs/Header or a Time, so its
 simulation-time stamp is read from the serialized bytes and used as the bag
 timestamp: a bag replays on the simulation's time line.
 
+Each topic's channel records the QoS profiles its publishers offered, read from the ROS graph
+when the topic's first message is written (as rosbag2 does on discovering a topic); a topic
+whose publishers the graph does not show (yet) records the profile the suite's publisher of it
+declares (ros/qos.py): so /release_event is recorded transient local and ``ros2 bag play``
+republishes it latched.
+
 What a SIGKILL can lose: the messages not yet written to the file, at most
 ``flush_interval_s`` (1 s) of wall time of the run. SIGINT and SIGTERM close the
 bag properly and lose nothing.
@@ -24,16 +30,20 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, TensionCommand, TetherState
 
-from ..bag import BagWriter
+from ..bag import BagWriter, qos_profile_dict
 from . import qos
 
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
 
-# topic, type, QoS; the order breaks ties between equal stamps (a clock tick before its state)
-_TOPICS = ((qos.TOPIC_CLOCK, Clock, qos.CLOCK), (qos.TOPIC_STATE, TetherState, qos.STREAM),
-           (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM), (qos.TOPIC_TENSION, TensionCommand, qos.STREAM),
-           (qos.TOPIC_ACK, StepAck, qos.STREAM), (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED_READER))
+# topic, type, reader QoS, the QoS its publisher in the suite offers; the order breaks ties between
+# equal stamps (a clock tick before its state)
+# TODO(integrator): take these from the single topic table of ros/qos.py once it lands (issue 17)
+_TOPICS = ((qos.TOPIC_CLOCK, Clock, qos.CLOCK, qos.CLOCK), (qos.TOPIC_STATE, TetherState, qos.STREAM, qos.STREAM),
+           (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM, qos.STREAM),
+           (qos.TOPIC_TENSION, TensionCommand, qos.STREAM, qos.STREAM),
+           (qos.TOPIC_ACK, StepAck, qos.STREAM, qos.STREAM),
+           (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED_READER, qos.LATCHED))
 _STAMP = struct.Struct("<iI")   # after the 4-byte CDR encapsulation header: sec, nanosec
 
 
@@ -47,15 +57,33 @@ class RecorderNode(Node):
                  flush_interval_s: float = FLUSH_INTERVAL_S, poll_interval_s: float = POLL_INTERVAL_S,
                  name: str = "bag_recorder"):
         super().__init__(name, context=context)
-        self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options)
         self._tap = Node(name + "_tap", context=context)   # never added to an executor
         self._readers = []
-        for order, (topic, msgtype, profile) in enumerate(_TOPICS):
+        self._declared = {}      # recorded topic -> (resolved topic, the suite's offered profile)
+        for order, (topic, msgtype, profile, offered) in enumerate(_TOPICS):
             sub = self._tap.create_subscription(msgtype, topic, lambda _m: None, _keep_all(profile), raw=True)
-            self._readers.append((order, "/" + topic.lstrip("/"), sub.handle, msgtype))
+            recorded = "/" + topic.lstrip("/")
+            self._readers.append((order, recorded, sub.handle, msgtype))
+            self._declared[recorded] = (sub.topic_name, offered)
+        try:
+            self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options,
+                                 offered_qos=self.offered_qos)
+        except BaseException:
+            self._tap.destroy_node()
+            raise
         self.tap_subscriptions = list(self._tap.subscriptions)
         self.create_timer(poll_interval_s, self.poll)
         self.create_timer(flush_interval_s, self.flush)
+
+    def offered_qos(self, topic: str) -> list:
+        """The QoS profiles offered on ``topic`` (as recorded, e.g. /release_event), rosbag2's
+        mappings: those of its publishers in the ROS graph, else the suite's declared one."""
+        resolved, declared = self._declared[topic]
+        try:
+            found = [qos_profile_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(resolved)]
+        except Exception:   # noqa: BLE001 - the context is shutting down: the declaration stands
+            found = []
+        return found or [qos_profile_dict(declared)]
 
     def poll(self) -> int:
         """Take everything that has arrived and write it, in time order; returns the count."""

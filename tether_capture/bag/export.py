@@ -1,0 +1,68 @@
+"""What a person reads from a bag: ``info``, flat state rows and CSV export.
+
+The state rows take TetherState's fields from the message definition (bag/types.py flatten):
+a field added to the .msg appears in the CSV, the figures' columns and replay's comparison
+without a change here.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..core import InputError
+from ..core.capture import DESIGN_MARGIN_ECCENTRICITY, meets_design_margin
+from ..core.stepper import elements_summary
+from .reader import read_bag
+from .scenario import scenario_of
+from .types import flatten
+
+
+def state_rows(states) -> list:
+    """Flat dicts of decoded TetherState messages (rosbags' or rclpy's objects alike), one column
+    per field of the definition (nested messages as ``payload_eccentricity``; the header as
+    ``sim_time_s``)."""
+    return [flatten(m) for m in states]
+
+
+def message_columns(messages) -> dict:
+    """[(stamp_ns, message), ...] of one topic as columns: stamp_ns and the flattened fields."""
+    rows = [dict({"stamp_ns": t}, **flatten(m)) for t, m in messages]
+    return {k: [r.get(k) for r in rows] for k in rows[0]} if rows else {}
+
+
+def info(path) -> dict:
+    c = read_bag(path)
+    out = {"bag": str(c.path), "version": c.version, "duration_s": c.duration_s, "recovered": c.recovered,
+           "topics": {t: n for t, n in sorted(c.counts.items())}, "steps": len(c.states),
+           "captured": None, "release": None, "fault": c.states[-1].fault if c.states else None}
+    if c.release is not None:
+        r = c.release
+        out["release"] = {"step": r.step, "true_anomaly_deg": math.degrees(r.true_anomaly),
+                          "time_from_periapsis_s": r.time_from_periapsis, "tension_cm_n": r.tension_cm,
+                          "reason": r.reason, "payload": elements_summary(r.payload),
+                          "main": elements_summary(r.main_spacecraft)}
+    if c.states:
+        try:
+            threshold = scenario_of(c)["capture_eccentricity"]
+        except InputError:
+            threshold = DESIGN_MARGIN_ECCENTRICITY
+        out["captured"] = bool(c.release is not None and meets_design_margin(c.release.payload.eccentricity, threshold)
+                               and c.states[-1].fault == 0)
+    return out
+
+
+def export_csv(path, out_dir) -> list:
+    """One CSV per topic of interest: tether_state (flattened), commands."""
+    from ..outputs import ensure_writable_dir, write_table
+
+    c = read_bag(path)
+    out = ensure_writable_dir(Path(out_dir), "out")
+    written = []
+    rows = state_rows(c.states)
+    if rows:
+        written.append(write_table(out / "tether_state.csv", {k: [r.get(k) for r in rows] for k in rows[0]}))
+    for topic in ("/tension_command", "/length_command"):
+        cols = message_columns(c.messages.get(topic, []))
+        if cols:
+            written.append(write_table(out / f"{topic.lstrip('/')}.csv", cols))
+    return [str(p) for p in written]

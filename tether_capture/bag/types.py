@@ -1,0 +1,106 @@
+"""The suite's message types as a bag sees them: .msg texts, a rosbags typestore, and the
+field list of a message taken from its definition (never a hard-coded list)."""
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+from pathlib import Path
+
+MSG_PACKAGE = "tether_capture_msgs"
+_SEPARATOR = "=" * 80 + "\n"
+
+
+def _msg_dirs():
+    yield Path(sys.prefix) / "share" / MSG_PACKAGE / "msg"
+    for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if p:
+            yield Path(p) / "share" / MSG_PACKAGE / "msg"
+    yield Path(__file__).resolve().parent.parent.parent / "msg_defs" / MSG_PACKAGE / "msg"
+
+
+def suite_message_definitions() -> dict:
+    """{type name: .msg text} of the suite's own messages."""
+    for d in _msg_dirs():
+        files = sorted(d.glob("*.msg"))
+        if files:
+            return {f"{MSG_PACKAGE}/msg/{f.stem}": f.read_text() for f in files}
+    raise FileNotFoundError(f"no {MSG_PACKAGE} .msg files found")
+
+
+def typestore(extra_definitions: dict | None = None):
+    """A ROS 2 Jazzy typestore with the suite's types (and any given definitions) registered."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    add = {}
+    for name, text in (extra_definitions or suite_message_definitions()).items():
+        add.update(get_types_from_msg(text, name))
+    store.register(add)
+    return store
+
+
+def definition_and_hash(store, msgtype: str) -> tuple:
+    """(ros2msg definition text with its dependencies, RIHS01 type hash), as rosbag2 records them."""
+    text, _ = store.generate_msgdef(msgtype, ros_version=2)
+    return text, store.hash_rihs01(msgtype)
+
+
+def split_msgdef(msgtype: str, text: str) -> dict:
+    """A ros2msg definition with its dependencies (separated by ===, 'MSG: pkg/Name' headers):
+    {type name: .msg text} of the suite's own types in it."""
+    out = {}
+    parts = text.split(_SEPARATOR)
+    out[msgtype] = parts[0]
+    for part in parts[1:]:
+        header, _, body = part.partition("\n")
+        if header.startswith("MSG: "):
+            name = header[5:].strip()
+            if "/msg/" not in name:
+                pkg, _, short = name.partition("/")
+                name = f"{pkg}/msg/{short}"
+            if name.startswith(MSG_PACKAGE + "/"):
+                out[name] = body
+    return out
+
+
+def flatten(msg, prefix: str = "", row: dict | None = None) -> dict:
+    """A message as one flat row, its fields in the order of its definition, nested messages as
+    ``outer_inner`` columns: rosbags' objects (built from the definition a bag carries) and rclpy's
+    (generated from the installed .msg) alike. A std_msgs/Header becomes ``sim_time_s`` (the stamp
+    is the simulation time), booleans become 0/1, fixed and bounded arrays ``name_0, name_1, ...``."""
+    row = {} if row is None else row
+    for name in _field_names(msg):
+        value = getattr(msg, name)
+        key = prefix + name
+        if _is_header(value):
+            row[prefix + "sim_time_s"] = value.stamp.sec + value.stamp.nanosec * 1e-9
+        elif _field_names(value):
+            flatten(value, key + "_", row)
+        elif isinstance(value, bool):
+            row[key] = int(value)
+        elif isinstance(value, (str, bytes, int, float)):
+            row[key] = value
+        else:   # an array (numpy or list)
+            for i, v in enumerate(list(value)):
+                if _field_names(v):
+                    flatten(v, f"{key}_{i}_", row)
+                else:
+                    row[f"{key}_{i}"] = int(v) if isinstance(v, bool) else v
+    return row
+
+
+def _field_names(value) -> tuple:
+    fields = getattr(value, "get_fields_and_field_types", None)   # rclpy's generated classes
+    if fields is not None:
+        return tuple(fields())
+    if hasattr(value, "__msgtype__") and dataclasses.is_dataclass(value):   # rosbags' classes
+        # constants and __msgtype__ are class variables, annotated as text ("ClassVar[int]")
+        return tuple(f.name for f in dataclasses.fields(value)
+                     if not f.name.startswith("__") and "ClassVar" not in str(f.type))
+    return ()
+
+
+def _is_header(value) -> bool:
+    t = getattr(value, "__msgtype__", None) or type(value).__module__ + "." + type(value).__name__
+    return t in ("std_msgs/msg/Header", "std_msgs.msg._header.Header")

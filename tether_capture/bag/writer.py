@@ -1,0 +1,280 @@
+"""Writing rosbag2 bags: MCAP through the ``mcap`` package's public writer, sqlite3 through the
+standard library, metadata.yaml as rosbag2 9 writes it.
+
+Each topic records, as rosbag2's own writer does, its type, the RIHS01 hash of the type
+(``type_description_hash``; on an MCAP channel ``topic_type_hash``) and the QoS profiles its
+publishers offered (``offered_qos_profiles``). A topic's channel is created when its first
+message is written (as rosbag2 creates it when it discovers the topic) or, for a topic that
+never carried a message, when the bag is closed; ``offered_qos(topic)`` is asked then.
+
+Integrity: MCAP chunks carry the CRC-32 of their records (checked on reading). sqlite3 has no
+checksum of its own, so the writer keeps one per message row in a side table
+``tether_capture_message_crc`` (message id -> CRC-32 of topic id, timestamp and data), which
+``read_bag`` checks; other readers ignore the extra table.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import struct
+import tempfile
+import zlib
+from pathlib import Path
+
+from .. import __version__
+from ..core import InputError
+from . import metadata as meta
+from .topics import SCENARIO_TOPIC, SCENARIO_TYPE, SUITE_TOPICS
+from .types import definition_and_hash, typestore
+
+STORAGES = ("mcap", "sqlite3")
+CRC_TABLE = "tether_capture_message_crc"
+CRC_KEY = struct.Struct("<qq")     # topic id, timestamp: covered by a row's CRC with the data
+
+
+def row_crc(topic_id: int, timestamp: int, data) -> int:
+    """The CRC-32 the sqlite3 side table keeps for one message row."""
+    return zlib.crc32(data, zlib.crc32(CRC_KEY.pack(topic_id, timestamp)))
+
+
+def check_output_location(path, storage: str = "mcap", expected_bytes: int = 0) -> Path:
+    """Refuse, before a run starts, a bag path that cannot be written."""
+    path = Path(path)
+    if storage not in STORAGES:
+        raise InputError("storage", storage, "mcap or sqlite3")
+    if os.path.lexists(path):   # also a dangling symbolic link
+        raise InputError("record", str(path), "a path that does not exist yet (a bag is a new directory)")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError("record", str(path), f"a path in an existing directory ({parent} does not exist)")
+    try:   # really try: permissions alone say nothing to root, nor about read-only mounts
+        probe = tempfile.mkdtemp(prefix=".tether_capture_probe_", dir=parent)
+        os.rmdir(probe)
+    except OSError as exc:
+        raise InputError("record", str(path),
+                         f"a path in a writable directory ({parent}: {exc.strerror})") from None
+    free = shutil.disk_usage(parent).free
+    if free < max(expected_bytes, 1 << 20):
+        raise InputError("record", str(path), f"a location with at least {max(expected_bytes, 1 << 20)} bytes "
+                                              f"free ({free} free)")
+    return path
+
+
+def expected_bag_bytes(steps: int, controlled: bool) -> int:
+    """A generous estimate of a bag's size: about 1.3 kB of messages per step."""
+    return int((steps + 10) * (1400 if controlled else 1100) * 1.5)
+
+
+class _Mcap:
+    """One .mcap file through mcap.writer.Writer (chunks of 1 MiB, uncompressed, with CRCs)."""
+
+    suffix = ".mcap"
+
+    def __init__(self, file: Path):
+        from mcap.writer import CompressionType, Writer
+
+        self.fh = open(file, "xb")
+        self.w = Writer(self.fh, chunk_size=1 << 20, compression=CompressionType.NONE, enable_crcs=True)
+        self.w.start(profile="ros2", library=f"tether_capture-{__version__}")
+        self.schemas = {}
+
+    def add_topic(self, topic, msgtype, msgdef, rihs01, qos_text) -> int:
+        if msgtype not in self.schemas:
+            self.schemas[msgtype] = self.w.register_schema(msgtype, "ros2msg", msgdef.encode())
+        return self.w.register_channel(topic, "cdr", self.schemas[msgtype],
+                                       {"offered_qos_profiles": qos_text, "topic_type_hash": rihs01})
+
+    def write_many(self, records) -> None:
+        add = self.w.add_message
+        for cid, ts, data in records:
+            add(cid, ts, data, ts)
+
+    def flush(self) -> None:
+        self.w.flush()
+
+    def close(self, metadata_text: str) -> None:
+        self.w.flush()
+        self.w.add_metadata("rosbag2", {"serialized_metadata": metadata_text})
+        self.w.finish()
+        self.fh.close()
+
+    def abort(self) -> None:
+        self.fh.close()
+
+
+class _Sqlite3:
+    """One .db3 file in rosbag2's schema 4, plus the CRC side table; committed on every flush."""
+
+    suffix = ".db3"
+    SCHEMA = f"""
+    CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
+    CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER NOT NULL, metadata TEXT NOT NULL);
+    CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
+      serialization_format TEXT NOT NULL, offered_qos_profiles TEXT NOT NULL, type_description_hash TEXT NOT NULL);
+    CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL, encoding TEXT NOT NULL,
+      encoded_message_definition TEXT NOT NULL, type_description_hash TEXT NOT NULL);
+    CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, timestamp INTEGER NOT NULL,
+      data BLOB NOT NULL);
+    CREATE INDEX timestamp_idx ON messages (timestamp ASC);
+    CREATE TABLE {CRC_TABLE}(message_id INTEGER PRIMARY KEY, crc32 INTEGER NOT NULL);
+    INSERT INTO schema(schema_version, ros_distro) VALUES (4, 'jazzy');
+    """
+
+    def __init__(self, file: Path):
+        import sqlite3
+
+        if file.exists():
+            raise FileExistsError(file)
+        self.conn = sqlite3.connect(str(file))
+        self.conn.execute("PRAGMA synchronous=NORMAL")
+        self.conn.executescript(self.SCHEMA)
+        self.types = set()
+        self.topics = 0
+        self.rows = 0
+
+    def add_topic(self, topic, msgtype, msgdef, rihs01, qos_text) -> int:
+        if msgtype not in self.types:
+            self.types.add(msgtype)
+            self.conn.execute("INSERT INTO message_definitions (topic_type, encoding, encoded_message_definition, "
+                              "type_description_hash) VALUES (?, ?, ?, ?)", (msgtype, "ros2msg", msgdef, rihs01))
+        self.topics += 1
+        self.conn.execute("INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)",
+                          (self.topics, topic, msgtype, "cdr", qos_text, rihs01))
+        return self.topics
+
+    def write_many(self, records) -> None:
+        first = self.rows + 1
+        rows = [(first + i, cid, ts, data) for i, (cid, ts, data) in enumerate(records)]
+        self.rows += len(rows)
+        self.conn.executemany("INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?, ?, ?, ?)", rows)
+        self.conn.executemany(f"INSERT INTO {CRC_TABLE} VALUES (?, ?)",
+                              [(i, row_crc(cid, ts, data)) for i, cid, ts, data in rows])
+
+    def flush(self) -> None:
+        self.conn.commit()
+
+    def close(self, metadata_text: str) -> None:
+        self.conn.execute("INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)",
+                          (meta.VERSION, metadata_text))
+        self.conn.commit()
+        self.conn.close()
+
+    def abort(self) -> None:
+        try:
+            self.conn.commit()    # what was written stays readable
+        finally:
+            self.conn.close()
+
+
+class BagWriter:
+    """Writes raw (serialized) messages into a rosbag2 bag; ``flush()`` bounds what a kill loses.
+
+    ``topics``: {topic: type} (default: the suite's); ``offered_qos(topic)``: the QoS profiles
+    (rosbag2's mappings, see bag/metadata.py) offered on a topic, asked when its channel is
+    created (default: none recorded)."""
+
+    def __init__(self, path, storage: str = "mcap", scenario_yaml: str = "", topics=None, run_options=None,
+                 offered_qos=None):
+        self.path = Path(path)
+        self.storage = storage
+        if storage not in STORAGES:
+            raise InputError("storage", storage, "mcap or sqlite3")
+        self.store = typestore()
+        self.topic_types = dict(topics or SUITE_TOPICS)
+        self.offered_qos = offered_qos or (lambda _topic: [])
+        self.custom = {meta.CUSTOM_SCENARIO: scenario_yaml, meta.CUSTOM_VERSION: __version__,
+                       meta.CUSTOM_RUN: json.dumps(run_options or {})}
+        self.closed = True
+        try:
+            self.path.mkdir(mode=0o755)
+            self.file = self.path / f"{self.path.name}_0{(_Mcap if storage == 'mcap' else _Sqlite3).suffix}"
+            self._st = _Mcap(self.file) if storage == "mcap" else _Sqlite3(self.file)
+        except OSError as exc:   # the directory taken in between, or not writable
+            raise InputError("record", str(self.path), "a path that does not exist yet and can be written "
+                                                       f"(another recording took it? {type(exc).__name__})") from None
+        self.closed = False
+        self._topics = {}            # topic -> {name, type, qos, hash, count, start_ns, end_ns, id}
+        String = self.store.types[SCENARIO_TYPE]
+        self._add_topic(SCENARIO_TOPIC, SCENARIO_TYPE, [meta.SCENARIO_QOS])
+        self.write_many([(SCENARIO_TOPIC, 0, self.store.serialize_cdr(String(data=scenario_yaml), SCENARIO_TYPE))])
+
+    def _add_topic(self, topic, msgtype, profiles):
+        msgdef, rihs01 = definition_and_hash(self.store, msgtype)
+        cid = self._st.add_topic(topic, msgtype, msgdef, rihs01, meta.qos_text(profiles))
+        self._topics[topic] = {"name": topic, "type": msgtype, "qos": list(profiles), "hash": rihs01,
+                               "count": 0, "start_ns": None, "end_ns": None, "id": cid}
+        return self._topics[topic]
+
+    def _topic(self, topic):
+        t = self._topics.get(topic)
+        if t is None:
+            if topic not in self.topic_types:
+                raise InputError("topic", topic, "one of the bag's topics: " + ", ".join(self.topic_types))
+            t = self._add_topic(topic, self.topic_types[topic], self.offered_qos(topic))
+        return t
+
+    def write(self, topic: str, timestamp_ns: int, data) -> None:
+        self.write_many([(topic, timestamp_ns, data)])
+
+    def _failed(self, exc: OSError):
+        """A full disk (or any write error): stop writing, one InputError naming the bag."""
+        self.closed = True
+        try:
+            self._st.abort()
+        except Exception:   # noqa: BLE001 - closing what is left; the error below is what counts
+            pass
+        raise InputError("record", str(self.path), f"a location that can hold the bag ({exc.strerror or exc}); "
+                                                   "what reached the disk before is readable") from None
+
+    def write_many(self, records) -> None:
+        """Write [(topic, timestamp_ns, data), ...] in order (the recorder's batches)."""
+        if self.closed:
+            return
+        try:
+            self._write_many(records)
+        except OSError as exc:
+            self._failed(exc)
+
+    def _write_many(self, records) -> None:
+        out = []
+        topics = self._topics
+        for topic, ts, data in records:
+            t = topics.get(topic) or self._topic(topic)
+            t["count"] += 1
+            if t["start_ns"] is None or ts < t["start_ns"]:
+                t["start_ns"] = ts
+            if t["end_ns"] is None or ts > t["end_ns"]:
+                t["end_ns"] = ts
+            out.append((t["id"], ts, data))
+        self._st.write_many(out)
+
+    @property
+    def counts(self) -> dict:
+        """Messages written so far per topic of the bag."""
+        return {t: (self._topics[t]["count"] if t in self._topics else 0) for t in self.topic_types}
+
+    def flush(self) -> None:
+        """Push what is buffered to the file (MCAP: close the pending chunk; sqlite3: commit)."""
+        if self.closed:
+            return
+        try:
+            self._st.flush()
+        except OSError as exc:
+            self._failed(exc)
+
+    def metadata(self) -> dict:
+        return meta.bag_metadata(self.storage, [self.file.name], list(self._topics.values()), self.custom)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        try:
+            for topic in self.topic_types:      # every topic of the bag, also those that stayed silent
+                self._topic(topic)
+            info = self.metadata()
+            self._st.close(meta.dump(info["rosbag2_bagfile_information"]).strip())
+            self.closed = True
+            meta.write_metadata_file(self.path, info)
+        except OSError as exc:
+            self._failed(exc)
