@@ -266,3 +266,120 @@ def test_signal_leaves_a_complete_bag(tmp_path, sig, delay):
     assert [m.step for m in contents.states] == list(range(n))
     assert contents.counts["/clock"] == n
     assert "closed and readable" in err
+
+
+def _record_with_graph_hashes(scen, path, storage):
+    """Record a run; also note the type hashes the ROS graph (rosidl's C type support, not rosbags)
+    reports for the publishers of the state and the release event."""
+    hashes = {}
+
+    def probe(dyn):
+        for topic, name in ((dyn.state_pub.topic_name, "/tether_state"),):
+            info = dyn.get_publishers_info_by_topic(topic)
+            hashes[name] = "RIHS01_" + bytes(info[0].topic_type_hash.value).hex()
+    result = record(scen, path, storage=storage, on_ready=probe)
+    return result, hashes
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_offered_qos_and_type_hash_are_recorded(tmp_path, storage):
+    import yaml
+
+    scen = scenario("table3_venus", step_s=100.0)
+    path = tmp_path / "qos"
+    result, graph_hash = _record_with_graph_hashes(scen, path, storage)
+    assert result.release is not None
+    meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == storage
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]}
+    assert set(bagmod.SUITE_TOPICS) <= set(topics)
+    for name, t in topics.items():
+        assert t["offered_qos_profiles"], name                      # every topic says what was offered
+        assert t["type_description_hash"].startswith("RIHS01_") and len(t["type_description_hash"]) == 71
+    rel = topics["/release_event"]["offered_qos_profiles"]
+    assert {q["durability"] for q in rel} == {"transient_local"} and {q["reliability"] for q in rel} == {"reliable"}
+    assert {q["durability"] for q in topics["/tether_state"]["offered_qos_profiles"]} == {"volatile"}
+    # the hash is the one the ROS graph gives the publisher's type (an independent computation)
+    assert topics["/tether_state"]["type_description_hash"] == graph_hash["/tether_state"]
+    # and the storage file says the same: MCAP channel metadata / the sqlite3 topics table
+    if storage == "mcap":
+        from mcap.reader import make_reader
+        with open(next(path.glob("*.mcap")), "rb") as fh:
+            summary = make_reader(fh).get_summary()
+        stored = {c.topic: (c.metadata["offered_qos_profiles"], c.metadata["topic_type_hash"])
+                  for c in summary.channels.values()}
+    else:
+        import sqlite3
+        conn = sqlite3.connect(next(path.glob("*.db3")))
+        stored = {n: (q, h) for n, q, h in conn.execute(
+            "SELECT name, offered_qos_profiles, type_description_hash FROM topics")}
+        conn.close()
+    for name, t in topics.items():
+        qos_text, hash_text = stored[name]
+        assert yaml.safe_load(qos_text) == t["offered_qos_profiles"], name
+        assert hash_text == t["type_description_hash"], name
+    # rosbags' public reader hands the same profiles back
+    contents = bagmod.read_bag(path)
+    assert contents.qos["/release_event"] == rel
+
+
+def _variant_bag(src, dst, field="test_added_field"):
+    """A copy of ``src`` whose TetherState definition has one more field (as a contributor adds
+    one to the .msg), filled with step / 4 in every state (also the one inside ReleaseEvent)."""
+    from dataclasses import fields, is_dataclass
+
+    from rosbags.highlevel import AnyReader
+
+    state_type = bagmod.SUITE_TOPICS["/tether_state"]
+    defs = bagmod.suite_message_definitions()
+    defs[state_type] = defs[state_type] + f"\nfloat64 {field}   # a field added to a copy of TetherState\n"
+    variant = bagmod.typestore(defs)
+    plain = bagmod.typestore()
+
+    def convert(m):
+        if not (is_dataclass(m) and hasattr(m, "__msgtype__")):
+            return m
+        values = {f.name: convert(getattr(m, f.name)) for f in fields(m)
+                  if not f.name.startswith("__") and "ClassVar" not in str(f.type)}
+        if m.__msgtype__ == state_type:
+            values[field] = m.step / 4
+        return variant.types[m.__msgtype__](**values)
+
+    contents = bagmod.read_bag(src)
+    w = bagmod.BagWriter(dst, "mcap", contents.scenario_yaml, run_options=contents.run_options, definitions=defs)
+    with AnyReader([Path(src)]) as reader:
+        for conn, ts, raw in reader.messages():
+            if conn.topic == bagmod.SCENARIO_TOPIC:
+                continue
+            if conn.msgtype.startswith(bagmod.MSG_PACKAGE):
+                raw = variant.serialize_cdr(convert(plain.deserialize_cdr(raw, conn.msgtype)), conn.msgtype)
+            w.write(conn.topic, ts, bytes(raw))
+    w.close()
+
+
+def test_a_field_added_to_tether_state_reaches_export_and_replay(tmp_path, capsys):
+    import csv
+    scen = scenario("table3_venus", step_s=100.0)
+    src = tmp_path / "plain"
+    record(scen, src)
+    dst = tmp_path / "variant"
+    _variant_bag(src, dst)
+    # CSV export: a column of its own, with the values written
+    assert cli.main(["bag", "export", str(dst), "--csv", "--out", str(tmp_path / "csv"), "--json"]) == 0
+    files = json.loads(capsys.readouterr().out)["files"]
+    with open(next(f for f in files if f.endswith("tether_state.csv"))) as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["test_added_field"]) for r in rows] == [float(r["step"]) / 4 for r in rows]
+    assert "payload_eccentricity" in rows[0]
+    # replay compares it too: the simulator's own states (today's definition) lack it, and replay says so
+    assert cli.main(["replay", str(dst), "--json"]) == 1
+    div = json.loads(capsys.readouterr().out)["divergence"]
+    assert div["step"] == 0 and div["field"] == "test_added_field" and div["recorded"] == 0.0
+    # between two streams that both carry it, a change in it is found like any other field's
+    from tether_capture.replay import compare_rows
+    recorded = bagmod.state_rows(bagmod.read_bag(dst).states)
+    changed = [dict(r) for r in recorded]
+    changed[3]["test_added_field"] += 1.0
+    assert compare_rows(recorded, recorded, 1e-9, 1e-12) is None
+    d = compare_rows(recorded, changed, 1e-9, 1e-12)
+    assert d.step == 3 and d.field == "test_added_field"

@@ -23,7 +23,9 @@ def compare_rows(recorded: list, replayed: list, rtol: float, atol: float) -> Di
     for i in range(min(len(recorded), len(replayed))):
         a, b = recorded[i], replayed[i]
         for key, va in a.items():
-            vb = b.get(key)
+            if key not in b:    # a field the recording's definition has and the replaying one lacks
+                return Divergence(int(a.get("step", i)), key, va, None)
+            vb = b[key]
             if isinstance(va, float) or isinstance(vb, float):
                 fa, fb = float(va), float(vb)
                 if math.isnan(fa) and math.isnan(fb):

@@ -29,12 +29,20 @@ def suite_message_definitions() -> dict:
 
 
 def typestore(extra_definitions: dict | None = None):
-    """A ROS 2 Jazzy typestore with the suite's types (and any given definitions) registered."""
+    """A ROS 2 Jazzy typestore with the suite's types registered; ``extra_definitions``
+    ({type: .msg text}, e.g. those a bag carries) take the place of the installed ones."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
+    try:
+        defs = suite_message_definitions()
+    except FileNotFoundError:
+        if not extra_definitions:
+            raise
+        defs = {}
+    defs.update(extra_definitions or {})
     add = {}
-    for name, text in (extra_definitions or suite_message_definitions()).items():
+    for name, text in defs.items():
         add.update(get_types_from_msg(text, name))
     store.register(add)
     return store

@@ -172,15 +172,16 @@ class BagWriter:
 
     ``topics``: {topic: type} (default: the suite's); ``offered_qos(topic)``: the QoS profiles
     (rosbag2's mappings, see bag/metadata.py) offered on a topic, asked when its channel is
-    created (default: none recorded)."""
+    created (default: none recorded); ``definitions``: {type: .msg text} to record instead of
+    the installed interface package's (a variant of a message, as a bag of another version)."""
 
     def __init__(self, path, storage: str = "mcap", scenario_yaml: str = "", topics=None, run_options=None,
-                 offered_qos=None):
+                 offered_qos=None, definitions=None):
         self.path = Path(path)
         self.storage = storage
         if storage not in STORAGES:
             raise InputError("storage", storage, "mcap or sqlite3")
-        self.store = typestore()
+        self.store = typestore(definitions)
         self.topic_types = dict(topics or SUITE_TOPICS)
         self.offered_qos = offered_qos or (lambda _topic: [])
         self.custom = {meta.CUSTOM_SCENARIO: scenario_yaml, meta.CUSTOM_VERSION: __version__,
