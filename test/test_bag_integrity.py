@@ -169,3 +169,60 @@ def test_nan_in_a_bag_does_not_break_json(tmp_path, capsys, captured_bag):
     out = cli._json_safe({"a": float("nan"), "b": [float("inf"), 1.0], "c": {"d": -float("inf")}})
     assert json.loads(json.dumps(out, allow_nan=False)) == {"a": "nan", "b": ["inf", 1.0], "c": {"d": "-inf"}}
     assert not math.isnan(1.0)
+
+
+@pytest.fixture(scope="module")
+def sqlite_bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("crc_sqlite") / "venus_db3"
+    scen = scenario("table3_venus", step_s=100.0)
+    run_suite(scen, extra_nodes=[lambda ctx: RecorderNode(path, scenario_yaml=bagmod.scenario_yaml_text(scen),
+                                                          storage="sqlite3", context=ctx)])
+    return path
+
+
+def test_every_sqlite3_row_carries_its_crc(sqlite_bag):
+    import sqlite3
+    conn = sqlite3.connect(next(sqlite_bag.glob("*.db3")))
+    rows = conn.execute(f"SELECT m.topic_id, m.timestamp, m.data, c.crc32 FROM messages m "
+                        f"JOIN {bagmod.writer.CRC_TABLE} c ON c.message_id = m.id").fetchall()
+    n = conn.execute("SELECT COUNT(*) FROM messages").fetchone()[0]
+    conn.close()
+    assert n > 100 and len(rows) == n
+    for tid, ts, data, crc in rows:     # an independent computation of each row's CRC
+        assert crc == zlib.crc32(data, zlib.crc32(struct.pack("<qq", tid, ts)))
+    assert bagmod.reader.check_sqlite3_crcs(sqlite_bag) == n
+
+
+@pytest.mark.parametrize("where", ["closed", "recovered"])
+def test_a_flipped_byte_in_a_sqlite3_bag_is_found(tmp_path, capsys, sqlite_bag, where):
+    import shutil
+    import sqlite3
+    bag = tmp_path / "flipped"
+    shutil.copytree(sqlite_bag, bag)
+    f = next(bag.glob("*.db3"))
+    conn = sqlite3.connect(f)
+    state_topic = conn.execute("SELECT id FROM topics WHERE name = '/tether_state'").fetchone()[0]
+    blob = conn.execute("SELECT data FROM messages WHERE topic_id = ? LIMIT 1 OFFSET 7", (state_topic,)).fetchone()[0]
+    conn.close()
+    data = bytearray(f.read_bytes())
+    at = bytes(data).find(blob)
+    assert at > 0
+    data[at + 200] ^= 0x20                  # one bit of a state's payload, in the file itself
+    f.write_bytes(bytes(data))
+    if where == "recovered":                # as a killed recording: no metadata.yaml
+        (bag / "metadata.yaml").unlink()
+    for argv in (["bag", "info", str(bag)], ["bag", "export", str(bag), "--csv", "--out", str(tmp_path / "c")],
+                 ["replay", str(bag), "--no-progress"]):
+        obj, line = _one_line(capsys, argv, 2)
+        assert "CRC" in line and obj["exit_status"] == 2
+
+
+def test_a_killed_sqlite3_recording_is_recovered(tmp_path, sqlite_bag):
+    import shutil
+    bag = tmp_path / "killed"
+    shutil.copytree(sqlite_bag, bag)
+    (bag / "metadata.yaml").unlink()        # what a SIGKILL leaves: the committed rows, no metadata
+    whole, recovered = bagmod.read_bag(sqlite_bag), bagmod.read_bag(bag)
+    assert recovered.recovered and not whole.recovered
+    assert [m.step for m in recovered.states] == [m.step for m in whole.states]
+    assert recovered.scenario_yaml == whole.scenario_yaml and recovered.release is not None
