@@ -1,14 +1,9 @@
 """bag_recorder: writes every topic of the suite, /clock included, into a rosbag2 bag.
 
-The subscriptions are raw (nothing is decoded) and live on an inner node that no
-executor serves: a timer takes whatever has arrived every ``poll_interval_s``,
-in one batch. Taking from the reader's history costs about a fifth of having the
-executor call back once per message, which keeps recording cheap for the lockstep
-suite. The readers keep every message (KEEP_ALL, reliable) until taken.
-
-Every message of the suite starts with a std_msgs/Header or a Time, so its
-simulation-time stamp is read from the serialized bytes and used as the bag
-timestamp: a bag replays on the simulation's time line.
+The subscriptions are raw (nothing is decoded, see ros/raw_tap.py): a timer takes
+whatever has arrived every ``poll_interval_s``, in one batch, which keeps recording
+cheap for the lockstep suite. A message's simulation-time stamp is its bag timestamp:
+a bag replays on the simulation's time line.
 
 Each topic's channel records the QoS profiles its publishers offered, read from the ROS graph
 when the topic's first message is written (as rosbag2 does on discovering a topic); a topic
@@ -22,34 +17,14 @@ bag properly and lose nothing.
 """
 from __future__ import annotations
 
-import struct
-
 from . import environment  # noqa: F401
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile
-from rosgraph_msgs.msg import Clock
-from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, TensionCommand, TetherState
 
 from ..bag import BagWriter, qos_profile_dict
-from . import qos
+from .raw_tap import RawTap
 
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
-
-# topic, type, reader QoS, the QoS its publisher in the suite offers; the order breaks ties between
-# equal stamps (a clock tick before its state)
-# TODO(integrator): take these from the single topic table of ros/qos.py once it lands (issue 17)
-_TOPICS = ((qos.TOPIC_CLOCK, Clock, qos.CLOCK, qos.CLOCK), (qos.TOPIC_STATE, TetherState, qos.STREAM, qos.STREAM),
-           (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM, qos.STREAM),
-           (qos.TOPIC_TENSION, TensionCommand, qos.STREAM, qos.STREAM),
-           (qos.TOPIC_ACK, StepAck, qos.STREAM, qos.STREAM),
-           (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED_READER, qos.LATCHED))
-_STAMP = struct.Struct("<iI")   # after the 4-byte CDR encapsulation header: sec, nanosec
-
-
-def _keep_all(profile: QoSProfile) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=profile.reliability,
-                      durability=profile.durability)
 
 
 class RecorderNode(Node):
@@ -57,50 +32,29 @@ class RecorderNode(Node):
                  flush_interval_s: float = FLUSH_INTERVAL_S, poll_interval_s: float = POLL_INTERVAL_S,
                  name: str = "bag_recorder"):
         super().__init__(name, context=context)
-        self._tap = Node(name + "_tap", context=context)   # never added to an executor
-        self._readers = []
-        self._declared = {}      # recorded topic -> (resolved topic, the suite's offered profile)
-        for order, (topic, msgtype, profile, offered) in enumerate(_TOPICS):
-            sub = self._tap.create_subscription(msgtype, topic, lambda _m: None, _keep_all(profile), raw=True)
-            recorded = "/" + topic.lstrip("/")
-            self._readers.append((order, recorded, sub.handle, msgtype))
-            self._declared[recorded] = (sub.topic_name, offered)
+        self._tap = RawTap(name + "_tap", context)
+        self.tap_subscriptions = self._tap.subscriptions
         try:
             self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options,
                                  offered_qos=self.offered_qos)
         except BaseException:
-            self._tap.destroy_node()
+            self._tap.destroy()
             raise
-        self.tap_subscriptions = list(self._tap.subscriptions)
         self.create_timer(poll_interval_s, self.poll)
         self.create_timer(flush_interval_s, self.flush)
 
     def offered_qos(self, topic: str) -> list:
-        """The QoS profiles offered on ``topic`` (as recorded, e.g. /release_event), rosbag2's
+        """The QoS profiles offered on ``topic`` (as recorded, e.g. /release_event) in rosbag2's
         mappings: those of its publishers in the ROS graph, else the suite's declared one."""
-        resolved, declared = self._declared[topic]
-        try:
-            found = [qos_profile_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(resolved)]
-        except Exception:   # noqa: BLE001 - the context is shutting down: the declaration stands
-            found = []
-        return found or [qos_profile_dict(declared)]
+        return [qos_profile_dict(p) for p in self._tap.offered_profiles(topic)]
 
     def poll(self) -> int:
         """Take everything that has arrived and write it, in time order; returns the count."""
         if self.bag.closed:
             return 0
-        batch = []
-        for order, topic, handle, msgtype in self._readers:
-            while True:
-                taken = handle.take_message(msgtype, True)
-                if taken is None:
-                    break
-                data = taken[0]
-                sec, nsec = _STAMP.unpack_from(data, 4)
-                batch.append((sec * 1_000_000_000 + nsec, order, len(batch), topic, data))
+        batch = self._tap.take()
         if batch:
-            batch.sort()
-            self.bag.write_many([(topic, ts, data) for ts, _, _, topic, data in batch])
+            self.bag.write_many([(topic, ts, data) for ts, topic, data in batch])
         return len(batch)
 
     def flush(self):
@@ -121,7 +75,7 @@ class RecorderNode(Node):
 
     def destroy_node(self):
         self.close()
-        self._tap.destroy_node()
+        self._tap.destroy()
         return super().destroy_node()
 
 
