@@ -183,14 +183,18 @@ def sqlite_bag(tmp_path_factory):
 def test_every_sqlite3_row_carries_its_crc(sqlite_bag):
     import sqlite3
     conn = sqlite3.connect(next(sqlite_bag.glob("*.db3")))
-    rows = conn.execute(f"SELECT m.topic_id, m.timestamp, m.data, c.crc32 FROM messages m "
-                        f"JOIN {bagmod.writer.CRC_TABLE} c ON c.message_id = m.id").fetchall()
-    n = conn.execute("SELECT COUNT(*) FROM messages").fetchone()[0]
+    rows = {i: (tid, ts, data) for i, tid, ts, data in conn.execute(
+        "SELECT id, topic_id, timestamp, data FROM messages")}
+    ranges = conn.execute(f"SELECT first_id, last_id, crc32 FROM {bagmod.writer.CRC_TABLE} ORDER BY first_id").fetchall()
     conn.close()
-    assert n > 100 and len(rows) == n
-    for tid, ts, data, crc in rows:     # an independent computation of each row's CRC
-        assert crc == zlib.crc32(data, zlib.crc32(struct.pack("<qq", tid, ts)))
-    assert bagmod.reader.check_sqlite3_crcs(sqlite_bag) == n
+    assert len(rows) > 100
+    covered = []
+    for first, last, crc in ranges:     # an independent computation of each batch's CRC
+        data = b"".join(struct.pack("<qq", *rows[i][:2]) + rows[i][2] for i in range(first, last + 1))
+        assert crc == zlib.crc32(data)
+        covered += range(first, last + 1)
+    assert covered == sorted(rows)       # every row, once
+    assert bagmod.reader.check_sqlite3_crcs(sqlite_bag) == len(rows)
 
 
 @pytest.mark.parametrize("where", ["closed", "recovered"])

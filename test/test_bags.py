@@ -383,3 +383,42 @@ def test_a_field_added_to_tether_state_reaches_export_and_replay(tmp_path, capsy
     assert compare_rows(recorded, recorded, 1e-9, 1e-12) is None
     d = compare_rows(recorded, changed, 1e-9, 1e-12)
     assert d.step == 3 and d.field == "test_added_field"
+
+
+def test_the_lean_mcap_writer_writes_what_the_mcap_package_writes(controlled_bag, tmp_path):
+    """bag/mcap_file.py (the recorder's) against mcap.writer.Writer (the reference), the same
+    messages in: both files read back alike by the mcap package's indexed reader, CRCs checked."""
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    path, _, _ = controlled_bag
+    with AnyReader([path]) as reader:
+        records = [(c.topic, ts, bytes(raw)) for c, ts, raw in reader.messages() if c.topic != bagmod.SCENARIO_TOPIC]
+    contents = bagmod.read_bag(path)
+    seen = {}
+    for library in (False, True):
+        dst = tmp_path / ("library" if library else "lean")
+        w = bagmod.BagWriter(dst, "mcap", contents.scenario_yaml, mcap_library=library,
+                             offered_qos=lambda topic: contents.qos[topic])
+        for i in range(0, len(records), 7):
+            w.write_many(records[i:i + 7])
+            if i % 700 == 0:
+                w.flush()                    # many chunks
+        w.close()
+        with open(next(dst.glob("*.mcap")), "rb") as fh:
+            r = make_reader(fh, validate_crcs=True)
+            summary = r.get_summary()
+            msgs = [(ch.topic, m.log_time, m.publish_time, m.data) for _, ch, m in r.iter_messages(log_time_order=False)]
+            meta = {m.name: {k: v.replace(dst.name, "BAG") for k, v in m.metadata.items()}   # the file names differ
+                    for m in r.iter_metadata()}
+        seen[library] = {
+            "schemas": sorted((s.name, s.encoding, s.data) for s in summary.schemas.values()),
+            "channels": sorted((c.topic, c.message_encoding, tuple(sorted(c.metadata.items())))
+                               for c in summary.channels.values()),
+            "counts": sorted((summary.channels[c].topic, n) for c, n in summary.statistics.channel_message_counts.items()),
+            "times": (summary.statistics.message_start_time, summary.statistics.message_end_time),
+            "chunks": len(summary.chunk_indexes), "messages": msgs, "metadata": meta}
+        assert bagmod.read_bag(dst).states[-1].step == contents.states[-1].step
+    assert seen[False] == seen[True]
+    assert seen[False]["chunks"] > 3
+    assert len(seen[False]["messages"]) == len(records) + 1     # and the embedded scenario

@@ -11,7 +11,7 @@ from ..core import InputError
 from . import metadata as meta
 from .topics import RELEASE_TOPIC, SCENARIO_TOPIC, SCENARIO_TYPE, STATE_TOPIC, SUITE_TOPICS
 from .types import MSG_PACKAGE, split_msgdef, typestore
-from .writer import CRC_TABLE, row_crc
+from .writer import CRC_TABLE, rows_crc
 
 KEEP_TOPICS = ("/tension_command", "/length_command", RELEASE_TOPIC)
 
@@ -108,8 +108,9 @@ def check_bag_files(path: Path):
 
 
 def check_sqlite3_crcs(path: Path) -> int:
-    """Check every message row of the bag's .db3 files against the CRC the writer kept for it
-    (bags of other writers have no CRC table: nothing to check). Returns the rows checked."""
+    """Check every message row of the bag's .db3 files against the CRCs the writer kept (one per
+    batch of consecutive rows); bags of other writers have no CRC table: nothing to check.
+    Returns the rows checked."""
     import sqlite3
 
     files = [path] if path.suffix == ".db3" else sorted(path.glob("*.db3")) if path.is_dir() else []
@@ -120,21 +121,40 @@ def check_sqlite3_crcs(path: Path) -> int:
         except sqlite3.Error:
             continue   # the reader names the problem
         try:
-            if not conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?",
-                                (CRC_TABLE,)).fetchone():
-                continue
-            rows = conn.execute(f"SELECT m.id, m.topic_id, m.timestamp, m.data, c.crc32 FROM messages m "
-                                f"LEFT JOIN {CRC_TABLE} c ON c.message_id = m.id")
-            for mid, tid, ts, data, crc in rows:
-                if crc is None or row_crc(tid, ts, data) != crc:
-                    raise InputError("bag", str(path), f"a bag whose messages match their CRC (message row {mid} "
-                                                       "does not: this one is damaged)")
-                checked += 1
+            if conn.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = ?",
+                            (CRC_TABLE,)).fetchone():
+                checked += _check_crc_ranges(path, conn)
         except sqlite3.Error as exc:
             raise InputError("bag", str(path), f"a readable sqlite3 bag (damaged: {exc})") from None
         finally:
             conn.close()
     return checked
+
+
+def _check_crc_ranges(path, conn) -> int:
+    def damaged(where):
+        return InputError("bag", str(path), f"a bag whose messages match their CRC ({where} does not: "
+                                            "this one is damaged)")
+    ranges = iter(conn.execute(f"SELECT first_id, last_id, crc32 FROM {CRC_TABLE} ORDER BY first_id").fetchall())
+    current, crc, n, expect = None, 0, 0, None
+    for mid, tid, ts, data in conn.execute("SELECT id, topic_id, timestamp, data FROM messages ORDER BY id"):
+        if current is None:
+            current = next(ranges, None)
+            if current is None or current[0] != mid:
+                raise damaged(f"message row {mid}")
+            crc, expect = 0, current[0]
+        if mid != expect:
+            raise damaged(f"message rows {current[0]}-{current[1]}")
+        crc = rows_crc(((tid, ts, data),), crc)
+        n += 1
+        expect += 1
+        if mid == current[1]:
+            if crc != current[2]:
+                raise damaged(f"message rows {current[0]}-{current[1]}")
+            current = None
+    if current is not None or next(ranges, None) is not None:
+        raise damaged("the last message rows")
+    return n
 
 
 def check_types(path, connections):

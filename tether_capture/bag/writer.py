@@ -1,5 +1,5 @@
-"""Writing rosbag2 bags: MCAP through the ``mcap`` package's public writer, sqlite3 through the
-standard library, metadata.yaml as rosbag2 9 writes it.
+"""Writing rosbag2 bags: MCAP through the lean writer of bag/mcap_file.py (or the ``mcap`` package's
+public writer), sqlite3 through the standard library, metadata.yaml as rosbag2 9 writes it.
 
 Each topic records, as rosbag2's own writer does, its type, the RIHS01 hash of the type
 (``type_description_hash``; on an MCAP channel ``topic_type_hash``) and the QoS profiles its
@@ -9,8 +9,9 @@ never carried a message, when the bag is closed; ``offered_qos(topic)`` is asked
 
 Integrity: MCAP chunks carry the CRC-32 of their records (checked on reading). sqlite3 has no
 checksum of its own, so the writer keeps one per message row in a side table
-``tether_capture_message_crc`` (message id -> CRC-32 of topic id, timestamp and data), which
-``read_bag`` checks; other readers ignore the extra table.
+``tether_capture_message_crc``: one row per batch written (first and last message id, CRC-32 of
+those rows' topic ids, timestamps and data), which ``read_bag`` checks; other readers ignore
+the extra table.
 """
 from __future__ import annotations
 
@@ -30,12 +31,16 @@ from .types import definition_and_hash, typestore
 
 STORAGES = ("mcap", "sqlite3")
 CRC_TABLE = "tether_capture_message_crc"
-CRC_KEY = struct.Struct("<qq")     # topic id, timestamp: covered by a row's CRC with the data
+CRC_KEY = struct.Struct("<qq")     # topic id, timestamp: covered by the CRC with the data
 
 
-def row_crc(topic_id: int, timestamp: int, data) -> int:
-    """The CRC-32 the sqlite3 side table keeps for one message row."""
-    return zlib.crc32(data, zlib.crc32(CRC_KEY.pack(topic_id, timestamp)))
+def rows_crc(rows, crc: int = 0) -> int:
+    """The CRC-32 the sqlite3 side table keeps for consecutive message rows [(topic id, timestamp,
+    data), ...]: over each row's topic id and timestamp (int64 LE) and data, in id order."""
+    key = CRC_KEY.pack
+    for topic_id, timestamp, data in rows:
+        crc = zlib.crc32(data, zlib.crc32(key(topic_id, timestamp), crc))
+    return crc
 
 
 def check_output_location(path, storage: str = "mcap", expected_bytes: int = 0) -> Path:
@@ -67,16 +72,24 @@ def expected_bag_bytes(steps: int, controlled: bool) -> int:
 
 
 class _Mcap:
-    """One .mcap file through mcap.writer.Writer (chunks of 1 MiB, uncompressed, with CRCs)."""
+    """One .mcap file (chunks of 1 MiB, uncompressed, with CRCs): through the lean writer of
+    bag/mcap_file.py, or (``library=True``, the reference path of bench_record.py and of a test)
+    through the ``mcap`` package's public ``mcap.writer.Writer``."""
 
     suffix = ".mcap"
 
-    def __init__(self, file: Path):
-        from mcap.writer import CompressionType, Writer
-
+    def __init__(self, file: Path, library: bool = False):
         self.fh = open(file, "xb")
-        self.w = Writer(self.fh, chunk_size=1 << 20, compression=CompressionType.NONE, enable_crcs=True)
-        self.w.start(profile="ros2", library=f"tether_capture-{__version__}")
+        if library:
+            from mcap.writer import CompressionType, Writer
+            self.w = Writer(self.fh, chunk_size=1 << 20, compression=CompressionType.NONE, enable_crcs=True)
+            self.w.start(profile="ros2", library=f"tether_capture-{__version__}")
+            add = self.w.add_message
+            self.write_many = lambda records: [add(cid, ts, data, ts) for cid, ts, data in records]
+        else:
+            from .mcap_file import McapFile
+            self.w = McapFile(self.fh, profile="ros2", library=f"tether_capture-{__version__}")
+            self.write_many = self.w.add_messages
         self.schemas = {}
 
     def add_topic(self, topic, msgtype, msgdef, rihs01, qos_text) -> int:
@@ -84,11 +97,6 @@ class _Mcap:
             self.schemas[msgtype] = self.w.register_schema(msgtype, "ros2msg", msgdef.encode())
         return self.w.register_channel(topic, "cdr", self.schemas[msgtype],
                                        {"offered_qos_profiles": qos_text, "topic_type_hash": rihs01})
-
-    def write_many(self, records) -> None:
-        add = self.w.add_message
-        for cid, ts, data in records:
-            add(cid, ts, data, ts)
 
     def flush(self) -> None:
         self.w.flush()
@@ -117,7 +125,7 @@ class _Sqlite3:
     CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL, timestamp INTEGER NOT NULL,
       data BLOB NOT NULL);
     CREATE INDEX timestamp_idx ON messages (timestamp ASC);
-    CREATE TABLE {CRC_TABLE}(message_id INTEGER PRIMARY KEY, crc32 INTEGER NOT NULL);
+    CREATE TABLE {CRC_TABLE}(first_id INTEGER PRIMARY KEY, last_id INTEGER NOT NULL, crc32 INTEGER NOT NULL);
     INSERT INTO schema(schema_version, ros_distro) VALUES (4, 'jazzy');
     """
 
@@ -144,12 +152,13 @@ class _Sqlite3:
         return self.topics
 
     def write_many(self, records) -> None:
+        if not records:
+            return
         first = self.rows + 1
-        rows = [(first + i, cid, ts, data) for i, (cid, ts, data) in enumerate(records)]
-        self.rows += len(rows)
-        self.conn.executemany("INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?, ?, ?, ?)", rows)
-        self.conn.executemany(f"INSERT INTO {CRC_TABLE} VALUES (?, ?)",
-                              [(i, row_crc(cid, ts, data)) for i, cid, ts, data in rows])
+        self.rows += len(records)
+        self.conn.executemany("INSERT INTO messages (id, topic_id, timestamp, data) VALUES (?, ?, ?, ?)",
+                              [(first + i, cid, ts, data) for i, (cid, ts, data) in enumerate(records)])
+        self.conn.execute(f"INSERT INTO {CRC_TABLE} VALUES (?, ?, ?)", (first, self.rows, rows_crc(records)))
 
     def flush(self) -> None:
         self.conn.commit()
@@ -173,10 +182,11 @@ class BagWriter:
     ``topics``: {topic: type} (default: the suite's); ``offered_qos(topic)``: the QoS profiles
     (rosbag2's mappings, see bag/metadata.py) offered on a topic, asked when its channel is
     created (default: none recorded); ``definitions``: {type: .msg text} to record instead of
-    the installed interface package's (a variant of a message, as a bag of another version)."""
+    the installed interface package's (a variant of a message, as a bag of another version);
+    ``mcap_library``: write MCAP through the mcap package's Writer (the slower reference path)."""
 
     def __init__(self, path, storage: str = "mcap", scenario_yaml: str = "", topics=None, run_options=None,
-                 offered_qos=None, definitions=None):
+                 offered_qos=None, definitions=None, mcap_library: bool = False):
         self.path = Path(path)
         self.storage = storage
         if storage not in STORAGES:
@@ -190,12 +200,13 @@ class BagWriter:
         try:
             self.path.mkdir(mode=0o755)
             self.file = self.path / f"{self.path.name}_0{(_Mcap if storage == 'mcap' else _Sqlite3).suffix}"
-            self._st = _Mcap(self.file) if storage == "mcap" else _Sqlite3(self.file)
+            self._st = _Mcap(self.file, mcap_library) if storage == "mcap" else _Sqlite3(self.file)
         except OSError as exc:   # the directory taken in between, or not writable
             raise InputError("record", str(self.path), "a path that does not exist yet and can be written "
                                                        f"(another recording took it? {type(exc).__name__})") from None
         self.closed = False
-        self._topics = {}            # topic -> {name, type, qos, hash, count, start_ns, end_ns, id}
+        self._topics = {}            # topic -> {name, type, qos, hash}
+        self._stats = {}             # topic -> [channel id, count, first stamp, last stamp] (the hot path's)
         String = self.store.types[SCENARIO_TYPE]
         self._add_topic(SCENARIO_TOPIC, SCENARIO_TYPE, [meta.SCENARIO_QOS])
         self.write_many([(SCENARIO_TOPIC, 0, self.store.serialize_cdr(String(data=scenario_yaml), SCENARIO_TYPE))])
@@ -203,12 +214,12 @@ class BagWriter:
     def _add_topic(self, topic, msgtype, profiles):
         msgdef, rihs01 = definition_and_hash(self.store, msgtype)
         cid = self._st.add_topic(topic, msgtype, msgdef, rihs01, meta.qos_text(profiles))
-        self._topics[topic] = {"name": topic, "type": msgtype, "qos": list(profiles), "hash": rihs01,
-                               "count": 0, "start_ns": None, "end_ns": None, "id": cid}
-        return self._topics[topic]
+        self._topics[topic] = {"name": topic, "type": msgtype, "qos": list(profiles), "hash": rihs01}
+        self._stats[topic] = [cid, 0, 2**63, -1]
+        return self._stats[topic]
 
     def _topic(self, topic):
-        t = self._topics.get(topic)
+        t = self._stats.get(topic)
         if t is None:
             if topic not in self.topic_types:
                 raise InputError("topic", topic, "one of the bag's topics: " + ", ".join(self.topic_types))
@@ -239,21 +250,21 @@ class BagWriter:
 
     def _write_many(self, records) -> None:
         out = []
-        topics = self._topics
+        stats = self._stats
         for topic, ts, data in records:
-            t = topics.get(topic) or self._topic(topic)
-            t["count"] += 1
-            if t["start_ns"] is None or ts < t["start_ns"]:
-                t["start_ns"] = ts
-            if t["end_ns"] is None or ts > t["end_ns"]:
-                t["end_ns"] = ts
-            out.append((t["id"], ts, data))
+            t = stats.get(topic) or self._topic(topic)
+            t[1] += 1
+            if ts < t[2]:
+                t[2] = ts
+            if ts > t[3]:
+                t[3] = ts
+            out.append((t[0], ts, data))
         self._st.write_many(out)
 
     @property
     def counts(self) -> dict:
         """Messages written so far per topic of the bag."""
-        return {t: (self._topics[t]["count"] if t in self._topics else 0) for t in self.topic_types}
+        return {t: (self._stats[t][1] if t in self._stats else 0) for t in self.topic_types}
 
     def flush(self) -> None:
         """Push what is buffered to the file (MCAP: close the pending chunk; sqlite3: commit)."""
@@ -265,7 +276,9 @@ class BagWriter:
             self._failed(exc)
 
     def metadata(self) -> dict:
-        return meta.bag_metadata(self.storage, [self.file.name], list(self._topics.values()), self.custom)
+        topics = [dict(t, count=self._stats[n][1], start_ns=self._stats[n][2], end_ns=self._stats[n][3])
+                  for n, t in self._topics.items()]
+        return meta.bag_metadata(self.storage, [self.file.name], topics, self.custom)
 
     def close(self) -> None:
         if self.closed:
