@@ -1,13 +1,25 @@
 """Recording cost: the lockstep suite on the Venus flyby (1 s steps) with and without a bag.
 
-Run: .venv/bin/python benchmarks/bench_record.py
+Run: .venv/bin/python benchmarks/bench_record.py [--repeat N]
+
+Side by side in one run, interleaved (plain, mcap, sqlite3, plain, ...), best of N each. Two
+measures of the cost: the loss of wall-clock step rate, and the extra CPU time per step of the
+process (all its threads, DDS included: time.process_time). On a shared, loaded machine the
+wall-clock figure is noise-dominated (it can even come out negative); the CPU-time figure is the
+one to compare between versions.
+
+Then the writer alone, on the messages of the controlled run's bag, in the recorder's batches:
+the lean MCAP writer (bag/mcap_file.py) against the mcap package's Writer (the reference), and
+sqlite3 (with its CRC table), CPU time per message.
 """
 from __future__ import annotations
 
+import argparse
 import logging
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -23,35 +35,68 @@ def bag_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
-def main():
+def main(argv=None):
     from tether_capture.bag import scenario_yaml_text
     from tether_capture.ros.bringup import run_suite
     from tether_capture.ros.recorder_node import RecorderNode
     from tether_capture.scenario import load_scenario
 
-    print(f"machine: {machine()}")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f}")
     base = load_scenario(ROOT / "config" / "scenarios" / "table3_venus.yaml")
     tmp = Path(tempfile.mkdtemp(prefix="bench_bags_"))
     for label, scen in (("rigid length", base), ("tension-controlled", base.with_values(controller=True))):
-        run_suite(scen.with_values(step_s=200.0))
-        plain = min((run_suite(scen) for _ in range(2)), key=lambda r: r.wall_s)
-        results = []
-        for storage in ("mcap", "sqlite3"):
-            best = None
-            for i in range(2):
+        run_suite(scen.with_values(step_s=200.0))    # warm-up (JIT, discovery)
+        best = {}
+        for i in range(args.repeat):
+            for storage in (None, "mcap", "sqlite3"):
                 path = tmp / f"{label.split()[0]}_{storage}_{i}"
-                rec = run_suite(scen, extra_nodes=[lambda ctx, p=path, s=storage: RecorderNode(
-                    p, scenario_yaml=scenario_yaml_text(scen), storage=s, context=ctx)])
-                if best is None or rec.wall_s < best[0].wall_s:
-                    best = (rec, path)
-            results.append((storage, best))
-        r0 = plain.steps / plain.wall_s
-        print(f"{label}: {plain.steps} steps")
-        print(f"  without recording   {r0:8.0f} steps/s")
-        for storage, (rec, path) in results:
-            r1 = rec.steps / rec.wall_s
-            print(f"  recording, {storage:7s}  {r1:8.0f} steps/s   cost {100 * (1 - r1 / r0):5.1f} % of the rate   "
+                extra = [] if storage is None else [lambda ctx, p=path, s=storage: RecorderNode(
+                    p, scenario_yaml=scenario_yaml_text(scen), storage=s, context=ctx)]
+                c0 = time.process_time()
+                r = run_suite(scen, extra_nodes=extra)
+                cpu = time.process_time() - c0
+                wall_rate, cpu_step = r.steps / r.wall_s, cpu / r.steps
+                old = best.get(storage)
+                best[storage] = (max(old[0], wall_rate) if old else wall_rate,
+                                 min(old[1], cpu_step) if old else cpu_step, r.steps, path)
+        r0, c0, steps, _ = best[None]
+        print(f"{label}: {steps} steps, best of {args.repeat}")
+        print(f"  without recording   {r0:8.0f} steps/s   {c0 * 1e6:7.1f} us CPU/step")
+        for storage in ("mcap", "sqlite3"):
+            r1, c1, _, path = best[storage]
+            print(f"  recording, {storage:7s}  {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step   "
+                  f"cost {100 * (1 - r1 / r0):5.1f} % of the rate (wall), {100 * (1 - c0 / c1):5.1f} % (CPU)   "
                   f"bag {bag_bytes(path) / 1e6:.1f} MB")
+        last = best["mcap"][3]
+    writer_alone(last, tmp, args.repeat)
+
+
+def writer_alone(src: Path, tmp: Path, repeat: int):
+    from rosbags.highlevel import AnyReader
+
+    from tether_capture import bag as bagmod
+
+    with AnyReader([src]) as reader:
+        records = [(c.topic, ts, bytes(raw)) for c, ts, raw in reader.messages() if c.topic != bagmod.SCENARIO_TOPIC]
+    costs = {}
+    for i in range(repeat):
+        for label, storage, library in (("lean MCAP", "mcap", False), ("mcap.writer", "mcap", True),
+                                        ("sqlite3", "sqlite3", False)):
+            w = bagmod.BagWriter(tmp / f"w_{storage}_{library}_{i}", storage, "", mcap_library=library)
+            c0 = time.process_time()
+            for k in range(0, len(records), 12):     # a few steps per 5 ms poll, as the recorder takes them
+                w.write_many(records[k:k + 12])
+                if k % 3000 == 0:
+                    w.flush()
+            w.close()
+            dt = (time.process_time() - c0) / len(records)
+            costs[label] = min(costs.get(label, dt), dt)
+    print(f"the writer alone, {len(records)} messages, best of {repeat}:")
+    for label, dt in costs.items():
+        print(f"  {label:12s} {dt * 1e6:6.2f} us CPU/message   x{dt / costs['lean MCAP']:.2f} of the lean writer")
 
 
 if __name__ == "__main__":

@@ -148,3 +148,18 @@ def test_a_port_in_use_is_one_input_error():
                 FoxgloveBridgeNode(70000, context=ctx)
         finally:
             rclpy.shutdown(context=ctx)
+
+
+def test_run_foxglove_flag(capsys):
+    from suite_helpers import SCENARIOS
+    from tether_capture import cli
+    venus = str(SCENARIOS / "table3_venus.yaml")
+    assert cli.main(["run", venus, "--step-s", "200", "--foxglove", "0", "--no-progress", "--json"]) == 0
+    cap = capsys.readouterr()
+    out = json.loads(cap.out)
+    assert out["foxglove"]["url"].startswith("ws://127.0.0.1:") and "live view on ws://" in cap.err
+    assert out["foxglove"]["forwarded"]["/tether_state"] == out["steps"] + 1     # all went to the server
+    for argv, expect in ((["--foxglove-wait"], "foxglove_wait"), (["--foxglove", "70000"], "foxglove")):
+        assert cli.main(["run", venus, "--step-s", "200", "--no-progress"] + argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and expect in err[0] and len(err[0]) < 300

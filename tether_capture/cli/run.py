@@ -25,6 +25,11 @@ def add_arguments(r):
                    help="open loop: play a recorded bag's length_command stream instead of the profile")
     r.add_argument("--namespace", default=None, metavar="NS",
                    help="run the nodes in namespace NS (their relative topics with it): -r __ns:=NS")
+    r.add_argument("--foxglove", type=int, nargs="?", const=8765, default=None, metavar="PORT",
+                   help="live view: serve every topic and markers to the Foxglove app on ws://127.0.0.1:PORT "
+                        "(default 8765; needs foxglove-sdk)")
+    r.add_argument("--foxglove-wait", action="store_true",
+                   help="with --foxglove: start only once a client has subscribed to tether_state")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--json", action="store_true")
     r.epilog = ("Anything after --ros-args goes to every node: -p name:=value, --params-file F, -r remaps "
@@ -89,6 +94,9 @@ def main(args):
                        "tension_from": args.tension_from, "length_from": args.length_from}
         extra.append(lambda ctx: RecorderNode(args.record, scenario_yaml=bagmod.scenario_yaml_text(scen),
                                               storage=args.storage, run_options=run_options, context=ctx))
+    bridges = []
+    if args.foxglove is not None or args.foxglove_wait:
+        extra += _live_view(scen, args, lambda: bool(stop()), bridges)
     stop = StopOnSignal()
     bar = _progress_bar(scen, args)
     try:
@@ -106,6 +114,8 @@ def main(args):
         out["release"]["payload"].update(hill_fields(scen["planet"], out["release"]["payload"]["apoapsis_m"]))
     if args.record:
         out["bag"] = str(args.record)
+    if bridges:
+        out["foxglove"] = {"url": bridges[0].url, "forwarded": dict(bridges[0].forwarded)}
     if stop.signum is not None:
         out["interrupted"] = True
         msg = (f"tether-capture: stopped by signal {stop.signum} at step {result.steps}"
@@ -134,6 +144,24 @@ def main(args):
     lines.append("  CAPTURED" if result.captured else "  NOT captured")
     emit(args, out, "\n".join(lines))
     return EXIT_OK if result.captured else EXIT_FAILED
+
+
+def _live_view(scen, args, stop, bridges):
+    """The extra nodes of ``--foxglove``: refused before the run if foxglove-sdk is missing."""
+    from ..core import errors
+    from ..ros import foxglove_bridge
+
+    if args.foxglove is None:
+        raise errors.InputError("foxglove_wait", True, "used with --foxglove [PORT]")
+    errors.in_range("foxglove", args.foxglove, 0, 65535)
+    foxglove_bridge.require_foxglove()
+
+    def ready(bridge):
+        bridges.append(bridge)
+        print(f"tether-capture: live view on {bridge.url} (Foxglove: Open connection)"
+              + ("; waiting for a client" if args.foxglove_wait else ""), file=sys.stderr, flush=True)
+    return foxglove_bridge.live_view_nodes(scen, args.foxglove, wait_for_client=args.foxglove_wait, stop=stop,
+                                           on_ready=ready)
 
 
 def _namespace_arg(ns: str) -> str:

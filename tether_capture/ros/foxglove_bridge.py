@@ -32,7 +32,7 @@ BACKLOG = 1 << 17
 TOPICS = SUITE_TOPICS + ((TOPIC_MARKERS, MarkerArray, qos.STREAM, qos.STREAM, 8),)
 
 
-def _foxglove():
+def require_foxglove():
     try:
         import foxglove
         from foxglove.websocket import Capability, ServerListener
@@ -47,7 +47,7 @@ class FoxgloveBridgeNode(Node):
                  backlog: int = BACKLOG, poll_interval_s: float = POLL_INTERVAL_S, name: str = "foxglove_bridge"):
         from ..bag.types import definition_and_hash, typestore
 
-        foxglove, Capability, ServerListener = _foxglove()
+        foxglove, Capability, ServerListener = require_foxglove()
         if not (isinstance(port, int) and 0 <= port <= 65535):
             raise InputError("foxglove", port, "a TCP port 0 ... 65535 (0: any free one)")
         super().__init__(name, context=context)
