@@ -1,14 +1,15 @@
 """bag_recorder: writes every topic of the suite, /clock included, into a rosbag2 bag.
 
-The subscriptions are raw (nothing is decoded) and live on an inner node that no
-executor serves: a timer takes whatever has arrived every ``poll_interval_s``,
-in one batch. Taking from the reader's history costs about a fifth of having the
-executor call back once per message, which keeps recording cheap for the lockstep
-suite. The readers keep every message (KEEP_ALL, reliable) until taken.
+The subscriptions are raw (nothing is decoded, see ros/raw_tap.py): a timer takes
+whatever has arrived every ``poll_interval_s``, in one batch, which keeps recording
+cheap for the lockstep suite. A message's simulation-time stamp is its bag timestamp:
+a bag replays on the simulation's time line.
 
-Every message of the suite starts with a std_msgs/Header or a Time, so its
-simulation-time stamp is read from the serialized bytes and used as the bag
-timestamp: a bag replays on the simulation's time line.
+Each topic's channel records the QoS profiles its publishers offered, read from the ROS graph
+when the topic's first message is written (as rosbag2 does on discovering a topic); a topic
+whose publishers the graph does not show (yet) records the profile the suite's publisher of it
+declares (ros/qos.py): so /release_event is recorded transient local and ``ros2 bag play``
+republishes it latched.
 
 What a SIGKILL can lose: the messages not yet written to the file, at most
 ``flush_interval_s`` (1 s) of wall time of the run. SIGINT and SIGTERM close the
@@ -16,26 +17,14 @@ bag properly and lose nothing.
 """
 from __future__ import annotations
 
-import struct
-
 from . import environment  # noqa: F401
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile
 
-from ..bag import BagWriter
-from . import qos
+from ..bag import BagWriter, qos_profile_dict
+from .raw_tap import RawTap
 
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
-
-# topic, type, QoS, from the one table; its order breaks ties between equal stamps (a clock tick before its state)
-_TOPICS = tuple((t.name, qos.message_class(t), qos.profile(t.reader_qos)) for t in qos.TOPICS)
-_STAMP = struct.Struct("<iI")   # after the 4-byte CDR encapsulation header: sec, nanosec
-
-
-def _keep_all(profile: QoSProfile) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=profile.reliability,
-                      durability=profile.durability)
 
 
 class RecorderNode(Node):
@@ -43,32 +32,29 @@ class RecorderNode(Node):
                  flush_interval_s: float = FLUSH_INTERVAL_S, poll_interval_s: float = POLL_INTERVAL_S,
                  name: str = "bag_recorder"):
         super().__init__(name, context=context)
-        self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options)
-        self._tap = Node(name + "_tap", context=context)   # never added to an executor
-        self._readers = []
-        for order, (topic, msgtype, profile) in enumerate(_TOPICS):
-            sub = self._tap.create_subscription(msgtype, topic, lambda _m: None, _keep_all(profile), raw=True)
-            self._readers.append((order, "/" + topic.lstrip("/"), sub.handle, msgtype))
-        self.tap_subscriptions = list(self._tap.subscriptions)
+        self._tap = RawTap(name + "_tap", context)
+        self.tap_subscriptions = self._tap.subscriptions
+        try:
+            self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options,
+                                 offered_qos=self.offered_qos)
+        except BaseException:
+            self._tap.destroy()
+            raise
         self.create_timer(poll_interval_s, self.poll)
         self.create_timer(flush_interval_s, self.flush)
+
+    def offered_qos(self, topic: str) -> list:
+        """The QoS profiles offered on ``topic`` (as recorded, e.g. /release_event) in rosbag2's
+        mappings: those of its publishers in the ROS graph, else the suite's declared one."""
+        return [qos_profile_dict(p) for p in self._tap.offered_profiles(topic)]
 
     def poll(self) -> int:
         """Take everything that has arrived and write it, in time order; returns the count."""
         if self.bag.closed:
             return 0
-        batch = []
-        for order, topic, handle, msgtype in self._readers:
-            while True:
-                taken = handle.take_message(msgtype, True)
-                if taken is None:
-                    break
-                data = taken[0]
-                sec, nsec = _STAMP.unpack_from(data, 4)
-                batch.append((sec * 1_000_000_000 + nsec, order, len(batch), topic, data))
+        batch = self._tap.take()
         if batch:
-            batch.sort()
-            self.bag.write_many([(topic, ts, data) for ts, _, _, topic, data in batch])
+            self.bag.write_many([(topic, ts, data) for ts, topic, data in batch])
         return len(batch)
 
     def flush(self):
@@ -89,7 +75,7 @@ class RecorderNode(Node):
 
     def destroy_node(self):
         self.close()
-        self._tap.destroy_node()
+        self._tap.destroy()
         return super().destroy_node()
 
 
