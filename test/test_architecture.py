@@ -115,14 +115,16 @@ def test_fault_codes_are_the_message_definitions():
 
 
 def test_the_topic_table_is_what_the_recorder_records():
-    from tether_capture.ros import qos, recorder_node
+    from tether_capture import bag
+    from tether_capture.ros import qos, raw_tap
 
-    assert [t[0] for t in recorder_node._TOPICS] == [t.name for t in qos.TOPICS]
-    for (name, cls, profile), topic in zip(recorder_node._TOPICS, qos.TOPICS):
+    assert [t[0] for t in raw_tap.SUITE_TOPICS] == [t.name for t in qos.TOPICS]
+    for (name, cls, profile, offered), topic in zip(raw_tap.SUITE_TOPICS, qos.TOPICS):
         pkg, _, typename = topic.type.split("/")
         assert cls.__name__ == typename and cls.__module__.startswith(pkg)
-        assert profile is getattr(qos, topic.reader_qos)
+        assert profile is getattr(qos, topic.reader_qos) and offered is getattr(qos, topic.writer_qos)
     assert set(qos.RECORDED_TYPES) == {"/" + t.name.lstrip("/") for t in qos.TOPICS}
+    assert bag.SUITE_TOPICS == qos.RECORDED_TYPES        # what a bag is checked against
 
 
 def test_a_run_is_captured_by_the_one_rule():
