@@ -225,6 +225,19 @@ def planet_radius(planet: str) -> float:
     return heliocentric(planet).planet_radius
 
 
+def arrival_table() -> list:
+    """Table 2 for every planet: arrival conditions, eq (35)'s e, eq (36)'s dv, eq (37)'s propellant."""
+    ps = paper_system()
+    rows = []
+    for name in planet_names():
+        arr = arrival(name)
+        rows.append({"planet": name, "mu_m3_s2": arr.mu, "v_inf_km_s": arr.v_infinity / 1e3,
+                     "periapsis_radius_km": arr.periapsis_radius / 1e3, "e": arr.eccentricity,
+                     "delta_v_km_s": arr.capture_delta_v / 1e3,
+                     "m_prop_kg": arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)})
+    return rows
+
+
 def planet_names() -> tuple:
     return tuple(_planet_table())
 

@@ -12,16 +12,9 @@ def add_arguments(a):
 
 
 def main(args):
-    from .. import data
+    from ..data import arrival_table
 
-    ps = data.paper_system()
-    rows = []
-    for name in data.planet_names():
-        arr = data.arrival(name)
-        rows.append({"planet": name, "mu_m3_s2": arr.mu, "v_inf_km_s": arr.v_infinity / 1e3,
-                     "periapsis_radius_km": arr.periapsis_radius / 1e3, "e": arr.eccentricity,
-                     "delta_v_km_s": arr.capture_delta_v / 1e3,
-                     "m_prop_kg": arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)})
+    rows = arrival_table()
     lines = [f"{'planet':8s} {'mu m^3/s^2':>11s} {'v_inf km/s':>10s} {'r_p km':>9s} {'e':>6s} "
              f"{'dv km/s':>8s} {'m_prop kg':>9s}"]
     for r in rows:
