@@ -340,10 +340,13 @@ def propellant_chart(rows: list, out_dir) -> dict:
     names = [r["planet"] for r in rows]
     x = np.arange(len(names))
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.bar(x - 0.2, [r["tether_mass_kg"] or 0 for r in rows], 0.4, label="tether (optimum, 100 km)")
-    ax.bar(x + 0.2, [r["m_prop_kg"] for r in rows], 0.4, label="chemical propellant, Isp 300 s")
+    ps = data.paper_system()
+    lengths = sorted({f"{r['length_km']:g}" for r in rows if r.get("length_km") is not None})
+    ax.bar(x - 0.2, [r["tether_mass_kg"] or 0 for r in rows], 0.4,
+           label=f"tether (optimum, {', '.join(lengths) or f'{ps.length / 1e3:g}'} km)")
+    ax.bar(x + 0.2, [r["m_prop_kg"] for r in rows], 0.4, label=f"chemical propellant, Isp {ps.specific_impulse:g} s")
     ax.set_xticks(x, [n.capitalize() for n in names])
-    ax.set_ylabel("mass for an 800-kg payload capture [kg]")
+    ax.set_ylabel(f"mass for an {ps.payload_mass:g}-kg payload capture [kg]")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
     ax.set_title("Tether mass against propellant mass (Fig. 5)")
