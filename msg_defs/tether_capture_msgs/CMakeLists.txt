@@ -29,6 +29,11 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+# actions: their generated types use these (the ros-jazzy-action-msgs and
+# ros-jazzy-unique-identifier-msgs wheels, which rclpy already pulls in)
+find_package(action_msgs REQUIRED)
+find_package(unique_identifier_msgs REQUIRED)
 
 # The wheels record the include directory of the interpreter they were built with
 # (.../python/cp311-cp311/include/python3.11), which does not exist here.
@@ -53,7 +58,20 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TensionCommand.msg"
   "msg/StepAck.msg"
   "msg/ReleaseEvent.msg"
-  DEPENDENCIES std_msgs geometry_msgs
+  # simulation control, mirrored from ros-simulation/simulation_interfaces (docs/interfaces.md)
+  "msg/Result.msg"
+  "msg/SimulationState.msg"
+  "msg/SimulatorFeatures.msg"
+  "msg/Resource.msg"
+  "msg/WorldResource.msg"
+  "srv/StepSimulation.srv"
+  "srv/ResetSimulation.srv"
+  "srv/GetSimulationState.srv"
+  "srv/SetSimulationState.srv"
+  "srv/GetSimulatorFeatures.srv"
+  "srv/LoadWorld.srv"
+  "action/SimulateSteps.action"
+  DEPENDENCIES std_msgs geometry_msgs builtin_interfaces action_msgs unique_identifier_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)
