@@ -65,7 +65,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
               progress=None, keep_states: bool = False, domain_id: int | None = None, extra_nodes=(),
               participants=None, start_subscribers: int | None = None, start_timeout_s: float | None = None,
               interrupt=None, executor: str = "events", length_node=None, on_ready=None,
-              namespace="auto") -> SuiteResult:
+              namespace="auto", sim_control: bool = False, start_state: str = "playing") -> SuiteResult:
     """Run a scenario through the node suite in this process and return its outcome.
 
     The nodes read their parameters as separately started nodes do: from
@@ -85,7 +85,14 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
     ``namespace``: "auto" (the default) isolates a self-contained run under a namespace of its
     own (see ros/guards.py) unless ``ros_args`` choose one (``-r __ns:=...``); None or "" keeps
     the plain topic names (an outside controller).
+    ``sim_control``: tether_dynamics serves the simulation-control services (ros/sim_control.py);
+    ``start_state`` "paused" (``tether-capture run --paused``) or "stopped" holds the run after step 0
+    until a client says otherwise, and at its end until STATE_QUITTING; such a run keeps the plain
+    names unless ``namespace`` or ``ros_args`` choose one (the client must find it). A LoadWorld
+    call rebuilds the suite here on the new scenario, stopped at its step 0.
     """
+    if namespace == "auto" and sim_control and start_state != "playing":
+        namespace = None
     environment.prepare(domain_id=domain_id)
     ros_args = [a for a in ros_args]
     if ros_args and ros_args[0] == "--ros-args":
@@ -136,6 +143,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         finished.set_result(True)
 
     nodes = []
+    executor_kind = executor
+    loaded = None
     if executor == "events":
         executor = events_executor(context)
     else:
@@ -146,7 +155,9 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         nodes.append(release)
         dynamics = DynamicsNode(context=context, start_settle_s=0.0 if self_contained else START_SETTLE_S,
                                 participants=participants or (release.get_fully_qualified_name(),),
-                                on_state=on_state, on_finished=on_finished, stop_requested=interrupt)
+                                on_state=on_state, on_finished=on_finished, stop_requested=interrupt,
+                                sim_control=sim_control, start_state=start_state,
+                                loadable=sim_control)
         nodes.append(dynamics)
         controller = None
         controlled = dynamics.stepper.tension_controlled
@@ -181,12 +192,18 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         rel = dynamics.release_state
         captured = run_captured(None if rel is None else rel.payload.eccentricity,
                                 release.scen["capture_eccentricity"], st.fault)
-        return SuiteResult(captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
+        control = dynamics.control
+        loaded = control.loaded if control is not None else None
+        result = SuiteResult(captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
                            dynamics.saturated_steps, st.rejected_commands,
                            st.stale_commands, states, {"nodes": {n.get_name(): n for n in nodes},
                                                        "dynamics": dynamics, "release_monitor": release,
                                                        "foreign_messages": dynamics.trusted.foreign_messages,
-                                                       "namespace": namespace})
+                                                       "namespace": namespace,
+                                                       "free_run": control.meter.summary()
+                                                       if control is not None and control.meter else None,
+                                                       "simulation_control": control.summary()
+                                                       if sim_control else None})
     finally:
         for n in nodes:
             close = getattr(n, "close", None)
@@ -199,6 +216,14 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         rclpy.shutdown(context=context)
         if tmp is not None:
             os.unlink(tmp.name)
+    if loaded is None:
+        return result
+    # LoadWorld: the same suite again on the new scenario, stopped at its step 0
+    return run_suite(loaded, ros_args=ros_args, builtin_controller=builtin_controller, progress=progress,
+                     keep_states=keep_states, domain_id=domain_id, extra_nodes=extra_nodes, participants=participants,
+                     start_subscribers=start_subscribers, start_timeout_s=start_timeout_s, interrupt=interrupt,
+                     executor=executor_kind, length_node=length_node, on_ready=on_ready,
+                     namespace=namespace or "", sim_control=True, start_state="stopped")
 
 
 def _params_in_any_namespace(path):
@@ -238,4 +263,7 @@ def summary_dict(result: SuiteResult) -> dict:
                           "time_s": rel.sim_time, "time_from_periapsis_s": rel.time_from_periapsis,
                           "tension_cm_n": rel.tension_cm, "payload": rel.payload.as_dict(),
                           "main": rel.main_spacecraft.as_dict()}
+    for key in ("free_run", "simulation_control"):     # only runs that have them (the lockstep JSON is unchanged)
+        if result.extra.get(key) is not None:
+            out[key] = result.extra[key]
     return out

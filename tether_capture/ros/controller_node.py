@@ -44,6 +44,7 @@ class ControllerNode(Node):
         self.rejected_lengths = 0          # non-finite or out-of-range length commands, refused
         self._last_length = self.scen["tether_length_m"]
         self._answered = -1
+        self._reset_length = None           # a step-0 length command that came before its state
         self._states = {}
         self._lengths = {}
         self.direct_command = self.own_state = None   # guards.wire (same process)
@@ -101,6 +102,8 @@ class ControllerNode(Node):
         if not trusted or len(self._states) > 1000:
             self.rejected_states += 1     # spoofed, or a flood: the store stays bounded
             return
+        if p.step == 0 and self._answered >= 0:
+            self._restart()
         if p.step <= self._answered:
             return
         self._states[p.step] = p
@@ -122,11 +125,20 @@ class ControllerNode(Node):
                                       f"allowed [{0.5 * L:g}, {2.0 * L:g}] m")
             value = self._last_length
         self._last_length = value
+        if step == 0 and self._answered >= 0:
+            self._reset_length = value   # for a reset's step 0, if its state comes (ResetSimulation)
         if step <= self._answered or len(self._lengths) > 1000:
             self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
             return
         self._lengths[step] = value
         self._answer(step)
+
+    def _restart(self):
+        """Step 0 again: the run was reset (ResetSimulation); answer it from scratch."""
+        self._answered = -1
+        self._states = {}
+        self._lengths = {} if self._reset_length is None else {0: self._reset_length}
+        self._reset_length = None
 
     def _answer(self, step: int):
         state = self._states.get(step)

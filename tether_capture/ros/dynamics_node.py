@@ -23,6 +23,7 @@ from ..scenario import make_stepper
 from . import guards, qos
 from . import wire
 from .parameters import declare_node_parameters
+from .sim_control import SimControl
 
 ROLE = "tether_dynamics"
 MAX_LENGTHS_KEPT = 1000       # length commands remembered for the length check (a flood cannot grow it)
@@ -36,9 +37,12 @@ START_SETTLE_S = 0.5
 class DynamicsNode(Node):
     def __init__(self, *, context=None, name: str = ROLE, parameter_overrides=None, participants=None,
                  min_state_subscribers: int | None = None, on_state=None, on_finished=None, stop_requested=None,
-                 start_settle_s: float = START_SETTLE_S):
+                 start_settle_s: float = START_SETTLE_S, sim_control: bool = False, start_state: str = "playing",
+                 loadable: bool = False):
         """``participants`` / ``min_state_subscribers``: defaults of those parameters (a value
-        given with -p or a params file wins)."""
+        given with -p or a params file wins). ``sim_control``: serve the simulation-control
+        services (LoadWorld too when ``loadable``: the bringup rebuilds the suite); ``start_state``
+        "paused" or "stopped" holds after step 0 (ros/sim_control.py)."""
         super().__init__(name, context=context, parameter_overrides=parameter_overrides)
         defaults = {}
         if participants is not None:
@@ -105,6 +109,8 @@ class DynamicsNode(Node):
         if self.lockstep:
             period = min(self.scen["command_timeout_s"] / 4.0, 0.05)
             self._watchdog = self.create_timer(period, self._watchdog_tick)
+        # simulation control and free-run accounting; None: plain lockstep, nothing to ask
+        self.control = SimControl.attach(self, serve=sim_control, start_state=start_state, loadable=loadable)
 
     def destroy_node(self):
         if self.tension_pin is not None:
@@ -180,7 +186,7 @@ class DynamicsNode(Node):
             self._tick_timer = self.create_timer(period, self._free_run_tick)
 
     def _finish(self):
-        if self.finished:
+        if self.finished or (self.control is not None and self.control.holds_at_end()):
             return
         self.finished = True
         for t in (self._tick_timer, getattr(self, "_watchdog", None), self._start_timer):
@@ -207,8 +213,26 @@ class DynamicsNode(Node):
         self._published_wall = time.monotonic()
         if self.on_state is not None:
             self.on_state(s)
+        if self.control is not None:
+            self.control.published(s)
         if s.finished:
             self._finish()
+
+    def restart(self):
+        """ResetSimulation: the scenario's step 0 again, as if the run had just started."""
+        self.stepper = make_stepper(self.scen)
+        self.release_state = None
+        self._acks = set()
+        self._tension = None
+        self._latest = None
+        self._lengths = {}
+        self._consecutive_stale = 0
+        self.saturated_steps = self.unanswered_steps = self.wrong_length_commands = 0
+        self._publish(self.stepper.state())
+
+    def close(self):
+        if self.control is not None:
+            self.control.close()
 
     def _advance(self, tension, answered: bool = True):
         if self.stop_requested is not None and self.stop_requested():
@@ -320,6 +344,8 @@ class DynamicsNode(Node):
                 return
         if not self.participants <= self._acks:
             return
+        if self.control is not None and not self.control.may_advance():
+            return                       # paused (simulation control)
         tension = None
         if self.expects_tension:
             tension = self._tension[0]
@@ -338,7 +364,7 @@ class DynamicsNode(Node):
         return False
 
     def _watchdog_tick(self):
-        if not self.started or self.finished:
+        if not self.started or self.finished or (self.control is not None and self.control.holding()):
             return
         if time.monotonic() - self._published_wall < self.scen["command_timeout_s"]:
             return
@@ -358,7 +384,7 @@ class DynamicsNode(Node):
         self._advance(fresh, answered=False)
 
     def _free_run_tick(self):
-        if self.finished or self.stepper.done:
+        if self.finished or self.stepper.done or not self.control.may_tick():
             return
         tension = None
         answered = True
@@ -377,7 +403,7 @@ class DynamicsNode(Node):
 
 def main(args=None):
     from .executable import run_node
-    return run_node(DynamicsNode, args, until_finished=True)
+    return run_node(lambda: DynamicsNode(sim_control=True), args, until_finished=True)
 
 
 if __name__ == "__main__":

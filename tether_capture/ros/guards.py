@@ -54,7 +54,8 @@ def context_args(namespace: str | None) -> list | None:
 
 
 class ClockGuard:
-    """Accepts /clock ticks that are finite, not negative and not older than the last one."""
+    """Accepts /clock ticks that are finite, not negative and not older than the last one, or
+    back at zero (the start of the flyby again: a ResetSimulation)."""
 
     def __init__(self):
         self.last_ns = -1
@@ -65,7 +66,7 @@ class ClockGuard:
 
     def accept_stamp(self, sec: int, nanosec: int) -> bool:
         t = sec * 1_000_000_000 + nanosec
-        if sec < 0 or t < self.last_ns:
+        if sec < 0 or (t < self.last_ns and t != 0):
             self.rejected += 1
             return False
         self.last_ns = t

@@ -14,6 +14,7 @@ TOPIC_LENGTH = "length_command"
 TOPIC_RELEASE = "release_event"
 TOPIC_ACK = "step_ack"
 TOPIC_CLOCK = "/clock"
+TOPIC_DIAGNOSTICS = "/diagnostics"      # free run's timing (ros/sim_control.py), absolute as ROS nodes publish it
 
 
 class Topic(NamedTuple):

@@ -49,6 +49,7 @@ class ReleaseNode(Node):
             return
         if s.finished:
             return
+        self._new_run(s.step)
         if not s.released and self.monitor.update(s.true_anomaly, s.payload.eccentricity):
             self._release(deserialize_message(data, TetherState))
             return
@@ -58,10 +59,17 @@ class ReleaseNode(Node):
         """A state decoded from the topic (a monitor not wired to an in-process dynamics node)."""
         if msg.finished:
             return
+        self._new_run(msg.step)
         if not msg.released and self.monitor.update(msg.true_anomaly, msg.payload.eccentricity):
             self._release(msg)
             return
         self._ack(msg.header.stamp.sec, msg.header.stamp.nanosec, msg.step, msg.header.frame_id)
+
+    def _new_run(self, step: int):
+        """Step 0 after others: the run was reset (ResetSimulation): the policy starts over."""
+        if step == 0 and (self.published_acks or self.event is not None):
+            self.monitor = make_release_monitor(self.scen)
+            self.event = None
 
     def _release(self, msg: TetherState):
         ev = ReleaseEvent()

@@ -1,0 +1,156 @@
+"""Simulation control (simulation_interfaces, mirrored) and free-run deadline accounting.
+
+The harness tests drive the suite from a separate process, as a flight-software rig would
+(tether_capture/tools/sim_rig.py): the suite runs here, the rig there, and every assertion is
+on what was published or answered, never on how fast anything ran.
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from tether_capture.ros import environment  # noqa: F401
+from tether_capture.ros.bringup import run_suite, summary_dict
+from tether_capture.ros.sim_control import FreeRunMeter
+from tether_capture_msgs.msg import Result, SimulationState, SimulatorFeatures
+from tether_capture_msgs.srv import LoadWorld, SetSimulationState
+
+from suite_helpers import Probe, scenario
+
+RIG_TIMEOUT_S = 120.0
+
+
+def drive(scen, script, namespace, *, world=None, start_subscribers=None, **kw):
+    """The suite here (started paused, serving sim control), the rig in its own process."""
+    args = [sys.executable, "-m", "tether_capture.tools.sim_rig", script, "--namespace", namespace,
+            "--timeout", "60"]
+    if world:
+        args += ["--world", str(world)]
+    rig = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + RIG_TIMEOUT_S
+    try:
+        result = run_suite(scen, sim_control=True, start_state="paused", ros_args=["-r", f"__ns:={namespace}"],
+                           keep_states=True, start_subscribers=start_subscribers,
+                           interrupt=lambda: time.monotonic() > deadline, **kw)
+        out, err = rig.communicate(timeout=30)
+    finally:
+        if rig.poll() is None:
+            rig.kill()
+    assert rig.returncode == 0, f"rig failed: {out[-2000:]} {err[-3000:]}"
+    return result, json.loads(out.strip().splitlines()[-1])
+
+
+def test_rig_reset_step_release_reset_gives_the_same_stream_and_bad_calls_change_nothing(tmp_path):
+    scen = scenario("table3_venus", controller=True, step_s=50.0)
+    world = tmp_path / "world.yaml"
+    world.write_text(yaml.safe_dump(scen.with_values(theta0_deg=100.0).as_params_file()))
+    result, rig = drive(scen, "lockstep", "/rig_lockstep", world=world)
+    assert rig["state_at_start"] == SimulationState.STATE_PAUSED
+    for f in (SimulatorFeatures.STEP_SIMULATION_ACTION, SimulatorFeatures.SIMULATION_RESET,
+              SimulatorFeatures.SIMULATION_STATE_PAUSE, SimulatorFeatures.WORLD_LOADING):
+        assert f in rig["features"]
+    p1, p2 = rig["passes"]
+    for p in (p1, p2):
+        # step 100 from step 0, held there paused; then to the release in SimulateSteps goals
+        assert p["after_first"]["step"] == 100 and p["state_after_first"] == SimulationState.STATE_PAUSED
+        assert p["after_first"]["sim_time_ns"] == 100 * 50 * 10**9
+        assert p["first_step"] == 0 and p["contiguous"] and p["release_step"] is not None
+        assert p["release_step"] <= p["last_step"] < p["release_step"] + 25
+        for fb in p["feedback"]:
+            assert fb == sorted(fb) and fb[-1] == 25       # one feedback per step, the last one all of them
+    # both passes published the same states, byte for byte
+    assert rig["identical"] and p1["sha256"] == p2["sha256"] and p1["states"] == p2["states"]
+    # a bad call: a clear code, and nothing published or changed
+    bad = rig["bad_calls"]
+    assert bad["unchanged"], bad
+    codes = {k: v[0] for k, v in bad["codes"].items()}
+    assert codes == {"step_simulation steps=0": Result.RESULT_OPERATION_FAILED,
+                     "step_simulation steps=1e9": Result.RESULT_OPERATION_FAILED,
+                     "set_simulation_state state=42": Result.RESULT_OPERATION_FAILED,
+                     "reset_simulation scope=SCOPE_SPAWNED": Result.RESULT_FEATURE_UNSUPPORTED,
+                     "load_world while paused": Result.RESULT_INCORRECT_STATE,
+                     "set_simulation_state PAUSED when paused": SetSimulationState.Response.ALREADY_IN_TARGET_STATE}
+    assert "allowed [1, " in bad["codes"]["step_simulation steps=0"][1]
+    # LoadWorld: only while stopped; bad resources are named; the new scenario comes up stopped
+    load = rig["load"]
+    assert load["state_after_stop"] == SimulationState.STATE_STOPPED
+    assert {k: v[0] for k, v in load["codes"].items()} == {
+        "uri=missing": Result.RESULT_NOT_FOUND, "empty": LoadWorld.Response.NO_RESOURCE,
+        "bad yaml": LoadWorld.Response.RESOURCE_PARSE_ERROR}
+    assert load["result"][0] == Result.RESULT_OK and load["world"]["name"] == "world"
+    assert load["state_after_load"] == SimulationState.STATE_STOPPED
+    assert load["theta_before"] == pytest.approx(math.radians(95.0))
+    assert load["theta_after"] == pytest.approx(math.radians(100.0))
+    assert rig["quit"] == Result.RESULT_OK
+    # the summary is the loaded world's run, ended by the rig
+    assert result.extra["simulation_control"]["state"] == "QUITTING"
+    # stepping in pieces releases where an uninterrupted lockstep run does (cut at step k: k+1 is released)
+    plain = run_suite(scen)
+    assert p1["release_step"] == plain.release.step + 1
+
+
+def test_rig_pause_in_free_run_holds_simulation_time():
+    scen = scenario("table3_venus", step_s=50.0, mode="free_run", real_time_factor=2500.0)
+    # the rig's tether_state subscription is waited for too (the release monitor's is the other)
+    result, rig = drive(scen, "pause", "/rig_pause", start_subscribers=2)
+    n, step, n_clock, clock = rig["held"]
+    # held: not one state or /clock tick while paused, and sim time stood still
+    assert rig["after_hold"] == [n, step, n_clock, clock]
+    assert rig["state_while_paused"] == SimulationState.STATE_PAUSED
+    # played on from the next step: no step lost, none repeated, to the end of the flyby
+    assert rig["contiguous"] and rig["resumed_at"] == step + 1
+    assert rig["steps_first_last"][1] == result.steps
+    assert rig["state_at_end"] == SimulationState.STATE_PAUSED and rig["quit"] == Result.RESULT_OK
+    fr = summary_dict(result)["free_run"]
+    # the pause is not lateness: the steps measured are the ones played, less one anchor per segment
+    assert fr["measured_steps"] == result.steps - 2
+    assert fr["target_real_time_factor"] == 2500.0
+
+
+def test_free_run_reports_its_timing_on_diagnostics_and_in_the_json():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from tether_capture.ros import qos
+    scen = scenario("table3_venus", step_s=50.0, mode="free_run", real_time_factor=5000.0)
+    got = []
+
+    def listener(ctx):
+        p = Probe(ctx)
+        p.create_subscription(DiagnosticArray, qos.TOPIC_DIAGNOSTICS, got.append, 10)
+        return p
+    result = run_suite(scen, extra_nodes=[listener])
+    fr = summary_dict(result)["free_run"]
+    assert fr["target_real_time_factor"] == 5000.0 and fr["step_period_s"] == pytest.approx(0.01)
+    assert fr["measured_steps"] == result.steps - 1        # every step but the anchor
+    assert 0 <= fr["deadline_misses"] <= fr["late_steps"] <= fr["measured_steps"]
+    assert fr["achieved_real_time_factor"] > 0
+    assert fr["max_lateness_s"] >= fr["p99_lateness_s"] >= 0.0
+    # the last status on /diagnostics is the run's final account (published at the end)
+    assert got, "no DiagnosticArray on /diagnostics"
+    last = {kv.key: kv.value for kv in got[-1].status[0].values}
+    assert got[-1].status[0].name.endswith(": free run")
+    assert int(last["measured_steps"]) == fr["measured_steps"]
+    assert int(last["deadline_misses"]) == fr["deadline_misses"]
+
+
+def test_meter_counts_late_steps_and_deadline_misses_against_the_schedule():
+    m = FreeRunMeter(step_s=10.0, real_time_factor=100.0)       # period 0.1 s
+    m.tick(100.0, 0)                       # the anchor
+    m.tick(100.1, 1)                       # on time
+    m.tick(100.205, 2)                     # 5 ms late: within 10 % of a period
+    m.tick(100.33, 3)                      # 30 ms late: late
+    m.tick(100.55, 4)                      # 150 ms late: a deadline miss
+    s = m.summary()
+    assert s["measured_steps"] == 4 and s["late_steps"] == 2 and s["deadline_misses"] == 1
+    assert s["max_lateness_s"] == pytest.approx(0.15)
+    assert s["achieved_real_time_factor"] == pytest.approx(40.0 / 0.55)
+    m.anchor_next()                        # a pause: the wait is not lateness
+    m.tick(200.0, 4)
+    m.tick(200.1, 5)
+    s = m.summary()
+    assert s["measured_steps"] == 5 and s["deadline_misses"] == 1
+    assert s["achieved_real_time_factor"] == pytest.approx(50.0 / 0.65)

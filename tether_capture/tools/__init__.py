@@ -1,0 +1,1 @@
+"""Tools that drive the suite from outside (a flight-software rig)."""
