@@ -11,6 +11,7 @@ ROOT = Path(__file__).resolve().parent.parent
 KEYS = {
     "rclpy": ("rclpy", None), "rcl_interfaces": ("rcl_interfaces", None),
     "builtin_interfaces": ("builtin_interfaces", None), "rosgraph_msgs": ("rosgraph_msgs", None),
+    "diagnostic_msgs": ("diagnostic_msgs", None),
     "ament_index_python": ("ament_index_python", None), "tether_capture_msgs": ("tether_capture_msgs", None),
     "numpy": ("python3-numpy", "numpy"), "scipy": ("python3-scipy", "scipy"), "numba": ("python3-numba", "numba"),
     "yaml": ("python3-yaml", "pyyaml"), "matplotlib": ("python3-matplotlib", "matplotlib"),

@@ -4,6 +4,7 @@ The harness tests drive the suite from a separate process, as a flight-software 
 (tether_capture/tools/sim_rig.py): the suite runs here, the rig there, and every assertion is
 on what was published or answered, never on how fast anything ran.
 """
+import hashlib
 import json
 import math
 import os
@@ -89,9 +90,12 @@ def test_rig_reset_step_release_reset_gives_the_same_stream_and_bad_calls_change
     assert rig["quit"] == Result.RESULT_OK
     # the summary is the loaded world's run, ended by the rig
     assert result.extra["simulation_control"]["state"] == "QUITTING"
-    # stepping in pieces releases where an uninterrupted lockstep run does (cut at step k: k+1 is released)
-    plain = run_suite(scen)
+    # stepping in pieces publishes what an uninterrupted lockstep run does (cut at step k: k+1 is released)
+    probe = []
+    plain = run_suite(scen, extra_nodes=[lambda ctx: probe.append(Probe(ctx)) or probe[0]])
     assert p1["release_step"] == plain.release.step + 1
+    same_steps = [bytes(r).rstrip(b"\0") for r in probe[0].raw[:p1["last_step"] + 1]]
+    assert hashlib.sha256(b"".join(same_steps)).hexdigest() == p1["sha256_unpadded"]
 
 
 def test_rig_pause_in_free_run_holds_simulation_time():

@@ -168,7 +168,9 @@ def lockstep_script(rig: SimRig, passes: int = 2, first: int = 100, chunk: int =
                        "contiguous": steps == list(range(steps[0], steps[-1] + 1)),
                        "release_step": next((s.step for s in map(lambda r: deserialize_message(r, TetherState), stream)
                                              if s.released), None),
-                       "sha256": _digest(stream)})
+                       "sha256": _digest(stream),
+                       # without the transport's padding (up to 3 zero bytes), to compare with another process
+                       "sha256_unpadded": _digest(r.rstrip(b"\0") for r in map(bytes, stream))})
         out["passes"].append(record)
     out["identical"] = len({p["sha256"] for p in out["passes"]}) == 1
     if world:
