@@ -15,6 +15,7 @@ import logging
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -50,10 +51,13 @@ def main():
             return count["n"] > a.steps
 
         count["n"] = 0
+        cpu = time.process_time()
         lock = run_suite(scen, progress=progress, interrupt=stop)
+        cpu = (time.process_time() - cpu) / lock.steps
         lock_rate = lock.steps / lock.wall_s
-        print(f"\n{label}: lockstep {lock_rate:.0f} steps/s over {lock.steps} steps "
-              f"(= the real-time factor ceiling at 1 s steps)")
+        print(f"\n{label}: lockstep {lock_rate:.0f} steps/s over {lock.steps} steps (the real-time factor "
+              f"ceiling at 1 s steps on this load); {1e3 * cpu:.3f} ms of CPU per step, all threads "
+              f"(load-independent ceiling: about {1.0 / cpu:.0f} steps/s on one idle core)")
         print(f"  {'target RTF':>10} {'achieved':>9} {'ratio':>6} {'late':>6} {'missed':>6} {'max late ms':>11} "
               f"{'p99 ms':>7}  of steps   target/lockstep")
         for rtf in map(float, a.rtf.split(",")):

@@ -21,12 +21,12 @@ from tether_capture.ros.sim_control import FreeRunMeter
 from tether_capture_msgs.msg import Result, SimulationState, SimulatorFeatures
 from tether_capture_msgs.srv import LoadWorld, SetSimulationState
 
-from suite_helpers import Probe, scenario
+from suite_helpers import SCENARIOS, Probe, scenario
 
 RIG_TIMEOUT_S = 120.0
 
 
-def drive(scen, script, namespace, *, world=None, start_subscribers=None, **kw):
+def drive(scen, script, namespace, *, world=None, **kw):
     """The suite here (started paused, serving sim control), the rig in its own process."""
     args = [sys.executable, "-m", "tether_capture.tools.sim_rig", script, "--namespace", namespace,
             "--timeout", "60"]
@@ -36,7 +36,7 @@ def drive(scen, script, namespace, *, world=None, start_subscribers=None, **kw):
     deadline = time.monotonic() + RIG_TIMEOUT_S
     try:
         result = run_suite(scen, sim_control=True, start_state="paused", ros_args=["-r", f"__ns:={namespace}"],
-                           keep_states=True, start_subscribers=start_subscribers,
+                           keep_states=True,
                            interrupt=lambda: time.monotonic() > deadline, **kw)
         out, err = rig.communicate(timeout=30)
     finally:
@@ -99,21 +99,40 @@ def test_rig_reset_step_release_reset_gives_the_same_stream_and_bad_calls_change
 
 
 def test_rig_pause_in_free_run_holds_simulation_time():
-    scen = scenario("table3_venus", step_s=50.0, mode="free_run", real_time_factor=2500.0)
-    # the rig's tether_state subscription is waited for too (the release monitor's is the other)
-    result, rig = drive(scen, "pause", "/rig_pause", start_subscribers=2)
-    n, step, n_clock, clock = rig["held"]
+    # this time the suite is the command line in its own process, the rig here
+    import rclpy
+    from tether_capture.tools.sim_rig import SimRig, pause_script
+    suite = subprocess.Popen([sys.executable, "-m", "tether_capture.cli", "run", str(SCENARIOS / "table3_venus.yaml"),
+                              "--step-s", "50", "--real-time-factor", "2500", "--paused", "--namespace", "/rig_pause",
+                              "--json", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    rig = SimRig(context, "/rig_pause", timeout_s=60.0)
+    try:
+        out = pause_script(rig)
+    finally:
+        rig.executor_.shutdown()
+        rig.destroy_node()
+        rclpy.shutdown(context=context)
+        try:
+            stdout, stderr = suite.communicate(timeout=60)
+        finally:
+            if suite.poll() is None:
+                suite.kill()
+    assert suite.returncode == 0, stderr[-3000:]
+    run = json.loads(stdout)
+    n, step, n_clock, clock = out["held"]
     # held: not one state or /clock tick while paused, and sim time stood still
-    assert rig["after_hold"] == [n, step, n_clock, clock]
-    assert rig["state_while_paused"] == SimulationState.STATE_PAUSED
+    assert out["after_hold"] == (n, step, n_clock, clock) and clock == step * 50 * 10**9
+    assert out["state_while_paused"] == SimulationState.STATE_PAUSED
     # played on from the next step: no step lost, none repeated, to the end of the flyby
-    assert rig["contiguous"] and rig["resumed_at"] == step + 1
-    assert rig["steps_first_last"][1] == result.steps
-    assert rig["state_at_end"] == SimulationState.STATE_PAUSED and rig["quit"] == Result.RESULT_OK
-    fr = summary_dict(result)["free_run"]
-    # the pause is not lateness: the steps measured are the ones played, less one anchor per segment
-    assert fr["measured_steps"] == result.steps - 2
-    assert fr["target_real_time_factor"] == 2500.0
+    assert out["contiguous"] and out["resumed_at"] == step + 1
+    assert out["steps_first_last"][1] == run["steps"]
+    assert out["state_at_end"] == SimulationState.STATE_PAUSED and out["quit"] == Result.RESULT_OK
+    assert run["simulation_control"]["state"] == "QUITTING"
+    fr = run["free_run"]
+    # the pause is not lateness: every step played is measured, less one anchor per segment
+    assert fr["target_real_time_factor"] == 2500.0 and fr["measured_steps"] == run["steps"] - 2
 
 
 def test_free_run_reports_its_timing_on_diagnostics_and_in_the_json():
@@ -158,3 +177,17 @@ def test_meter_counts_late_steps_and_deadline_misses_against_the_schedule():
     s = m.summary()
     assert s["measured_steps"] == 5 and s["deadline_misses"] == 1
     assert s["achieved_real_time_factor"] == pytest.approx(50.0 / 0.65)
+
+
+def test_run_flags_real_time_factor_and_bad_values(capsys):
+    from tether_capture import cli
+    venus = str(SCENARIOS / "table3_venus.yaml")
+    assert cli.main(["run", venus, "--step-s", "200", "--real-time-factor", "20000", "--json", "--no-progress"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["free_run"]["target_real_time_factor"] == 20000.0
+    assert obj["free_run"]["step_period_s"] == pytest.approx(0.01)
+    assert "simulation_control" not in obj          # served, but nobody called
+    for bad in (["--real-time-factor", "0"], ["--real-time-factor", "5", "--mode", "lockstep"]):
+        assert cli.main(["run", venus, *bad]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "real_time_factor" in err[0]

@@ -30,6 +30,11 @@ def add_arguments(r):
                         "(default 8765; needs foxglove-sdk)")
     r.add_argument("--foxglove-wait", action="store_true",
                    help="with --foxglove: start only once a client has subscribed to tether_state")
+    r.add_argument("--paused", action="store_true",
+                   help="start paused after step 0 and wait for simulation-control calls "
+                        "(<node>/step_simulation, set_simulation_state, ...: docs/interfaces.md)")
+    r.add_argument("--real-time-factor", type=float, default=None, metavar="X",
+                   help="free run at X simulated seconds per wall second (-p mode:=free_run -p real_time_factor:=X)")
     r.add_argument("--no-progress", action="store_true")
     r.add_argument("--json", action="store_true")
     r.epilog = ("Anything after --ros-args goes to every node: -p name:=value, --params-file F, -r remaps "
@@ -47,6 +52,12 @@ def main(args):
     if args.mode is not None:
         scen = scen.with_values(mode=args.mode)
         ros_args += ["-p", f"mode:={args.mode}"]
+    if args.real_time_factor is not None:
+        if args.mode == "lockstep":
+            raise errors.InputError("real_time_factor", args.real_time_factor,
+                                    "free run only (it sets mode free_run): drop --mode lockstep")
+        scen = scen.with_values(mode="free_run", real_time_factor=args.real_time_factor)
+        ros_args += ["-p", "mode:=free_run", "-p", f"real_time_factor:={float(args.real_time_factor)!r}"]
     if args.step_s is not None:
         scen = scen.with_values(step_s=args.step_s)
         ros_args += ["-p", f"step_s:={float(args.step_s)!r}"]
@@ -103,7 +114,8 @@ def main(args):
         result = run_suite(scen, params_file=args.scenario, ros_args=ros_args, builtin_controller=builtin,
                            domain_id=args.domain_id, progress=bar.update_state if bar else None,
                            extra_nodes=extra, length_node=length_node, interrupt=stop,
-                           on_ready=bar.set_total if bar else None)
+                           on_ready=bar.set_total if bar else None, sim_control=True,
+                           start_state="paused" if args.paused else "playing")
     finally:
         stop.restore()
         if bar:
@@ -141,6 +153,8 @@ def main(args):
         lines.append("  no release: the payload's eccentricity never met the release policy")
     if result.fault:
         lines.append(f"  FAULT: {result.fault_name}")
+    if out.get("free_run"):
+        lines.append("  " + free_run_text(out["free_run"]))
     lines.append("  CAPTURED" if result.captured else "  NOT captured")
     emit(args, out, "\n".join(lines))
     return EXIT_OK if result.captured else EXIT_FAILED
@@ -162,6 +176,15 @@ def _live_view(scen, args, stop, bridges):
               + ("; waiting for a client" if args.foxglove_wait else ""), file=sys.stderr, flush=True)
     return foxglove_bridge.live_view_nodes(scen, args.foxglove, wait_for_client=args.foxglove_wait, stop=stop,
                                            on_ready=ready)
+
+
+def free_run_text(fr: dict) -> str:
+    """One line of the free run's timing account (ros/sim_control.py)."""
+    ach = fr["achieved_real_time_factor"]
+    return (f"free run: real-time factor {ach:.4g} of {fr['target_real_time_factor']:g}" if ach is not None
+            else f"free run at {fr['target_real_time_factor']:g}: no step measured") + \
+        (f"; {fr['deadline_misses']} deadline misses, {fr['late_steps']} late steps of {fr['measured_steps']}"
+         f" (worst {1e3 * fr['max_lateness_s']:.2f} ms late, period {1e3 * fr['step_period_s']:.3g} ms)")
 
 
 def _namespace_arg(ns: str) -> str:

@@ -203,7 +203,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                                                        "free_run": control.meter.summary()
                                                        if control is not None and control.meter else None,
                                                        "simulation_control": control.summary()
-                                                       if sim_control else None})
+                                                       if sim_control and control is not None else None})
     finally:
         for n in nodes:
             close = getattr(n, "close", None)

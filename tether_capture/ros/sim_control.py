@@ -557,9 +557,11 @@ class SimControl:
         arr.status = [self.meter.status(f"{self.node.get_name()}: free run", self.node.get_fully_qualified_name())]
         self.diag_pub.publish(arr)
 
-    def summary(self) -> dict:
-        out = {"state": STATE_NAMES.get(self.state), "resets": self.resets, "calls": dict(self.calls)}
-        return out
+    def summary(self) -> dict | None:
+        """For the run's JSON: None when nobody used the control (the JSON of such a run is unchanged)."""
+        if not self.calls and not self.start_paused:
+            return None
+        return {"state": STATE_NAMES.get(self.state), "resets": self.resets, "calls": dict(self.calls)}
 
     def close(self):
         self._closed = True
