@@ -279,8 +279,7 @@ class SimControl:
                                   "(tether-capture run); this tether_dynamics cannot rebuild its peers")
             return resp
         if self.state != STOPPED:      # checked again in the dynamics thread
-            resp.result = _result(Result.RESULT_INCORRECT_STATE, f"LoadWorld needs STOPPED (the simulation is "
-                                  f"{STATE_NAMES.get(self.state)}): SetSimulationState to STATE_STOPPED first")
+            resp.result = self._not_stopped()
             return resp
         scen, world, bad = self._parse_world(req.world_resource)
         if bad is not None:
@@ -290,6 +289,10 @@ class SimControl:
         if resp.result.result == Result.RESULT_OK:
             resp.world = world
         return resp
+
+    def _not_stopped(self) -> Result:
+        return _result(Result.RESULT_INCORRECT_STATE, f"LoadWorld needs STOPPED (the simulation is "
+                       f"{STATE_NAMES.get(self.state)}): SetSimulationState to STATE_STOPPED first")
 
     @staticmethod
     def _parse_world(res):
@@ -425,6 +428,11 @@ class SimControl:
         """Reset once the current step is answered (lockstep), so that no answer to the old run
         arrives in the new one; after command_timeout_s without the answers, reset anyway."""
         node, req = self.node, self.pending_reset
+        if not node.started:                # still waiting for the participants: at step 0 already
+            self.pending_reset = None
+            if req.kind == "set_state":
+                self._set(STOPPED)
+            return req.finish()
         if node.lockstep and node.started and not node.stepper.done and not self.at_end:
             held = self.held_step == node.stepper.k
             if not held and time.monotonic() - self.reset_since < node.scen["command_timeout_s"]:
@@ -469,8 +477,8 @@ class SimControl:
 
     def _do_load(self, req: _Request):
         if self.state != STOPPED:
-            return req.finish(Result.RESULT_INCORRECT_STATE, f"LoadWorld needs STOPPED (the simulation is "
-                              f"{STATE_NAMES.get(self.state)}): SetSimulationState to STATE_STOPPED first")
+            req.result = self._not_stopped()
+            return req.done.set()
         self.loaded = req.arg
         self.finish_at = time.monotonic() + FINISH_GRACE_S
         req.finish()
