@@ -338,24 +338,27 @@ class SimControl:
         self._requests.put(req)
         fb = SimulateSteps.Feedback()
         cancelled = False
-        while not req.done.is_set():
+        last = None
+        while True:
+            finished = req.done.is_set()     # read first: the last step's count is queued before it
             if goal.is_cancel_requested and not cancelled:
                 cancelled = True
                 self._requests.put(_Request("cancel", req))
-            if self._closed:
+            if self._closed and not finished:
                 req.finish(Result.RESULT_OPERATION_FAILED, "the simulation is shutting down")
+            done = last
             try:
                 done = progress.get(timeout=0.05)
-            except queue.Empty:
-                continue
-            while True:                      # only the latest count matters
-                try:
+                while True:                  # only the latest count matters
                     done = progress.get_nowait()
-                except queue.Empty:
-                    break
-            fb.completed_steps = done
-            fb.remaining_steps = max(0, steps - done)
-            goal.publish_feedback(fb)
+            except queue.Empty:
+                pass
+            if done is not None and done != last:
+                last = fb.completed_steps = done
+                fb.remaining_steps = max(0, steps - done)
+                goal.publish_feedback(fb)
+            if finished:
+                break
         out = SimulateSteps.Result()
         out.result = req.result
         if cancelled and req.result.result != Result.RESULT_OK:

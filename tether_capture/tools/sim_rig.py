@@ -119,7 +119,10 @@ class SimRig(Node):
         self.spin_until(goal.done, "the goal's acceptance")
         res = goal.result().get_result_async()
         self.spin_until(res.done, "the SimulateSteps result")
-        return res.result().result.result, feedback
+        result = res.result().result.result
+        if result.result == Result.RESULT_OK:     # feedback and result travel apart: the last may lag
+            self.spin_until(lambda: feedback and feedback[-1] == steps, "the last feedback", timeout_s=5.0)
+        return result, feedback
 
 
 def _digest(raws) -> str:
