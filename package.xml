@@ -13,6 +13,9 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>tether_capture_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
@@ -25,10 +28,13 @@
   <exec_depend>python3-mcap</exec_depend>
   <!-- optional: search on a Dask cluster (the scheduler option) -->
   <exec_depend>python3-distributed</exec_depend>
+  <!-- optional: the live view (run with the foxglove option), the setup.py extra "foxglove" -->
+  <exec_depend>python3-foxglove-sdk</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-mcap-ros2-support</test_depend>
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

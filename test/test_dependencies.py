@@ -19,8 +19,12 @@ KEYS = {
     "distributed": ("python3-distributed", "dask[distributed]"),
     "pytest": ("python3-pytest", "pytest"), "hypothesis": ("python3-hypothesis", "hypothesis"),
     "mcap_ros2": ("python3-mcap-ros2-support", "mcap-ros2-support"),
+    "std_msgs": ("std_msgs", None), "geometry_msgs": ("geometry_msgs", None),
+    "visualization_msgs": ("visualization_msgs", None),
+    "foxglove": ("python3-foxglove-sdk", "foxglove-sdk"), "websockets": ("python3-websockets", "websockets"),
 }
-OPTIONAL = {"distributed"}     # imported only where asked for (search --scheduler), with a clear error
+# imported only where asked for (search --scheduler, run --foxglove), with a clear error when missing
+OPTIONAL = {"distributed", "foxglove"}
 
 
 def imported_modules(paths) -> set:
