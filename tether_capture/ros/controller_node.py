@@ -79,7 +79,11 @@ class ControllerNode(Node):
     # --- inputs (each topic handled in one place) ------------------------------------
     def _on_raw_state(self, data: bytes):
         if self.own_state is None:
-            msg = deserialize_message(data, TetherState)
+            try:
+                msg = deserialize_message(data, TetherState)
+            except Exception:             # bytes published raw that are no TetherState
+                self.rejected_states += 1
+                return
             if msg.length_mode != TetherState.LENGTH_MODE_TENSION and not (msg.released or msg.finished):
                 return
             stamp = msg.header.stamp

@@ -137,6 +137,8 @@ class DynamicsNode(Node):
             if not tension_nodes:
                 missing.append(f"a controller (publisher on {self.tension_sub.topic_name})")
             answerers |= tension_nodes
+            if self.tension_pin is not None and not self.tension_pin.matched(self.tension_sub):
+                missing.append(f"the source pin's subscription to {self.tension_sub.topic_name}")
             length_nodes = qos.publisher_nodes(self, self.length_sub.topic_name, qos.STREAM)
             if not length_nodes:
                 missing.append(f"a length profile (publisher on {self.length_sub.topic_name})")

@@ -261,6 +261,14 @@ class SourcePin:
                             start_parameter_services=False, enable_rosout=False)
         self._sub = self._helper.create_subscription(msgtype, topic, lambda _m: None, qos_profile, raw=True)
 
+    def matched(self, trigger) -> bool:
+        """The helper's subscription hears every publisher the topic's ``trigger`` subscription
+        hears (else a command could reach the trigger and never the helper)."""
+        if not self.available or self.closed:
+            return True
+        with self._sub.handle, trigger.handle:
+            return self._sub.handle.get_publisher_count() >= trigger.handle.get_publisher_count()
+
     def pin_from_graph(self):
         if not self.available or self.pinned is not None:
             return

@@ -41,7 +41,12 @@ class ReleaseNode(Node):
 
     def _on_raw_state(self, data: bytes):
         if self.own_state is None:
-            self._on_state(deserialize_message(data, TetherState))
+            try:
+                msg = deserialize_message(data, TetherState)
+            except Exception:             # bytes published raw that are no TetherState
+                self.rejected_states += 1
+                return
+            self._on_state(msg)
             return
         s = self.own_state(data)
         if s is None:
