@@ -15,7 +15,6 @@ from collections import namedtuple
 
 from . import environment  # noqa: F401
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from ..core.control import TensionLaw
@@ -79,9 +78,8 @@ class ControllerNode(Node):
     # --- inputs (each topic handled in one place) ------------------------------------
     def _on_raw_state(self, data: bytes):
         if self.own_state is None:
-            try:
-                msg = deserialize_message(data, TetherState)
-            except Exception:             # bytes published raw that are no TetherState
+            msg = wire.decode(data, TetherState)
+            if msg is None:
                 self.rejected_states += 1
                 return
             if msg.length_mode != TetherState.LENGTH_MODE_TENSION and not (msg.released or msg.finished):

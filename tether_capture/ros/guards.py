@@ -33,8 +33,7 @@ import os
 import secrets
 from collections import deque
 
-from . import environment  # noqa: F401  (before rclpy)
-from rclpy.serialization import deserialize_message
+from .wire import decode
 
 NAMESPACE_PREFIX = "tether_capture_"
 _counter = itertools.count()
@@ -110,9 +109,8 @@ class TrustedInputs:
                 if own and msg == own[0]:
                     own.popleft()                   # our own message, already acted on
                     return
-                try:
-                    msg = deserialize_message(msg, msgtype)
-                except Exception:                   # not a message of its type: nobody's answer
+                msg = decode(msg, msgtype)
+                if msg is None:                     # not a message of its type: nobody's answer
                     self.count_foreign()
                     return
             if kind in self.wired and (selector is None or selector(msg)):

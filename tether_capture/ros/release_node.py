@@ -12,7 +12,6 @@ import math
 
 from . import environment  # noqa: F401
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from tether_capture_msgs.msg import ReleaseEvent, StepAck, TetherState
 
 from ..scenario import make_release_monitor
@@ -41,9 +40,8 @@ class ReleaseNode(Node):
 
     def _on_raw_state(self, data: bytes):
         if self.own_state is None:
-            try:
-                msg = deserialize_message(data, TetherState)
-            except Exception:             # bytes published raw that are no TetherState
+            msg = wire.decode(data, TetherState)
+            if msg is None:
                 self.rejected_states += 1
                 return
             self._on_state(msg)
@@ -55,7 +53,7 @@ class ReleaseNode(Node):
         if s.finished:
             return
         if not s.released and self.monitor.update(s.true_anomaly, s.payload.eccentricity):
-            self._release(deserialize_message(data, TetherState))
+            self._release(wire.decode(data, TetherState))
             return
         self._ack(*wire.stamp_parts(s.sim_time), s.step)
 

@@ -16,6 +16,9 @@ from __future__ import annotations
 import struct
 from collections import namedtuple
 
+from . import environment  # noqa: F401  (before rclpy)
+from rclpy.serialization import deserialize_message
+
 from .convert import FRAME_ID
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little endian, no options
@@ -111,6 +114,14 @@ def length_fields(data: bytes):
         at += (-at) % 8
         return _STEP_AND_LENGTH.unpack_from(data, 4 + at)
     except struct.error:
+        return None
+
+
+def decode(data: bytes, msgtype):
+    """The message of raw bytes, or None when they are not one of ``msgtype`` (bytes published raw)."""
+    try:
+        return deserialize_message(data, msgtype)
+    except Exception:     # rclpy's RMWError and whatever a crafted buffer gives
         return None
 
 
