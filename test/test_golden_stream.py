@@ -153,7 +153,6 @@ def test_packed_messages_are_rclpys_bytes():
     from rclpy.serialization import deserialize_message, serialize_message
     from tether_capture.incore import make_stepper
     from tether_capture.ros import wire
-    from std_msgs.msg import Header
     from tether_capture.ros.convert import FRAME_ID, stamp, state_msg
 
     st = make_stepper(scenario("table4_case1"))
@@ -162,6 +161,10 @@ def test_packed_messages_are_rclpys_bytes():
     s = st.state()
     odd = dataclasses.replace(s, released=True, fault=3, stale_commands=7, rejected_commands=2**32 - 1,
                               finished=True, step=2**40, sim_time=12345.678901234)
+
+    def stamped(msg):
+        msg.header.stamp, msg.header.frame_id = stamp(3.5), FRAME_ID
+        return msg
 
     def same(raw, msg):
         assert deserialize_message(raw, type(msg)) == msg and len(raw) == len(serialize_message(msg))
@@ -173,12 +176,11 @@ def test_packed_messages_are_rclpys_bytes():
     same(wire.clock_bytes(odd.sim_time), c)
     sec, ns = wire.stamp_parts(3.5)
     same(wire.ack_bytes(sec, ns, 99, wire.cdr_string("/ns/release_monitor")),
-         StepAck(header=Header(stamp=stamp(3.5), frame_id=FRAME_ID), step=99, participant="/ns/release_monitor"))
+         stamped(StepAck(step=99, participant="/ns/release_monitor")))
     same(wire.tension_bytes(sec, ns, 5, 1.5, True, -3.0, 1e5, 100.0, 10.0, 1.0, 1e5),
-         TensionCommand(header=Header(stamp=stamp(3.5), frame_id=FRAME_ID), step=5, tension=1.5, saturated=True,
-                        unsaturated_tension=-3.0, length_command=1e5, k1=100.0, k2=10.0, tension_min=1.0,
-                        tension_max=1e5))
-    lc = LengthCommand(header=Header(stamp=stamp(3.5), frame_id=FRAME_ID), step=5, length=99999.5)
+         stamped(TensionCommand(step=5, tension=1.5, saturated=True, unsaturated_tension=-3.0, length_command=1e5,
+                                k1=100.0, k2=10.0, tension_min=1.0, tension_max=1e5)))
+    lc = stamped(LengthCommand(step=5, length=99999.5))
     same(wire.length_bytes(sec, ns, 5, 99999.5), lc)
     # and read back: any frame_id, and a message that is not one
     lc.header.frame_id = "another_frame_of_odd_length"
