@@ -33,8 +33,7 @@ import os
 import secrets
 from collections import deque
 
-from . import environment  # noqa: F401  (before rclpy)
-from rclpy.serialization import deserialize_message
+from .wire import decode
 
 NAMESPACE_PREFIX = "tether_capture_"
 _counter = itertools.count()
@@ -111,9 +110,8 @@ class TrustedInputs:
                 if own and msg == own[0]:
                     own.popleft()                   # our own message, already acted on
                     return
-                try:
-                    msg = deserialize_message(msg, msgtype)
-                except Exception:                   # not a message of its type: nobody's answer
+                msg = decode(msg, msgtype)
+                if msg is None:                     # not a message of its type: nobody's answer
                     self.count_foreign()
                     return
             if kind in self.wired and (selector is None or selector(msg)):
@@ -261,6 +259,14 @@ class SourcePin:
         self._helper = Node(f"{node.get_name()}_source_pin", context=node.context, namespace=node.get_namespace(),
                             start_parameter_services=False, enable_rosout=False)
         self._sub = self._helper.create_subscription(msgtype, topic, lambda _m: None, qos_profile, raw=True)
+
+    def matched(self, trigger) -> bool:
+        """The helper's subscription hears every publisher the topic's ``trigger`` subscription
+        hears (else a command could reach the trigger and never the helper)."""
+        if not self.available or self.closed:
+            return True
+        with self._sub.handle, trigger.handle:
+            return self._sub.handle.get_publisher_count() >= trigger.handle.get_publisher_count()
 
     def pin_from_graph(self):
         if not self.available or self.pinned is not None:

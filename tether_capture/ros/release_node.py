@@ -12,7 +12,6 @@ import math
 
 from . import environment  # noqa: F401
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from tether_capture_msgs.msg import ReleaseEvent, StepAck, TetherState
 
 from ..scenario import make_release_monitor
@@ -41,7 +40,11 @@ class ReleaseNode(Node):
 
     def _on_raw_state(self, data: bytes):
         if self.own_state is None:
-            self._on_state(deserialize_message(data, TetherState))
+            msg = wire.decode(data, TetherState)
+            if msg is None:
+                self.rejected_states += 1
+                return
+            self._on_state(msg)
             return
         s = self.own_state(data)
         if s is None:
@@ -51,7 +54,7 @@ class ReleaseNode(Node):
             return
         self._new_run(s.step)
         if not s.released and self.monitor.update(s.true_anomaly, s.payload.eccentricity):
-            self._release(deserialize_message(data, TetherState))
+            self._release(wire.decode(data, TetherState))
             return
         self._ack(*wire.stamp_parts(s.sim_time), s.step)
 
