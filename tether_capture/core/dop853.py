@@ -4,9 +4,11 @@ The same algorithm and step-size control as ``scipy.integrate.DOP853`` (Hairer,
 Norsett & Wanner, Sec. II), compiled with numba and specialised to the model's
 right-hand side, so that a whole flyby costs well under a millisecond.
 
-The integrator stores only the accepted steps (ts, ys). Dense-output
-coefficients of a step are rebuilt on demand by ``dense_coefficients`` (the
-global extremum search, core/extrema.py, asks for them step by step).
+``integrate`` returns the accepted steps (ts, ys) (what the stepper needs);
+``integrate_dense`` also keeps every step's dense-output coefficients, built from
+the step's own stages as it is accepted (3 more evaluations a step, as scipy's
+dense output), which the global extremum search (core/extrema.py) reads.
+``dense_coefficients`` rebuilds one step's coefficients from (ts, ys) alone.
 The coefficient layout is scipy's ``Dop853DenseOutput.F`` so that the scipy
 reference path can feed its own interpolants into the same searches.
 """
@@ -46,9 +48,28 @@ STATUS_NON_FINITE = 3
 N_STATE = 6
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stage_state(s, y, h, K, tmp):
     """tmp = y + h * sum_{r < s} A[s, r] K[r]: the state at which stage s is evaluated."""
+    if y.shape[0] == 6:
+        # the six sums side by side (independent chains that overlap), each in the order
+        # r = 0, 1, ...: the same operations on every component, so the same bits
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for r in range(s):
+            c = A[s, r]
+            a0 += c * K[r, 0]
+            a1 += c * K[r, 1]
+            a2 += c * K[r, 2]
+            a3 += c * K[r, 3]
+            a4 += c * K[r, 4]
+            a5 += c * K[r, 5]
+        tmp[0] = y[0] + h * a0
+        tmp[1] = y[1] + h * a1
+        tmp[2] = y[2] + h * a2
+        tmp[3] = y[3] + h * a3
+        tmp[4] = y[4] + h * a4
+        tmp[5] = y[5] + h * a5
+        return
     for j in range(y.shape[0]):
         acc = 0.0
         for r in range(s):
@@ -56,7 +77,7 @@ def _stage_state(s, y, h, K, tmp):
         tmp[j] = y[j] + h * acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stages(f, y, fy, h, p, nf, nl, K, y_new, tmp):
     """One DOP853 step: stages into K, the 8th-order result into y_new."""
     n = y.shape[0]
@@ -73,7 +94,7 @@ def _stages(f, y, fy, h, p, nf, nl, K, y_new, tmp):
     rhs(f + h, y_new, p, nf, nl, K[N_STAGES])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _error_norm(K, h, y, y_new, rtol, atol):
     n = y.shape[0]
     e5sum = 0.0
@@ -138,6 +159,46 @@ def initial_step(f0, y0, fy0, f1, p, nf, nl, rtol, atol):
     return min(100.0 * h0, h1, interval)
 
 
+@njit(cache=True, inline="always")
+def _dense_from_stages(K, y, y_new, h, tmp, fun_args, f, F):
+    """Step (f, y) -> y_new's dense-output coefficients (scipy's F layout) into F, from the
+    step's own stages K[0..12]: the 3 extra interpolation stages go into K[13..15]."""
+    p, nf, nl = fun_args
+    n = y.shape[0]
+    for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
+        _stage_state(s, y, h, K, tmp)
+        rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
+    for j in range(n):
+        dlt = y_new[j] - y[j]
+        F[0, j] = dlt
+        F[1, j] = h * K[0, j] - dlt
+        F[2, j] = 2.0 * dlt - h * (K[N_STAGES, j] + K[0, j])
+    for i in range(INTERPOLATOR_POWER - 3):
+        if n == 6:
+            # six independent sums side by side, each in the order r = 0, 1, ...: the same bits
+            a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+            for r in range(N_STAGES_EXTENDED):
+                d = D[i, r]
+                a0 += d * K[r, 0]
+                a1 += d * K[r, 1]
+                a2 += d * K[r, 2]
+                a3 += d * K[r, 3]
+                a4 += d * K[r, 4]
+                a5 += d * K[r, 5]
+            F[3 + i, 0] = h * a0
+            F[3 + i, 1] = h * a1
+            F[3 + i, 2] = h * a2
+            F[3 + i, 3] = h * a3
+            F[3 + i, 4] = h * a4
+            F[3 + i, 5] = h * a5
+            continue
+        for j in range(n):
+            acc = 0.0
+            for r in range(N_STAGES_EXTENDED):
+                acc += D[i, r] * K[r, j]
+            F[3 + i, j] = h * acc
+
+
 @njit(cache=True)
 def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
     """Integrate eqs (13)-(15) from f0 to f1.
@@ -146,16 +207,31 @@ def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
     right-hand-side evaluations, a STATUS_* code and the step size to start a
     continuation with. ``h_start`` <= 0 selects the initial step automatically.
     """
+    ts, ys, _, nfev, status, h = _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, False)
+    return ts, ys, nfev, status, h
+
+
+@njit(cache=True)
+def integrate_dense(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
+    """``integrate`` that also keeps every accepted step's dense-output coefficients, built from
+    the step's own stages (3 more evaluations a step, as scipy's dense output):
+    (ts, ys, Fs, nfev, status, h_next) with Fs[k] scipy's F layout for step k."""
+    return _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, True)
+
+
+@njit(cache=True)
+def _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense):
     n = y0.shape[0]
     cap = 256
     ts = np.empty(cap)
     ys = np.empty((cap, n))
+    Fs = np.empty((cap if dense else 0, INTERPOLATOR_POWER, n))
     ts[0] = f0
     for j in range(n):
         ys[0, j] = y0[j]
     count = 1
     direction = 1.0 if f1 >= f0 else -1.0
-    K = np.empty((N_STAGES + 1, n))
+    K = np.empty((N_STAGES_EXTENDED if dense else N_STAGES + 1, n))
     y = y0.copy()
     y_new = np.empty(n)
     tmp = np.empty(n)
@@ -163,7 +239,7 @@ def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
     rhs(f0, y, p, nf, nl, fy)
     nfev = 1
     if f1 == f0:
-        return ts[:1].copy(), ys[:1].copy(), nfev, STATUS_OK, h_start
+        return ts[:1].copy(), ys[:1].copy(), Fs[:0].copy(), nfev, STATUS_OK, h_start
     if h_start > 0.0:
         h_abs = h_start
     else:
@@ -172,10 +248,10 @@ def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
     # a non-finite start (state, derivative or step size) can only give NaN steps: refuse it
     # here, since NaN compares false with every bound below and the loop would never end
     if not math.isfinite(h_abs):
-        return ts[:1].copy(), ys[:1].copy(), nfev, STATUS_NON_FINITE, h_start
+        return ts[:1].copy(), ys[:1].copy(), Fs[:0].copy(), nfev, STATUS_NON_FINITE, h_start
     for j in range(n):
         if not (math.isfinite(y[j]) and math.isfinite(fy[j])):
-            return ts[:1].copy(), ys[:1].copy(), nfev, STATUS_NON_FINITE, h_start
+            return ts[:1].copy(), ys[:1].copy(), Fs[:0].copy(), nfev, STATUS_NON_FINITE, h_start
     f = f0
     status = STATUS_OK
     while direction * (f1 - f) > 0.0:
@@ -187,6 +263,7 @@ def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
             h_abs = min_step
         accepted = False
         rejected = False
+        h = 0.0
         while not accepted:
             if not (h_abs >= min_step):   # also a NaN step size
                 status = STATUS_TOO_SMALL_STEP
@@ -219,10 +296,6 @@ def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
                 rejected = True
         if not accepted:
             break
-        f = f_new
-        for j in range(n):
-            y[j] = y_new[j]
-            fy[j] = K[N_STAGES, j]
         if count == cap:
             cap *= 2
             ts2 = np.empty(cap)
@@ -231,6 +304,17 @@ def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
             ys2[:count] = ys[:count]
             ts = ts2
             ys = ys2
+            if dense:
+                Fs2 = np.empty((cap, INTERPOLATOR_POWER, n))
+                Fs2[:count - 1] = Fs[:count - 1]
+                Fs = Fs2
+        if dense:
+            _dense_from_stages(K, y, y_new, h, tmp, (p, nf, nl), f, Fs[count - 1])
+            nfev += N_STAGES_EXTENDED - N_STAGES - 1
+        f = f_new
+        for j in range(n):
+            y[j] = y_new[j]
+            fy[j] = K[N_STAGES, j]
         ts[count] = f
         for j in range(n):
             ys[count, j] = y[j]
@@ -238,7 +322,7 @@ def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
     for j in range(n):
         if not math.isfinite(y[j]):
             status = STATUS_NON_FINITE
-    return ts[:count].copy(), ys[:count].copy(), nfev, status, h_abs
+    return ts[:count].copy(), ys[:count].copy(), Fs[:count - 1].copy(), nfev, status, h_abs
 
 
 @njit(cache=True)
@@ -260,19 +344,7 @@ def dense_coefficients(ts, ys, k, p, nf, nl, F):
     # bitwise the same stages as the accepted step (same f, y, h), so stage 12
     # is the derivative at the stored ys[k + 1]
     _stages(f, y, fy, h, p, nf, nl, K, np.empty(n), tmp)
-    for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
-        _stage_state(s, y, h, K, tmp)
-        rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
-    for j in range(n):
-        dlt = y_new[j] - y[j]
-        F[0, j] = dlt
-        F[1, j] = h * K[0, j] - dlt
-        F[2, j] = 2.0 * dlt - h * (K[N_STAGES, j] + K[0, j])
-        for i in range(INTERPOLATOR_POWER - 3):
-            acc = 0.0
-            for r in range(N_STAGES_EXTENDED):
-                acc += D[i, r] * K[r, j]
-            F[3 + i, j] = h * acc
+    _dense_from_stages(K, y, y_new, h, tmp, (p, nf, nl), f, F)
     return 1 + N_STAGES + 1 + (N_STAGES_EXTENDED - N_STAGES - 1)
 
 
@@ -280,27 +352,41 @@ def dense_coefficients(ts, ys, k, p, nf, nl, F):
 def dense_eval(Fs, k, f_old, h, ys, f, out):
     """Evaluate step k's interpolant at f (scipy's Dop853DenseOutput), index by index."""
     x = (f - f_old) / h
+    xm = 1.0 - x
     n = ys.shape[1]
+    if n == 6:
+        # the model's six components side by side in registers (six independent chains that
+        # overlap), each component's own operations in scipy's order: the same bits
+        F = Fs[k]
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for i in range(INTERPOLATOR_POWER):
+            w = x if i % 2 == 0 else xm
+            r = INTERPOLATOR_POWER - 1 - i
+            a0 = (a0 + F[r, 0]) * w
+            a1 = (a1 + F[r, 1]) * w
+            a2 = (a2 + F[r, 2]) * w
+            a3 = (a3 + F[r, 3]) * w
+            a4 = (a4 + F[r, 4]) * w
+            a5 = (a5 + F[r, 5]) * w
+        out[0] = a0 + ys[k, 0]
+        out[1] = a1 + ys[k, 1]
+        out[2] = a2 + ys[k, 2]
+        out[3] = a3 + ys[k, 3]
+        out[4] = a4 + ys[k, 4]
+        out[5] = a5 + ys[k, 5]
+        return
     for j in range(n):
         acc = 0.0
         for i in range(INTERPOLATOR_POWER):
             acc += Fs[k, INTERPOLATOR_POWER - 1 - i, j]
-            if i % 2 == 0:
-                acc *= x
-            else:
-                acc *= 1.0 - x
+            acc *= x if i % 2 == 0 else xm
         out[j] = acc + ys[k, j]
 
 
-# --- the continuous solution: (ts, ys) plus lazily built coefficients -----------
-@njit(cache=True)
-def new_dense_store(n_steps, n):
-    """Coefficient store for a solution: (Fs, have) with have[k] = 0 until built."""
-    return np.zeros((max(n_steps, 1), INTERPOLATOR_POWER, n)), np.zeros(max(n_steps, 1), np.int8)
-
-
+# --- the continuous solution: (ts, ys, Fs) --------------------------------------------
 @njit(cache=True)
 def ensure_dense(k, ts, ys, Fs, have, p, nf, nl):
+    """Build step k's coefficients into Fs[k] unless have[k] says they are there (16 evaluations)."""
     if have[k] == 0:
         dense_coefficients(ts, ys, k, p, nf, nl, Fs[k])
         have[k] = 1
@@ -315,14 +401,19 @@ def step_index(ts, f):
 
 
 @njit(cache=True)
-def state_at(f, ts, ys, Fs, have, p, nf, nl, out):
-    """The continuous solution at f; returns the evaluations spent building it."""
+def state_at(f, ts, ys, Fs, out):
+    """The continuous solution at f: a stored step point as it is, else its step's interpolant.
+
+    Reads the dense output only (no right-hand side): small enough to be inlined where the
+    extremum search calls it thousands of times.
+    """
     k = step_index(ts, f)
-    for kk in (k, k + 1):
-        if f == ts[kk]:   # an accepted step: no interpolant needed
-            for j in range(ys.shape[1]):
-                out[j] = ys[kk, j]
-            return 0
-    spent = ensure_dense(k, ts, ys, Fs, have, p, nf, nl)
+    if f == ts[k]:
+        for j in range(ys.shape[1]):
+            out[j] = ys[k, j]
+        return
+    if f == ts[k + 1]:
+        for j in range(ys.shape[1]):
+            out[j] = ys[k + 1, j]
+        return
     dense_eval(Fs, k, ts[k], ts[k + 1] - ts[k], ys, f, out)
-    return spent

@@ -29,8 +29,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .dop853 import dense_eval, ensure_dense, state_at
-from .kernels import quantity
+from .dop853 import dense_eval, state_at
+from .kernels import Q_MAIN_ECC, Q_PAYLOAD_ECC, Q_TENSION_CM, quantity
 
 SAMPLES_PER_STEP = 4     # sub-intervals of every integrator step
 BOUND_SAFETY = 3.0       # factor on the curvature estimated from the samples
@@ -42,7 +42,7 @@ GOLDEN = 0.3819660112501051
 SQRT_EPS = 1.4901161193847656e-08
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def value(q, f, y, p, nf, nl):
     """The scalar q at (f, y): a kernels quantity or a state component."""
     if q >= Q_STATE:
@@ -64,7 +64,6 @@ def build_samples(ts, ys, Fs, have, p, nf, nl, m):
     states = np.empty((count, n))
     spent = 0
     for k in range(n_steps):
-        spent += ensure_dense(k, ts, ys, Fs, have, p, nf, nl)
         f0 = ts[k]
         h = ts[k + 1] - f0
         fs[k * m] = f0
@@ -86,7 +85,8 @@ def _brent_max(q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
     n = ys.shape[1]
     y = np.empty(n)
     x = w = v = a + GOLDEN * (b - a)
-    spent = state_at(x, ts, ys, Fs, have, p, nf, nl, y)
+    state_at(x, ts, ys, Fs, y)
+    spent = 0
     fx = -sign * value(q, x, y, p, nf, nl)
     fw = fv = fx
     d = 0.0
@@ -118,7 +118,7 @@ def _brent_max(q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
             e = (b - x) if x < xm else (a - x)
             d = GOLDEN * e
         u = x + (d if abs(d) >= tol1 else (tol1 if d > 0 else -tol1))
-        spent += state_at(u, ts, ys, Fs, have, p, nf, nl, y)
+        state_at(u, ts, ys, Fs, y)
         fu = -sign * value(q, u, y, p, nf, nl)
         if fu <= fx:
             if u >= x:
@@ -176,14 +176,15 @@ def sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
     m = max(i1 - i0, 0)
     xs = np.empty(m + 2)
     vs = np.empty(m + 2)
-    spent = state_at(fa, ts, ys, Fs, have, p, nf, nl, y)
+    state_at(fa, ts, ys, Fs, y)
+    spent = 0
     xs[0] = fa
     vs[0] = value(q, fa, y, p, nf, nl)
     for i in range(m):
         f = fs[i0 + i]
         xs[i + 1] = f
         vs[i + 1] = value(q, f, states[i0 + i], p, nf, nl)
-    spent += state_at(fb, ts, ys, Fs, have, p, nf, nl, y)
+    state_at(fb, ts, ys, Fs, y)
     xs[m + 1] = fb
     vs[m + 1] = value(q, fb, y, p, nf, nl)
     return xs, vs, spent
@@ -277,3 +278,34 @@ def refine_intervals(q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
             best = v
             best_f = f
     return sign * best, best_f, spent
+
+
+@njit(cache=True)
+def sample_extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """``global_extremum`` as a flyby summary asks for it: (value, f, evaluations spent)."""
+    xs, vs, spent = sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    v, f, s, _ = search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    return v, f, spent + s
+
+
+@njit(cache=True)
+def flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """Min e2 (and e1 there), max and min of eq (29) over the whole solution, in one call.
+
+    Returns (e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, evaluations spent): the same searches
+    as Solution.extremum / Solution.extrema, without a round trip through Python for each.
+    """
+    fa = ts[0]
+    fb = ts[ts.shape[0] - 1]
+    e2, fe, spent = sample_extremum(Q_PAYLOAD_ECC, -1.0, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs,
+                                    states, safety)
+    xs, vs, s = sample_values(Q_TENSION_CM, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    spent += s
+    tmax, fmax, s, _ = search_samples(Q_TENSION_CM, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    spent += s
+    tmin, fmin, s, _ = search_samples(Q_TENSION_CM, -1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    spent += s
+    y = np.empty(ys.shape[1])
+    state_at(fe, ts, ys, Fs, y)
+    e1 = value(Q_MAIN_ECC, fe, y, p, nf, nl)
+    return e2, fe, e1, tmax, fmax, tmin, fmin, spent

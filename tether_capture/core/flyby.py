@@ -206,8 +206,7 @@ class Solution:
 
     def state_at(self, f: float) -> np.ndarray:
         out = np.empty(self.ys.shape[1])
-        self.dense_evaluations += dop853.state_at(
-            f, self.ts, self.ys, self.Fs, self.have, self.p, self.node_f, self.node_lambda, out)
+        dop853.state_at(f, self.ts, self.ys, self.Fs, out)
         return out
 
     def sample(self, fs) -> np.ndarray:
@@ -281,11 +280,10 @@ class Solution:
 
 
 def _solve_compiled(y0, f0, f1, p, nf, nl, rtol, atol):
-    ts, ys, nfev, status, _ = dop853.integrate(f0, f1, y0, p, nf, nl, rtol, atol, 0.0, MAX_STEPS)
+    ts, ys, Fs, nfev, status, _ = dop853.integrate_dense(f0, f1, y0, p, nf, nl, rtol, atol, 0.0, MAX_STEPS)
     if status != dop853.STATUS_OK:
         raise IntegrationError(f"compiled DOP853 stopped at f = {ts[-1]:.6g} rad (status {status})")
-    Fs, have = dop853.new_dense_store(len(ts) - 1, ys.shape[1])
-    return ts, ys, Fs, have, int(nfev)
+    return ts, ys, Fs, np.ones(len(ts) - 1, dtype=np.int8), int(nfev)
 
 
 def _solve_scipy(y0, f0, f1, p, nf, nl, rtol, atol):
@@ -347,12 +345,15 @@ class FlybySummary:
 
 
 def summarize(sol: Solution) -> FlybySummary:
+    """Min e2 (e1 there) and the extrema of eq (29): Solution.extremum's searches, in one compiled call."""
     t0 = time.perf_counter()
-    e2, fe = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
-    (tmax, fmax), (tmin, fmin) = sol.extrema(K.Q_TENSION_CM)
-    e1 = sol.quantity(K.Q_MAIN_ECC, fe)
-    return FlybySummary(e2, fe, e1, tmax, fmax, tmin, fmin, sol.rhs_evaluations,
-                        len(sol.ts) - 1, sol.wall_s + time.perf_counter() - t0)
+    fs, states = sol.dense_samples()
+    e2, fe, e1, tmax, fmax, tmin, fmin, spent = extrema.flyby_summary(
+        sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, EXTREMUM_XTOL, fs, states,
+        extrema.BOUND_SAFETY)
+    sol.dense_evaluations += int(spent)
+    return FlybySummary(float(e2), float(fe), float(e1), float(tmax), float(fmax), float(tmin), float(fmin),
+                        sol.rhs_evaluations, len(sol.ts) - 1, sol.wall_s + time.perf_counter() - t0)
 
 
 def simulate(flyby: Flyby, integrator: str = "compiled", rtol=DEFAULT_TOLERANCE,

@@ -212,7 +212,7 @@ def elastic_tension(f, y, p):
 
 
 # --- equations of motion (13)-(15) -------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rhs(f, y, p, node_f, node_lambda, dy):
     """Eqs (13)-(15) in true anomaly; writes dy/df into ``dy``."""
     ecc = p[P_ECC]
@@ -393,7 +393,7 @@ def reel_rate(f, y, p):
     return y[5] * p[P_LENGTH] * conic_anomaly_rate(f, p[P_ECC], p[P_MU], p[P_SLR])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def quantity(q, f, y, p, node_f, node_lambda):
     """The scalar ``q`` (one of Q_*) at (f, y): what extremum searches look at."""
     if q == Q_PAYLOAD_ECC:

@@ -23,9 +23,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from . import errors, kernels as K
+import numpy as np
+from numba import njit
+
+from . import errors, extrema, kernels as K
 from .capture import meets_design_margin
-from .flyby import DEFAULT_TOLERANCE, Flyby, Solution, solve, summarize
+from .flyby import EXTREMUM_XTOL, DEFAULT_TOLERANCE, Flyby, FlybySummary, Solution, solve, summarize
 from .system import Material, diameter_from_area
 
 SIZING_TOLERANCE = 1e-7
@@ -55,6 +58,80 @@ class SizingResult:
         return meets_design_margin(self.e2_min) and self.tension_min > 0.0
 
 
+@njit(cache=True)
+def _area_for(safety_factor, strength, tension):
+    """Eq (30), as Material.area_for writes it (the same operations, so the same bits)."""
+    return safety_factor * tension / strength
+
+
+@njit(cache=True)
+def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
+                 tolerance, max_iterations, fb_limit, xtol, safety, band):
+    """The fixed-length iteration of ``size_tether`` on one trajectory, compiled end to end.
+
+    p is the solution's parameter vector (the tether mass goes into it). Returns (area,
+    iterations, converged, summary done, e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, spent).
+    """
+    fa = ts[0]
+    area = 0.0
+    iterations = 0
+    converged = False
+    full = False
+    have_cands = False
+    lo = np.empty(0)
+    hi = np.empty(0)
+    spent = 0
+    summary = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
+    summarised = False
+    while iterations < max_iterations:
+        iterations += 1
+        K.set_tether_mass(p, density * area * length)
+        if not full and iterations == 2:
+            xs, vs, sp = extrema.sample_values(K.Q_TENSION_CM, fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states)
+            tmax, _, s2, _ = extrema.search_samples(K.Q_TENSION_CM, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol,
+                                                    safety)
+            lo, hi = extrema.candidate_intervals(1.0, xs, vs, safety, band)
+            have_cands = True
+            spent += sp + s2
+        elif full or not have_cands:
+            tmax, _, sp = extrema.sample_extremum(K.Q_TENSION_CM, 1.0, fa, fb_limit, ts, ys, Fs, have, p, nf, nl,
+                                                  xtol, fs, states, safety)
+            spent += sp
+        else:
+            tmax, _, sp = extrema.refine_intervals(K.Q_TENSION_CM, 1.0, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
+            spent += sp
+        new_area = _area_for(safety_factor, strength, tmax)
+        if new_area <= 0.0:
+            area = new_area
+            break
+        change = abs(new_area - area) / new_area
+        area = new_area
+        if change >= tolerance:
+            continue
+        # converged: on the candidates alone, check with the full search at the final mass
+        K.set_tether_mass(p, density * area * length)
+        summary = extrema.flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+        summarised = True
+        spent += summary[7]
+        if full:
+            converged = True
+            break
+        if fb_limit >= ts[ts.shape[0] - 1]:
+            t_check = summary[3]
+        else:
+            t_check, _, sp = extrema.sample_extremum(K.Q_TENSION_CM, 1.0, fa, fb_limit, ts, ys, Fs, have, p, nf, nl,
+                                                     xtol, fs, states, safety)
+            spent += sp
+        check = _area_for(safety_factor, strength, t_check)
+        if check > 0.0 and abs(check - area) / check < tolerance:
+            converged = True
+            break
+        full = True      # the candidates missed the peak at this mass: go on with full searches
+        summarised = False
+        area = check
+    return (area, iterations, converged, summarised) + summary
+
+
 def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
                 rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE,
                 tolerance: float = SIZING_TOLERANCE, f_limit: float | None = None) -> SizingResult:
@@ -73,23 +150,27 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
     iterations = 0
     converged = False
     rigid = not flyby.control.varies_length
-    full = not rigid      # full searches every iteration (varying length, or after a failed check)
-    cands = None
     summary = None
-    while iterations < MAX_ITERATIONS:
+    if rigid:
+        # one trajectory serves every iteration: the whole iteration in one compiled call
+        sol = solve(sized, integrator, rtol, atol, params=p)
+        fs, states = sol.dense_samples()
+        fb = sol.f_end if f_limit is None else min(f_limit, sol.f_end)
+        (area, iterations, converged, summarised, e2, fe, e1, tmax, fmax, tmin, fmin, spent) = rigid_sizing(
+            sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, fs, states, material.density,
+            length, material.safety_factor, material.strength, tolerance, MAX_ITERATIONS, fb, EXTREMUM_XTOL,
+            extrema.BOUND_SAFETY, CANDIDATE_BAND)
+        sol.dense_evaluations += int(spent)
+        if summarised:
+            summary = FlybySummary(float(e2), float(fe), float(e1), float(tmax), float(fmax), float(tmin),
+                                   float(fmin), sol.rhs_evaluations, len(sol.ts) - 1, 0.0)
+        p = sol.p
+    while not rigid and iterations < MAX_ITERATIONS:
+        # a varying length: the mass enters the dynamics, so every iteration re-integrates
         iterations += 1
         K.set_tether_mass(p, material.density * area * length)
-        if sol is None or not rigid:
-            # (re)integrate: the first time, or whenever the mass enters the dynamics
-            sol = solve(sized, integrator, rtol, atol, params=p.copy())
-        else:
-            sol.p[:] = p
-        if rigid and not full and iterations == 2:
-            (tmax, _), cands = sol.extremum_and_candidates(K.Q_TENSION_CM, +1.0, CANDIDATE_BAND, fb=f_limit)
-        elif full or cands is None:
-            tmax, _ = sol.extremum(K.Q_TENSION_CM, +1.0, fb=f_limit)
-        else:
-            tmax, _ = sol.refine(K.Q_TENSION_CM, +1.0, cands)
+        sol = solve(sized, integrator, rtol, atol, params=p.copy())
+        tmax, _ = sol.extremum(K.Q_TENSION_CM, +1.0, fb=f_limit)
         new_area = material.area_for(tmax)
         if new_area <= 0.0:
             area = new_area
@@ -98,26 +179,13 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
         area = new_area
         if change >= tolerance:
             continue
-        # converged: on the candidates alone, check with the full search at the final mass
         mass = material.density * area * length
         K.set_tether_mass(p, mass)
-        if rigid:
-            sol.p[:] = p
-        else:
-            sol = solve(sized.with_system(sized.system.with_tether_mass(mass)), integrator, rtol, atol,
-                        params=p.copy())
+        sol = solve(sized.with_system(sized.system.with_tether_mass(mass)), integrator, rtol, atol,
+                    params=p.copy())
         summary = summarize(sol)
-        if full:
-            converged = True
-            break
-        t_check = summary.tension_max if f_limit is None else sol.extremum(K.Q_TENSION_CM, +1.0, fb=f_limit)[0]
-        check = material.area_for(t_check)
-        if check > 0.0 and abs(check - area) / check < tolerance:
-            converged = True
-            break
-        full = True      # the candidates missed the peak at this mass: go on with full searches
-        summary = None
-        area = check
+        converged = True
+        break
     mass = material.density * max(area, 0.0) * length
     sized = sized.with_system(sized.system.with_tether_mass(mass))
     if summary is None:
