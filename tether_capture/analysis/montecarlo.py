@@ -465,7 +465,7 @@ def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, y, state, p_h
         applied = state[1] + noise[k]
         if not applied > 0.0:
             return k, 1
-        p_hold[K.P_TENSION_HOLD] = applied
+        K.set_held_tension(p_hold, applied)
         ts, ys, nfev, status, h_next = dop853.integrate(f, fs[k + 1], y, p_hold, no_nodes, no_nodes, rtol, atol,
                                                         state[0], 100_000)
         last = ys.shape[0] - 1
@@ -503,11 +503,9 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     n = max(1, int(math.ceil(duration / step - 1e-9)))
     fs = _step_anomalies(fb.f_start, t_start, duration, step, n, c.eccentricity, c.mu, c.semi_latus_rectum)
     p_hold = fb.params()
-    p_hold[K.P_MODE] = K.MODE_HELD_TENSION
+    K.set_mode(p_hold, K.MODE_HELD_TENSION)
     p_law = p_hold.copy()
-    p_law[K.P_MODE] = K.MODE_LENGTH_LAW
-    p_law[K.P_K1] = sc["k1"]
-    p_law[K.P_K2] = sc["k2"]
+    K.set_length_law(p_law, sc["k1"], sc["k2"])
     vals = np.asarray(sc["length_profile"] if profile is None else profile, float)
     if len(vals) == 1:
         prof_f, prof_l = np.array([fb.f_start, fb.f_end]), np.array([vals[0], vals[0]])

@@ -25,9 +25,7 @@ class TensionLaw:
 
     def __init__(self, params: np.ndarray, k1: float, k2: float, tension_min: float, tension_max: float):
         self.p = params.copy()
-        self.p[K.P_MODE] = K.MODE_LENGTH_LAW
-        self.p[K.P_K1] = errors.positive("k1", k1)
-        self.p[K.P_K2] = errors.positive("k2", k2)
+        K.set_length_law(self.p, errors.positive("k1", k1), errors.positive("k2", k2))
         self.tension_min = errors.positive("tension_min_n", tension_min)
         self.tension_max = errors.finite("tension_max_n", tension_max)
         if not self.tension_max > self.tension_min:

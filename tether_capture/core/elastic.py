@@ -58,11 +58,7 @@ class Elasticity:
 
 def elastic_params(flyby: Flyby, material: Material, elasticity: Elasticity, tether_mass: float, rest_length: float):
     p = replace(flyby, control=ELASTIC).params()
-    p[K.P_MODE] = K.MODE_ELASTIC
-    p[K.P_YOUNG] = elasticity.young_pa
-    p[K.P_DENSITY] = material.density
-    p[K.P_REST_LENGTH] = rest_length
-    p[K.P_DAMPING] = elasticity.damping_ratio
+    K.set_elastic(p, elasticity.young_pa, material.density, rest_length, elasticity.damping_ratio)
     K.set_tether_mass(p, tether_mass)
     return p
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import dop853, errors, extrema, kernels as K
+from . import dop853, errors, extrema, kernels as K, ode
 from .capture import DESIGN_MARGIN_ECCENTRICITY, meets_design_margin
 from .arrival import Arrival
 from .conic import Conic
@@ -148,19 +148,9 @@ class Flyby:
         return replace(self, initial=initial)
 
     def params(self) -> np.ndarray:
-        p = np.zeros(K.N_PARAMS)
-        p[K.P_ECC] = self.conic.eccentricity
-        p[K.P_MU] = self.conic.mu
-        p[K.P_SLR] = self.conic.semi_latus_rectum
-        p[K.P_M1] = self.system.main_mass
-        p[K.P_M2] = self.system.payload_mass
-        p[K.P_LENGTH] = self.system.length
-        K.set_tether_mass(p, self.system.tether_mass)
-        p[K.P_MODE] = self.control.mode
-        p[K.P_K1] = self.control.k1
-        p[K.P_K2] = self.control.k2
-        p[K.P_TENSION_HOLD] = self.control.held_tension
-        return p
+        c, s, u = self.conic, self.system, self.control
+        return K.build_params(c.eccentricity, c.mu, c.semi_latus_rectum, s.main_mass, s.payload_mass, s.length,
+                              s.tether_mass, u.mode, u.k1, u.k2, u.held_tension)
 
     def nodes(self):
         return (np.asarray(self.control.node_true_anomaly, dtype=float),
@@ -279,16 +269,10 @@ class Solution:
         return float(extrema.value(q, f, y, self.p, self.node_f, self.node_lambda))
 
 
-def _solve_compiled(y0, f0, f1, p, nf, nl, rtol, atol):
-    ts, ys, Fs, nfev, status, _ = dop853.integrate_dense(f0, f1, y0, p, nf, nl, rtol, atol, 0.0, MAX_STEPS)
-    if status != dop853.STATUS_OK:
-        raise IntegrationError(f"compiled DOP853 stopped at f = {ts[-1]:.6g} rad (status {status})")
-    return ts, ys, Fs, np.ones(len(ts) - 1, dtype=np.int8), int(nfev)
-
-
-def _solve_scipy(y0, f0, f1, p, nf, nl, rtol, atol):
-    from scipy.integrate import solve_ivp
-
+def make_solver(integrator: str, y0, f0, f1, p, nf, nl, rtol, atol) -> ode.OdeSolver:
+    """The flyby's ODE solver behind the seam of core/ode.py: compiled DOP853 or scipy's."""
+    if integrator == "compiled":
+        return ode.CompiledDOP853(f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
     # The same source as the compiled kernel, run by the Python interpreter: an
     # independent integrator on the one written-down model.
     rhs_python = K.rhs.py_func
@@ -298,14 +282,7 @@ def _solve_scipy(y0, f0, f1, p, nf, nl, rtol, atol):
         rhs_python(f, y, p, nf, nl, dy)
         return dy
 
-    res = solve_ivp(fun, (f0, f1), y0, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
-    if res.status != 0 or not np.all(np.isfinite(res.y[:, -1])):
-        raise IntegrationError(f"scipy DOP853 failed: {res.message}")
-    ts = np.ascontiguousarray(res.t)
-    ys = np.ascontiguousarray(res.y.T)
-    Fs = np.ascontiguousarray(np.array([ip.F for ip in res.sol.interpolants]))
-    have = np.ones(len(ts) - 1, dtype=np.int8)
-    return ts, ys, Fs, have, int(res.nfev)
+    return ode.ScipyDOP853(fun, f0, y0, f1, rtol, atol)
 
 
 def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,
@@ -321,9 +298,11 @@ def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLE
     y0 = flyby.initial_state()
     f1 = flyby.f_end if f_end is None else f_end
     t0 = time.perf_counter()
-    run = _solve_compiled if integrator == "compiled" else _solve_scipy
-    ts, ys, Fs, have, nfev = run(y0, flyby.f_start, f1, p, nf, nl, rtol, atol)
-    return Solution(ts, ys, Fs, have, p, nf, nl, nfev, time.perf_counter() - t0, integrator, flyby)
+    d = make_solver(integrator, y0, flyby.f_start, f1, p, nf, nl, rtol, atol).solve()
+    if d.status != ode.FINISHED:
+        raise IntegrationError(d.message if integrator == "compiled" else f"scipy DOP853 failed: {d.message}")
+    return Solution(d.ts, d.ys, d.Fs, np.ones(len(d.ts) - 1, dtype=np.int8), p, nf, nl, d.nfev,
+                    time.perf_counter() - t0, integrator, flyby)
 
 
 @dataclass(frozen=True)
@@ -373,7 +352,7 @@ def elements_of(f, y, p, body) -> dict:
     pos = np.empty(3)
     vel = np.empty(3)
     K.body_state(f, np.asarray(y, float), p, body, pos, vel)
-    return point_elements(pos, vel, p[K.P_MU])
+    return point_elements(pos, vel, K.gravitational_parameter(p))
 
 
 def point_elements(pos, vel, mu) -> dict:

@@ -97,6 +97,78 @@ def end_mass_distances(p, lam):
     return distances_from_masses(lam * p[P_LENGTH], p[P_M1], p[P_M2], p[P_MT])
 
 
+
+# --- the parameter vector: built, changed and read only through these -------------
+def build_params(eccentricity, mu, semi_latus_rectum, main_mass, payload_mass, length, tether_mass,
+                 mode=MODE_RIGID, k1=0.0, k2=0.0, held_tension=0.0):
+    """A new parameter vector ``p`` (the P_* layout): conic, system, length mode and gains."""
+    p = np.zeros(N_PARAMS)
+    p[P_ECC] = eccentricity
+    p[P_MU] = mu
+    p[P_SLR] = semi_latus_rectum
+    p[P_M1] = main_mass
+    p[P_M2] = payload_mass
+    p[P_LENGTH] = length
+    set_tether_mass(p, tether_mass)
+    p[P_MODE] = mode
+    p[P_K1] = k1
+    p[P_K2] = k2
+    p[P_TENSION_HOLD] = held_tension
+    return p
+
+
+@njit(cache=True)
+def set_mode(p, mode):
+    """The length mode (MODE_*) of ``p``."""
+    p[P_MODE] = mode
+
+
+@njit(cache=True)
+def set_length_law(p, k1, k2):
+    """Eq (43)'s law with gains k1, k2 as the length mode of ``p``."""
+    p[P_MODE] = MODE_LENGTH_LAW
+    p[P_K1] = k1
+    p[P_K2] = k2
+
+
+@njit(cache=True)
+def set_held_tension(p, tension):
+    """The tension (N) held over a step in MODE_HELD_TENSION."""
+    p[P_TENSION_HOLD] = tension
+
+
+@njit(cache=True)
+def set_elastic(p, young, density, rest_length, damping):
+    """MODE_ELASTIC with Young's modulus (Pa), density (kg/m^3), rest length (m), damping ratio."""
+    p[P_MODE] = MODE_ELASTIC
+    p[P_YOUNG] = young
+    p[P_DENSITY] = density
+    p[P_REST_LENGTH] = rest_length
+    p[P_DAMPING] = damping
+
+
+@njit(cache=True)
+def gravitational_parameter(p):
+    return p[P_MU]
+
+
+@njit(cache=True)
+def nominal_length(p):
+    """L, m: lambda = l / L."""
+    return p[P_LENGTH]
+
+
+@njit(cache=True)
+def masses(p):
+    """(m1, m2, mt), kg."""
+    return p[P_M1], p[P_M2], p[P_MT]
+
+
+@njit(cache=True)
+def conic_of(p):
+    """(eccentricity, mu, semi-latus rectum) of the centre of mass's conic."""
+    return p[P_ECC], p[P_MU], p[P_SLR]
+
 # --- the centre of mass's Keplerian conic, eqs (11)-(12) -----------------------
 @njit(cache=True)
 def conic_radius(f, ecc, slr):

@@ -119,7 +119,7 @@ class FlybyStepper:
         self.rtol = float(rtol)
         self.atol = float(atol)
         self.p = flyby.params()
-        self.p[K.P_MODE] = K.MODE_HELD_TENSION if self.tension_controlled else K.MODE_RIGID
+        K.set_mode(self.p, K.MODE_HELD_TENSION if self.tension_controlled else K.MODE_RIGID)
         self.nf = np.zeros(0)
         self.nl = np.zeros(0)
         c = flyby.conic
@@ -186,7 +186,7 @@ class FlybyStepper:
             radial_rate=K.conic_radial_rate(self.f, self._ecc, self._mu, self._slr), true_anomaly_rate=fd,
             theta=float(self.y[0]), theta_rate=float(s[K.S_THETA_RATE]), phi=float(self.y[2]),
             phi_rate=float(s[K.S_PHI_RATE]), length=float(s[K.S_LENGTH]), length_rate=float(s[K.S_LENGTH_RATE]),
-            nominal_length=float(self.p[K.P_LENGTH]), control_tension=control,
+            nominal_length=float(K.nominal_length(self.p)), control_tension=control,
             tension_cm=0.0 if self.released else float(s[K.S_TENSION_CM]),
             zero_acceleration_tension=0.0 if self.released else float(s[K.S_ZERO_ACCEL_TENSION]),
             tension_per_unit_u=float(s[K.S_TENSION_PER_U]), payload=payload, main_spacecraft=main,
@@ -224,7 +224,7 @@ class FlybyStepper:
             if self.tension_controlled:
                 if tension is not None:
                     self.applied_tension = self.check_tension(tension)
-                self.p[K.P_TENSION_HOLD] = self.applied_tension
+                K.set_held_tension(self.p, self.applied_tension)
             ts, ys, nfev, status, h = dop853.integrate(self.f, f_next, self.y, self.p, self.nf, self.nl,
                                                        self.rtol, self.atol, self._h, MAX_STEPS_PER_INTERVAL)
             self.rhs_evaluations += int(nfev)

@@ -1,0 +1,81 @@
+"""The solver seam (core/ode.py): both DOP853s behind one interface, step by step and whole.
+
+References: the exact solution of a harmonic oscillator (for the seam's dense output on
+scipy's coefficients), and the two independent implementations of the same method
+stepping the same flyby side by side.
+"""
+import math
+
+import numpy as np
+
+from tether_capture import data
+from tether_capture.core import Flyby, InitialConditions, kernels as K, ode
+from tether_capture.core.flyby import make_solver
+
+
+def paper_flyby(planet, theta0_deg, rate_deg_s):
+    ps = data.paper_system()
+    return Flyby.hyperbolic(data.arrival(planet), ps.system(tether_mass=37.1),
+                            InitialConditions(math.radians(theta0_deg), math.radians(rate_deg_s)),
+                            ps.asymptote_margin_rad)
+
+
+def test_dense_output_object_reproduces_a_harmonic_oscillator():
+    s = ode.ScipyDOP853(lambda t, y: np.array([y[1], -y[0]]), 0.0, [0.0, 1.0], 10.0, 1e-10, 1e-10)
+    worst = 0.0
+    while s.status == ode.RUNNING:
+        s.step()
+        d = s.dense_output()
+        for x in (0.25, 0.5, 0.75):
+            t = d.t_old + x * (d.t - d.t_old)
+            worst = max(worst, abs(d(t)[0] - math.sin(t)))
+    assert s.status == ode.FINISHED and worst < 1e-8
+
+
+def _flyby_solver(name):
+    fb = paper_flyby("venus", 95.0, 0.16)
+    p = fb.params()
+    nf, nl = fb.nodes()
+    return fb, make_solver(name, fb.initial_state(), fb.f_start, fb.f_end, p, nf, nl, 1e-9, 1e-9)
+
+
+def test_compiled_and_scipy_step_alike_behind_the_seam():
+    _, a = _flyby_solver("compiled")
+    _, b = _flyby_solver("scipy")
+    n = 0
+    while a.status == ode.RUNNING and n < 20:
+        a.step()
+        b.step()
+        n += 1
+        assert math.isclose(a.t, b.t, rel_tol=1e-9, abs_tol=1e-12)
+        np.testing.assert_allclose(a.y, b.y, rtol=1e-8, atol=1e-10)
+        da, db = a.dense_output(), b.dense_output()
+        mid = 0.5 * (da.t_old + da.t)
+        np.testing.assert_allclose(da(mid), db(mid), rtol=1e-8, atol=1e-10)
+    assert n == 20
+
+
+def test_whole_span_is_the_steps_taken_one_by_one():
+    _, whole = _flyby_solver("compiled")
+    d = whole.solve()
+    _, stepped = _flyby_solver("compiled")
+    ts = [stepped.t]
+    while stepped.status == ode.RUNNING:
+        stepped.step()
+        ts.append(stepped.t)
+    assert d.status == ode.FINISHED and stepped.status == ode.FINISHED
+    assert len(ts) == len(d.ts) and d.Fs.shape == (len(d.ts) - 1, 7, 6)
+    np.testing.assert_allclose(ts, d.ts, rtol=0, atol=1e-12)
+
+
+def test_parameter_vector_only_through_kernels():
+    """One place writes the layout: the builder gives what the named setters and readers see."""
+    fb = paper_flyby("venus", 95.0, 0.16)
+    p = fb.params()
+    assert K.nominal_length(p) == fb.system.length
+    assert K.gravitational_parameter(p) == fb.conic.mu
+    m1, m2, mt = K.masses(p)
+    assert (m1, m2, mt) == (fb.system.main_mass, fb.system.payload_mass, fb.system.tether_mass)
+    K.set_length_law(p, 100.0, 10.0)
+    K.set_held_tension(p, 5.0)
+    assert (p[K.P_MODE], p[K.P_K1], p[K.P_K2], p[K.P_TENSION_HOLD]) == (K.MODE_LENGTH_LAW, 100.0, 10.0, 5.0)

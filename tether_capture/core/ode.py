@@ -1,0 +1,178 @@
+"""The solver seam: what an ODE integrator offers the model, after scipy's ``OdeSolver``.
+
+A solver is made from the right-hand side, the start (t0, y0) and the end t_bound; it
+offers ``step()`` (one accepted step; ``status`` "running", "finished" or "failed"),
+``dense_output()`` (the last step's interpolant as a ``DenseOutput`` object), ``t``,
+``y``, ``nfev``, and ``solve()``: the whole span as a ``DenseSolution`` (ts, ys and
+every step's coefficients Fs in scipy's DOP853 layout), which the extremum search
+(core/extrema.py) reads and nothing else.
+
+Two solvers stand behind the seam:
+
+- ``CompiledDOP853``: core/dop853.py, compiled with numba. Its right-hand side is a
+  compiled kernel with the model's signature ``fun(t, y, p, nf, nl, dy)`` taking the
+  model's data ``args = (p, nf, nl)``; today the model's ``kernels.rhs`` is bound into
+  the compiled loop at compile time. (Measured, numba 0.68: passing a compiled function
+  into the loop as a first-class value costs ~1.3 ns a call and caches only with an
+  explicitly typed loop called from Python; as a dispatcher argument or a closure it is
+  recompiled in every process, ~5 s, so the Monte Carlo kernels, which call the loop
+  from compiled code, could not use it.)
+- ``ScipyDOP853``: ``scipy.integrate.DOP853`` on any Python callable ``fun(t, y)``: the
+  reference path.
+
+A new integrator is a class here with the same four members.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import dop853
+
+RUNNING, FINISHED, FAILED = "running", "finished", "failed"
+
+
+class DenseOutput:
+    """The interpolant of one step [t_old, t] (scipy's DOP853 coefficient layout F)."""
+
+    def __init__(self, t_old: float, t: float, y_old: np.ndarray, F: np.ndarray):
+        self.t_old = float(t_old)
+        self.t = float(t)
+        self._ys = np.ascontiguousarray(np.asarray(y_old, float)[None, :])
+        self._F = np.ascontiguousarray(np.asarray(F, float)[None, :, :])
+
+    def __call__(self, t: float) -> np.ndarray:
+        out = np.empty(self._ys.shape[1])
+        dop853.dense_eval(self._F, 0, self.t_old, self.t - self.t_old, self._ys, float(t), out)
+        return out
+
+
+@dataclass
+class DenseSolution:
+    """Accepted steps and their interpolants: ts (n+1), ys (n+1, dim), Fs (n, 7, dim)."""
+
+    ts: np.ndarray
+    ys: np.ndarray
+    Fs: np.ndarray
+    nfev: int
+    status: str = FINISHED
+    message: str = ""
+
+
+class OdeSolver:
+    """The seam (scipy.integrate.OdeSolver's members that the model uses)."""
+
+    t: float
+    y: np.ndarray
+    status: str
+    nfev: int
+
+    def step(self) -> str:
+        raise NotImplementedError
+
+    def dense_output(self) -> DenseOutput:
+        raise NotImplementedError
+
+    def solve(self) -> DenseSolution:
+        """Step to t_bound, keeping every step's interpolant (the default: step by step)."""
+        ts, ys, Fs = [self.t], [self.y.copy()], []
+        while self.status == RUNNING:
+            self.step()
+            if self.status == FAILED:
+                break
+            d = self.dense_output()
+            ts.append(self.t)
+            ys.append(self.y.copy())
+            Fs.append(d._F[0])
+        dim = len(ys[0])
+        return DenseSolution(np.ascontiguousarray(ts), np.ascontiguousarray(ys),
+                             np.ascontiguousarray(np.array(Fs).reshape(len(Fs), dop853.INTERPOLATOR_POWER, dim)),
+                             int(self.nfev), self.status, getattr(self, "message", ""))
+
+
+class CompiledDOP853(OdeSolver):
+    """core/dop853.py behind the seam; ``args = (p, nf, nl)`` is the model's data."""
+
+    def __init__(self, t0: float, y0, t_bound: float, args, rtol: float, atol: float,
+                 max_steps: int = 1_000_000):
+        self.t = float(t0)
+        self.y = np.array(y0, dtype=float)
+        self.t_bound = float(t_bound)
+        self.args = tuple(np.ascontiguousarray(a, dtype=float) for a in args)
+        self.rtol, self.atol, self.max_steps = float(rtol), float(atol), int(max_steps)
+        self.status = RUNNING if self.t != self.t_bound else FINISHED
+        self.nfev = 0
+        self.message = ""
+        self._h = 0.0
+        self._last = None
+
+    def _run(self, max_steps):
+        ts, ys, Fs, nfev, status, h = dop853.integrate_dense(self.t, self.t_bound, self.y, *self.args, self.rtol,
+                                                             self.atol, self._h, max_steps)
+        self.nfev += int(nfev)
+        ok = status in (dop853.STATUS_OK, dop853.STATUS_MAX_STEPS) and len(ts) > 1
+        if not ok and not (status == dop853.STATUS_OK and len(ts) == 1):
+            self.status = FAILED
+            self.message = f"compiled DOP853 stopped at f = {ts[-1]:.6g} rad (status {status})"
+        return ts, ys, Fs, status, h
+
+    def step(self) -> str:
+        """One accepted step (from a fresh start derivative: one evaluation more than inside solve)."""
+        t_old, y_old = self.t, self.y.copy()
+        ts, ys, Fs, status, h = self._run(1)
+        if self.status == FAILED:
+            return self.status
+        self._h = h
+        self.t, self.y = float(ts[-1]), ys[-1].copy()
+        self._last = DenseOutput(t_old, self.t, y_old, Fs[0])
+        if self.t == self.t_bound:
+            self.status = FINISHED
+        return self.status
+
+    def dense_output(self) -> DenseOutput:
+        if self._last is None:
+            raise RuntimeError("dense_output() before the first step")
+        return self._last
+
+    def solve(self) -> DenseSolution:
+        """The whole span in one compiled call."""
+        ts, ys, Fs, status, _ = self._run(self.max_steps)
+        if self.status != FAILED and status != dop853.STATUS_OK:
+            self.status = FAILED
+            self.message = f"compiled DOP853 stopped at f = {ts[-1]:.6g} rad (status {status})"
+        elif self.status != FAILED:
+            self.status = FINISHED
+        self.t, self.y = float(ts[-1]), ys[-1].copy()
+        return DenseSolution(ts, ys, Fs, self.nfev, self.status, self.message)
+
+
+class ScipyDOP853(OdeSolver):
+    """scipy.integrate.DOP853 behind the seam, on a Python callable fun(t, y)."""
+
+    def __init__(self, fun, t0: float, y0, t_bound: float, rtol: float, atol: float):
+        from scipy.integrate import DOP853
+
+        self._s = DOP853(fun, t0, np.asarray(y0, float), t_bound, rtol=rtol, atol=atol)
+        self.message = ""
+
+    t = property(lambda self: float(self._s.t))
+    y = property(lambda self: self._s.y)
+    nfev = property(lambda self: self._s.nfev)
+
+    @property
+    def status(self) -> str:
+        return self._s.status
+
+    def step(self) -> str:
+        msg = self._s.step()
+        if self._s.status == FAILED:
+            self.message = str(msg)
+        elif not np.all(np.isfinite(self._s.y)):
+            self._s.status = FAILED
+            self.message = "non-finite state"
+        return self._s.status
+
+    def dense_output(self) -> DenseOutput:
+        d = self._s.dense_output()
+        return DenseOutput(d.t_old, d.t, d.y_old, d.F)
