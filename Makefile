@@ -17,7 +17,9 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	$(PY) -m pip install -q --no-deps -e .
 	touch $(STAMP)
 
+# setup also builds the compiled core into numba's cache, so that the first run does not compile
 setup: $(STAMP)
+	$(PY) -m tether_capture.core.warmup
 
 # The main job: a capture scenario (the Venus optimum of Table 3) through the node suite.
 demo: $(STAMP)

@@ -27,6 +27,7 @@ def configure() -> str | None:
     digest.update(version("numba").encode())
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     target = base / "tether_capture" / f"numba-{digest.hexdigest()[:16]}"
+    fresh = not target.is_dir() or not any(target.iterdir())
     try:
         target.mkdir(parents=True, exist_ok=True)
     except OSError:
@@ -36,6 +37,10 @@ def configure() -> str | None:
         numba.config.CACHE_DIR = str(target)
     else:   # numba reads it when first imported (child processes inherit the same directory)
         os.environ["NUMBA_CACHE_DIR"] = str(target)
+    if fresh:
+        # nothing compiled for these sources yet: the first calls compile (tens of seconds)
+        print("tether_capture: compiling the numba core on first use (once per machine and "
+              "version; `make setup` does it ahead)...", file=sys.stderr)
     return str(target)
 
 
