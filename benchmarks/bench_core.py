@@ -5,7 +5,9 @@ timed beside the step-point search it replaced (the best step point refined betw
 neighbours, emulated here with the same primitives: the samples are the step points, and
 only the sub-intervals next to the best one are refined).
 
-Run: .venv/bin/python benchmarks/bench_core.py
+Timings are CPU time of the benchmark process (time.process_time), fastest of several runs.
+
+Run: .venv/bin/python benchmarks/bench_core.py [--no-compile-cost]
 """
 from __future__ import annotations
 
@@ -19,7 +21,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from _common import best_of, machine  # noqa: E402
+import time  # noqa: E402
+from functools import partial  # noqa: E402
+
+from _common import best_of as _best_of, machine  # noqa: E402
+
+# CPU time of this process: on the shared machine the wall clock mostly measures the queue
+best_of = partial(_best_of, clock=time.process_time)
 
 PROBE = """
 import math, time
@@ -104,7 +112,7 @@ def main():
     ps = data.paper_system()
     fb = Flyby.hyperbolic(data.arrival("venus"), ps.system(tether_mass=37.1),
                           InitialConditions(math.radians(95), math.radians(0.16)), ps.asymptote_margin_rad)
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     summarize(solve(fb, "compiled"))  # load the compiled code
     # integration alone (what the integrator costs) and integration + extrema (a summary)
     t_int_c = best_of(lambda: solve(fb, "compiled"), repeat=7, number=200)
@@ -147,6 +155,8 @@ def main():
           f"step points only {r_old * 1e3:.4f} ms (x{r_new / r_old:.2f})")
     print(f"  sizing: every step examined {s_new * 1e3:.4f} ms, step points only {s_old * 1e3:.4f} ms "
           f"(x{s_new / s_old:.2f})")
+    if "--no-compile-cost" in sys.argv:
+        return
     cold, warm = compile_cost()
     print(f"compile cost: first process with an empty cache {cold:.1f} s; "
           f"next process, cache on disk {warm:.2f} s (import + one sizing)")

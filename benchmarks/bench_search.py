@@ -21,7 +21,8 @@ from _common import machine  # noqa: E402
 def main():
     from tether_capture.analysis import search as S
 
-    print(f"machine: {machine()}")
+    import os
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     grid = S.make_grid("all")
     # load compiled code in this process (the workers load it from the cache)
     S.evaluate_chunk(next(grid.chunks()))
