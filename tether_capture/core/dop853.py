@@ -49,20 +49,27 @@ N_STATE = 6
 
 
 @njit(cache=True, inline="always")
+def _row_sums6(W, i, count, K):
+    """sum_{r < count} W[i, r] K[r, j] for the six components j: the six sums side by side
+    (independent chains that overlap), each in the order r = 0, 1, ..., so the same bits as
+    one component after the other."""
+    a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+    for r in range(count):
+        c = W[i, r]
+        a0 += c * K[r, 0]
+        a1 += c * K[r, 1]
+        a2 += c * K[r, 2]
+        a3 += c * K[r, 3]
+        a4 += c * K[r, 4]
+        a5 += c * K[r, 5]
+    return a0, a1, a2, a3, a4, a5
+
+
+@njit(cache=True, inline="always")
 def _stage_state(s, y, h, K, tmp):
     """tmp = y + h * sum_{r < s} A[s, r] K[r]: the state at which stage s is evaluated."""
     if y.shape[0] == 6:
-        # the six sums side by side (independent chains that overlap), each in the order
-        # r = 0, 1, ...: the same operations on every component, so the same bits
-        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-        for r in range(s):
-            c = A[s, r]
-            a0 += c * K[r, 0]
-            a1 += c * K[r, 1]
-            a2 += c * K[r, 2]
-            a3 += c * K[r, 3]
-            a4 += c * K[r, 4]
-            a5 += c * K[r, 5]
+        a0, a1, a2, a3, a4, a5 = _row_sums6(A, s, s, K)
         tmp[0] = y[0] + h * a0
         tmp[1] = y[1] + h * a1
         tmp[2] = y[2] + h * a2
@@ -175,16 +182,7 @@ def _dense_from_stages(K, y, y_new, h, tmp, fun_args, f, F):
         F[2, j] = 2.0 * dlt - h * (K[N_STAGES, j] + K[0, j])
     for i in range(INTERPOLATOR_POWER - 3):
         if n == 6:
-            # six independent sums side by side, each in the order r = 0, 1, ...: the same bits
-            a0 = a1 = a2 = a3 = a4 = a5 = 0.0
-            for r in range(N_STAGES_EXTENDED):
-                d = D[i, r]
-                a0 += d * K[r, 0]
-                a1 += d * K[r, 1]
-                a2 += d * K[r, 2]
-                a3 += d * K[r, 3]
-                a4 += d * K[r, 4]
-                a5 += d * K[r, 5]
+            a0, a1, a2, a3, a4, a5 = _row_sums6(D, i, N_STAGES_EXTENDED, K)
             F[3 + i, 0] = h * a0
             F[3 + i, 1] = h * a1
             F[3 + i, 2] = h * a2
