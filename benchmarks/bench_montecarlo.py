@@ -1,9 +1,15 @@
 """Monte Carlo throughput: 10,000 rigid-length samples and 1,000 closed-loop controlled samples.
 
-Side by side: the Monte Carlo on all cores (wall time from a fresh output directory, worker
-start-up included, the shipped dispersion files without their scale study), and per sample in
-one process against the reference (rigid: the same sizing on the scipy path; controlled: the
-same closed loop in Python, ``incore.run_in_core``, the node suite's step loop).
+Side by side in one run:
+- the Monte Carlo on all cores (wall time from a fresh output directory, worker start-up
+  included, the shipped dispersion files without their scale study);
+- per sample in one process, as CPU seconds (the steadier figure on a shared machine):
+  the fast path (rigid: ``montecarlo.rigid_batch``, the samples in one compiled call;
+  controlled: the compiled closed loop) against the per-sample reference
+  (``montecarlo.evaluate_sample``: core.size_tether then core.summarize, whose rows the batch
+  reproduces bit for bit, checked here too), and against the scipy sizing / the Python step
+  loop of the node suite (``incore.run_in_core``).
+The idle estimate for N samples on W cores is N x (CPU s per sample) / W + start-up.
 Targets of issue 14: at most 5 s and 15 s on a 2-core machine.
 Run: .venv/bin/python benchmarks/bench_montecarlo.py
 """
@@ -51,19 +57,31 @@ def main():
     from tether_capture.scenario import scenario_from_dict
 
     workers = os.cpu_count() or 1
-    print(f"machine: {machine()}; {workers} worker processes; load average {os.getloadavg()[0]:.1f} "
+    print(f"machine: {machine()}; {workers} worker processes; load average {os.getloadavg()[0]:.1f} before the run "
           "(other jobs share the cores: wall times scale with it)")
     cfg = data.config_dir() / "montecarlo"
 
     # --- rigid length: the Venus optimum with every dispersion of the report -------------------
     rigid = replace(M.load_study(cfg / "venus_optimum_realistic.yaml"), samples=10_000, scale_samples=0)
     M.evaluate_sample(rigid, 0)      # compiled code loaded here; the workers fork from this process
+    M.rigid_batch(rigid, [0])
     wall, res = wall_of(rigid, workers, 3)
     st = M.statistics(res)
     print(f"rigid, 10,000 samples (8 dispersions, sizing per sample): {wall:.2f} s wall "
           f"({10_000 / wall:,.0f} samples/s); target <= 5 s: {'met' if wall <= 5.0 else 'MISSED'}; "
           f"captured {100 * st['captured_fraction']:.1f} %")
-    t_fast, cpu = per_sample(lambda i: M.evaluate_sample(rigid, i), 300)
+    # per sample, one process: the batch (what run() uses) against the per-sample reference
+    idx = list(range(1000, 1600))
+    c0 = time.process_time()
+    fast_rows = M.rigid_batch(rigid, idx)
+    cpu_fast = (time.process_time() - c0) / len(idx)
+    c0 = time.process_time()
+    ref_rows = [M.evaluate_sample(rigid, i) for i in idx]
+    cpu_ref = (time.process_time() - c0) / len(idx)
+    same = all(a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]) for a, b in zip(fast_rows, ref_rows) for k in M.FIELDS)
+    print(f"  one process, CPU per sample: batch {cpu_fast * 1e3:.3f} ms, per-sample reference {cpu_ref * 1e3:.3f} ms; "
+          f"ratio {cpu_ref / cpu_fast:.2f}x; rows identical: {same}; idle estimate for 10,000 on {workers} cores: "
+          f"{10_000 * cpu_fast / workers:.1f} s + start-up")
     # reference: the same samples' sizing on the scipy path
     m = 10
     t0 = time.perf_counter()
@@ -73,9 +91,7 @@ def main():
         strength = vals.pop("strength_pa")
         size_tether(M.base_flyby(rigid.base, vals), M._material(rigid.base, strength), integrator="scipy")
     t_ref = (time.perf_counter() - t0) / m
-    print(f"  one process: {t_fast * 1e3:.2f} ms/sample wall, {cpu * 1e3:.2f} ms CPU (10,000 on {workers} idle cores: "
-          f"about {10_000 * cpu / workers:.1f} s + start-up); scipy reference sizing {t_ref * 1e3:.1f} ms/sample; "
-          f"ratio {t_ref / t_fast:.0f}x")
+    print(f"  scipy reference sizing {t_ref * 1e3:.1f} ms/sample wall; ratio to the batch {t_ref / cpu_fast:.0f}x")
 
     # --- controlled: Table 4 case 1's optimised profile, actuator errors, sampled closed loop ------
     ctl = replace(M.load_study(cfg / "table4_case1_controlled.yaml"), samples=1000, scale_samples=0)
@@ -93,7 +109,8 @@ def main():
     t_ref = (time.perf_counter() - t0) / 3
     print(f"  one process: {t_fast * 1e3:.1f} ms/sample wall, {cpu * 1e3:.1f} ms CPU (compiled loop, stops after the "
           f"release; 1,000 on {workers} idle cores: about {1000 * cpu / workers:.1f} s); run_in_core (Python step loop, "
-          f"whole flyby) {t_ref * 1e3:.0f} ms; ratio {t_ref / t_fast:.0f}x")
+          f"whole flyby) {t_ref * 1e3:.0f} ms; ratio {t_ref / t_fast:.0f}x; "
+          f"{int((res.table['outcome'] == M.OK).sum())} of 1,000 released (the others fly the whole flyby)")
     for coarse in (2.0, 5.0):
         sc = dict(ctl.base["scenario"], step_s=coarse)
         study = replace(ctl, base=dict(ctl.base, scenario=sc))
@@ -103,6 +120,7 @@ def main():
         print(f"controlled, 1,000 samples with a {coarse:g}-s control step (base: step_s: {coarse:g}): {wall:.2f} s wall "
               f"({cpu * 1e3:.1f} ms CPU per sample; target <= 15 s: {'met' if wall <= 15.0 else 'MISSED'}); "
               f"captured {100 * st['captured_fraction']:.1f} %")
+    print(f"load average after the run {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
