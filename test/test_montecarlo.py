@@ -157,6 +157,35 @@ def test_zero_dispersions_controlled_give_the_in_core_run_exactly(controlled_stu
     # the peak eq-29 tension up to the release, over the states the suite publishes
     k = run.release.step
     assert row["tension_max_n"] == max(s.tension_cm for s in run.states[:k + 1])
+    assert row["apoapsis_m"] == run.release.payload.apoapsis_radius
+
+
+def test_capture_rule_bound_margin_stable():
+    """--capture (issue 18's rule, core/capture.py) decides captured_fraction; bound, margin and
+    stable fractions are reported beside it. At the Venus optimum the released payload's apoapsis
+    is 2.17 Hill radii (issue 18, from the payload's orbit at release): never a stable capture at
+    k = 0.5, always one once k is above the sample's own apoapsis ratio."""
+    base = {"base": VENUS_POINT, "samples": 3, "scale_study": {"samples": 0}}
+    plain = M.study_from_dict(base)
+    res = M.Result(plain, table([M.evaluate_sample(plain, i) for i in range(3)]))
+    hill = data.hill_radius("venus")
+    ratio = res.table["apoapsis_m"][0] / hill
+    assert ratio == pytest.approx(2.17, abs=0.01)
+    stats = M.statistics(res)
+    assert stats["capture"] == "bound" and stats["captured_fraction"] == stats["bound_fraction"] == 1.0
+    assert stats["design_margin_fraction"] == 1.0 and stats["stable_fraction"] == 0.0
+    assert stats["apoapsis_hill_quantiles"]["p50"] == pytest.approx(ratio, rel=1e-12)
+    for rule, k, expected in (("margin", 0.5, 1.0), ("stable", 0.5, 0.0), ("stable", 1.001 * ratio, 1.0),
+                              ("stable", 0.999 * ratio, 0.0)):
+        study = M.study_from_dict(dict(base, capture=rule, hill_fraction=k))
+        st = M.statistics(M.Result(study, res.table))
+        assert (st["capture"], st["captured_fraction"]) == (rule, expected), (rule, k)
+    # an unbound payload is never stable, whatever k
+    unbound = dict(res.table, e2_release=np.full(3, 1.01), apoapsis_m=np.full(3, -1e9))
+    study = M.study_from_dict(dict(base, capture="stable", hill_fraction=10.0))
+    assert M.statistics(M.Result(study, unbound))["captured_fraction"] == 0.0
+    with pytest.raises(M.InputError, match="capture"):
+        M.study_from_dict(dict(base, capture="loose"))
 
 
 def test_actuator_errors_enter_the_closed_loop(controlled_study):

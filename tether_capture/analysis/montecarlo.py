@@ -46,9 +46,11 @@ from .. import data
 from ..core import (Arrival, Flyby, InitialConditions, InputError, IntegrationError, Material, TetherSystem,
                     errors, size_tether, summarize)
 from ..core import dop853, extrema, kernels as K
-from ..core.capture import (BOUND_ECCENTRICITY, DESIGN_MARGIN_ECCENTRICITY, is_bound,
-                            meets_design_margin)
+from ..core.flyby import body_elements
+from ..core.capture import (BOUND_ECCENTRICITY, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
+                            check_criterion, is_bound, is_captured, meets_design_margin)
 from ..core.conic import time_from_periapsis, true_anomaly_at
+from ..core.hill import apoapsis_over_hill
 
 Z95 = 1.959963984540054          # two-sided 95 % normal quantile (Wilson score interval)
 DEFAULT_RELIABILITY = 0.997
@@ -87,9 +89,10 @@ REASONS = {FAIL_INVALID: "dispersed value outside the model's range", FAIL_INTEG
            FAIL_NO_RELEASE: "no release (the monitor's e2 never met the release policy)"}
 
 FIELDS = ("sample", "outcome", "e2_release", "e2_min", "f_release_deg", "tension_max_n", "tension_min_n",
-          "required_mass_kg", "length_max_m") + tuple(f"x_{k}" for k in PARAMETERS)
+          "required_mass_kg", "length_max_m", "apoapsis_m") + tuple(f"x_{k}" for k in PARAMETERS)
 
-TOP_KEYS = {"base", "dispersions", "samples", "seed", "reliability", "chunk", "scale_study"}
+TOP_KEYS = {"base", "dispersions", "samples", "seed", "reliability", "chunk", "scale_study", "capture",
+            "hill_fraction"}
 BASE_POINT_KEYS = {"planet", "theta0_deg", "theta_rate0_deg_s", "phi0_deg", "phi_rate0_deg_s", "length_km",
                    "tether_mass_kg"}
 BASE_SCENARIO_KEYS = {"scenario", "length_profile", "tether_mass_kg", "step_s"}
@@ -145,6 +148,8 @@ class Study:
     scale_factors: tuple
     scale_samples: int
     source: str = "<dict>"
+    capture: str = "bound"            # the rule of captured_fraction (core/capture.py); not in the chunks
+    hill_fraction: float = STABLE_HILL_FRACTION
 
     @property
     def controlled(self) -> bool:
@@ -153,7 +158,7 @@ class Study:
     def manifest(self) -> dict:
         """What the chunks on disk depend on (not the sample count: a rerun with more samples reuses them)."""
         return {"base": self.base, "dispersions": {k: d.as_dict() for k, d in self.dispersions.items()},
-                "seed": self.seed, "chunk": self.chunk, "format": 1}
+                "seed": self.seed, "chunk": self.chunk, "format": 2}
 
 
 def _dist(name: str, raw) -> Distribution:
@@ -306,7 +311,9 @@ def study_from_dict(raw, source: str = "<dict>", source_dir: Path | None = None)
     factors = tuple(sorted({errors.non_negative("scale_study.factors", f) for f in factors} | {1.0}))
     scale_samples = errors.integer_at_least(
         "scale_study.samples", ss.get("samples", 100 if base["kind"] == "controlled" else 500), 0)
-    study = Study(base, dispersions, samples, seed, rel, chunk, factors, scale_samples, source)
+    capture = check_criterion(raw.get("capture", "bound"))
+    k = errors.in_range("hill_fraction", raw.get("hill_fraction", STABLE_HILL_FRACTION), 0.0, 10.0, low_open=True)
+    study = Study(base, dispersions, samples, seed, rel, chunk, factors, scale_samples, source, capture, k)
     if study.controlled:
         # the nominal eq-30 mass of a controlled case: the undispersed closed loop's
         nominal = evaluate_sample(replace(study, dispersions={}), 0)
@@ -406,8 +413,9 @@ def _rigid_sample(study: Study, fb: Flyby, material: Material, release_dt: float
         c = fb.conic
         f_rel = min(max(c.true_anomaly_at(c.time_from_periapsis(f_min) + release_dt), sol.f_start), sol.f_end)
         e2_rel = sol.quantity(K.Q_PAYLOAD_ECC, f_rel)
+    apo = body_elements(sol, f_rel, K.BODY_PAYLOAD)["apoapsis_m"]
     row.update(outcome=OK, e2_release=e2_rel, e2_min=e2, f_release_deg=math.degrees(f_rel), tension_max_n=tmax,
-               tension_min_n=tmin, required_mass_kg=r.tether_mass, length_max_m=fb.system.length)
+               tension_min_n=tmin, required_mass_kg=r.tether_mass, length_max_m=fb.system.length, apoapsis_m=apo)
 
 
 # --- the rigid-length samples in one compiled call ---------------------------------------------------
@@ -418,8 +426,19 @@ def _rigid_sample(study: Study, fb: Flyby, material: Material, release_dt: float
 # leaves out is what a sample does not use: the sizing's own summary at the sized mass (e2 there, the
 # minimum tension and e1), the Python objects and calls around every step of the iteration.
 R_OK, R_INTEGRATION, R_NO_CONVERGENCE = 0, 1, 2
-R_E2, R_F_MIN, R_F_REL, R_E2_REL, R_TMAX, R_TMIN, R_MASS, R_ITER = range(8)
-N_RIGID_OUT = 8
+R_E2, R_F_MIN, R_F_REL, R_E2_REL, R_TMAX, R_TMIN, R_MASS, R_ITER, R_APOAPSIS = range(9)
+N_RIGID_OUT = 9
+
+
+@njit(cache=True)
+def _apoapsis(f, y, p):
+    """The payload's osculating apoapsis radius at (f, y), as core.flyby.body_elements gives it."""
+    pos = np.empty(3)
+    vel = np.empty(3)
+    el = np.empty(7)
+    K.body_state(f, y, p, K.BODY_PAYLOAD, pos, vel)
+    K.orbital_elements(pos, vel, p[K.P_MU], el)
+    return el[4]
 
 
 @njit(cache=True)
@@ -494,12 +513,15 @@ def _rigid_one(f0, f1, y0, p0, rtol, atol, density, safety_factor, strength, des
     tmin, _, _, _ = extrema.search_samples(q_t, -1.0, xs, vs, ts, ys, Fs, have, sp, nodes, nodes, xtol, safety)
     f_rel = f_min
     e2_rel = e2
+    y = np.empty(ys.shape[1])
     if release_dt != 0.0:
         ecc, mu, slr = sp[K.P_ECC], sp[K.P_MU], sp[K.P_SLR]
         f_rel = min(max(true_anomaly_at(time_from_periapsis(f_min, ecc, mu, slr) + release_dt, ecc, mu, slr), fa), fb)
-        y = np.empty(ys.shape[1])
         dop853.state_at(f_rel, ts, ys, Fs, have, sp, nodes, nodes, y)
         e2_rel = extrema.value(K.Q_PAYLOAD_ECC, f_rel, y, sp, nodes, nodes)
+    else:
+        dop853.state_at(f_rel, ts, ys, Fs, have, sp, nodes, nodes, y)
+    out[R_APOAPSIS] = _apoapsis(f_rel, y, sp)
     out[R_E2] = e2
     out[R_F_MIN] = f_min
     out[R_F_REL] = f_rel
@@ -566,7 +588,8 @@ def rigid_batch(study: Study, indices, scales: dict | None = None) -> list:
         else:
             row.update(outcome=OK, e2_release=float(o[R_E2_REL]), e2_min=float(o[R_E2]),
                        f_release_deg=math.degrees(float(o[R_F_REL])), tension_max_n=float(o[R_TMAX]),
-                       tension_min_n=float(o[R_TMIN]), required_mass_kg=float(o[R_MASS]))
+                       tension_min_n=float(o[R_TMIN]), required_mass_kg=float(o[R_MASS]),
+                       apoapsis_m=float(o[R_APOAPSIS]))
     return rows
 
 
@@ -581,7 +604,7 @@ def _step_anomaly(k, f_start, timing):
 
 
 @njit(cache=True)
-def _record(k, f, y, p, e2_out, tcm_out, length_out):
+def _record(k, f, y, p, e2_out, tcm_out, length_out, apo_out):
     """What the release monitor and the sizing read at step k, as core.kernels.snapshot computes it."""
     pos = np.empty(3)
     vel = np.empty(3)
@@ -589,13 +612,14 @@ def _record(k, f, y, p, e2_out, tcm_out, length_out):
     K.body_state(f, y, p, K.BODY_PAYLOAD, pos, vel)
     K.orbital_elements(pos, vel, p[K.P_MU], el)
     e2_out[k] = el[1]
+    apo_out[k] = el[4]
     tcm_out[k] = K.tension_cm(f, y, p)
     length_out[k] = y[4] * p[K.P_LENGTH]
 
 
 @njit(cache=True)
 def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, state, p_hold, p_law, prof_f, prof_l,
-                rtol, atol, tension_min, tension_max, bias, lag_alpha, noise, e2_out, tcm_out, length_out):
+                rtol, atol, tension_min, tension_max, bias, lag_alpha, noise, e2_out, tcm_out, length_out, apo_out):
     """Steps k0 .. k_stop of the sampled closed loop (core.stepper's zero-order hold): eq (43)
     evaluated on the state of every step, its clamped command through the actuator (bias,
     first-order lag with lag_alpha = 1 - exp(-step/tau), additive noise) and held over the
@@ -609,7 +633,7 @@ def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, st
     one_f = np.zeros(1)
     one_l = np.ones(1)
     if k0 == 0:
-        _record(0, fs[0], y, p_hold, e2_out, tcm_out, length_out)
+        _record(0, fs[0], y, p_hold, e2_out, tcm_out, length_out, apo_out)
         if stop_below and e2_out[0] + seen_noise[0] < threshold:
             return 0, 0
     for k in range(k0, k_stop):
@@ -640,7 +664,7 @@ def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, st
         state[0] = h_next
         for j in range(y.shape[0]):
             y[j] = ys[last, j]
-        _record(k + 1, fs[k + 1], y, p_hold, e2_out, tcm_out, length_out)
+        _record(k + 1, fs[k + 1], y, p_hold, e2_out, tcm_out, length_out, apo_out)
         if tcm_out[k + 1] <= 0.0:
             return k + 1, 1
         if stop_below and e2_out[k + 1] + seen_noise[k + 1] < threshold:
@@ -692,6 +716,7 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     e2 = np.full(n + 1, np.nan)
     tcm = np.full(n + 1, np.nan)
     length = np.full(n + 1, np.nan)
+    apo = np.full(n + 1, np.nan)
     y = fb.initial_state()
     state = np.zeros(2)
     threshold = sc["capture_eccentricity"]
@@ -700,7 +725,7 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     def advance(k0, k_stop, stop_below):
         return closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, state, p_hold, p_law, prof_f,
                            prof_l, sc["rtol"], sc["atol"], sc["tension_min_n"], sc["tension_max_n"], bias, alpha,
-                           noise, e2, tcm, length)
+                           noise, e2, tcm, length, apo)
 
     # up to the first sample the monitor could act on (the whole flyby for a release by true anomaly);
     # the monitor (core.release) remembers three samples: it is fed from two samples before that
@@ -731,7 +756,8 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
         if fault == 2:
             row["required_mass_kg"] = math.nan
         return
-    row.update(outcome=OK, e2_release=float(e2[k_rel]), f_release_deg=math.degrees(fs[k_rel]))
+    row.update(outcome=OK, e2_release=float(e2[k_rel]), f_release_deg=math.degrees(fs[k_rel]),
+               apoapsis_m=float(apo[k_rel]))
 
 
 # --- chunks -------------------------------------------------------------------------------------
@@ -843,9 +869,14 @@ def wilson_interval(successes: int, n: int, z: float = Z95):
     return [max(0.0, centre - half), min(1.0, centre + half)]
 
 
-def captured_mask(table: dict) -> np.ndarray:
+def captured_mask(table: dict, criterion: str = "bound", k: float = STABLE_HILL_FRACTION,
+                  hill_radius: float = math.inf) -> np.ndarray:
+    """Released samples captured by ``criterion`` (core.capture.is_captured; stable: the apoapsis
+    at release at most k Hill radii)."""
     ok = table["outcome"] == OK
-    return ok & np.array([is_bound(float(e)) for e in table["e2_release"]])
+    q = [apoapsis_over_hill(float(a), hill_radius) if math.isfinite(hill_radius) else math.inf
+         for a in table["apoapsis_m"]]
+    return ok & np.array([is_captured(criterion, float(e), h, k) for e, h in zip(table["e2_release"], q)], bool)
 
 
 def margin_mask(table: dict) -> np.ndarray:
@@ -859,6 +890,16 @@ def _quantiles(x: np.ndarray) -> dict:
         return {"p01": None, "p50": None, "p99": None}
     q = np.quantile(x, [0.01, 0.5, 0.99])
     return {"p01": float(q[0]), "p50": float(q[1]), "p99": float(q[2])}
+
+
+def _hill_quantiles(table: dict, hill: float) -> dict:
+    """Quantiles of the released payloads' apoapsis in Hill radii (an unbound orbit counts as infinite)."""
+    q = np.array([apoapsis_over_hill(float(a), hill) for a, o in zip(table["apoapsis_m"], table["outcome"])
+                  if o == OK])
+    if len(q) == 0:
+        return {"p01": None, "p50": None, "p99": None}
+    v = np.quantile(q, [0.01, 0.5, 0.99], method="inverted_cdf")
+    return {k: float(x) if math.isfinite(x) else None for k, x in zip(("p01", "p50", "p99"), v)}
 
 
 def mass_for_reliability(required: np.ndarray, reliability: float):
@@ -895,11 +936,22 @@ def influence(table: dict, study: Study, bins: int = 20) -> dict:
     return dict(sorted(out.items(), key=lambda kv: -kv[1]))
 
 
+RULE_TEXT = {"bound": "e2 < 1", "margin": "e2 < 0.995", "stable": "bound, apoapsis <= k r_H"}
+
+
+def rule_mask(study: Study, table: dict, criterion: str | None = None) -> np.ndarray:
+    """The samples captured by the study's rule (``--capture``), or by ``criterion``."""
+    return captured_mask(table, criterion or study.capture, study.hill_fraction, data.hill_radius(study.base["planet"]))
+
+
 def statistics(result: Result) -> dict:
     study = result.study
     t = result.table
     n = len(t["sample"])
-    cap = captured_mask(t)
+    cap = rule_mask(study, t)
+    bound = rule_mask(study, t, "bound")
+    stable = rule_mask(study, t, "stable")
+    hill = data.hill_radius(study.base["planet"])
     mar = margin_mask(t)
     outcome = t["outcome"].astype(int)
     failures = {}
@@ -913,7 +965,7 @@ def statistics(result: Result) -> dict:
     scale = {}
     for label, tab in result.scale_tables.items():
         name, fct = label.rsplit("@", 1)
-        c = int(captured_mask(tab).sum())
+        c = int(rule_mask(study, tab).sum())
         scale.setdefault(name, []).append({"factor": float(fct), "captured_fraction": c / len(tab["sample"]),
                                            "captured_ci95": wilson_interval(c, len(tab["sample"]))})
     n_scale = min(study.samples, study.scale_samples)
@@ -927,6 +979,11 @@ def statistics(result: Result) -> dict:
         "samples": n, "wall_s": result.wall_s, "seed": study.seed, "base_kind": study.base["kind"], "planet": study.base["planet"],
         "captured": int(cap.sum()), "captured_fraction": float(cap.sum()) / n,
         "captured_ci95": wilson_interval(int(cap.sum()), n), "interval_method": INTERVAL_METHOD,
+        "capture": study.capture, "capture_rule": RULE_TEXT[study.capture], "hill_fraction": study.hill_fraction,
+        "hill_radius_m": hill,
+        "bound_fraction": float(bound.sum()) / n, "bound_ci95": wilson_interval(int(bound.sum()), n),
+        "stable_fraction": float(stable.sum()) / n, "stable_ci95": wilson_interval(int(stable.sum()), n),
+        "apoapsis_hill_quantiles": _hill_quantiles(t, hill),
         "bound_eccentricity": BOUND_ECCENTRICITY,
         "design_margin_eccentricity": DESIGN_MARGIN_ECCENTRICITY,
         "design_margin_fraction": float(mar.sum()) / n, "design_margin_ci95": wilson_interval(int(mar.sum()), n),
@@ -1010,7 +1067,7 @@ def figures(result: Result, stats: dict, out_dir: Path) -> list:
             ax.errorbar(x + 0.01 * (i - len(scale) / 2), y, yerr=err, marker="o", capsize=3,
                         label=LABELS.get(pname, pname))
         ax.set_xlabel("scale of one dispersion (the others at their nominal scale)")
-        ax.set_ylabel("captured fraction (e2 < 1)")
+        ax.set_ylabel(f"captured fraction ({RULE_TEXT[result.study.capture]})")
         ax.set_ylim(-0.02, 1.02)
         ax.set_title(f"{result.study.base['planet']}: capture against each dispersion's scale "
                      f"({min(result.study.samples, result.study.scale_samples)} samples per point, 95 % Wilson)",
@@ -1024,7 +1081,7 @@ def figures(result: Result, stats: dict, out_dir: Path) -> list:
     if infl:
         fig, axes = plt.subplots(1, 2 if len(infl) > 1 else 1, figsize=(11 if len(infl) > 1 else 6, 4.2))
         axes = np.atleast_1d(axes)
-        cap = captured_mask(t)[ok]
+        cap = rule_mask(result.study, t)[ok]
         x1 = t[f"x_{infl[0]}"][ok]
         axes[0].scatter(x1, e2, s=4, c=np.where(cap, "C0", "C3"), alpha=0.6)
         axes[0].axhline(BOUND_ECCENTRICITY, color="r", lw=0.8)
@@ -1054,8 +1111,10 @@ def summary_text(stats: dict, files: dict) -> str:
     lo, hi = stats["captured_ci95"]
     m = stats["tether_mass_for_reliability_kg"]
     lines = [f"{stats['planet']} ({stats['base_kind']}), {stats['samples']} samples, seed {stats['seed']}: "
-             f"captured (e2 < 1) {100 * stats['captured_fraction']:.2f} % (95 % Wilson {100 * lo:.2f}-{100 * hi:.2f} %), "
-             f"design margin (e2 < 0.995) {100 * stats['design_margin_fraction']:.2f} %",
+             f"captured ({stats['capture_rule']}) {100 * stats['captured_fraction']:.2f} % "
+             f"(95 % Wilson {100 * lo:.2f}-{100 * hi:.2f} %), "
+             f"design margin (e2 < 0.995) {100 * stats['design_margin_fraction']:.2f} %, "
+             f"stable (apoapsis <= {stats['hill_fraction']:g} r_H) {100 * stats['stable_fraction']:.2f} %",
              f"  e2 at release p01/p50/p99: " + ", ".join(
                  "n/a" if v is None else f"{v:.5f}" for v in stats["e2_quantiles"].values()),
              f"  tether mass holding the peak tension in {100 * stats['reliability']:.1f} % of samples: "
