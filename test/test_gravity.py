@@ -156,3 +156,39 @@ def test_exact_model_extrema_are_global(planet, theta_deg, rate, length_km):
     e2min, _ = s.extremum(lambda t: s.eccentricity(t), -1.0)
     assert tmax >= max(s.tension(t) for t in grid) * (1 - 1e-9)
     assert e2min <= min(s.eccentricity(t) for t in grid) + 1e-9
+
+
+def test_search_and_maps_take_the_exact_model(tmp_path):
+    """--gravity exact reaches the search (and through it the contour / sweep / propellant maps)
+    and the Fig. 12 sensitivity: one small grid around the Venus optimum. At 95 deg / 0.16 deg/s
+    the grid point is the issue's exact figure (min e2 0.99388, +0.7 % tether mass), the other
+    points are sized by the exact model too, and the two models' chunks never mix."""
+    from tether_capture.analysis import maps, search as S
+
+    kw = dict(theta_step_deg=95.0, rate_step_deg_s=0.1, rate_min_deg_s=0.16, rate_max_deg_s=0.16)
+    exact = S.make_grid("venus", gravity="exact", **kw)
+    paper = S.make_grid("venus", **kw)
+    assert list(exact.thetas_deg) == [0.0, 95.0, 190.0, 285.0] and exact.gravity == "exact"
+    ex = S.run_search(exact, tmp_path / "exact", workers=1)["venus"]
+    pa = S.run_search(paper, tmp_path / "paper", workers=1)["venus"]
+    i = 1
+    assert ex["e2_min"][0, i] == pytest.approx(ISSUE_E2_EXACT, abs=1e-5)
+    assert pa["e2_min"][0, i] == pytest.approx(ISSUE_E2_PAPER, abs=1e-5)
+    assert ex["tether_mass_kg"][0, i] / pa["tether_mass_kg"][0, i] == pytest.approx(1.007, abs=5e-4)
+    # every point is the exact model's, not only the optimum
+    assert np.all(ex["e2_min"] != pa["e2_min"])
+    assert np.all(np.abs(ex["tether_mass_kg"] / pa["tether_mass_kg"] - 1.0) < 0.03)
+    assert np.all(np.isfinite(ex["apoapsis_m"][ex["e2_min"] < 1.0]))
+    with pytest.raises(InputError):       # a directory of the other model's chunks is refused
+        S.run_search(paper, tmp_path / "exact", workers=1)
+    with pytest.raises(InputError, match="gravity"):
+        S.make_grid("venus", gravity="newtonian")
+    # Fig. 12 sensitivity under exact gravity, on a coarse grid (no window edge to bisect)
+    res = maps.sensitivity("venus", 95.0, 0.16, 37.1, tmp_path / "sens", theta_step_deg=120.0,
+                           rate_step_deg_s=0.2, gravity="exact")
+    assert res["gravity"] == "exact"
+    e_th = np.loadtxt(tmp_path / "sens" / "e2_vs_theta0.csv", delimiter=",", skiprows=1)
+    theta, e2 = e_th[1]
+    assert theta == 120.0
+    assert e2 == simulate_exact(paper_flyby("venus", theta, 0.16, tether_mass=37.1), "exact").e2_min
+    assert e2 != simulate(paper_flyby("venus", theta, 0.16, tether_mass=37.1))[1].e2_min

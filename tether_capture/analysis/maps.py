@@ -100,7 +100,8 @@ def contour_map(planet, length_km, out_dir, *, grid_kw=None, scheduler=None, wor
     ax.set_xlabel("initial angle θ0 [deg]")
     ax.set_ylabel("initial rate dθ/dt0 [deg/s]")
     ax.legend(fontsize=8, loc="upper right")
-    ax.set_title(f"{planet.capitalize()}: tether mass contours, {length_km:g}-km tether (Fig. 9)")
+    ax.set_title(f"{planet.capitalize()}: tether mass contours, {length_km:g}-km tether (Fig. 9)"
+                 + (", exact gravity" if grid.gravity == "exact" else ""))
     fig.tight_layout()
     png = save_figure(fig, out / "mass_contours.png")
     plt.close(fig)
@@ -115,8 +116,12 @@ def contour_map(planet, length_km, out_dir, *, grid_kw=None, scheduler=None, wor
 
 
 # --- Fig. 12 -----------------------------------------------------------------------
-def min_eccentricity(planet, theta0_deg, rate_deg_s, tether_mass, length_m=None) -> float:
-    return summarize(solve(_flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass))).e2_min
+def min_eccentricity(planet, theta0_deg, rate_deg_s, tether_mass, length_m=None, gravity="second-order") -> float:
+    fb = _flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass)
+    if gravity == "exact":   # issue 18: exact point-mass gravity, centre of mass free
+        from ..core.exact_gravity import simulate_exact
+        return simulate_exact(fb, "exact").e2_min
+    return summarize(solve(fb)).e2_min
 
 
 def capture_window(thetas, e2, threshold=DESIGN_MARGIN_ECCENTRICITY):
@@ -169,13 +174,16 @@ def refined_windows(thetas, e2, threshold, e2_of_theta, tol_deg=0.01):
 
 
 def sensitivity(planet, theta0_deg, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=0.5,
-                rate_step_deg_s=0.001, rate_max_deg_s=0.40, length_km=None) -> dict:
+                rate_step_deg_s=0.001, rate_max_deg_s=0.40, length_km=None, gravity="second-order") -> dict:
     """Fig. 12: min e2 against theta0 (a) and against the rate (b).
 
     The windows in theta0 are given for both readings of capture (core/capture.py): a bound
     orbit, e2 < 1 (the paper's Fig. 12a window), and the design margin, e2 < 0.995; their
     edges are bisected to 0.01 deg between the grid points.
     """
+    from ..core.exact_gravity import GRAVITY_MODELS, gravity_model
+
+    gravity = GRAVITY_MODELS[gravity_model(gravity)]
     out = ensure_writable_dir(Path(out_dir), "out")
     L = None if length_km is None else errors.positive("length_km", length_km) * 1e3
     _check_initial(theta0_deg, rate_deg_s, tether_mass)
@@ -188,14 +196,14 @@ def sensitivity(planet, theta0_deg, rate_deg_s, tether_mass, out_dir, *, theta_s
                 / errors.positive("rate_step_deg_s", rate_step_deg_s), 1e5, "samples")
     thetas = np.arange(0.0, 360.0, errors.positive("theta_step_deg", theta_step_deg))
     rates = np.arange(0.0, rate_max_deg_s + 1e-12, errors.positive("rate_step_deg_s", rate_step_deg_s))
-    e_th = np.array([min_eccentricity(planet, t, rate_deg_s, tether_mass, L) for t in thetas])
-    e_r = np.array([min_eccentricity(planet, theta0_deg, r, tether_mass, L) for r in rates])
+    e_th = np.array([min_eccentricity(planet, t, rate_deg_s, tether_mass, L, gravity) for t in thetas])
+    e_r = np.array([min_eccentricity(planet, theta0_deg, r, tether_mass, L, gravity) for r in rates])
     write_table(out / "e2_vs_theta0.csv", {"theta0_deg": thetas, "e2_min": e_th})
     write_table(out / "e2_vs_rate0.csv", {"rate0_deg_s": rates, "e2_min": e_r})
     minima = [float(rates[i]) for i in range(1, len(rates) - 1) if e_r[i] < e_r[i - 1] and e_r[i] < e_r[i + 1]]
 
     def e2_of_theta(t):
-        return min_eccentricity(planet, t, rate_deg_s, tether_mass, L)
+        return min_eccentricity(planet, t, rate_deg_s, tether_mass, L, gravity)
 
     bound = refined_windows(thetas, e_th, BOUND_ECCENTRICITY, e2_of_theta)
     margin = refined_windows(thetas, e_th, DESIGN_MARGIN_ECCENTRICITY, e2_of_theta)
@@ -219,11 +227,12 @@ def sensitivity(planet, theta0_deg, rate_deg_s, tether_mass, out_dir, *, theta_s
         ax.set_ylabel("minimum achievable payload eccentricity")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-        ax.set_title(f"{planet.capitalize()}: {title}, mt = {tether_mass:.1f} kg (Fig. 12)")
+        ax.set_title(f"{planet.capitalize()}: {title}, mt = {tether_mass:.1f} kg (Fig. 12)"
+                     + (", exact gravity" if gravity == "exact" else ""))
         fig.tight_layout()
         figs.append(str(save_figure(fig, out / name)))
         plt.close(fig)
-    res = {"planet": planet, "bound_windows_deg": bound, "design_margin_windows_deg": margin,
+    res = {"planet": planet, "gravity": gravity, "bound_windows_deg": bound, "design_margin_windows_deg": margin,
            "capture_windows_deg": margin, "rate_local_minima_deg_s": minima,
            "max_e2_change_per_0.01_deg_s": float(np.max(np.abs(e_r[10:] - e_r[:-10]))) if len(e_r) > 10 else None,
            "figures": figs}

@@ -39,8 +39,14 @@ def evaluate_chunk(spec: dict) -> dict:
     material = Material(*spec["material"]) if spec.get("material") else ps.material
     rate = math.radians(spec["rate_deg_s"])
     out = {k: np.empty(len(spec["thetas_deg"])) for k in FIELDS}
+    exact = spec.get("gravity", "second-order") == "exact"
     for i, th in enumerate(spec["thetas_deg"]):
         fb = data.paper_flyby(spec["planet"], math.radians(th), rate, system=system, arrival_conditions=arrival)
+        if exact:   # issue 18: exact point-mass gravity, centre of mass free (core/exact_gravity.py)
+            from ..core.exact_gravity import exact_sizing_row
+            for k, v in exact_sizing_row(fb, material, spec.get("integrator", "compiled")).items():
+                out[k][i] = v
+            continue
         r = size_tether(fb, material, spec.get("integrator", "compiled"))
         out["tether_mass_kg"][i] = r.tether_mass
         out["diameter_mm"][i] = r.diameter * 1e3
@@ -62,13 +68,14 @@ class Grid:
     thetas_deg: np.ndarray
     rates_deg_s: np.ndarray
     integrator: str = "compiled"
+    gravity: str = "second-order"
 
     def chunks(self):
         for planet in self.planets:
             for j, rate in enumerate(self.rates_deg_s):
                 yield {"key": f"{planet}_{j:04d}", "planet": planet, "length_m": self.length_m,
                        "rate_deg_s": float(rate), "rate_index": j, "thetas_deg": [float(t) for t in self.thetas_deg],
-                       "integrator": self.integrator}
+                       "integrator": self.integrator, "gravity": self.gravity}
 
     @property
     def points(self) -> int:
@@ -77,7 +84,8 @@ class Grid:
     def manifest(self) -> dict:
         return {"planets": list(self.planets), "length_m": self.length_m,
                 "thetas_deg": [float(t) for t in self.thetas_deg],
-                "rates_deg_s": [float(r) for r in self.rates_deg_s], "integrator": self.integrator}
+                "rates_deg_s": [float(r) for r in self.rates_deg_s], "integrator": self.integrator,
+                **({"gravity": self.gravity} if self.gravity != "second-order" else {})}
 
 
 def _check_geometry(names, length):
@@ -94,8 +102,11 @@ MAX_GRID_POINTS = 2_000_000
 
 
 def make_grid(planets, length_km=100.0, theta_step_deg=5.0, rate_step_deg_s=0.01, rate_max_deg_s=0.40,
-              rate_min_deg_s=0.0, integrator="compiled") -> Grid:
+              rate_min_deg_s=0.0, integrator="compiled", gravity="second-order") -> Grid:
     from .. import data
+    from ..core.exact_gravity import GRAVITY_MODELS, gravity_model
+
+    gravity = GRAVITY_MODELS[gravity_model(gravity)]
 
     names = list(data.planet_names()) if planets in ("all", ["all"], ("all",)) else (
         [planets] if isinstance(planets, str) else list(planets))
@@ -119,7 +130,7 @@ def make_grid(planets, length_km=100.0, theta_step_deg=5.0, rate_step_deg_s=0.01
     rates = np.round(r_min + np.arange(n_r) * r_step, 10)
     if n_th < 1 or n_r < 1:
         raise InputError("grid", (n_th, n_r), "at least one point")
-    return Grid(tuple(p.lower() for p in names), length, thetas, rates, integrator)
+    return Grid(tuple(p.lower() for p in names), length, thetas, rates, integrator, gravity)
 
 
 class SearchInterrupted(Exception):

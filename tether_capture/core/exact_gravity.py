@@ -472,3 +472,14 @@ def size_exact(flyby: Flyby, material: Material, gravity: str = "exact", integra
     s = solve_exact(flyby, mass, gravity, integrator, rtol, atol)
     out = summarize_exact(s, mass, diameter_from_area(area), it, converged, gravity, t0)
     return ExactSummary(**{**out.__dict__, "rhs_evaluations": nfev + s.nfev})
+
+
+def exact_sizing_row(flyby: Flyby, material: Material, integrator: str = "compiled") -> dict:
+    """One grid point of the search (analysis/search.py FIELDS) sized with exact gravity: the
+    mass, min e2 and its true anomaly, the tension extrema, and the payload's apoapsis at min e2."""
+    r = size_exact(flyby, material, "exact", integrator)
+    s = r.solution
+    return {"tether_mass_kg": r.tether_mass, "diameter_mm": r.diameter * 1e3, "e2_min": r.e2_min,
+            "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_max_n": r.tension_max,
+            "tension_min_n": r.tension_min, "iterations": float(r.iterations), "converged": float(r.converged),
+            "apoapsis_m": s.body_elements(r.t_at_e2_min / s.units.time)["apoapsis_m"]}
