@@ -118,3 +118,20 @@ def test_node_suite_runs_the_elastic_tether():
     core = run_in_core(scen)
     assert r.release.step == core.release.step and r.fault == 0
     assert r.release.payload.eccentricity == pytest.approx(core.release.payload.eccentricity, abs=1e-12)
+
+
+def test_settled_peak_tension_excess_is_the_quasi_static_axial_lag():
+    """Issue 18 expected the settled start's peak tension within 0.1 % of eq (29); it is about 1 %
+    above at 100 GPa. That is not ringing left from the start but the lag of a spring under a
+    load that changes on a few hundred seconds: -T''/(w^2 T), from the rigid flyby's eq-29 curvature
+    at its peak and the axial frequency alone (analysis/beyond.py, docs/beyond_the_paper.md)."""
+    from tether_capture.analysis.beyond import axial_lag_rows
+
+    res = axial_lag_rows(youngs_gpa=(50.0, 100.0, 150.0))
+    assert 400.0 < res["load_time_scale_s"] < 460.0            # |T''/T|^-1/2 at the peak, s
+    for r in res["rows"]:
+        assert r["excess"] == pytest.approx(r["predicted"], abs=2e-4)   # what is left for ringing: < 0.02 %
+    by_e = {r["young_gpa"]: r for r in res["rows"]}
+    assert by_e[100.0]["axial_period_s"] == pytest.approx(279, rel=0.01)
+    assert by_e[100.0]["excess"] > 0.01                          # so the 0.1 % bar cannot hold at 100 GPa
+    assert by_e[50.0]["excess"] * 50 == pytest.approx(by_e[150.0]["excess"] * 150, rel=0.05)   # proportional to 1/E

@@ -247,5 +247,71 @@ def elastic_section(rep, quick: bool = False) -> dict:
     return res
 
 
+def axial_lag_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: float = 0.16,
+                   youngs_gpa=(50.0, 100.0, 150.0, 400.0, 1000.0), damping_ratio: float = 1e-3,
+                   dt_s: float = 20.0) -> dict:
+    """Why the settled elastic tether's peak tension sits above eq (29): the quasi-static lag.
+
+    A spring of stiffness k = EA/l0 carrying the axial mass M (eq 15's m1 (m2 + mt)/m) under a
+    slowly varying load T(t) follows it with l = l0 (1 + T/EA) plus the inertial correction: the
+    spring force is T - M l'' = T - M l0 T''/EA = T - T''/w^2, w^2 = k/M. At the load's peak
+    T'' < 0, so the spring tension exceeds eq (29) (which has no l'' term) by -T''/(w^2 T), relative:
+    a quantity of the rigid flyby (T''/T at the peak, here by central differences in time on the
+    rigid eq-29 tension) over the axial mode's w^2, proportional to 1/E. Any ringing left from
+    the start would show as the difference between this prediction and the measured excess."""
+    from ..core import kernels as K, simulate
+    from ..core.elastic import Elasticity, simulate_elastic
+
+    ps = data.paper_system()
+    fb0 = Flyby.hyperbolic(data.arrival(planet), ps.system(),
+                           InitialConditions(math.radians(theta0_deg), math.radians(rate_deg_s)),
+                           ps.asymptote_margin_rad)
+    mt = size_tether(fb0, ps.material).tether_mass
+    fb = fb0.with_system(fb0.system.with_tether_mass(mt))
+    sol, s = simulate(fb)
+    c = fb.conic
+    t_peak = c.time_from_periapsis(s.f_at_tension_max)
+
+    def tension(t):
+        return sol.quantity(K.Q_TENSION_CM, c.true_anomaly_at(t))
+
+    t0 = tension(t_peak)
+    curvature = (tension(t_peak + dt_s) - 2.0 * t0 + tension(t_peak - dt_s)) / dt_s ** 2 / t0   # T''/T, 1/s^2
+    rows = []
+    m_axial = ps.main_mass * (ps.payload_mass + mt) / (ps.main_mass + ps.payload_mass + mt)
+    for e in youngs_gpa:
+        r = simulate_elastic(fb, ps.material, Elasticity(e * 1e9, damping_ratio=damping_ratio), tether_mass=mt)
+        k = e * 1e9 * mt / (ps.material.density * fb.system.length) / r.rest_length
+        w2 = k / m_axial
+        rows.append({"young_gpa": e, "axial_period_s": 2.0 * math.pi / math.sqrt(w2),
+                     "spring_tension_max_n": r.spring_tension_max, "tension_eq29_max_n": r.tension_max,
+                     "excess": r.spring_tension_max / r.tension_max - 1.0, "predicted": -curvature / w2})
+    return {"planet": planet, "tether_mass_kg": mt, "rigid_tension_max_n": s.tension_max,
+            "load_curvature_per_s2": curvature, "load_time_scale_s": 1.0 / math.sqrt(-curvature),
+            "damping_ratio": damping_ratio, "rows": rows}
+
+
+def axial_lag_figure(res: dict, out_dir) -> str:
+    plt = _plt()
+    out = ensure_writable_dir(Path(out_dir), "out")
+    e = np.array([r["young_gpa"] for r in res["rows"]])
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    ax.loglog(e, [100 * r["excess"] for r in res["rows"]], "o", label="elastic dumbbell: peak spring T / peak eq (29) − 1")
+    ee = np.geomspace(e.min(), e.max(), 50)
+    scale = res["rows"][0]["predicted"] * res["rows"][0]["young_gpa"]
+    ax.loglog(ee, 100 * scale / ee, "-", lw=1.0, label="quasi-static lag −T''/(ω² T) (rigid flyby's T'', axial ω)")
+    ax.axhline(0.1, color="r", ls="--", lw=0.8, label="0.1 % (the issue's bar)")
+    ax.set_xlabel("Young's modulus E [GPa]")
+    ax.set_ylabel("excess over eq (29) [%]")
+    ax.set_title(f"{res['planet'].capitalize()} Table 3 tether, settled start: the excess is the axial lag, ∝ 1/E",
+                 fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = save_figure(fig, out / "elastic_axial_lag.png")
+    plt.close(fig)
+    return str(path)
+
+
 def mark(ok: bool) -> str:
     return "✔" if ok else "✘"
