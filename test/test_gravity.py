@@ -116,6 +116,21 @@ def test_cli_gravity_flag(capsys):
     assert cli.main(base + ["--gravity", "fourth"]) == 2
 
 
+def test_cli_search_and_map_take_the_gravity_flag(tmp_path, capsys):
+    grid = ["--planet", "venus", "--theta-step-deg", "180", "--rate-min-deg-s", "0.16", "--rate-max-deg-s", "0.16",
+            "--workers", "1", "--no-progress", "--json"]
+    assert cli.main(["search", *grid, "--gravity", "exact", "--out", str(tmp_path / "s")]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["gravity"] == "exact" and obj["points"] == 2
+    with np.load(obj["grid_file"]) as g:
+        e2 = g["venus__e2_min"]
+    assert e2[0, 1] == size_exact(paper_flyby("venus", 180.0, 0.16), data.paper_system().material).e2_min
+    assert cli.main(["map", "sensitivity", "--theta-step-deg", "120", "--rate-step-deg-s", "0.2", "--gravity", "exact",
+                     "--out", str(tmp_path / "m"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["gravity"] == "exact"
+    assert cli.main(["search", *grid, "--gravity", "fourth", "--out", str(tmp_path / "x")]) == 2
+
+
 # --- the node suite with gravity: exact (a scenario parameter) -----------------------------
 def test_in_core_run_with_exact_gravity():
     from suite_helpers import scenario

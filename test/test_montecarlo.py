@@ -332,6 +332,15 @@ def test_cli_json(tmp_path, capsys):
     for f in res["files"]["figures"]:
         assert Path(f).read_bytes()[:4] == b"\x89PNG"
     assert set(res["capture_vs_scale"]) == {"theta0_deg", "theta_rate0_deg_s", "release_time_s"}
+    assert res["capture"] == "bound" and res["captured_fraction"] == res["bound_fraction"]
+    # --capture stable on the same chunks (the rule is not part of them): at Venus no capture is stable
+    rc = cli.main(["montecarlo", str(spec), "--samples", "300", "--seed", "3", "--workers", "1", "--capture",
+                   "stable", "--out", str(tmp_path / "o"), "--no-progress", "--json"])
+    st = json.loads(capsys.readouterr().out)
+    assert rc == 0 and st["capture"] == "stable" and st["captured_fraction"] == st["stable_fraction"] == 0.0
+    assert st["bound_fraction"] == res["captured_fraction"] and st["apoapsis_hill_quantiles"]["p01"] > 0.5
+    assert cli.main(["montecarlo", str(spec), "--capture", "stable", "--hill-fraction", "-1", "--out",
+                     str(tmp_path / "o"), "--json"]) == 2
 
 
 BAD = [

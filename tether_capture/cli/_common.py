@@ -202,11 +202,12 @@ def add_grid_args(ap):
     ap.add_argument("--out", default=None)
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--json", action="store_true")
+    add_gravity_arg(ap)
 
 
 def grid_kw(args):
     return {"theta_step_deg": args.theta_step_deg, "rate_step_deg_s": args.rate_step_deg_s,
-            "rate_max_deg_s": args.rate_max_deg_s}
+            "rate_max_deg_s": args.rate_max_deg_s, "gravity": args.gravity}
 
 
 def with_search_errors(fn, args=None):
@@ -245,6 +246,10 @@ def add_flyby_args(ap, rate_required=True):
     ap.add_argument("--atol", type=float, default=1e-9)
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_capture_args(ap)
+    add_gravity_arg(ap)
+
+
+def add_gravity_arg(ap):
     ap.add_argument("--gravity", choices=("second-order", "exact"), default="second-order",
                     help="eqs (13)-(15) (default) or exact point-mass gravity with the centre of mass free "
                          "(core/exact_gravity.py, rigid tether only)")

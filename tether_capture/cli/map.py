@@ -3,7 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._common import EXIT_OK, EXIT_INTERRUPTED, Parser, emit, add_grid_args, grid_kw, with_search_errors
+from ._common import (EXIT_OK, EXIT_INTERRUPTED, Parser, emit, add_grid_args, add_gravity_arg, grid_kw,
+                      with_search_errors)
 
 NAME = "map"
 HELP = "maps: contour (Fig. 9), sensitivity (Fig. 12), inclination (Figs. 13-14), propellant (Fig. 5)"
@@ -24,6 +25,7 @@ def add_arguments(mp):
     ms.add_argument("--rate-step-deg-s", type=float, default=0.001)
     ms.add_argument("--out", default=None)
     ms.add_argument("--json", action="store_true")
+    add_gravity_arg(ms)
     mi = msub.add_parser("inclination", help="Figs. 13-14: inclination change over (θ0, φ0), and histories")
     mi.add_argument("--planet", default="venus")
     mi.add_argument("--rate0-deg-s", type=float, default=0.16)
@@ -65,7 +67,8 @@ def main(args):
             return getattr(args, "interrupted_status", EXIT_INTERRUPTED)
     elif kind == "sensitivity":
         res = maps.sensitivity(args.planet.lower(), args.theta0_deg, args.rate0_deg_s, args.tether_mass_kg, out,
-                               theta_step_deg=args.theta_step_deg, rate_step_deg_s=args.rate_step_deg_s)
+                               theta_step_deg=args.theta_step_deg, rate_step_deg_s=args.rate_step_deg_s,
+                               gravity=args.gravity)
     else:
         res = maps.inclination_map(args.planet.lower(), args.rate0_deg_s, args.tether_mass_kg, out,
                                    theta_step_deg=args.theta_step_deg, phi_max_deg=args.phi_max_deg,

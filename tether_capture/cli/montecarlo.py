@@ -21,6 +21,10 @@ def add_arguments(mo):
     mo.add_argument("--fresh", action="store_true", help="discard finished chunks in --out")
     mo.add_argument("--no-progress", action="store_true")
     mo.add_argument("--json", action="store_true")
+    mo.add_argument("--capture", choices=("bound", "margin", "stable"), default=None,
+                    help="the rule of captured_fraction: e2 < 1 (the file's default, bound), e2 < 0.995, "
+                         "or bound with apoapsis <= k Hill radii (stable)")
+    mo.add_argument("--hill-fraction", type=float, default=None, help="k of --capture stable (default 0.5)")
 
 
 def main(args):
@@ -38,6 +42,11 @@ def main(args):
         study = replace(study, seed=errors.integer_at_least("seed", args.seed, 0))
     if args.workers is not None:
         errors.integer_at_least("workers", args.workers, 1)
+    if args.capture is not None:
+        study = replace(study, capture=args.capture)
+    if args.hill_fraction is not None:
+        study = replace(study, hill_fraction=errors.in_range("hill_fraction", args.hill_fraction, 0.0, 10.0,
+                                                             low_open=True))
     out = Path(args.out) if args.out else Path("out") / f"montecarlo_{Path(args.dispersions).stem}"
     bar = None if args.no_progress else M.Progress(M.chunk_specs(study))
     stop = StopOnSignal()

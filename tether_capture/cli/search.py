@@ -5,7 +5,7 @@ import signal
 import time
 from pathlib import Path
 
-from ._common import EXIT_OK, emit, fail, StopOnSignal, add_capture_args, capture_rule
+from ._common import EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, capture_rule
 
 NAME = "search"
 HELP = "Table 3: exhaustive search for the minimum tether mass"
@@ -26,6 +26,7 @@ def add_arguments(se):
     se.add_argument("--no-progress", action="store_true")
     se.add_argument("--json", action="store_true")
     add_capture_args(se)
+    add_gravity_arg(se)
 
 
 def main(args):
@@ -36,7 +37,7 @@ def main(args):
     if args.workers is not None:
         errors.integer_at_least("workers", args.workers, 1)
     grid = S.make_grid(args.planet.lower(), args.length_km, args.theta_step_deg, args.rate_step_deg_s,
-                       args.rate_max_deg_s, args.rate_min_deg_s, args.integrator)
+                       args.rate_max_deg_s, args.rate_min_deg_s, args.integrator, args.gravity)
     out_dir = Path(args.out) if args.out else Path("out") / f"search_{args.planet.lower()}_{args.length_km:g}km"
     bar = None if args.no_progress else S.Progress(len(grid.thetas_deg))
     stop = StopOnSignal()
@@ -56,9 +57,10 @@ def main(args):
     rows = S.summary(grid, tables, crit, k)
     grid_file = S.write_grid(out_dir, grid, tables)
     result = {"results": rows, "points": grid.points, "wall_s": wall, "grid_file": str(grid_file),
-              "out_dir": str(out_dir), "capture": crit, "hill_fraction": k}
+              "out_dir": str(out_dir), "capture": crit, "hill_fraction": k, "gravity": grid.gravity}
     write_json(out_dir / "summary.json", result)
     emit(args, result, f"capture rule: {crit}" + (f" (apoapsis <= {k:g} Hill radii)" if crit == "stable" else "")
+         + (", exact gravity (centre of mass free)" if grid.gravity == "exact" else "")
           + "\n" + S.table_text(rows) + f"\n{grid.points} points in {wall:.1f} s; wrote {grid_file}, "
                                              f"{out_dir / 'summary.json'}")
     return EXIT_OK
