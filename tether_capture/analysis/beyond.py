@@ -225,8 +225,9 @@ def elastic_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: fl
             "segments": segments, "rows": rows}
 
 
-def elastic_section(rep, quick: bool = False) -> dict:
-    """The report's elastic-tether section: the margin against E and the snap-start overshoot."""
+def elastic_section(rep, quick: bool = False, work: Path | None = None) -> dict:
+    """The report's elastic-tether section: the margin against E and the snap-start overshoot;
+    with ``work`` also the settled start's excess over eq (29) against the quasi-static lag."""
     res = elastic_rows(segments=4 if quick else 8)
     body = []
     for r in res["rows"]:
@@ -244,6 +245,21 @@ def elastic_section(rep, quick: bool = False) -> dict:
           "T = EA(l/l0 − 1) + damping (ζ = 0.001), the tabulated 100 km read as the settled (stretched) length at "
           "the start. A slack start (l = l0, no tension) snaps taut and rings: its peak tension against the break "
           "load σA.")
+    if work is not None:
+        lag = axial_lag_rows()
+        rep.table(["E GPa", "axial period s", "peak spring T N", "peak eq (29) N", "excess", "−T̈/(ω²T)",
+                   "within 0.1 %"],
+                  [[f"{r['young_gpa']:g}", f"{r['axial_period_s']:.0f}", f"{r['spring_tension_max_n']:.1f}",
+                    f"{r['tension_eq29_max_n']:.1f}", f"{100 * r['excess']:.2f} %", f"{100 * r['predicted']:.2f} %",
+                    mark(r["excess"] <= 1e-3)] for r in lag["rows"]])
+        rep.p("Settled start: the peak spring tension exceeds eq (29) on the same states by the spring's quasi-static "
+              "lag −T̈/(ω²T) (T̈/T of the rigid flyby's eq-29 tension at its peak, "
+              f"{lag['load_curvature_per_s2']:.3g} s⁻², a {lag['load_time_scale_s']:.0f}-s time scale; ω the axial "
+              "mode's), proportional to 1/E: the issue's 0.1 % holds only above about 1000 GPa "
+              "(docs/beyond_the_paper.md).")
+        res["axial_lag"] = lag
+        rep.fig(axial_lag_figure(lag, Path(work) / "elastic"), "Elastic tether — the settled start's excess over "
+                "eq (29) is the axial lag, ∝ 1/E", "elastic_axial_lag.png")
     return res
 
 

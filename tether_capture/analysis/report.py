@@ -317,7 +317,7 @@ def write_report(out_dir, quick: bool = False, progress=print) -> dict:
     from . import beyond
     beyond.hill_section(rep, grid, tables, work, quick)
     rep.h("Beyond the paper: an elastic tether (margin against E, snap-start overshoot)")
-    beyond.elastic_section(rep, quick)
+    beyond.elastic_section(rep, quick, work)
     fig5 = maps.propellant_chart(list(summ.values()), work / "fig5")
     rep.fig(fig5["figure"], "Fig. 5 — tether mass well below the propellant at every planet: "
             f"{mark(all(r['tether_mass_kg'] < r['m_prop_kg'] for r in summ.values()))}", "fig5.png")
