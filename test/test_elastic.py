@@ -135,3 +135,28 @@ def test_settled_peak_tension_excess_is_the_quasi_static_axial_lag():
     assert by_e[100.0]["axial_period_s"] == pytest.approx(279, rel=0.01)
     assert by_e[100.0]["excess"] > 0.01                          # so the 0.1 % bar cannot hold at 100 GPa
     assert by_e[50.0]["excess"] * 50 == pytest.approx(by_e[150.0]["excess"] * 150, rel=0.05)   # proportional to 1/E
+
+
+def test_dumbbell_overstretches_a_massive_tether_by_phi2(venus, material):
+    """Why the stretched reading's dumbbell and chain differ (docs/beyond_the_paper.md): eq (15)'s one
+    spring carries T = Phi4 M kappa l over the whole tether, while a tether's tension falls from the
+    centre of mass to its ends and stretches it by kappa m* l l0 / EA, so the settled dumbbell is
+    stretched Phi4 M / m* = Phi2 (eqs 7-10) times as much as a settled chain on the same rest length."""
+    import numpy as np
+
+    from tether_capture.core import kernels as K
+    from tether_capture.core.elastic import elastic_flyby
+    from tether_capture.core.lumped import _initial_chain
+
+    el = Elasticity(100e9, tabulated="unstretched")
+    fb, p = elastic_flyby(venus, material, el, MT)
+    l0 = p[K.P_REST_LENGTH]
+    n = 16
+    masses = np.full(n + 1, MT / n)
+    masses[0] += p[K.P_M1] - 0.5 * MT / n
+    masses[-1] += p[K.P_M2] - 0.5 * MT / n
+    _, chain_length = _initial_chain(fb, p, masses, fb.initial.length_ratio * fb.system.length, n, True, l0)
+    dumbbell_length = fb.initial.length_ratio * fb.system.length
+    phi2 = K.mass_parameters(p[K.P_M1], p[K.P_M2], MT)[3]
+    assert (dumbbell_length - l0) / (chain_length - l0) == pytest.approx(phi2, rel=3e-4)
+    assert phi2 - 1.0 == pytest.approx(0.006, abs=5e-4)
