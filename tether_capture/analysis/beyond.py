@@ -279,9 +279,7 @@ def axial_lag_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: 
     from ..core.elastic import Elasticity, simulate_elastic
 
     ps = data.paper_system()
-    fb0 = Flyby.hyperbolic(data.arrival(planet), ps.system(),
-                           InitialConditions(math.radians(theta0_deg), math.radians(rate_deg_s)),
-                           ps.asymptote_margin_rad)
+    fb0 = data.paper_flyby(planet, math.radians(theta0_deg), math.radians(rate_deg_s))
     mt = size_tether(fb0, ps.material).tether_mass
     fb = fb0.with_system(fb0.system.with_tether_mass(mt))
     sol, s = simulate(fb)
