@@ -4,11 +4,9 @@ Side by side in one run:
 - the Monte Carlo on all cores (wall time from a fresh output directory, worker start-up
   included, the shipped dispersion files without their scale study);
 - per sample in one process, as CPU seconds (the steadier figure on a shared machine):
-  the fast path (rigid: ``montecarlo.rigid_batch``, the samples in one compiled call;
-  controlled: the compiled closed loop) against the per-sample reference
-  (``montecarlo.evaluate_sample``: core.size_tether then core.summarize, whose rows the batch
-  reproduces bit for bit, checked here too), and against the scipy sizing / the Python step
-  loop of the node suite (``incore.run_in_core``).
+  ``montecarlo.evaluate_sample`` (rigid: core.size_tether, compiled end to end, then
+  core.summarize; controlled: the compiled closed loop) against the scipy sizing / the Python
+  step loop of the node suite (``incore.run_in_core``).
 The idle estimate for N samples on W cores is N x (CPU s per sample) / W + start-up.
 Targets of issue 14: at most 5 s and 15 s on a 2-core machine.
 Run: .venv/bin/python benchmarks/bench_montecarlo.py
@@ -64,23 +62,18 @@ def main():
     # --- rigid length: the Venus optimum with every dispersion of the report -------------------
     rigid = replace(M.load_study(cfg / "venus_optimum_realistic.yaml"), samples=10_000, scale_samples=0)
     M.evaluate_sample(rigid, 0)      # compiled code loaded here; the workers fork from this process
-    M.rigid_batch(rigid, [0])
     wall, res = wall_of(rigid, workers, 3)
     st = M.statistics(res)
     print(f"rigid, 10,000 samples (8 dispersions, sizing per sample): {wall:.2f} s wall "
           f"({10_000 / wall:,.0f} samples/s); target <= 5 s: {'met' if wall <= 5.0 else 'MISSED'}; "
           f"captured {100 * st['captured_fraction']:.1f} %")
-    # per sample, one process: the batch (what run() uses) against the per-sample reference
+    # per sample, one process
     idx = list(range(1000, 1600))
     c0 = time.process_time()
-    fast_rows = M.rigid_batch(rigid, idx)
+    for i in idx:
+        M.evaluate_sample(rigid, i)
     cpu_fast = (time.process_time() - c0) / len(idx)
-    c0 = time.process_time()
-    ref_rows = [M.evaluate_sample(rigid, i) for i in idx]
-    cpu_ref = (time.process_time() - c0) / len(idx)
-    same = all(a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]) for a, b in zip(fast_rows, ref_rows) for k in M.FIELDS)
-    print(f"  one process, CPU per sample: batch {cpu_fast * 1e3:.3f} ms, per-sample reference {cpu_ref * 1e3:.3f} ms; "
-          f"ratio {cpu_ref / cpu_fast:.2f}x; rows identical: {same}; idle estimate for 10,000 on {workers} cores: "
+    print(f"  one process, CPU per sample: {cpu_fast * 1e3:.3f} ms; idle estimate for 10,000 on {workers} cores: "
           f"{10_000 * cpu_fast / workers:.1f} s + start-up")
     # reference: the same samples' sizing on the scipy path
     m = 10

@@ -237,26 +237,6 @@ def test_per_sample_results_do_not_depend_on_where_they_ran(tmp_path, controlled
     assert same_table(res.table, table([M.evaluate_sample(ctl, i) for i in range(4)]))
 
 
-def test_rigid_batch_equals_the_reference_per_sample():
-    """The compiled batch (what run() evaluates rigid chunks with) gives the rows of the per-sample
-    reference (size_tether, then summarize at the flown mass) bit for bit: dispersed samples, a
-    scaled variant, samples whose draw the core refuses, and the undispersed case."""
-    study = replace(_mixed_study(), samples=30, scale_samples=0)
-    idx = list(range(30))
-    assert same_table(table(M.rigid_batch(study, idx)), table([M.evaluate_sample(study, i) for i in idx]))
-    scales = {"theta0_deg": 2.0, "release_time_s": 0.0}
-    assert same_table(table(M.rigid_batch(study, idx[:8], scales)),
-                      table([M.evaluate_sample(study, i, scales) for i in idx[:8]]))
-    wild = M.study_from_dict({"base": VENUS_POINT, "samples": 12, "scale_study": {"samples": 0},
-                              "dispersions": {"phi0_deg": {"dist": "uniform", "range": [-150.0, 150.0]},
-                                              "v_inf_km_s": {"dist": "uniform", "range": [-3.0, 12.0]}}})
-    ref = table([M.evaluate_sample(wild, i) for i in range(12)])
-    assert np.any(ref["outcome"] == M.FAIL_INVALID) and np.any(ref["outcome"] == M.OK)
-    assert same_table(table(M.rigid_batch(wild, list(range(12)))), ref)
-    plain = M.study_from_dict({"base": VENUS_POINT, "samples": 2})
-    assert same_table(table(M.rigid_batch(plain, [0, 1])), table([M.evaluate_sample(plain, i) for i in (0, 1)]))
-
-
 def test_interrupted_run_resumes_to_the_same_result(tmp_path):
     study = replace(_mixed_study(), samples=60, chunk=5, scale_samples=10, scale_factors=(0.0, 1.0))
     whole = M.run(study, tmp_path / "whole", workers=2)

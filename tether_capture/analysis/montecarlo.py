@@ -45,11 +45,11 @@ from scipy.special import ndtr, ndtri
 from .. import data
 from ..core import (Arrival, Flyby, InitialConditions, InputError, IntegrationError, Material, TetherSystem,
                     errors, size_tether, summarize)
-from ..core import dop853, extrema, kernels as K
+from ..core import dop853, kernels as K
 from ..core.flyby import body_elements
 from ..core.capture import (BOUND_ECCENTRICITY, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
                             check_criterion, is_bound, is_captured, meets_design_margin)
-from ..core.conic import time_from_periapsis, true_anomaly_at
+from ..core.conic import true_anomaly_at
 from ..core.hill import apoapsis_over_hill
 
 Z95 = 1.959963984540054          # two-sided 95 % normal quantile (Wilson score interval)
@@ -418,181 +418,6 @@ def _rigid_sample(study: Study, fb: Flyby, material: Material, release_dt: float
                tension_min_n=tmin, required_mass_kg=r.tether_mass, length_max_m=fb.system.length, apoapsis_m=apo)
 
 
-# --- the rigid-length samples in one compiled call ---------------------------------------------------
-# ``_rigid_sample`` above is the reference: core.size_tether, then core.summarize at the flown (design)
-# mass. ``rigid_batch`` runs the same operations on the same compiled primitives (dop853, extrema), in the
-# same order and on the same parameter arrays, for many samples at once, so that its rows are those of
-# the reference bit for bit (test_montecarlo: test_rigid_batch_equals_the_reference_per_sample); what it
-# leaves out is what a sample does not use: the sizing's own summary at the sized mass (e2 there, the
-# minimum tension and e1), the Python objects and calls around every step of the iteration.
-R_OK, R_INTEGRATION, R_NO_CONVERGENCE = 0, 1, 2
-R_E2, R_F_MIN, R_F_REL, R_E2_REL, R_TMAX, R_TMIN, R_MASS, R_ITER, R_APOAPSIS = range(9)
-N_RIGID_OUT = 9
-
-
-@njit(cache=True)
-def _apoapsis(f, y, p):
-    """The payload's osculating apoapsis radius at (f, y), as core.flyby.body_elements gives it."""
-    pos = np.empty(3)
-    vel = np.empty(3)
-    el = np.empty(7)
-    K.body_state(f, y, p, K.BODY_PAYLOAD, pos, vel)
-    K.orbital_elements(pos, vel, p[K.P_MU], el)
-    return el[4]
-
-
-@njit(cache=True)
-def _rigid_one(f0, f1, y0, p0, rtol, atol, density, safety_factor, strength, design_mass, release_dt,
-               tolerance, max_iterations, band, safety, xtol, max_steps, out):
-    """One sample: size_tether's fixed-length iteration (sizing.py), then summarize at the design mass
-    and the release shifted by ``release_dt`` seconds. Fills ``out`` (R_*); returns an R_ status."""
-    nodes = np.zeros(0)
-    length = p0[K.P_LENGTH]
-    p = p0.copy()
-    K.set_tether_mass(p, density * 0.0 * length)
-    sp = p.copy()                       # the solution's parameters (Solution.p)
-    ts, ys, nfev, status, _ = dop853.integrate(f0, f1, y0, sp, nodes, nodes, rtol, atol, 0.0, max_steps)
-    if status != dop853.STATUS_OK:
-        return R_INTEGRATION
-    Fs, have = dop853.new_dense_store(ts.shape[0] - 1, ys.shape[1])
-    fa = ts[0]
-    fb = ts[ts.shape[0] - 1]
-    fs, states, _ = extrema.build_samples(ts, ys, Fs, have, sp, nodes, nodes, extrema.SAMPLES_PER_STEP)
-    q_t = K.Q_TENSION_CM
-    area = 0.0
-    iterations = 0
-    full = False
-    have_cands = False
-    lo = np.zeros(0)
-    hi = np.zeros(0)
-    converged = False
-    while iterations < max_iterations:
-        iterations += 1
-        K.set_tether_mass(p, density * area * length)
-        sp[:] = p
-        if not full and iterations == 2:
-            xs, vs, _ = extrema.sample_values(q_t, fa, fb, ts, ys, Fs, have, sp, nodes, nodes, fs, states)
-            tmax, _, _, _ = extrema.search_samples(q_t, 1.0, xs, vs, ts, ys, Fs, have, sp, nodes, nodes, xtol,
-                                                   safety)
-            lo, hi = extrema.candidate_intervals(1.0, xs, vs, safety, band)
-            have_cands = True
-        elif full or not have_cands:
-            tmax, _, _, _ = extrema.global_extremum(q_t, 1.0, fa, fb, ts, ys, Fs, have, sp, nodes, nodes, xtol,
-                                                    fs, states, safety)
-        else:
-            tmax, _, _ = extrema.refine_intervals(q_t, 1.0, lo, hi, ts, ys, Fs, have, sp, nodes, nodes, xtol)
-        new_area = safety_factor * tmax / strength
-        if new_area <= 0.0:
-            area = new_area
-            break
-        change = abs(new_area - area) / new_area
-        area = new_area
-        if change >= tolerance:
-            continue
-        K.set_tether_mass(p, density * area * length)
-        sp[:] = p
-        t_check, _, _, _ = extrema.global_extremum(q_t, 1.0, fa, fb, ts, ys, Fs, have, sp, nodes, nodes, xtol,
-                                                   fs, states, safety)
-        if full:
-            converged = True
-            break
-        check = safety_factor * t_check / strength
-        if check > 0.0 and abs(check - area) / check < tolerance:
-            converged = True
-            break
-        full = True
-        area = check
-    out[R_MASS] = density * max(area, 0.0) * length
-    out[R_ITER] = iterations
-    # the flown tether (summarize at the design mass)
-    K.set_tether_mass(sp, design_mass)
-    e2, f_min, _, _ = extrema.global_extremum(K.Q_PAYLOAD_ECC, -1.0, fa, fb, ts, ys, Fs, have, sp, nodes, nodes,
-                                              xtol, fs, states, safety)
-    xs, vs, _ = extrema.sample_values(q_t, fa, fb, ts, ys, Fs, have, sp, nodes, nodes, fs, states)
-    tmax, _, _, _ = extrema.search_samples(q_t, 1.0, xs, vs, ts, ys, Fs, have, sp, nodes, nodes, xtol, safety)
-    tmin, _, _, _ = extrema.search_samples(q_t, -1.0, xs, vs, ts, ys, Fs, have, sp, nodes, nodes, xtol, safety)
-    f_rel = f_min
-    e2_rel = e2
-    y = np.empty(ys.shape[1])
-    if release_dt != 0.0:
-        ecc, mu, slr = sp[K.P_ECC], sp[K.P_MU], sp[K.P_SLR]
-        f_rel = min(max(true_anomaly_at(time_from_periapsis(f_min, ecc, mu, slr) + release_dt, ecc, mu, slr), fa), fb)
-        dop853.state_at(f_rel, ts, ys, Fs, have, sp, nodes, nodes, y)
-        e2_rel = extrema.value(K.Q_PAYLOAD_ECC, f_rel, y, sp, nodes, nodes)
-    else:
-        dop853.state_at(f_rel, ts, ys, Fs, have, sp, nodes, nodes, y)
-    out[R_APOAPSIS] = _apoapsis(f_rel, y, sp)
-    out[R_E2] = e2
-    out[R_F_MIN] = f_min
-    out[R_F_REL] = f_rel
-    out[R_E2_REL] = e2_rel
-    out[R_TMAX] = tmax
-    out[R_TMIN] = tmin
-    return R_OK if converged else R_NO_CONVERGENCE
-
-
-@njit(cache=True)
-def _rigid_many(f0s, f1s, y0s, p0s, rtol, atol, density, safety_factor, strengths, design_mass, release_dts,
-                tolerance, max_iterations, band, safety, xtol, max_steps, outs, status):
-    for i in range(f0s.shape[0]):
-        if status[i] == R_OK:
-            status[i] = _rigid_one(f0s[i], f1s[i], y0s[i], p0s[i], rtol, atol, density, safety_factor,
-                                   strengths[i], design_mass, release_dts[i], tolerance, max_iterations, band,
-                                   safety, xtol, max_steps, outs[i])
-
-
-def rigid_batch(study: Study, indices, scales: dict | None = None) -> list:
-    """The rows of ``evaluate_sample`` for the rigid-length samples ``indices``, in one compiled call."""
-    from ..core import sizing
-    from ..core.flyby import EXTREMUM_XTOL, MAX_STEPS
-
-    base = study.base
-    n = len(indices)
-    rows, f0s, f1s = [], np.zeros(n), np.zeros(n)
-    y0s, p0s = np.zeros((n, 6)), np.zeros((n, K.N_PARAMS))
-    strengths, dts = np.zeros(n), np.zeros(n)
-    status = np.full(n, R_OK, np.int64)
-    for j, index in enumerate(indices):
-        drawn = draw(study, index, scales)
-        row = {k: math.nan for k in FIELDS}
-        row["sample"] = index
-        for name in drawn:
-            row[f"x_{name}"] = drawn[name]
-        rows.append(row)
-        vals = _si_values(study, drawn)
-        strengths[j] = vals.pop("strength_pa", base["strength_pa"])
-        dts[j] = drawn.get("release_time_s", 0.0)
-        try:
-            _material(base, strengths[j])
-            fb = base_flyby(base, vals, tether_mass=0.0)
-            errors.in_range("rtol", base["rtol"], 1e-14, 1e-2)
-            errors.in_range("atol", base["atol"], 1e-16, 1e-2)
-        except InputError:
-            status[j] = -1
-            continue
-        f0s[j], f1s[j] = fb.f_start, fb.f_end
-        y0s[j] = fb.initial_state()
-        p0s[j] = fb.params()
-        row["length_max_m"] = fb.system.length
-    outs = np.full((n, N_RIGID_OUT), np.nan)
-    _rigid_many(f0s, f1s, y0s, p0s, base["rtol"], base["atol"], base["density_kg_m3"], base["safety_factor"],
-                strengths, base["design_mass_kg"], dts, sizing.SIZING_TOLERANCE, sizing.MAX_ITERATIONS,
-                sizing.CANDIDATE_BAND, extrema.BOUND_SAFETY, EXTREMUM_XTOL, MAX_STEPS, outs, status)
-    for row, st, o in zip(rows, status, outs):
-        if st == -1:
-            row["outcome"] = FAIL_INVALID
-            row["length_max_m"] = math.nan
-        elif st == R_INTEGRATION:
-            row["outcome"] = FAIL_INTEGRATION
-            row["length_max_m"] = math.nan
-        else:
-            row.update(outcome=OK, e2_release=float(o[R_E2_REL]), e2_min=float(o[R_E2]),
-                       f_release_deg=math.degrees(float(o[R_F_REL])), tension_max_n=float(o[R_TMAX]),
-                       tension_min_n=float(o[R_TMIN]), required_mass_kg=float(o[R_MASS]),
-                       apoapsis_m=float(o[R_APOAPSIS]))
-    return rows
-
-
 # --- the sampled closed loop (controlled cases) ----------------------------------------------------
 @njit(cache=True)
 def _step_anomaly(k, f_start, timing):
@@ -765,10 +590,7 @@ def evaluate_chunk(spec: dict) -> dict:
     """Samples [start, stop) of one variant (scale vector). Runs in a worker process."""
     study = spec["study"]
     indices = range(spec["start"], spec["stop"])
-    if study.controlled:
-        rows = [evaluate_sample(study, i, spec["scales"]) for i in indices]
-    else:
-        rows = rigid_batch(study, list(indices), spec["scales"])
+    rows = [evaluate_sample(study, i, spec["scales"]) for i in indices]
     return {"key": spec["key"], "arrays": {k: np.array([r[k] for r in rows], float) for k in FIELDS}}
 
 
