@@ -9,8 +9,7 @@ import pytest
 from tether_capture.ros import environment  # noqa: F401
 import rclpy
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message, serialize_message
-from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
+from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, TensionCommand, TetherState
 
 from suite_helpers import scenario
 from tether_capture.incore import run_in_core
@@ -41,68 +40,106 @@ def state(step, f, e2, released=False):
     return m
 
 
-def test_release_monitor_node_cuts_at_the_minimum_and_acks_every_other_state(ctx):
+class Bench:
+    """A node under test and a probe node in one executor: the probe publishes the node's inputs
+    and records what it answers on its topics (the public interface, not internal calls)."""
+
+    def __init__(self, ctx, node, inputs, outputs):
+        from tether_capture.ros.bringup import events_executor
+
+        self.node = node
+        self.probe = rclpy.create_node("test_bench", context=ctx)
+        self.pubs = {topic: self.probe.create_publisher(cls, topic, profile) for topic, cls, profile in inputs}
+        self.got = {topic: [] for topic, _, _ in outputs}
+        for topic, cls, profile in outputs:
+            self.probe.create_subscription(cls, topic, self.got[topic].append, profile)
+        self.ex = events_executor(ctx)
+        self.ex.add_node(node)
+        self.ex.add_node(self.probe)
+        assert self.until(lambda: all(p.get_subscription_count() for p in self.pubs.values())
+                          and all(pub.get_subscription_count() for pub in node.publishers
+                                  if pub.topic_name.lstrip("/") in {t.lstrip("/") for t in self.got})), "not matched"
+
+    def until(self, cond, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while not cond() and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.02)
+        return cond()
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.probe.destroy_node()
+
+
+def _release_bench(ctx, threshold):
+    from tether_capture.ros import qos
     from tether_capture.ros.release_node import ReleaseNode
 
-    node = ReleaseNode(context=ctx, parameter_overrides=[Parameter("capture_eccentricity", value=0.995)])
-    acks, events = [], []
-    node.direct_ack = lambda m, raw=None: acks.append(m)
-    node.direct_release = lambda m, raw=None: events.append(m)
+    node = ReleaseNode(context=ctx, parameter_overrides=[Parameter("capture_eccentricity", value=threshold)])
+    return Bench(ctx, node, [(qos.TOPIC_STATE, TetherState, qos.STREAM)],
+                 [(qos.TOPIC_ACK, StepAck, qos.STREAM), (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED_READER)])
+
+
+def _feed_parabola(b):
+    """e2 = 0.98 + (f - 0.30)^2 at f = 0, 0.05, ..., 0.60, one state per answer (as in lockstep)."""
+    from tether_capture.ros import qos
+
+    acks, events = b.got[qos.TOPIC_ACK], b.got[qos.TOPIC_RELEASE]
+    for k in range(13):
+        f = 0.05 * k
+        b.pubs[qos.TOPIC_STATE].publish(state(k, f, 0.98 + (f - 0.30) ** 2))
+        assert b.until(lambda: len(acks) + len(events) == k + 1), k
+    return acks, events
+
+
+def test_release_monitor_node_cuts_at_the_minimum_and_acks_every_other_state(ctx):
+    b = _release_bench(ctx, 0.995)
     try:
-        fs = [0.05 * k for k in range(13)]                     # the minimum of the parabola at f = 0.30
-        for k, f in enumerate(fs):
-            node._on_state(state(k, f, 0.98 + (f - 0.30) ** 2))
+        acks, events = _feed_parabola(b)
         assert len(events) == 1 and events[0].step == 6 and events[0].true_anomaly == pytest.approx(0.30)
         assert events[0].reason == "minimum_eccentricity"
         assert [a.step for a in acks] == [k for k in range(13) if k != 6]
-        assert all(a.participant == node.get_fully_qualified_name() for a in acks)
+        assert all(a.participant == b.node.get_fully_qualified_name() for a in acks)
     finally:
-        node.destroy_node()
+        b.close()
 
 
 def test_release_monitor_node_never_cuts_above_its_threshold(ctx):
-    from tether_capture.ros.release_node import ReleaseNode
-
-    node = ReleaseNode(context=ctx, parameter_overrides=[Parameter("capture_eccentricity", value=0.97)])
-    acks, events = [], []
-    node.direct_ack = lambda m, raw=None: acks.append(m)
-    node.direct_release = lambda m, raw=None: events.append(m)
+    b = _release_bench(ctx, 0.97)
     try:
-        for k in range(13):
-            node._on_state(state(k, 0.05 * k, 0.98 + (0.05 * k - 0.30) ** 2))
-        assert events == [] and len(acks) == 13
+        acks, events = _feed_parabola(b)
+        assert events == [] and [a.step for a in acks] == list(range(13))
     finally:
-        node.destroy_node()
+        b.close()
 
 
 def test_tension_law_node_answers_with_the_documented_law(ctx):
     """TetherState.msg documents eq (43) in SI terms; the controller's command must be that, clamped."""
+    from tether_capture.ros import qos
     from tether_capture.ros.controller_node import ControllerNode
     from tether_capture.ros.convert import state_msg
 
     scen = scenario("table4_case1", step_s=50.0)
     stepper = make_stepper(scen)
+    for _ in range(3):   # a few steps into the flyby, holding the length (u = 0)
+        stepper.advance(stepper.state().zero_acceleration_tension)
+    msg = state_msg(stepper.state())
+    assert msg.length_mode == TetherState.LENGTH_MODE_TENSION
     node = ControllerNode(context=ctx, parameter_overrides=overrides(scen, "tether_controller"))
-    commands = []
-
-    class Capture:          # what the node publishes on tension_command, decoded
-        def publish(self, m):
-            commands.append(deserialize_message(bytes(m), TensionCommand) if isinstance(m, (bytes, bytearray, memoryview)) else m)
-
-    node.pub = Capture()
+    b = Bench(ctx, node, [(qos.TOPIC_STATE, TetherState, qos.STREAM), (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM)],
+              [(qos.TOPIC_TENSION, TensionCommand, qos.STREAM)])
     try:
-        for _ in range(3):
-            stepper.advance(None if not commands else commands[-1].tension)
-        msg = state_msg(stepper.state())
-        assert msg.length_mode == TetherState.LENGTH_MODE_TENSION
+        commands = b.got[qos.TOPIC_TENSION]
         lc = 1.02 * msg.nominal_length
-        node._on_raw_state(serialize_message(msg))                  # as the raw subscription hands it over
-        assert commands == []                                  # waits for the length command of that step
+        b.pubs[qos.TOPIC_STATE].publish(msg)
+        assert not b.until(lambda: commands, timeout=0.5)     # waits for the length command of that step
         cmd = LengthCommand()
+        cmd.header = msg.header
         cmd.step, cmd.length = msg.step, lc
-        cmd.header.frame_id = msg.header.frame_id
-        node._on_raw_length(serialize_message(cmd))
-        assert len(commands) == 1 and commands[0].step == msg.step
+        b.pubs[qos.TOPIC_LENGTH].publish(cmd)
+        assert b.until(lambda: commands)
+        assert len(commands) == 1 and commands[0].step == msg.step and commands[0].length_command == lc
         L, fd = msg.nominal_length, msg.true_anomaly_rate
         law = msg.zero_acceleration_tension + msg.tension_per_unit_u * (
             scen["k1"] * (msg.length - lc) / L + scen["k2"] * msg.length_rate / (L * fd))
@@ -111,7 +148,7 @@ def test_tension_law_node_answers_with_the_documented_law(ctx):
         assert commands[0].tension == pytest.approx(clamped, rel=1e-9)
         assert commands[0].saturated == (clamped != law)
     finally:
-        node.destroy_node()
+        b.close()
 
 
 def test_stepper_node_alone_publishes_the_in_core_run(ctx):
