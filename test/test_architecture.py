@@ -114,17 +114,17 @@ def test_fault_codes_are_the_message_definitions():
     assert not re.search(r"^FAULT_\w+\s*=\s*\d", source, re.M)
 
 
-def test_the_topic_table_is_what_the_recorder_records():
-    from tether_capture import bag
+def test_the_topic_table_is_what_the_recorder_records_and_a_bag_holds():
+    from tether_capture.bag import topics as bag_topics
     from tether_capture.ros import qos, raw_tap
 
     assert [t[0] for t in raw_tap.SUITE_TOPICS] == [t.name for t in qos.TOPICS]
-    for (name, cls, profile, offered), topic in zip(raw_tap.SUITE_TOPICS, qos.TOPICS):
+    for (name, cls, reader, writer), topic in zip(raw_tap.SUITE_TOPICS, qos.TOPICS):
         pkg, _, typename = topic.type.split("/")
         assert cls.__name__ == typename and cls.__module__.startswith(pkg)
-        assert profile is getattr(qos, topic.reader_qos) and offered is getattr(qos, topic.writer_qos)
+        assert reader is getattr(qos, topic.reader_qos) and writer is getattr(qos, topic.writer_qos)
     assert set(qos.RECORDED_TYPES) == {"/" + t.name.lstrip("/") for t in qos.TOPICS}
-    assert bag.SUITE_TOPICS == qos.RECORDED_TYPES        # what a bag is checked against
+    assert bag_topics.SUITE_TOPICS == qos.RECORDED_TYPES
 
 
 def test_a_run_is_captured_by_the_one_rule():

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 
 from ..core import InputError
-from ..core.capture import DESIGN_MARGIN_ECCENTRICITY, meets_design_margin
+from ..core.capture import DESIGN_MARGIN_ECCENTRICITY, run_captured
 from ..core.stepper import elements_summary
 from .reader import read_bag
 from .scenario import scenario_of
@@ -46,8 +46,8 @@ def info(path) -> dict:
             threshold = scenario_of(c)["capture_eccentricity"]
         except InputError:
             threshold = DESIGN_MARGIN_ECCENTRICITY
-        out["captured"] = bool(c.release is not None and meets_design_margin(c.release.payload.eccentricity, threshold)
-                               and c.states[-1].fault == 0)
+        out["captured"] = run_captured(None if c.release is None else c.release.payload.eccentricity, threshold,
+                                       c.states[-1].fault)
     return out
 
 

@@ -3,20 +3,10 @@ field list of a message taken from its definition (never a hard-coded list)."""
 from __future__ import annotations
 
 import dataclasses
-import os
-import sys
-from pathlib import Path
 
-MSG_PACKAGE = "tether_capture_msgs"
+from ..core.msgdefs import MSG_PACKAGE, msg_dirs as _msg_dirs  # noqa: F401  (where the .msg files are: one place)
+
 _SEPARATOR = "=" * 80 + "\n"
-
-
-def _msg_dirs():
-    yield Path(sys.prefix) / "share" / MSG_PACKAGE / "msg"
-    for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if p:
-            yield Path(p) / "share" / MSG_PACKAGE / "msg"
-    yield Path(__file__).resolve().parent.parent.parent / "msg_defs" / MSG_PACKAGE / "msg"
 
 
 def suite_message_definitions() -> dict:
