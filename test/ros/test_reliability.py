@@ -294,13 +294,13 @@ def test_unreadable_bag(tmp_path, capsys, target):
 
 def test_the_reliability_table_names_real_tests():
     import re
-    root = Path(__file__).resolve().parent
+    root = Path(__file__).resolve().parents[1]   # test/
     doc = (root.parent / "docs" / "reliability.md").read_text()
-    sources = "\n".join(p.read_text() for p in root.glob("test_*.py"))
+    sources = "\n".join(p.read_text() for p in root.rglob("test_*.py"))
     names = set(re.findall(r"(test_[a-z0-9_]+)", doc)) - {"test_fuzzed_"}
     rows = [line for line in doc.splitlines() if re.match(r"\| \d+ \|", line)]
     assert len(rows) >= 20
     for name in names:
-        if (root / f"{name}.py").exists():
+        if any(root.rglob(f"{name}.py")):
             continue   # a test file's name
         assert f"def {name}" in sources or name.rstrip("_") in sources, name

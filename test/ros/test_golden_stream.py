@@ -1,7 +1,7 @@
 """Golden stream: what a lockstep run publishes is unchanged byte for byte by speed work (issue 15).
 
-The reference, test/data/golden_stream.json, was recorded from the code before the lockstep
-speed work (commit named in the file) with ``python test/test_golden_stream.py --record``; it
+The reference, test/ros/data/golden_stream.json, was recorded from the code before the lockstep
+speed work (commit named in the file) with ``python test/ros/test_golden_stream.py --record``; it
 holds, per run and topic, the number of messages and a sha256 per block of BLOCK messages (each
 block's digest is over the sha256 of every serialized message in it, in order), and the numbers
 of the run's JSON summary (``run --json``) without the wall-clock ones. A fresh run must give the
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # test/: suite_helpers
 
 from suite_helpers import scenario  # noqa: E402
 from tether_capture.ros import environment  # noqa: E402,F401

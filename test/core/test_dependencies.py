@@ -5,7 +5,7 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 # import name -> (package.xml key, pip distribution or None for a ROS package)
 KEYS = {
@@ -52,7 +52,7 @@ def test_package_xml_lists_exactly_what_the_package_imports():
 
 
 def test_package_xml_lists_what_the_tests_import():
-    used = imported_modules((ROOT / "test").glob("*.py")) - {"conftest", "suite_helpers"}
+    used = imported_modules((ROOT / "test").rglob("*.py")) - {"conftest", "suite_helpers"}
     runtime = {KEYS[m][0] for m in imported_modules((ROOT / "tether_capture").rglob("*.py"))}
     assert {KEYS[m][0] for m in used} - runtime <= package_xml("test_depend")
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BUILD = ["colcon", "build", "--paths", "src/tether_capture", "src/tether_capture/msg_defs/tether_capture_msgs"]
 TEST = ["colcon", "test", "--paths", "src/tether_capture", "--return-code-on-test-failure"]
 EXECUTABLES = ("tether-capture", "tether_dynamics", "tether_controller", "length_profile", "release_monitor",
@@ -106,15 +106,15 @@ def test_installed_nodes_run_as_processes(workspace, tmp_path):
 
 @pytest.mark.slow
 def test_colcon_test_runs_the_suite_and_fails_on_a_failing_test(workspace):
-    proc = _in_workspace(workspace, " ".join(TEST + ["--pytest-args", "test/test_dependencies.py",
-                                                     "test/test_scenarios.py"]))
+    proc = _in_workspace(workspace, " ".join(TEST + ["--pytest-args", "test/core/test_dependencies.py",
+                                                     "test/ros/test_scenarios.py"]))
     assert proc.returncode == 0, proc.stdout[-3000:]
     result = _in_workspace(workspace, "colcon test-result --all")
     assert "0 errors, 0 failures" in result.stdout and " 0 tests" not in result.stdout, result.stdout
     failing = workspace / "src" / "tether_capture" / "test" / "test_zz_failing.py"
     failing.write_text("def test_fails():\n    assert 1 + 1 == 3\n")
     try:
-        proc = _in_workspace(workspace, " ".join(TEST + ["--pytest-args", "test/test_dependencies.py",
+        proc = _in_workspace(workspace, " ".join(TEST + ["--pytest-args", "test/core/test_dependencies.py",
                                                          str(failing)]))
         assert proc.returncode != 0
         result = _in_workspace(workspace, "colcon test-result --all")

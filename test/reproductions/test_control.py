@@ -12,7 +12,7 @@ from tether_capture.core import InputError
 from tether_capture.ros.bringup import run_suite
 from tether_capture.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 CASES = ROOT / "config" / "control"
 
 
