@@ -141,3 +141,11 @@ def test_the_command_modules_import_only_the_standard_library():
              "and not m.startswith('tether_capture.cli') and m != 'tether_capture'))")
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]", proc.stdout
+
+
+def test_the_integrator_choices_are_the_cores():
+    """--integrator offers exactly what core.flyby.solve accepts (a new integrator needs no CLI edit
+    beyond this list, and this test says so)."""
+    from tether_capture.cli._common import INTEGRATORS
+    from tether_capture.core.flyby import INTEGRATORS as CORE
+    assert INTEGRATORS == CORE

@@ -20,6 +20,9 @@ EXIT_BAD_INPUT = 2
 EXIT_NOT_STARTED = 3   # run: the node suite's participants did not all appear (FAULT_START_TIMEOUT)
 EXIT_INTERRUPTED = 130
 
+# core.flyby.INTEGRATORS, repeated here so that parsing imports no numpy (test_cli checks they agree)
+INTEGRATORS = ("compiled", "scipy")
+
 
 class UsageError(Exception):
     pass
@@ -240,7 +243,7 @@ def add_flyby_args(ap, rate_required=True):
     ap.add_argument("--v-inf-km-s", type=float, default=None, help="override Table 2's v_inf")
     ap.add_argument("--periapsis-km", type=float, default=None, help="override Table 2's r_p")
     ap.add_argument("--mu-m3-s2", type=float, default=None, help="override Table 2's mu")
-    ap.add_argument("--integrator", choices=("compiled", "scipy"), default="compiled")
+    ap.add_argument("--integrator", choices=INTEGRATORS, default="compiled")
     ap.add_argument("--rtol", type=float, default=1e-9)
     ap.add_argument("--atol", type=float, default=1e-9)
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")

@@ -5,7 +5,7 @@ import signal
 import time
 from pathlib import Path
 
-from ._common import EXIT_OK, emit, fail, StopOnSignal, add_capture_args, capture_rule
+from ._common import EXIT_OK, emit, fail, StopOnSignal, add_capture_args, capture_rule, INTEGRATORS
 
 NAME = "search"
 HELP = "Table 3: exhaustive search for the minimum tether mass"
@@ -18,7 +18,7 @@ def add_arguments(se):
     se.add_argument("--rate-step-deg-s", type=float, default=0.01)
     se.add_argument("--rate-max-deg-s", type=float, default=0.40)
     se.add_argument("--rate-min-deg-s", type=float, default=0.0)
-    se.add_argument("--integrator", choices=("compiled", "scipy"), default="compiled")
+    se.add_argument("--integrator", choices=INTEGRATORS, default="compiled")
     se.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     se.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")
     se.add_argument("--out", default=None, help="output directory (default out/search_<planet>_<length>km)")
