@@ -17,14 +17,21 @@ from pathlib import Path
 def configure() -> str | None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return os.environ["NUMBA_CACHE_DIR"]
-    from importlib.metadata import version   # not `import numba`: a command without numba starts fast
+    from importlib.util import find_spec   # not `import numba` (nor importlib.metadata): a light command starts fast
 
     here = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     for src in sorted(here.glob("*.py")):
         digest.update(src.name.encode())
         digest.update(src.read_bytes())
-    digest.update(version("numba").encode())
+    spec = find_spec("numba")   # the installed numba: its place and its files' dates and sizes stand for its version
+    if spec is not None and spec.origin:
+        numba_dir = Path(spec.origin).parent
+        for name in ("__init__.py", "_version.py"):
+            f = numba_dir / name
+            if f.is_file():
+                st = f.stat()
+                digest.update(f"{f}:{st.st_size}:{st.st_mtime_ns}".encode())
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     target = base / "tether_capture" / f"numba-{digest.hexdigest()[:16]}"
     fresh = not target.is_dir() or not any(target.iterdir())
