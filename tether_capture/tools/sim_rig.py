@@ -7,7 +7,7 @@ SimulateSteps action of ``tether_dynamics`` (ros/sim_control.py) and reports wha
     python -m tether_capture.tools.sim_rig --namespace /rig lockstep   # reset, step 100, step to release, x2
     python -m tether_capture.tools.sim_rig --namespace /rig pause      # pause a free run, hold, play on
 
-Each script prints one JSON object (the test reads it: test/test_sim_control.py) and ends the
+Each script prints one JSON object (the test reads it: test/ros/test_sim_control.py) and ends the
 suite with STATE_QUITTING. Nothing here imports the physics core.
 """
 from __future__ import annotations
