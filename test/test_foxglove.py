@@ -51,7 +51,9 @@ class Client(threading.Thread):
             self.error = exc
 
     def _receive(self, ws):
-        from mcap_ros2._dynamic import generate_dynamic
+        from mcap.records import Schema
+        from mcap_ros2.decoder import DecoderFactory
+        factory = DecoderFactory()       # mcap-ros2-support's dynamic decoder, from the schema text
         subs, decoders, finished_at = {}, {}, None
         while True:
             msg = ws.recv(timeout=60 if finished_at is None else 2)
@@ -63,7 +65,9 @@ class Client(threading.Thread):
                         self.channels[ch["id"]] = ch
                         sub = len(subs) + 1
                         subs[sub] = ch["id"]
-                        decoders[ch["id"]] = generate_dynamic(ch["schemaName"], ch["schema"])[ch["schemaName"]]
+                        decoders[ch["id"]] = factory.decoder_for(ch["encoding"], Schema(
+                            id=ch["id"], name=ch["schemaName"], encoding=ch["schemaEncoding"],
+                            data=ch["schema"].encode()))
                         new.append({"id": sub, "channelId": ch["id"]})
                     ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
                 continue
