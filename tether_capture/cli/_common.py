@@ -144,20 +144,24 @@ def set_domain_id(domain_id):
     os.environ["ROS_DOMAIN_ID"] = str(int(domain_id))
 
 
-def add_capture_args(ap):
+def add_capture_args(ap, default="margin",
+                     help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), or bound with apoapsis <= k Hill radii"):
     """--capture bound|margin|stable and the stable rule's k (core/capture.py)."""
-    ap.add_argument("--capture", choices=("bound", "margin", "stable"), default="margin",
-                    help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), or bound with apoapsis <= k Hill radii")
+    ap.add_argument("--capture", choices=("bound", "margin", "stable"), default=default, help=help)
     ap.add_argument("--hill-fraction", type=float, default=None,
                     help="k of --capture stable (default 0.5, prograde stability, Hamilton & Burns 1991)")
 
 
+def checked_hill_fraction(value: float) -> float:
+    """--hill-fraction, validated: (0, 10] Hill radii."""
+    from ..core import errors
+    return errors.in_range("hill_fraction", value, 0.0, 10.0, low_open=True)
+
+
 def capture_rule(args):
     """(criterion, k) from --capture/--hill-fraction, k validated."""
-    from ..core import errors
     from ..core.capture import STABLE_HILL_FRACTION
-    k = STABLE_HILL_FRACTION if args.hill_fraction is None else errors.in_range(
-        "hill_fraction", args.hill_fraction, 0.0, 10.0, low_open=True)
+    k = STABLE_HILL_FRACTION if args.hill_fraction is None else checked_hill_fraction(args.hill_fraction)
     return args.capture, k
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ._common import EXIT_OK, emit, StopOnSignal
+from ._common import EXIT_OK, emit, StopOnSignal, add_capture_args, checked_hill_fraction
 
 NAME = "montecarlo"
 HELP = "Monte Carlo dispersions: capture probability and robust tether mass"
@@ -21,11 +21,10 @@ def add_arguments(mo):
     mo.add_argument("--fresh", action="store_true", help="discard finished chunks in --out")
     mo.add_argument("--no-progress", action="store_true")
     mo.add_argument("--json", action="store_true")
-    mo.add_argument("--capture", choices=("bound", "margin", "stable"), default=None,
-                    help="the rule of captured_fraction: e2 < 1 (the file's default, bound), e2 < 0.995, "
-                         "or bound with apoapsis <= k Hill radii (stable)")
-    mo.add_argument("--hill-fraction", type=float, default=None, help="k of --capture stable (default 0.5)")
-
+    # default None: the dispersion file's rule (bound, as issue 14 defines captured_fraction)
+    add_capture_args(mo, default=None,
+                     help="the rule of captured_fraction: e2 < 1 (the file's default, bound), e2 < 0.995, "
+                          "or bound with apoapsis <= k Hill radii (stable)")
 
 def main(args):
     from dataclasses import replace
@@ -45,8 +44,7 @@ def main(args):
     if args.capture is not None:
         study = replace(study, capture=args.capture)
     if args.hill_fraction is not None:
-        study = replace(study, hill_fraction=errors.in_range("hill_fraction", args.hill_fraction, 0.0, 10.0,
-                                                             low_open=True))
+        study = replace(study, hill_fraction=checked_hill_fraction(args.hill_fraction))
     out = Path(args.out) if args.out else Path("out") / f"montecarlo_{Path(args.dispersions).stem}"
     bar = None if args.no_progress else M.Progress(M.chunk_specs(study))
     stop = StopOnSignal()
