@@ -28,7 +28,6 @@ nothing is wired (an outside controller, a test's scripted node).
 from __future__ import annotations
 
 import itertools
-import math
 import os
 import secrets
 from collections import deque
@@ -335,6 +334,3 @@ class SourcePin:
         self._helper.destroy_node()
         self._rcl.close()
 
-
-def finite_or_none(x):
-    return x if isinstance(x, float) and math.isfinite(x) else None
