@@ -92,7 +92,8 @@ def test_a_client_receives_every_state_raw_and_decodes_it(tmp_path):
     client = Client(port)
     client.start()
     probe, bridges = [], []
-    nodes = live_view_nodes(scen, port, wait_for_client=True, on_ready=bridges.append)
+    # the server waits for the client to disconnect (however busy the machine): every state reaches it
+    nodes = live_view_nodes(scen, port, wait_for_client=True, on_ready=bridges.append, linger_s=300.0)
     result = run_suite(scen, extra_nodes=[lambda ctx: probe.append(Probe(ctx)) or probe[0]] + nodes)
     client.join(90)
     assert client.error is None, client.error

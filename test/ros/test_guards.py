@@ -218,3 +218,45 @@ def test_an_in_process_flood_leaves_the_result_and_bounded_stores():
     # bounded: nothing kept grows with the flood
     assert sizes and max(s[0] for s in sizes) <= 2 and max(s[1] for s in sizes) <= 2
     assert max(s[2] for s in sizes) <= 2 and max(s[3] for s in sizes) <= 2
+
+
+def test_a_late_copy_at_the_source_pin_is_still_handed_on():
+    """The pin's helper copy of a command can land long after its trigger on a busy machine (the
+    four-process run once held a step for the watchdog that way): the pin keeps asking until the
+    copy has come, and hands it on. The copy here appears only after 550 takes and 0.7 s."""
+    import time
+    import rclpy
+    from tether_capture.ros import guards
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = Node("pin_owner", context=ctx)
+    try:
+        pin = guards.SourcePin(node, TensionCommand, "late_copy_tension", qos.STREAM)
+        assert pin.available
+        pin._rcl.close()
+        t0, takes = time.monotonic(), []
+
+        class LateTake:
+            def take(self, _sub):
+                takes.append(1)
+                if len(takes) >= 550 and time.monotonic() > t0 + 0.7 and not handed:
+                    return b"command", b"G" * 16
+                return None              # the copy is still on its way
+
+            def close(self):
+                pass
+        pin._rcl = LateTake()
+        handed = []
+        on_topic = pin.wrap(handed.append)
+        on_topic(b"trigger")             # the trigger came, its copy did not
+        executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        while not handed and time.monotonic() < t0 + 120:     # a bound for a broken pin, not a speed
+            executor.spin_once(timeout_sec=0.05)
+        assert handed == [b"command"] and pin.pinned == b"G" * 16
+        assert len(takes) >= 550 and pin._retry is None      # nothing owed: the retry timer is gone
+        pin.close()
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)

@@ -304,7 +304,7 @@ def test_four_processes_give_the_run_command_stream(tmp_path, capsys, scen_path,
     assert status == 0, err
     assert others == [0, 0, 0]
     assert len(raw) == len(expected)
-    assert first_difference(raw, expected) is None      # byte for byte, step for step
+    assert first_difference(raw, expected) is None, err  # byte for byte, step for step (stderr: a held step says why)
 
 
 @pytest.mark.slow

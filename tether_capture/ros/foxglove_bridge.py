@@ -11,9 +11,14 @@ simulation-time stamp. Channels carry the type hash (``topic_type_hash``) as MCA
 so that the first state is not missed (the server keeps no history for late joiners). The
 server buffers up to ``backlog`` messages per client before it drops the oldest (a live view
 of a lockstep run that outpaces the client).
+
+At the end of a run the server stays up until every subscribed client has disconnected, at most
+``linger_s``: stopping it at once would cut off what is still queued for a client that is
+behind (a busy machine), and the client would miss the last states and the release.
 """
 from __future__ import annotations
 
+import sys
 import threading
 import time
 
@@ -28,6 +33,7 @@ from .raw_tap import SUITE_TOPICS, RawTap, type_name
 
 DEFAULT_PORT = 8765
 POLL_INTERVAL_S = 0.005
+LINGER_S = 5.0
 BACKLOG = 1 << 17
 TOPICS = SUITE_TOPICS + ((TOPIC_MARKERS, MarkerArray, qos.STREAM, qos.STREAM, 8),)
 
@@ -44,7 +50,8 @@ def require_foxglove():
 
 class FoxgloveBridgeNode(Node):
     def __init__(self, port: int = DEFAULT_PORT, *, host: str = "127.0.0.1", context=None,
-                 backlog: int = BACKLOG, poll_interval_s: float = POLL_INTERVAL_S, name: str = "foxglove_bridge"):
+                 backlog: int = BACKLOG, poll_interval_s: float = POLL_INTERVAL_S, name: str = "foxglove_bridge",
+                 linger_s: float = LINGER_S):
         from ..bag.types import definition_and_hash, typestore
 
         foxglove, Capability, ServerListener = require_foxglove()
@@ -53,13 +60,27 @@ class FoxgloveBridgeNode(Node):
         super().__init__(name, context=context)
         self._subscribed = threading.Event()
         self.client_ids = set()
+        self.linger_s = linger_s
+        self._lock = threading.Lock()
+        self._client_channels = set()     # (client id, channel id) now subscribed (not rclpy's _subscriptions)
+        self._no_subscriber = threading.Event()
+        self._no_subscriber.set()
         bridge = self
 
         class Listener(ServerListener):
             def on_subscribe(self, client, channel):
-                bridge.client_ids.add(client.id)
+                with bridge._lock:
+                    bridge.client_ids.add(client.id)
+                    bridge._client_channels.add((client.id, channel.id))
+                    bridge._no_subscriber.clear()
                 if channel.topic == "/" + qos.TOPIC_STATE:
                     bridge._subscribed.set()
+
+            def on_unsubscribe(self, client, channel):   # also called when a client disconnects
+                with bridge._lock:
+                    bridge._client_channels.discard((client.id, channel.id))
+                    if not bridge._client_channels:
+                        bridge._no_subscriber.set()
 
         self.fx = foxglove.Context()
         try:
@@ -109,11 +130,20 @@ class FoxgloveBridgeNode(Node):
         return len(batch)
 
     def close(self):
+        """Forward what is left, let the clients take what is queued for them (until they have
+        all disconnected, at most ``linger_s``), then stop the server."""
         if not self.closed:
-            while self.poll():
-                pass
-            self.closed = True
-            self.server.stop()
+            try:
+                while self.poll():
+                    pass
+                self.closed = True
+                if not self._no_subscriber.is_set():
+                    print(f"live view: run finished; serving queued messages until the client disconnects "
+                          f"(at most {self.linger_s:g} s)", file=sys.stderr, flush=True)
+                    self._no_subscriber.wait(self.linger_s)
+            finally:
+                self.closed = True
+                self.server.stop()
 
     def destroy_node(self):
         self.close()
@@ -121,17 +151,19 @@ class FoxgloveBridgeNode(Node):
         return super().destroy_node()
 
 
-def live_view_nodes(scen, port: int = DEFAULT_PORT, *, wait_for_client: bool = False, stop=None, on_ready=None):
+def live_view_nodes(scen, port: int = DEFAULT_PORT, *, wait_for_client: bool = False, stop=None, on_ready=None,
+                    linger_s: float = LINGER_S):
     """The extra nodes (``run_suite(extra_nodes=...)``) of a live view of ``scen``: the markers and
     the bridge. ``wait_for_client``: the bridge's factory returns only once a client subscribed
-    (or ``stop()``); ``on_ready(bridge)`` is called as soon as the server listens (to print its URL)."""
+    (or ``stop()``); ``on_ready(bridge)`` is called as soon as the server listens (to print its URL);
+    ``linger_s``: how long the server waits at the end for its clients to disconnect."""
     from ..data import planet_radius
     from .markers import MarkerNode
 
     radius = planet_radius(scen["planet"])
 
     def bridge(ctx):
-        node = FoxgloveBridgeNode(port, context=ctx)
+        node = FoxgloveBridgeNode(port, context=ctx, linger_s=linger_s)
         if on_ready is not None:
             on_ready(node)
         if wait_for_client:

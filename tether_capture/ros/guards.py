@@ -30,6 +30,7 @@ from __future__ import annotations
 import itertools
 import os
 import secrets
+import time
 from collections import deque
 
 from .wire import decode
@@ -225,6 +226,11 @@ class _RclTake:
         self.rcu.rcutils_uint8_array_fini(self.ct.byref(self.buffer))
 
 
+RETRY_FAST_S = 0.001        # the helper's copy usually lands within a few ms
+RETRY_FAST_FOR_S = 0.5
+RETRY_SLOW_S = 0.02
+
+
 class SourcePin:
     """The one publisher whose messages a topic input accepts, told by the publisher GID.
 
@@ -233,7 +239,8 @@ class SourcePin:
     never spun; those of the pinned publisher go to ``handler(bytes)``, the others are counted
     (``rejected``, ``on_foreign()``). ``pin_from_graph()`` pins the topic's only publisher (at the
     start); with several, the first one to send is pinned. Across processes the helper's copy may
-    land a moment after the trigger: a 1 ms retry timer takes it then. Unavailable (another rmw,
+    land a moment after the trigger: a retry timer takes it then (every 1 ms, after 0.5 s every
+    20 ms, until the copies owed have come). Unavailable (another rmw,
     no librcl): ``available`` is False and ``wrap`` passes everything through, as before.
     """
 
@@ -309,16 +316,20 @@ class SourcePin:
                 continue
             self._handler(data)
         if self._owed > 0 and self._retry is None:
-            self._retries = 0
-            self._retry = self.node.create_timer(0.001, self._on_retry)
+            self._owed_since = time.monotonic()
+            self._retry = self.node.create_timer(RETRY_FAST_S, self._on_retry)
         elif self._owed <= 0 and self._retry is not None:
             self._stop_retry()
 
     def _on_retry(self):
-        self._retries += 1
-        if self._retries > 500:      # 0.5 s: that copy is not coming (a dropped sample); stop asking
-            self._owed = 0
         self._drain()
+        if self._retry is not None and self._retry.timer_period_ns < RETRY_SLOW_S * 1e9 \
+                and time.monotonic() - self._owed_since > RETRY_FAST_FOR_S:
+            # the copy is late (a busy machine): keep asking, less often. Giving up here would leave
+            # the command in the helper's queue until the next trigger, which a lockstep run only
+            # sends after the watchdog has held the step (a stale step on a slow machine).
+            self._stop_retry()
+            self._retry = self.node.create_timer(RETRY_SLOW_S, self._on_retry)
 
     def _stop_retry(self):
         self._retry.cancel()
