@@ -33,6 +33,17 @@ def test_the_design_margin_is_written_only_in_core_capture():
     assert not hits, f"0.995 typed as a number (use core/capture.py): {hits}"
 
 
+def test_the_parameter_vector_layout_is_read_and_written_only_in_kernels():
+    """Issue 17: the P_* indices of kernels.py's parameter vector appear nowhere else in the
+    package; everyone goes through build_params, the setters and the named accessors."""
+    kernels = PACKAGE / "core" / "kernels.py"
+    layout = set(re.findall(r"^(P_[A-Z0-9_]+) = ", kernels.read_text(), re.M))
+    assert {"P_MU", "P_LENGTH", "P_REST_LENGTH"} <= layout
+    hits = sorted(f"{p.relative_to(ROOT)}: {name}" for p in PACKAGE.rglob("*.py") if p != kernels
+                  for name in set(re.findall(r"\b(P_[A-Z0-9_]+)\b", p.read_text())) & layout)
+    assert not hits, hits
+
+
 def test_a_flyby_of_the_paper_is_built_in_one_function():
     """data.paper_flyby is the builder; the core's own constructor appears outside the core only
     there and in the Monte Carlo sample (built from dispersed values, not from the paper's case)."""

@@ -252,7 +252,7 @@ def release_orbit(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_
     y = sol.state_at(f)
     pos, vel, el = np.empty(3), np.empty(3), np.empty(7)
     K.body_state(f, y, sol.p, BODY_PAYLOAD, pos, vel)
-    K.orbital_elements(pos, vel, sol.p[K.P_MU], el)
+    K.orbital_elements(pos, vel, K.gravitational_parameter(sol.p), el)
     return {"inclination_rad": float(el[2]), "eq21_rad": float(abs(el[6])), "e2_min": float(e2),
             "true_anomaly_rad": float(f)}
 
@@ -311,7 +311,7 @@ def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=
             y = sol.state_at(f)
             pos, vel, el = np.empty(3), np.empty(3), np.empty(7)
             K.body_state(f, y, sol.p, body, pos, vel)
-            K.orbital_elements(pos, vel, sol.p[K.P_MU], el)
+            K.orbital_elements(pos, vel, K.gravitational_parameter(sol.p), el)
             i_arr[n], e_arr[n] = math.degrees(el[2]), el[1]
         hist[f"{name}_inclination_deg"] = i_arr
         hist[f"{name}_eccentricity"] = e_arr

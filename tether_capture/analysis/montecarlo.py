@@ -435,11 +435,11 @@ def _record(k, f, y, p, e2_out, tcm_out, length_out, apo_out):
     vel = np.empty(3)
     el = np.empty(7)
     K.body_state(f, y, p, K.BODY_PAYLOAD, pos, vel)
-    K.orbital_elements(pos, vel, p[K.P_MU], el)
+    K.orbital_elements(pos, vel, K.gravitational_parameter(p), el)
     e2_out[k] = el[1]
     apo_out[k] = el[4]
     tcm_out[k] = K.tension_cm(f, y, p)
-    length_out[k] = y[4] * p[K.P_LENGTH]
+    length_out[k] = y[4] * K.nominal_length(p)
 
 
 @njit(cache=True)

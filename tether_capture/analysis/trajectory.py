@@ -15,20 +15,22 @@ def trajectory_columns(sol: Solution, samples: int = 1001) -> dict:
     """Uniform samples in true anomaly of the continuous solution."""
     fs = np.linspace(sol.f_start, sol.f_end, int(samples))
     p = sol.p
+    conic = K.conic_of(p)
+    L = K.nominal_length(p)
     cols = {k: np.empty(len(fs)) for k in (
         "true_anomaly_rad", "time_s", "theta_rad", "theta_rate_rad_s", "phi_rad", "phi_rate_rad_s",
         "length_m", "length_rate_m_s", "payload_eccentricity", "main_eccentricity",
         "tension_cm_n", "control_tension_n")}
     for i, f in enumerate(fs):
         y = sol.state_at(f)
-        fd = K.conic_anomaly_rate(f, p[K.P_ECC], p[K.P_MU], p[K.P_SLR])
+        fd = K.conic_anomaly_rate(f, *conic)
         cols["true_anomaly_rad"][i] = f
-        cols["time_s"][i] = time_from_periapsis(f, p[K.P_ECC], p[K.P_MU], p[K.P_SLR])
+        cols["time_s"][i] = time_from_periapsis(f, *conic)
         cols["theta_rad"][i] = y[0]
         cols["theta_rate_rad_s"][i] = y[1] * fd
         cols["phi_rad"][i] = y[2]
         cols["phi_rate_rad_s"][i] = y[3] * fd
-        cols["length_m"][i] = y[4] * p[K.P_LENGTH]
+        cols["length_m"][i] = y[4] * L
         cols["length_rate_m_s"][i] = K.reel_rate(f, y, p)
         cols["payload_eccentricity"][i] = K.body_eccentricity(f, y, p, K.BODY_PAYLOAD)
         cols["main_eccentricity"][i] = K.body_eccentricity(f, y, p, K.BODY_MAIN)

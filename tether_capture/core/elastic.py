@@ -63,13 +63,14 @@ def elastic_params(flyby: Flyby, material: Material, elasticity: Elasticity, tet
     return p
 
 
-def settled_length_ratio(flyby: Flyby, p) -> float:
-    """lambda at f_start with lambda'' = 0 and lambda' = 0: eq (15)'s free terms balance EA (l/l0 - 1)."""
+def settled_length_ratio(flyby: Flyby, p, young_pa: float) -> float:
+    """lambda at f_start with lambda'' = 0 and lambda' = 0: eq (15)'s free terms balance EA (l/l0 - 1)
+    (``young_pa``, the E that ``p`` holds, names the parameter at fault when it cannot)."""
     from scipy.optimize import brentq
 
     f0 = flyby.f_start
     y = flyby.with_control(ELASTIC).initial_state()
-    lam_rest = p[K.P_REST_LENGTH] / p[K.P_LENGTH]
+    lam_rest = K.elastic_spring(p)[1] / K.nominal_length(p)
 
     def g(lam):
         y[4] = lam
@@ -80,7 +81,7 @@ def settled_length_ratio(flyby: Flyby, p) -> float:
     while g(hi) > 0.0:
         hi = lam_rest + 2.0 * (hi - lam_rest)
         if hi > 2.0 * lam_rest:
-            raise errors.InputError("young_modulus_pa", p[K.P_YOUNG], "stiff enough to hold the tether (< 100 % stretch)")
+            raise errors.InputError("young_modulus_pa", young_pa, "stiff enough to hold the tether (< 100 % stretch)")
     return brentq(g, lo, hi, xtol=1e-15, rtol=1e-14)
 
 
@@ -92,7 +93,7 @@ def rest_length_for(flyby: Flyby, material: Material, elasticity: Elasticity, te
     l0 = L
     for _ in range(60):   # fixed point: l0 <- L / (settled stretch ratio at l0)
         p = elastic_params(flyby, material, elasticity, tether_mass, l0)
-        lam = settled_length_ratio(flyby, p)
+        lam = settled_length_ratio(flyby, p, elasticity.young_pa)
         new = L * (l0 / L) / lam
         if abs(new - l0) < 1e-9 * L:
             return new
@@ -109,7 +110,7 @@ def elastic_flyby(flyby: Flyby, material: Material, elasticity: Elasticity, teth
     l0 = rest_length_for(fb, material, elasticity, mt)
     p = elastic_params(fb, material, elasticity, mt, l0)
     if elasticity.start == "settled":
-        lam0 = settled_length_ratio(fb, p)
+        lam0 = settled_length_ratio(fb, p, elasticity.young_pa)
     else:
         lam0 = elasticity.slack_ratio * l0 / fb.system.length
     fb = replace(fb, control=ELASTIC, initial=replace(fb.initial, length_ratio=lam0, length_rate=0.0))
@@ -162,7 +163,7 @@ def simulate_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = 
     mt = fb.system.tether_mass
     area = mt / (material.density * fb.system.length)
     return ElasticResult(s.e2_min, s.f_at_e2_min, s.tension_max, s.f_at_tension_max, s.tension_min, tsmax, tsmin,
-                         fb.initial.length_ratio * fb.system.length, lmax, p[K.P_REST_LENGTH], mt,
+                         fb.initial.length_ratio * fb.system.length, lmax, K.elastic_spring(p)[1], mt,
                          diameter_from_area(area), material.strength * area, iterations, converged,
                          time.perf_counter() - t0, fb, sol)
 

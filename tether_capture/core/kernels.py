@@ -169,6 +169,17 @@ def conic_of(p):
     """(eccentricity, mu, semi-latus rectum) of the centre of mass's conic."""
     return p[P_ECC], p[P_MU], p[P_SLR]
 
+
+@njit(cache=True)
+def elastic_spring(p):
+    """MODE_ELASTIC's axial spring: (EA (N), rest length l0 (m), k = EA/l0 (N/m),
+    c = 2 zeta sqrt(k M) (N s/m), M = m1 (m2 + mt)/m eq (15)'s axial mass)."""
+    ea = p[P_YOUNG] * p[P_LINE_DENSITY] / p[P_DENSITY]
+    l0 = p[P_REST_LENGTH]
+    k = ea / l0
+    m_axial = p[P_M1] * (p[P_M2] + p[P_MT]) / p[P_MASS]
+    return ea, l0, k, 2.0 * p[P_DAMPING] * math.sqrt(k * m_axial)
+
 # --- the centre of mass's Keplerian conic, eqs (11)-(12) -----------------------
 @njit(cache=True)
 def conic_radius(f, ecc, slr):
@@ -271,14 +282,10 @@ def control_input_from_free(f, y, p, node_f, node_lambda, u0):
 def elastic_tension(f, y, p):
     """Eq (15)'s T for an elastic tether not being reeled (N): EA (l/l0 - 1) plus a damping
     force c dl/dt with c = 2 zeta sqrt(k M), k = EA/l0, M = m1 (m2 + mt)/m; zero when slack."""
-    ea = p[P_YOUNG] * p[P_LINE_DENSITY] / p[P_DENSITY]
-    l0 = p[P_REST_LENGTH]
+    ea, l0, k, c = elastic_spring(p)
     l = y[4] * p[P_LENGTH]
     if l <= l0:
         return 0.0
-    k = ea / l0
-    m_axial = p[P_M1] * (p[P_M2] + p[P_MT]) / p[P_MASS]
-    c = 2.0 * p[P_DAMPING] * math.sqrt(k * m_axial)
     t = k * (l - l0) + c * reel_rate(f, y, p)
     return t if t > 0.0 else 0.0
 

@@ -136,7 +136,7 @@ def _initial_chain(fb: Flyby, p, masses, l_start, n, settled: bool, rest_length:
     rhat = np.array([math.cos(f0), math.sin(f0), 0.0])
     kappa = float(w @ w) + fb.conic.mu / R ** 3 * (3.0 * float(u @ rhat) ** 2 - 1.0)   # outward, per metre
     l0s = rest_length / n
-    ks = p[K.P_YOUNG] * p[K.P_LINE_DENSITY] / p[K.P_DENSITY] / l0s
+    ks = K.elastic_spring(p)[0] / l0s
     x = np.linspace(0.0, l_start, n + 1)
     for _ in range(200 if settled else 0):
         xc = x - np.dot(masses, x) / masses.sum()
@@ -159,11 +159,11 @@ def simulate_lumped(flyby: Flyby, material: Material, elasticity: Elasticity = E
     n = errors.integer_at_least("segments", segments, 1)
     t0 = time.perf_counter()
     fb, p = elastic_flyby(flyby, material, elasticity, tether_mass)
-    m1, m2, mt = p[K.P_M1], p[K.P_M2], p[K.P_MT]
+    m1, m2, mt = K.masses(p)
     masses = np.full(n + 1, mt / n)
     masses[0] = m1 + 0.5 * mt / n
     masses[-1] = m2 + 0.5 * mt / n
-    l0 = p[K.P_REST_LENGTH]
+    ea, l0, k_dumbbell, c_dumbbell = K.elastic_spring(p)
     l_start = fb.initial.length_ratio * fb.system.length
     settled = elasticity.start == "settled"
     y0, l_end = _initial_chain(fb, p, masses, l_start, n, settled, l0)
@@ -173,10 +173,8 @@ def simulate_lumped(flyby: Flyby, material: Material, elasticity: Elasticity = E
             y0, l_end = _initial_chain(fb, p, masses, l_start, n, settled, l0)
             if abs(l_end - fb.system.length) < 1e-9 * l_end:
                 break
-    ea = p[K.P_YOUNG] * p[K.P_LINE_DENSITY] / p[K.P_DENSITY]
     k = ea / l0
-    m_axial = m1 * (m2 + mt) / (m1 + m2 + mt)
-    c = 2.0 * p[K.P_DAMPING] * math.sqrt(k * m_axial)
+    c = c_dumbbell * math.sqrt(k / k_dumbbell)   # c = 2 zeta sqrt(k M) at the chain's own rest length
     conic = fb.conic
     q = np.zeros(8)
     q[_ECC], q[_MU], q[_SLR] = conic.eccentricity, conic.mu, conic.semi_latus_rectum
