@@ -214,11 +214,13 @@ def elastic_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: fl
             r = simulate_elastic(fb, ps.material, el, tether_mass=rigid.tether_mass)
             row[start] = {"e2_min": r.e2_min, "e2_rise": r.e2_min - rigid.e2_min,
                           "margin_left": DESIGN_MARGIN_ECCENTRICITY - r.e2_min,
-                          "spring_tension_max_n": r.spring_tension_max, "tension_eq29_max_n": r.tension_max,
-                          "break_load_n": r.break_load, "strain_max": r.strain_max}
-            if segments and start == "settled":
-                row[start]["lumped_e2_min"] = simulate_lumped(fb, ps.material, el, segments,
-                                                              tether_mass=rigid.tether_mass).e2_min
+                          "tension_cm_max_n": r.tension_cm_max, "spring_tension_max_n": r.spring_tension_max,
+                          "tension_eq29_max_n": r.tension_max, "break_load_n": r.break_load,
+                          "strain_max": r.strain_max}
+            if segments:
+                c = simulate_lumped(fb, ps.material, el, segments, tether_mass=rigid.tether_mass)
+                row[start]["lumped_e2_min"] = c.e2_min
+                row[start]["lumped_tension_max_n"] = c.tension_max
         rows.append(row)
     return {"planet": planet, "rigid_e2_min": rigid.e2_min, "rigid_tension_max_n": rigid.tension_max,
             "tether_mass_kg": rigid.tether_mass, "margin_rigid": DESIGN_MARGIN_ECCENTRICITY - rigid.e2_min,
@@ -234,25 +236,32 @@ def elastic_section(rep, quick: bool = False, work: Path | None = None) -> dict:
         s, k = r["settled"], r["slack"]
         body.append([f"{r['young_gpa']:g}", f"{s['strain_max'] * 100:.2f}", f"{s['e2_min']:.5f}",
                      f"{s['e2_rise']:+.2e}", f"{s['margin_left']:+.5f}",
-                     f"{s.get('lumped_e2_min', float('nan')):.5f}", f"{s['spring_tension_max_n']:.0f}",
-                     f"{k['spring_tension_max_n']:.0f}", f"{k['break_load_n']:.0f}",
-                     mark(k["spring_tension_max_n"] < k["break_load_n"])])
+                     f"{s.get('lumped_e2_min', float('nan')):.6f}",
+                     f"{s.get('lumped_e2_min', float('nan')) - s['e2_min']:+.1e}", f"{s['tension_cm_max_n']:.0f}",
+                     f"{k['tension_cm_max_n']:.0f}", f"{k.get('lumped_tension_max_n', float('nan')):.0f}",
+                     f"{k['break_load_n']:.0f}",
+                     mark(max(k["tension_cm_max_n"], k.get("lumped_tension_max_n", 0.0)) < k["break_load_n"])])
+    n = res["segments"]
     rep.table(["E GPa", "max strain %", "min e2 (settled)", "rise vs rigid", "margin to 0.995",
-               f"min e2, {res['segments']}-segment chain", "peak T N (settled)", "peak T N (slack start)",
-               "break load N", "slack start survives"], body)
+               f"min e2, {n}-segment chain", "chain − dumbbell", "peak T N (settled)", "peak T N (slack start)",
+               f"slack start, {n}-segment chain", "break load N", "slack start survives"], body)
     rep.p(f"Venus Table 3 design ({res['tether_mass_kg']:.1f} kg, rigid min e2 {res['rigid_e2_min']:.5f}, margin "
-          f"{res['margin_rigid']:.5f}, eq (29) peak {res['rigid_tension_max_n']:.0f} N). Eq (15) with "
-          "T = EA(l/l0 − 1) + damping (ζ = 0.001), the tabulated 100 km read as the settled (stretched) length at "
-          "the start. A slack start (l = l0, no tension) snaps taut and rings: its peak tension against the break "
-          "load σA.")
+          f"{res['margin_rigid']:.5f}, eq (29) peak {res['rigid_tension_max_n']:.0f} N). Eqs (13)-(15) with "
+          "T = EA(l/l0 − 1) + damping (ζ = 0.001) and the coefficients of a tether strained in place (Φ2 = Φ4 = 1, "
+          "Φ3 = 0, axial mass m*: eq (15)'s own describe a tether deployed from m1), the tabulated 100 km read as "
+          "the settled (stretched) length at the start. Peak T: at the centre of mass (eq 29 with the axial "
+          "inertia). A slack start (l = l0, no tension) snaps taut and rings with the start tension's amplitude: "
+          "its peak against the break load σA, the dumbbell's and the lumped chain's (which resolves the snap's "
+          "wave).")
     if work is not None:
         lag = axial_lag_rows()
-        rep.table(["E GPa", "axial period s", "peak spring T N", "peak eq (29) N", "excess", "−T̈/(ω²T)",
+        rep.table(["E GPa", "axial period s", "peak T at the centre N", "peak eq (29) N", "excess", "−T̈/(ω²T)",
                    "within 0.1 %"],
-                  [[f"{r['young_gpa']:g}", f"{r['axial_period_s']:.0f}", f"{r['spring_tension_max_n']:.1f}",
+                  [[f"{r['young_gpa']:g}", f"{r['axial_period_s']:.0f}", f"{r['tension_cm_max_n']:.1f}",
                     f"{r['tension_eq29_max_n']:.1f}", f"{100 * r['excess']:.2f} %", f"{100 * r['predicted']:.2f} %",
                     mark(r["excess"] <= 1e-3)] for r in lag["rows"]])
-        rep.p("Settled start: the peak spring tension exceeds eq (29) on the same states by the spring's quasi-static "
+        rep.p("Settled start: the peak tension at the centre of mass exceeds eq (29) on the same states by the "
+              "spring's quasi-static "
               "lag −T̈/(ω²T) (T̈/T of the rigid flyby's eq-29 tension at its peak, "
               f"{lag['load_curvature_per_s2']:.3g} s⁻², a {lag['load_time_scale_s']:.0f}-s time scale; ω the axial "
               "mode's), proportional to 1/E: the issue's 0.1 % holds only above about 1000 GPa "
@@ -268,10 +277,11 @@ def axial_lag_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: 
                    dt_s: float = 20.0) -> dict:
     """Why the settled elastic tether's peak tension sits above eq (29): the quasi-static lag.
 
-    A spring of stiffness k = EA/l0 carrying the axial mass M (eq 15's m1 (m2 + mt)/m) under a
-    slowly varying load T(t) follows it with l = l0 (1 + T/EA) plus the inertial correction: the
-    spring force is T - M l'' = T - M l0 T''/EA = T - T''/w^2, w^2 = k/M. At the load's peak
-    T'' < 0, so the spring tension exceeds eq (29) (which has no l'' term) by -T''/(w^2 T), relative:
+    A spring of stiffness k = EA/l0 carrying the axial mass M (m* for a tether strained in place)
+    under a slowly varying load T(t) follows it with l = l0 (1 + T/EA) plus the inertial correction:
+    the tension is T - M l'' = T - M l0 T''/EA = T - T''/w^2, w^2 = k/M. At the load's peak T'' < 0,
+    so the tension at the centre of mass (core.elastic.cm_tension: eq 29 plus the axial inertia)
+    exceeds eq (29) on the same states (which has no l'' term) by -T''/(w^2 T), relative:
     a quantity of the rigid flyby (T''/T at the peak, here by central differences in time on the
     rigid eq-29 tension) over the axial mode's w^2, proportional to 1/E. Any ringing left from
     the start would show as the difference between this prediction and the measured excess."""
@@ -292,14 +302,14 @@ def axial_lag_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: 
     t0 = tension(t_peak)
     curvature = (tension(t_peak + dt_s) - 2.0 * t0 + tension(t_peak - dt_s)) / dt_s ** 2 / t0   # T''/T, 1/s^2
     rows = []
-    m_axial = ps.main_mass * (ps.payload_mass + mt) / (ps.main_mass + ps.payload_mass + mt)
     for e in youngs_gpa:
         r = simulate_elastic(fb, ps.material, Elasticity(e * 1e9, damping_ratio=damping_ratio), tether_mass=mt)
-        k = e * 1e9 * mt / (ps.material.density * fb.system.length) / r.rest_length
+        _, _, k, _, m_axial = K.elastic_spring(r.solution.p)
         w2 = k / m_axial
         rows.append({"young_gpa": e, "axial_period_s": 2.0 * math.pi / math.sqrt(w2),
-                     "spring_tension_max_n": r.spring_tension_max, "tension_eq29_max_n": r.tension_max,
-                     "excess": r.spring_tension_max / r.tension_max - 1.0, "predicted": -curvature / w2})
+                     "tension_cm_max_n": r.tension_cm_max, "spring_tension_max_n": r.spring_tension_max,
+                     "tension_eq29_max_n": r.tension_max,
+                     "excess": r.tension_cm_max / r.tension_max - 1.0, "predicted": -curvature / w2})
     return {"planet": planet, "tether_mass_kg": mt, "rigid_tension_max_n": s.tension_max,
             "load_curvature_per_s2": curvature, "load_time_scale_s": 1.0 / math.sqrt(-curvature),
             "damping_ratio": damping_ratio, "rows": rows}
@@ -310,7 +320,8 @@ def axial_lag_figure(res: dict, out_dir) -> str:
     out = ensure_writable_dir(Path(out_dir), "out")
     e = np.array([r["young_gpa"] for r in res["rows"]])
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    ax.loglog(e, [100 * r["excess"] for r in res["rows"]], "o", label="elastic dumbbell: peak spring T / peak eq (29) − 1")
+    ax.loglog(e, [100 * r["excess"] for r in res["rows"]], "o",
+              label="elastic dumbbell: peak T at the centre / peak eq (29) − 1")
     ee = np.geomspace(e.min(), e.max(), 50)
     scale = res["rows"][0]["predicted"] * res["rows"][0]["young_gpa"]
     ax.loglog(ee, 100 * scale / ee, "-", lw=1.0, label="quasi-static lag −T''/(ω² T) (rigid flyby's T'', axial ω)")

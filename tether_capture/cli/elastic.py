@@ -39,7 +39,7 @@ def main(args):
            "tabulated": args.tabulated, "start": args.start, "tether_mass_kg": r.tether_mass,
            "diameter_mm": r.diameter * 1e3, "sized": args.tether_mass_kg is None, "e2_min": r.e2_min,
            "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_eq29_max_n": r.tension_max,
-           "spring_tension_max_n": r.spring_tension_max, "break_load_n": r.break_load,
+           "tension_cm_max_n": r.tension_cm_max, "spring_tension_max_n": r.spring_tension_max, "break_load_n": r.break_load,
            "rest_length_m": r.rest_length, "start_length_m": r.length_start, "length_max_m": r.length_max,
            "strain_max": r.strain_max, "captured": verdict(args, r.e2_min, hill), "capture": args.capture, **hill}
     text = (f"{args.planet.capitalize()} elastic tether, E = {args.young_gpa:g} GPa, {args.start} start, "
@@ -47,7 +47,8 @@ def main(args):
             f"  rest length {r.rest_length / 1e3:.3f} km, start {r.length_start / 1e3:.3f} km, longest "
             f"{r.length_max / 1e3:.3f} km (strain {r.strain_max * 100:.2f} %)\n"
             f"  min e2 = {r.e2_min:.6f} ({'captured' if out['captured'] else 'NOT captured'}: --capture {args.capture}); "
-            f"peak tension {r.spring_tension_max:.1f} N (spring), {r.tension_max:.1f} N (eq 29), break load "
+            f"peak tension {r.tension_cm_max:.1f} N at the centre of mass (eq 29 {r.tension_max:.1f} N without the "
+            f"axial inertia; spring {r.spring_tension_max:.1f} N, the tether's mean), break load "
             f"{r.break_load:.1f} N\n  {hill_text(hill)}")
     if args.segments:
         c = simulate_lumped(flyby, ps.material, el, errors.integer_at_least("segments", args.segments, 1),

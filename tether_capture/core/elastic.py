@@ -5,7 +5,8 @@ fibre with E of about 100 GPa, so at the design tension it stretches by a few pe
 Here the length l is a free coordinate of eqs (13)-(15) (kernels.MODE_ELASTIC):
 
     T = k (l - l0) + c dl/dt  (T >= 0: a slack tether carries nothing),
-    k = E A / l0,  c = 2 zeta sqrt(k M),  M = m1 (m2 + mt) / m   (eq 15's axial mass),
+    k = E A / l0,  c = 2 zeta sqrt(k m*),  m* l^2 the moment of inertia (the axial mass of a tether
+    strained in place: eqs (13)-(15) with Phi2 = Phi4 = 1, Phi3 = 0, kernels.set_tether_mass),
 
 with A = mt / (rho L) following the tether mass. Parameters (``Elasticity``):
 - ``young_pa`` E (default 100 GPa), ``damping_ratio`` zeta of the axial mode (default 0.001:
@@ -26,7 +27,10 @@ import math
 import time
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from . import errors, kernels as K
+from .exact_gravity import dense_extremum
 from .flyby import DEFAULT_TOLERANCE, Flyby, LengthControl, solve, summarize
 from .sizing import SIZING_TOLERANCE, size_tether
 from .system import Material, diameter_from_area
@@ -117,6 +121,26 @@ def elastic_flyby(flyby: Flyby, material: Material, elasticity: Elasticity, teth
     return fb, p
 
 
+def cm_tension(sol, f: float) -> float:
+    """Tension at the centre of mass of the strained tether (N): eq (29) plus the axial inertia.
+
+    Eq (29) is Newton's law on the segment m1 ... centre of mass of a rigid tether. Strained in
+    place, that segment's own centre of mass sits at d = (m1 r1 + rho A r1^2 / 2) / m_s and moves
+    along u with d'' = d l''/l, so T = eq (29) - (m1 r1 + rho A r1^2 / 2) l''/l: above eq (29)
+    while the tether's stretch decelerates (its peak), the quasi-static lag of the axial mode."""
+    p = sol.p
+    y = sol.state_at(f)
+    dy = np.empty(6)
+    K.rhs(f, y, p, sol.node_f, sol.node_lambda, dy)
+    ecc, mu, slr = K.conic_of(p)
+    fd = K.conic_anomaly_rate(f, ecc, mu, slr)
+    # l'' / l from lambda'' (in f): d2l/dt2 = L fdot^2 (lambda'' + lambda' f''/fdot^2), f''/fdot^2 = -2 e sin f / kappa
+    accel = fd * fd * (dy[5] - 2.0 * ecc * math.sin(f) / (1.0 + ecc * math.cos(f)) * y[5]) / y[4]
+    r1, _ = K.end_mass_distances(p, y[4])
+    m1, _, mt = K.masses(p)
+    return float(K.tension_cm(f, y, p)) - r1 * (m1 + 0.5 * mt / K.nominal_length(p) * r1) * accel
+
+
 @dataclass(frozen=True)
 class ElasticResult:
     e2_min: float
@@ -124,7 +148,8 @@ class ElasticResult:
     tension_max: float          # eq (29) at the stretched length, N
     f_at_tension_max: float
     tension_min: float
-    spring_tension_max: float   # T = EA (l/l0 - 1) + c l', N
+    tension_cm_max: float       # cm_tension: eq (29) with the axial inertia, N (the tether's peak)
+    spring_tension_max: float   # T = EA (l/l0 - 1) + c l', N (the tension averaged over the tether)
     spring_tension_min: float
     length_start: float         # m
     length_max: float           # m
@@ -140,9 +165,11 @@ class ElasticResult:
 
     @property
     def design_tension(self) -> float:
-        """What the sizing holds: the larger of eq (29) at the stretched length and the spring's T
-        (eq 29 has no l'' term, so a ringing tether's spring tension can exceed it)."""
-        return max(self.tension_max, self.spring_tension_max)
+        """What the sizing holds: the peak tension at the centre of mass (eq 29 with the axial
+        inertia, cm_tension), or the spring's T if that is larger (it is the tension averaged
+        over the tether, so it exceeds the centre's only in a snap's wave, which the lumped
+        chain resolves)."""
+        return max(self.tension_cm_max, self.spring_tension_max)
 
     @property
     def strain_max(self) -> float:
@@ -160,9 +187,10 @@ def simulate_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = 
     tsmax, _ = sol.extremum(K.Q_CONTROL_TENSION, +1.0)
     tsmin, _ = sol.extremum(K.Q_CONTROL_TENSION, -1.0)
     lmax, _ = sol.extremum(K.Q_LENGTH, +1.0)
+    tcm, _ = dense_extremum(lambda f: cm_tension(sol, f), sol.ts, +1.0)
     mt = fb.system.tether_mass
     area = mt / (material.density * fb.system.length)
-    return ElasticResult(s.e2_min, s.f_at_e2_min, s.tension_max, s.f_at_tension_max, s.tension_min, tsmax, tsmin,
+    return ElasticResult(s.e2_min, s.f_at_e2_min, s.tension_max, s.f_at_tension_max, s.tension_min, tcm, tsmax, tsmin,
                          fb.initial.length_ratio * fb.system.length, lmax, K.elastic_spring(p)[1], mt,
                          diameter_from_area(area), material.strength * area, iterations, converged,
                          time.perf_counter() - t0, fb, sol)

@@ -29,7 +29,7 @@ P_M2 = 4           # payload mass, kg
 P_MT = 5           # tether mass, kg
 P_LENGTH = 6       # nominal tether length L, m
 P_LINE_DENSITY = 7  # rho*A, kg/m
-P_PHI2 = 8
+P_PHI2 = 8         # eqs (8)-(10); for MODE_ELASTIC those of a tether strained in place (set_tether_mass)
 P_PHI3 = 9
 P_PHI4 = 10
 P_MODE = 11        # length mode, see MODE_*
@@ -41,7 +41,8 @@ P_YOUNG = 16       # MODE_ELASTIC: Young's modulus E, Pa (core/elastic.py)
 P_DENSITY = 17     # MODE_ELASTIC: tether density rho, kg/m^3 (A = line density / rho)
 P_REST_LENGTH = 18  # MODE_ELASTIC: unstretched length l0, m
 P_DAMPING = 19     # MODE_ELASTIC: damping ratio of the axial mode
-N_PARAMS = 20
+P_AXIAL_MASS = 20  # eq (15)'s mass for l'': m1 (m2 + mt) / m (deployed from m1); MODE_ELASTIC: m*
+N_PARAMS = 21
 
 MODE_RIGID = 0         # u = u0: the length stays as it is (fixed-length tether)
 MODE_LENGTH_LAW = 1    # eq (43): u = u0 + k1 (lambda - lambda_c) + k2 lambda'
@@ -74,14 +75,27 @@ def mass_parameters(m1, m2, mt):
 
 @njit(cache=True)
 def set_tether_mass(p, mt):
-    """Put a tether mass into ``p``: line density and the mass parameters follow."""
+    """Put a tether mass into ``p``: line density and the mass parameters follow.
+
+    Eqs (13)-(15)'s Phi2-Phi4 and axial mass m1 (m2 + mt)/m are those of a tether deployed from
+    m1 (the paper's assumption 5). A tether that is not reeled but strains in place (MODE_ELASTIC)
+    stretches uniformly, every element at x moving with x l'/l: its Lagrangian has the axial
+    kinetic energy m* l'^2 / 2 and no mass through a deployer, so Phi2 = Phi4 = 1, Phi3 = 0 and
+    the axial mass is m* (docs/beyond_the_paper.md)."""
     m, mstar, phi1, phi2, phi3, phi4 = mass_parameters(p[P_M1], p[P_M2], mt)
     p[P_MT] = mt
     p[P_MASS] = m
     p[P_LINE_DENSITY] = mt / p[P_LENGTH]
-    p[P_PHI2] = phi2
-    p[P_PHI3] = phi3
-    p[P_PHI4] = phi4
+    if int(p[P_MODE]) == MODE_ELASTIC:
+        p[P_PHI2] = 1.0
+        p[P_PHI3] = 0.0
+        p[P_PHI4] = 1.0
+        p[P_AXIAL_MASS] = mstar
+    else:
+        p[P_PHI2] = phi2
+        p[P_PHI3] = phi3
+        p[P_PHI4] = phi4
+        p[P_AXIAL_MASS] = p[P_M1] * (p[P_M2] + mt) / m
 
 
 @njit(cache=True)
@@ -109,8 +123,8 @@ def build_params(eccentricity, mu, semi_latus_rectum, main_mass, payload_mass, l
     p[P_M1] = main_mass
     p[P_M2] = payload_mass
     p[P_LENGTH] = length
-    set_tether_mass(p, tether_mass)
     p[P_MODE] = mode
+    set_tether_mass(p, tether_mass)
     p[P_K1] = k1
     p[P_K2] = k2
     p[P_TENSION_HOLD] = held_tension
@@ -145,6 +159,7 @@ def set_elastic(p, young, density, rest_length, damping):
     p[P_DENSITY] = density
     p[P_REST_LENGTH] = rest_length
     p[P_DAMPING] = damping
+    set_tether_mass(p, p[P_MT])   # the coefficients of a tether strained in place
 
 
 @njit(cache=True)
@@ -173,12 +188,12 @@ def conic_of(p):
 @njit(cache=True)
 def elastic_spring(p):
     """MODE_ELASTIC's axial spring: (EA (N), rest length l0 (m), k = EA/l0 (N/m),
-    c = 2 zeta sqrt(k M) (N s/m), M = m1 (m2 + mt)/m eq (15)'s axial mass)."""
+    c = 2 zeta sqrt(k M) (N s/m), M the axial mass (kg; m* for MODE_ELASTIC, set_tether_mass))."""
     ea = p[P_YOUNG] * p[P_LINE_DENSITY] / p[P_DENSITY]
     l0 = p[P_REST_LENGTH]
     k = ea / l0
-    m_axial = p[P_M1] * (p[P_M2] + p[P_MT]) / p[P_MASS]
-    return ea, l0, k, 2.0 * p[P_DAMPING] * math.sqrt(k * m_axial)
+    m_axial = p[P_AXIAL_MASS]
+    return ea, l0, k, 2.0 * p[P_DAMPING] * math.sqrt(k * m_axial), m_axial
 
 # --- the centre of mass's Keplerian conic, eqs (11)-(12) -----------------------
 @njit(cache=True)
@@ -236,9 +251,9 @@ def commanded_length(f, node_f, node_lambda):
 
 @njit(cache=True)
 def tension_scale(f, p):
-    """N per unit of nondimensional tension u: m1 (m2 + mt) / m * L * fdot^2."""
+    """N per unit of nondimensional tension u: the axial mass (m1 (m2 + mt) / m) * L * fdot^2."""
     fd = conic_anomaly_rate(f, p[P_ECC], p[P_MU], p[P_SLR])
-    return p[P_M1] * (p[P_M2] + p[P_MT]) / p[P_MASS] * p[P_LENGTH] * fd * fd
+    return p[P_AXIAL_MASS] * p[P_LENGTH] * fd * fd
 
 
 @njit(cache=True)
@@ -281,8 +296,8 @@ def control_input_from_free(f, y, p, node_f, node_lambda, u0):
 @njit(cache=True)
 def elastic_tension(f, y, p):
     """Eq (15)'s T for an elastic tether not being reeled (N): EA (l/l0 - 1) plus a damping
-    force c dl/dt with c = 2 zeta sqrt(k M), k = EA/l0, M = m1 (m2 + mt)/m; zero when slack."""
-    ea, l0, k, c = elastic_spring(p)
+    force c dl/dt with c = 2 zeta sqrt(k M), k = EA/l0, M the axial mass (m*); zero when slack."""
+    ea, l0, k, c, _ = elastic_spring(p)
     l = y[4] * p[P_LENGTH]
     if l <= l0:
         return 0.0

@@ -163,7 +163,7 @@ def simulate_lumped(flyby: Flyby, material: Material, elasticity: Elasticity = E
     masses = np.full(n + 1, mt / n)
     masses[0] = m1 + 0.5 * mt / n
     masses[-1] = m2 + 0.5 * mt / n
-    ea, l0, k_dumbbell, c_dumbbell = K.elastic_spring(p)
+    ea, l0, k_dumbbell, c_dumbbell, _ = K.elastic_spring(p)
     l_start = fb.initial.length_ratio * fb.system.length
     settled = elasticity.start == "settled"
     y0, l_end = _initial_chain(fb, p, masses, l_start, n, settled, l0)
