@@ -132,6 +132,37 @@ def test_cli_search_and_map_take_the_gravity_flag(tmp_path, capsys):
     assert cli.main(["search", *grid, "--gravity", "fourth", "--out", str(tmp_path / "x")]) == 2
 
 
+def test_out_of_plane_release_with_exact_gravity_tends_to_the_papers():
+    """Fig. 13's point (95 deg, phi0 = 13 deg) under exact gravity: a planar start stays planar, and
+    the payload's inclination at release differs from the paper's model by O(l/R) of itself, so the
+    difference falls about fourfold each time the tether halves (0.32 deg x 0.6 % at 100 km)."""
+    from tether_capture.analysis.maps import release_orbit
+
+    assert release_orbit("venus", 95, 0.16, 0, 37.1, None, "exact")["inclination_rad"] == 0.0
+    diffs = []
+    for length in (100e3, 50e3, 25e3):
+        paper = release_orbit("venus", 95, 0.16, 13, 37.1, length)
+        exact = release_orbit("venus", 95, 0.16, 13, 37.1, length, "exact")
+        assert exact["inclination_rad"] != paper["inclination_rad"]
+        diffs.append(abs(exact["inclination_rad"] - paper["inclination_rad"]))
+        assert diffs[-1] < 0.01 * paper["inclination_rad"]
+    assert diffs[1] < 0.3 * diffs[0] and diffs[2] < 0.3 * diffs[1]
+
+
+def test_cli_map_inclination_takes_the_gravity_flag(tmp_path, capsys):
+    from tether_capture.analysis.maps import release_orbit
+
+    args = ["map", "inclination", "--theta-step-deg", "180", "--phi-max-deg", "10", "--phi-step-deg", "10", "--out", str(tmp_path), "--json"]
+    assert cli.main(args + ["--gravity", "exact"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["gravity"] == "exact"
+    assert obj["paper_point"]["e2_min"] == release_orbit("venus", 95, 0.16, 13, 37.1, None, "exact")["e2_min"]
+    with np.load(tmp_path / "inclination_map.npz") as m:
+        assert m["e2_min"].shape == (2, 2) and np.all(m["inclination_rad"][0] == 0.0)   # phi0 = 0 stays planar
+        assert np.all(m["inclination_rad"][1] > 0.0)
+    assert cli.main(args + ["--gravity", "fourth"]) == 2
+
+
 # --- the node suite with gravity: exact (a scenario parameter) -----------------------------
 def test_in_core_run_with_exact_gravity():
     from suite_helpers import scenario

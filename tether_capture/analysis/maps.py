@@ -241,13 +241,23 @@ def sensitivity(planet, theta0_deg, rate_deg_s, tether_mass, out_dir, *, theta_s
 
 
 # --- Figs. 13-14 ---------------------------------------------------------------------
-def release_orbit(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_m=None) -> dict:
+def release_orbit(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_m=None,
+                  gravity="second-order") -> dict:
     """The payload's orbit at its min-e2 point: inclination from h = R x V and eq (21)'s reading.
 
     Eq (21), i = atan(e_z / sqrt(e_x^2 + e_y^2)), is the latitude of the periapsis (the
     eccentricity vector's elevation); the inclination proper comes from the angular momentum.
+    ``gravity="exact"``: the rigid dumbbell under exact point-mass gravity, centre of mass free
+    (core/exact_gravity.py); the reference plane is the same, the conic's at the start.
     """
-    sol = solve(_flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass, phi0_deg))
+    fb = _flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass, phi0_deg)
+    if gravity == "exact":   # issue 18
+        from ..core.exact_gravity import simulate_exact
+        r = simulate_exact(fb, "exact")
+        el = r.solution.body_elements(r.t_at_e2_min / r.solution.units.time, BODY_PAYLOAD)
+        return {"inclination_rad": el["i_rad"], "eq21_rad": abs(el["periapsis_latitude_rad"]), "e2_min": r.e2_min,
+                "true_anomaly_rad": r.f_at_e2_min}
+    sol = solve(fb)
     e2, f = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
     y = sol.state_at(f)
     pos, vel, el = np.empty(3), np.empty(3), np.empty(7)
@@ -257,14 +267,50 @@ def release_orbit(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_
             "true_anomaly_rad": float(f)}
 
 
-def release_inclination(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_m=None):
+def release_inclination(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_m=None,
+                        gravity="second-order"):
     """(payload inclination at its min-e2 point (rad, from h), that min e2)."""
-    r = release_orbit(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_m)
+    r = release_orbit(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_m, gravity)
     return r["inclination_rad"], r["e2_min"]
 
 
+def element_histories(planet, history, tether_mass, gravity="second-order", samples=1201) -> dict:
+    """Fig. 14: inclination (deg, from h) and eccentricity of both end masses against the centre
+    of mass's true anomaly, from (theta0, rate0, phi0, phi-rate0) in deg and deg/s."""
+    fb = _flyby(planet, *history[:2], None, tether_mass, *history[2:])
+    if gravity == "exact":   # issue 18: sampled uniformly in time; the actual centre of mass's anomaly
+        from ..core.exact_gravity import solve_exact
+        s = solve_exact(fb, None, "exact")
+        ts = np.linspace(0.0, s.ts[-1], samples)
+        hist = {"true_anomaly_deg": np.degrees([s.true_anomaly(t) for t in ts])}
+        for name, body in (("payload", BODY_PAYLOAD), ("main", BODY_MAIN)):
+            els = [s.body_elements(t, body) for t in ts]
+            hist[f"{name}_inclination_deg"] = np.degrees([e["i_rad"] for e in els])
+            hist[f"{name}_eccentricity"] = np.array([e["e"] for e in els])
+        return hist
+    sol = solve(fb)
+    fs = np.linspace(sol.f_start, sol.f_end, samples)
+    hist = {"true_anomaly_deg": np.degrees(fs)}
+    mu = K.gravitational_parameter(sol.p)
+    for name, body in (("payload", BODY_PAYLOAD), ("main", BODY_MAIN)):
+        i_arr, e_arr = np.empty(len(fs)), np.empty(len(fs))
+        for n, f in enumerate(fs):
+            y = sol.state_at(f)
+            pos, vel, el = np.empty(3), np.empty(3), np.empty(7)
+            K.body_state(f, y, sol.p, body, pos, vel)
+            K.orbital_elements(pos, vel, mu, el)
+            i_arr[n], e_arr[n] = math.degrees(el[2]), el[1]
+        hist[f"{name}_inclination_deg"] = i_arr
+        hist[f"{name}_eccentricity"] = e_arr
+    return hist
+
+
 def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=5.0, phi_max_deg=20.0,
-                    phi_step_deg=1.0, history=(110.0, 0.16, 10.0, 0.0), paper_point=(95.0, 13.0)) -> dict:
+                    phi_step_deg=1.0, history=(110.0, 0.16, 10.0, 0.0), paper_point=(95.0, 13.0),
+                    gravity="second-order") -> dict:
+    from ..core.exact_gravity import GRAVITY_MODELS, gravity_model
+
+    gravity = GRAVITY_MODELS[gravity_model(gravity)]
     out = ensure_writable_dir(Path(out_dir), "out")
     _check_initial(0.0, rate_deg_s, tether_mass)
     errors.in_range("theta_step_deg", theta_step_deg, 0.0, 180.0, low_open=True)
@@ -279,7 +325,7 @@ def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=
     e2 = np.empty_like(inc)
     for a, ph in enumerate(phis):
         for b, th in enumerate(thetas):
-            inc[a, b], e2[a, b] = release_inclination(planet, th, rate_deg_s, ph, tether_mass)
+            inc[a, b], e2[a, b] = release_inclination(planet, th, rate_deg_s, ph, tether_mass, None, gravity)
     np.savez(out / "inclination_map.npz", thetas_deg=thetas, phis_deg=phis, inclination_rad=inc, e2_min=e2)
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 5))
@@ -288,7 +334,7 @@ def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=
     fig.colorbar(cs, ax=ax, label="payload inclination change at release [deg]")
     ax.contour(TH, PH, e2, levels=[DESIGN_MARGIN_ECCENTRICITY], colors="c", linewidths=1.2)
     ax.plot([], [], "c-", label=f"capture boundary (min e2 = {DESIGN_MARGIN_ECCENTRICITY})")
-    point = release_orbit(planet, paper_point[0], rate_deg_s, paper_point[1], tether_mass)
+    point = release_orbit(planet, paper_point[0], rate_deg_s, paper_point[1], tether_mass, None, gravity)
     ax.plot(*paper_point, "w*", ms=12, mec="k",
             label=f"({paper_point[0]:g}°, {paper_point[1]:g}°): i from h {math.degrees(point['inclination_rad']):.2f}°, "
                   f"eq (21) {math.degrees(point['eq21_rad']):.2f}°")
@@ -296,25 +342,13 @@ def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=
     ax.set_ylabel("initial out-of-plane angle φ0 [deg]")
     ax.legend(fontsize=8)
     ax.set_title(f"{planet.capitalize()}: inclination change at the optimum release point, "
-                 f"dθ/dt0 = {rate_deg_s:g} deg/s (Fig. 13)")
+                 f"dθ/dt0 = {rate_deg_s:g} deg/s (Fig. 13)" + (", exact gravity" if gravity == "exact" else ""))
     fig.tight_layout()
     png13 = save_figure(fig, out / "inclination_map.png")
     plt.close(fig)
     # Fig. 14: histories of inclination and eccentricity of both end masses
     th, rt, ph, phr = history
-    sol = solve(_flyby(planet, th, rt, None, tether_mass, ph, phr))
-    fs = np.linspace(sol.f_start, sol.f_end, 1201)
-    hist = {"true_anomaly_deg": np.degrees(fs)}
-    for name, body in (("payload", BODY_PAYLOAD), ("main", BODY_MAIN)):
-        i_arr, e_arr = np.empty(len(fs)), np.empty(len(fs))
-        for n, f in enumerate(fs):
-            y = sol.state_at(f)
-            pos, vel, el = np.empty(3), np.empty(3), np.empty(7)
-            K.body_state(f, y, sol.p, body, pos, vel)
-            K.orbital_elements(pos, vel, K.gravitational_parameter(sol.p), el)
-            i_arr[n], e_arr[n] = math.degrees(el[2]), el[1]
-        hist[f"{name}_inclination_deg"] = i_arr
-        hist[f"{name}_eccentricity"] = e_arr
+    hist = element_histories(planet, history, tether_mass, gravity)
     write_table(out / "histories.csv", hist)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 7), sharex=True)
     for name, c in (("payload", "C0"), ("main", "C1")):
@@ -328,11 +362,11 @@ def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(f"{planet.capitalize()}: (θ0, dθ/dt0, φ0, dφ/dt0) = ({th:g} deg, {rt:g} deg/s, {ph:g} deg, "
-                 f"{phr:g}) (Fig. 14)")
+                 f"{phr:g}) (Fig. 14)" + (", exact gravity" if gravity == "exact" else ""))
     fig.tight_layout()
     png14 = save_figure(fig, out / "histories.png")
     plt.close(fig)
-    res = {"planet": planet, "figures": [str(png13), str(png14)],
+    res = {"planet": planet, "gravity": gravity, "figures": [str(png13), str(png14)],
            "max_inclination_deg_where_captured": float(np.degrees(np.max(np.where(e2 < DESIGN_MARGIN_ECCENTRICITY, inc, 0.0)))),
            "history_max_payload_inclination_deg": float(np.max(hist["payload_inclination_deg"])),
            "paper_point": {"theta0_deg": paper_point[0], "phi0_deg": paper_point[1],

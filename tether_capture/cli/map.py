@@ -35,6 +35,7 @@ def add_arguments(mp):
     mi.add_argument("--phi-step-deg", type=float, default=1.0)
     mi.add_argument("--out", default=None)
     mi.add_argument("--json", action="store_true")
+    add_gravity_arg(mi)
     mq = msub.add_parser("propellant", help="Fig. 5: optimum tether mass against propellant, every planet")
     mq.add_argument("--length-km", type=float, default=100.0)
     add_grid_args(mq)
@@ -72,7 +73,7 @@ def main(args):
     else:
         res = maps.inclination_map(args.planet.lower(), args.rate0_deg_s, args.tether_mass_kg, out,
                                    theta_step_deg=args.theta_step_deg, phi_max_deg=args.phi_max_deg,
-                                   phi_step_deg=args.phi_step_deg)
+                                   phi_step_deg=args.phi_step_deg, gravity=args.gravity)
     files = res.get("figures") or [res.get("figure")]
     emit(args, res, "\n".join(f"wrote {f}" for f in files if f))
     return EXIT_OK
