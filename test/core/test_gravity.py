@@ -163,6 +163,66 @@ def test_cli_map_inclination_takes_the_gravity_flag(tmp_path, capsys):
     assert cli.main(args + ["--gravity", "fourth"]) == 2
 
 
+# --- the reeled tether under exact gravity (optimize-control --gravity exact) -------------------
+def _case1(**changes):
+    from tether_capture.analysis import control as C
+
+    case = C.load_case(data.config_dir() / "control" / "table4_case1.yaml")
+    return C.case_from_dict(dict(case.values, **changes), case.source)
+
+
+NODES = np.linspace(1.0, 0.97, 13)   # a reel-in over the flyby
+
+
+def test_reeled_model_in_second_order_mode_is_the_papers_controlled_flyby():
+    """The vector form of eqs (13)-(15) for a tether reeled from m1 (core/exact_gravity.py) with the
+    second-order gravity reproduces the kernel's controlled flyby (eq 43's law) to the tolerances."""
+    from tether_capture.analysis import control as C
+    from tether_capture.core.exact_gravity import controlled_summary
+
+    case = _case1()
+    paper = C.evaluate(case, NODES)
+    r = controlled_summary(case.flyby(NODES), "second-order")
+    assert r["e2_min"] == pytest.approx(paper.e2_at_release, abs=1e-8)
+    assert r["f_release"] == pytest.approx(paper.release_true_anomaly, abs=1e-6)
+    assert max(abs(r["reel_rate_max"]), abs(r["reel_rate_min"])) == pytest.approx(paper.max_reel_rate, rel=1e-6)
+    assert r["control_tension_max"] == pytest.approx(paper.tension_max, rel=1e-7)
+    assert r["control_tension_min"] == pytest.approx(paper.tension_min, rel=1e-7)
+    assert r["length_min"] == pytest.approx(paper.length_min, rel=1e-9)
+    # eq (29): the vector form spreads mt over l, the kernel over L (a 1e-5 relative difference here)
+    assert r["tension_cm_max"] == pytest.approx(paper.tension_cm_max, rel=1e-5)
+
+
+def test_reeled_exact_model_not_reeled_is_the_rigid_exact_model(venus):
+    """Two formulations of the exact-gravity dumbbell: the reeled one with no length law (l'' = 0 by
+    u0) and the rigid one must give the same flyby."""
+    from tether_capture.core.exact_gravity import controlled_summary
+
+    r = controlled_summary(venus, "exact", 1e-12, 1e-12)
+    rigid = simulate_exact(venus, "exact")
+    assert r["e2_min"] == pytest.approx(rigid.e2_min, abs=1e-10)
+    assert r["length_max"] == pytest.approx(venus.system.length, rel=1e-12)
+    assert r["length_min"] == pytest.approx(venus.system.length, rel=1e-12)
+
+
+def test_reeled_exact_model_tends_to_the_papers_as_length_over_radius_goes_to_zero():
+    """Table 4 case 1 under a reel-in: min e2 of the exact model minus the paper's shrinks at least
+    2.5-fold each time the tether halves (first order in l/R for the spin-up, as for the rigid
+    tether), and optimize-control --gravity exact evaluates through it."""
+    from tether_capture.analysis import control as C
+    from tether_capture.core.exact_gravity import controlled_summary
+
+    diffs = []
+    for length in (100e3, 50e3, 25e3):
+        case = _case1(tether_length_m=length)
+        exact = C.evaluate(C.case_from_dict(dict(case.values, gravity="exact")), NODES)
+        paper = controlled_summary(case.flyby(NODES), "second-order")
+        assert exact.e2_at_release == controlled_summary(case.flyby(NODES), "exact")["e2_min"]
+        diffs.append(abs(exact.e2_at_release - paper["e2_min"]))
+    assert diffs[0] < 1e-3
+    assert diffs[1] < diffs[0] / 2.5 and diffs[2] < diffs[1] / 2.5
+
+
 # --- the node suite with gravity: exact (a scenario parameter) -----------------------------
 def test_in_core_run_with_exact_gravity():
     from suite_helpers import scenario

@@ -56,6 +56,8 @@ CASE_SCHEMA = {
                 "core/capture.py: bound, margin (e2 < capture_eccentricity), stable"),
     "hill_fraction": (float, STABLE_HILL_FRACTION, ("range", 0.0, 10.0, True, False),
                       "k of the stable rule: apoapsis <= k Hill radii"),
+    "gravity": (str, "second-order", ("choice", ("second-order", "exact")),
+                "eqs (13)-(15), or exact point-mass gravity on the reeled tether (core/exact_gravity.py)"),
 }
 
 
@@ -126,6 +128,8 @@ class Evaluation:
 def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluation:
     """The closed loop for one set of node values: J, e2 at release, tension and length ranges."""
     x = np.asarray(node_values, float)
+    if case["gravity"] == "exact":
+        return _evaluate_exact(case, x)
     try:
         sol = solve(case.flyby(x), integrator)
     except (IntegrationError, InputError):
@@ -140,6 +144,24 @@ def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluatio
     q = apoapsis_over_hill(body_elements(sol, f_rel, BODY_PAYLOAD)["apoapsis_m"], data.hill_radius(case["planet"]))
     captured = is_captured(case["capture"], e2, q, case["hill_fraction"], case["capture_eccentricity"]) and tmin > 0.0
     return Evaluation(x, captured, e2, f_rel, max(abs(rmax), abs(rmin)), tmin, tmax, tcm, lmin, lmax,
+                      apoapsis_hill=q)
+
+
+def _evaluate_exact(case: ControlCase, x) -> Evaluation:
+    """evaluate() with exact point-mass gravity, the centre of mass free (issue 18)."""
+    from ..core.exact_gravity import controlled_summary
+    from ..core.hill import apoapsis_over_hill
+
+    try:
+        r = controlled_summary(case.flyby(x), "exact")
+    except (IntegrationError, InputError):
+        return Evaluation(x, False, math.inf, 0.0, math.inf, -math.inf, math.inf, math.inf, 0.0, math.inf, False)
+    q = apoapsis_over_hill(r["payload"]["apoapsis_m"], data.hill_radius(case["planet"]))
+    tmin = r["control_tension_min"]
+    captured = is_captured(case["capture"], r["e2_min"], q, case["hill_fraction"], case["capture_eccentricity"]) \
+        and tmin > 0.0
+    return Evaluation(x, captured, r["e2_min"], r["f_release"], max(abs(r["reel_rate_max"]), abs(r["reel_rate_min"])),
+                      tmin, r["control_tension_max"], r["tension_cm_max"], r["length_min"], r["length_max"],
                       apoapsis_hill=q)
 
 

@@ -22,6 +22,9 @@ def add_arguments(oc):
     oc.add_argument("--capture", choices=("bound", "margin", "stable"), default=None,
                     help="capture rule (default: the case file's, margin)")
     oc.add_argument("--hill-fraction", type=float, default=None, help="k of --capture stable (default 0.5)")
+    oc.add_argument("--gravity", choices=("second-order", "exact"), default=None,
+                    help="eqs (13)-(15) (the case file's default) or exact point-mass gravity on the reeled "
+                         "tether, centre of mass free (core/exact_gravity.py; about 0.3 s a flyby)")
 
 
 def main(args):
@@ -46,6 +49,8 @@ def main(args):
         changes["capture"] = args.capture
     if args.hill_fraction is not None:
         changes["hill_fraction"] = args.hill_fraction
+    if args.gravity is not None:
+        changes["gravity"] = args.gravity
     if changes:
         case = C.case_from_dict(dict(case.values, **changes), case.source)
     name = Path(args.case).stem
@@ -87,7 +92,7 @@ def main(args):
                    "evaluations": res.evaluations, "wall_s": res.wall_s, "optimizer": res.method,
                    "uncontrolled_e2_min": uncontrolled.e2_at_release,
                    "paper_max_reel_rate_m_s": C.PAPER_REEL_RATE_M_S.get(name),
-                   "length_cap_m": case["length_cap_m"] or None,
+                   "length_cap_m": case["length_cap_m"] or None, "gravity": case["gravity"],
                    "scenario_file": str(scen_path), "figures": figures,
                    "interrupted": stop.signum is not None})
     write_json(out / f"{tag}_result.json", result)
