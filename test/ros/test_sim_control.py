@@ -17,8 +17,11 @@ import yaml
 
 from tether_capture.ros import environment  # noqa: F401
 from tether_capture.ros.bringup import run_suite, summary_dict
+from tether_capture.ros import qos
 from tether_capture.ros.sim_control import FreeRunMeter
-from tether_capture_msgs.msg import Result, SimulationState, SimulatorFeatures
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from tether_capture_msgs.msg import Result, SimulationState, SimulatorFeatures, TetherState
 from tether_capture_msgs.srv import LoadWorld, SetSimulationState
 
 from suite_helpers import SCENARIOS, Probe, scenario
@@ -131,13 +134,13 @@ def test_rig_pause_in_free_run_holds_simulation_time():
     assert out["state_at_end"] == SimulationState.STATE_PAUSED and out["quit"] == Result.RESULT_OK
     assert run["simulation_control"]["state"] == "QUITTING"
     fr = run["free_run"]
-    # the pause is not lateness: every step played is measured, less one anchor per segment
-    assert fr["target_real_time_factor"] == 2500.0 and fr["measured_steps"] == run["steps"] - 2
+    # the pause is not lateness: every step played is measured, against the schedule that each
+    # PLAYING (the first, and the one after the pause) anchored anew
+    assert fr["target_real_time_factor"] == 2500.0 and fr["measured_steps"] == run["steps"]
 
 
 def test_free_run_reports_its_timing_on_diagnostics_and_in_the_json():
     from diagnostic_msgs.msg import DiagnosticArray
-    from tether_capture.ros import qos
     scen = scenario("table3_venus", step_s=50.0, mode="free_run", real_time_factor=5000.0)
     got = []
 
@@ -148,10 +151,10 @@ def test_free_run_reports_its_timing_on_diagnostics_and_in_the_json():
     result = run_suite(scen, extra_nodes=[listener])
     fr = summary_dict(result)["free_run"]
     assert fr["target_real_time_factor"] == 5000.0 and fr["step_period_s"] == pytest.approx(0.01)
-    assert fr["measured_steps"] == result.steps - 1        # every step but the anchor
+    assert fr["measured_steps"] == result.steps            # every step, against the anchor at step 0
     assert 0 <= fr["deadline_misses"] <= fr["late_steps"] <= fr["measured_steps"]
     assert fr["achieved_real_time_factor"] > 0
-    assert fr["max_lateness_s"] >= fr["p99_lateness_s"] >= 0.0
+    assert fr["max_lateness_s"] >= fr["p99_lateness_s"] >= fr["p50_lateness_s"] >= 0.0
     # the last status on /diagnostics is the run's final account (published at the end)
     assert got, "no DiagnosticArray on /diagnostics"
     last = {kv.key: kv.value for kv in got[-1].status[0].values}
@@ -162,21 +165,73 @@ def test_free_run_reports_its_timing_on_diagnostics_and_in_the_json():
 
 def test_meter_counts_late_steps_and_deadline_misses_against_the_schedule():
     m = FreeRunMeter(step_s=10.0, real_time_factor=100.0)       # period 0.1 s
-    m.tick(100.0, 0)                       # the anchor
-    m.tick(100.1, 1)                       # on time
-    m.tick(100.205, 2)                     # 5 ms late: within 10 % of a period
-    m.tick(100.33, 3)                      # 30 ms late: late
-    m.tick(100.55, 4)                      # 150 ms late: a deadline miss
+    m.anchor(100.0, 0)                     # state 0 published: the step from state k is due at 100 + 0.1 (k + 1)
+    m.tick(100.1, 0)                       # on time
+    m.tick(100.205, 1)                     # 5 ms late: within 10 % of a period
+    m.tick(100.33, 2)                      # 30 ms late: late
+    m.tick(100.55, 3)                      # 150 ms late: a deadline miss, one whole period behind
     s = m.summary()
     assert s["measured_steps"] == 4 and s["late_steps"] == 2 and s["deadline_misses"] == 1
-    assert s["max_lateness_s"] == pytest.approx(0.15)
+    assert s["max_lateness_s"] == pytest.approx(0.15) and s["max_steps_behind"] == 1
+    assert s["p50_lateness_s"] == pytest.approx(0.005)         # the 2nd of the 4 sorted: 0, 5 ms, 30 ms, 150 ms
     assert s["achieved_real_time_factor"] == pytest.approx(40.0 / 0.55)
-    m.anchor_next()                        # a pause: the wait is not lateness
-    m.tick(200.0, 4)
-    m.tick(200.1, 5)
+    m.pause()                              # a pause: the wait is not lateness
+    m.anchor(200.0, 4)
+    m.tick(200.1, 4)
     s = m.summary()
     assert s["measured_steps"] == 5 and s["deadline_misses"] == 1
     assert s["achieved_real_time_factor"] == pytest.approx(50.0 / 0.65)
+
+
+def test_the_schedule_is_fixed_to_its_anchor_and_catches_up():
+    """The wait before each step comes from anchor + n period, never from when the last step ran:
+    a late step is followed at once by the next (back to back) until the suite is on time again."""
+    m = FreeRunMeter(step_s=10.0, real_time_factor=100.0)       # period 0.1 s
+    m.anchor(0.0, 0)
+    assert m.delay(0.0, 0) == pytest.approx(0.1)
+    m.tick(0.1003, 0)                      # a little late, as a timer fires
+    assert m.delay(0.1005, 1) == pytest.approx(0.0995)          # not 0.1 after it: no drift
+    m.tick(0.2, 1)
+    # stalled for 0.35 s: the steps from states 2, 3 and 4 are due already
+    assert m.delay(0.55, 2) == 0.0
+    m.tick(0.55, 2)
+    assert m.delay(0.551, 3) == 0.0
+    m.tick(0.551, 3)
+    assert m.delay(0.552, 4) == 0.0
+    m.tick(0.552, 4)
+    assert m.delay(0.553, 5) == pytest.approx(0.047)            # on time again: wait for its slot
+    m.tick(0.6, 5)
+    s = m.summary()
+    assert s["caught_up_steps"] == 3 and s["deadline_misses"] == 2 and s["max_steps_behind"] == 2
+    assert s["achieved_real_time_factor"] == pytest.approx(100.0)   # 6 steps of 10 s in 0.6 s: the schedule held
+
+
+def test_a_stalled_free_run_runs_its_late_steps_back_to_back():
+    """A node that holds the (shared) executor for 40 periods at step 20: the steps that fell due
+    meanwhile are started at once, one after the other, and counted (whatever the machine's speed:
+    at least the 40 due during the stall are behind when it ends)."""
+    scen = scenario("table3_venus", step_s=50.0, mode="free_run", real_time_factor=5000.0)   # 10 ms a step
+    stall_s = 0.4
+
+    class Staller(Node):
+        def __init__(self, ctx):
+            super().__init__("staller", context=ctx)
+            self.raw = []
+            self.create_subscription(TetherState, qos.TOPIC_STATE, self.on_raw, qos.STREAM, raw=True)
+
+        def on_raw(self, data):
+            self.raw.append(bytes(data))
+            if len(self.raw) == 21:
+                time.sleep(stall_s)
+    probe = []
+    result = run_suite(scen, extra_nodes=[lambda ctx: probe.append(Staller(ctx)) or probe[0]])
+    fr = summary_dict(result)["free_run"]
+    steps = [deserialize_message(r, TetherState).step for r in probe[0].raw]
+    assert steps == list(range(result.steps + 1))               # nothing skipped, nothing repeated
+    assert fr["measured_steps"] == result.steps
+    assert fr["max_steps_behind"] >= 0.75 * stall_s / fr["step_period_s"]
+    assert fr["caught_up_steps"] >= 0.75 * stall_s / fr["step_period_s"]
+    assert fr["deadline_misses"] >= fr["max_steps_behind"] > 0
 
 
 def test_run_flags_real_time_factor_and_bad_values(capsys):

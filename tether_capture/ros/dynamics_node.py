@@ -4,7 +4,7 @@ Lockstep (default): step k+1 is integrated only when step k has been answered by
 the tension command (if the length is tension-controlled and the tether not yet
 cut) and by a StepAck from every lockstep participant (the ``lockstep_participants``
 parameter). Free run: one step per ``step_s / real_time_factor`` of wall time with
-the latest command held. Before step 0 it waits, at most ``start_timeout_s``, for its
+the latest command held, on a fixed schedule that catches up when late. Before step 0 it waits, at most ``start_timeout_s``, for its
 participants, found in the ROS graph under the resolved (remapped) topic names.
 The watchdog, faults and the topics are described in docs/interfaces.md.
 """
@@ -27,6 +27,7 @@ from .sim_control import SimControl
 
 ROLE = "tether_dynamics"
 MAX_LENGTHS_KEPT = 1000       # length commands remembered for the length check (a flood cannot grow it)
+MIN_TIMER_NS = 1000           # free run: a step that is due already runs after this (the executor's other events first)
 
 
 # Discovery is not symmetric: this node can see a reader matched before the reader has matched
@@ -106,6 +107,7 @@ class DynamicsNode(Node):
                                                        qos.STREAM, raw=True)
         self._start_timer = self.create_timer(0.01, self._try_start)
         self._tick_timer = None
+        self._catching_up = False          # free run, late: the current step runs when its command comes
         if self.lockstep:
             period = min(self.scen["command_timeout_s"] / 4.0, 0.05)
             self._watchdog = self.create_timer(period, self._watchdog_tick)
@@ -184,8 +186,9 @@ class DynamicsNode(Node):
             self.tension_pin.pin_from_graph()
         self._publish(self.stepper.state())
         if not self.lockstep:
-            period = self.scen["step_s"] / self.scen["real_time_factor"]
-            self._tick_timer = self.create_timer(period, self._free_run_tick)
+            self._tick_timer = self.create_timer(self.scen["step_s"] / self.scen["real_time_factor"],
+                                                 self._free_run_tick)
+            self.reanchor()
 
     def _finish(self):
         if self.finished or (self.control is not None and self.control.holds_at_end()):
@@ -278,6 +281,7 @@ class DynamicsNode(Node):
             if self._length_mismatch(msg) is True:
                 return
             self._latest = (msg.step, value, msg.saturated)
+            self._catch_up()
 
     def _on_raw_length(self, data: bytes):
         fields = wire.length_fields(data)    # (step, length), read without decoding the message
@@ -313,9 +317,12 @@ class DynamicsNode(Node):
             self.ignored_messages += 1
             return
         who = self.resolve_node_name(msg.participant) if msg.participant else ""
-        if self.lockstep and msg.step == self.stepper.k and who in self.participants:
+        if msg.step == self.stepper.k and who in self.participants:
             self._acks.add(who)
-            self._try_advance()
+            if self.lockstep:
+                self._try_advance()
+            else:
+                self._catch_up()
 
     def _on_release(self, msg: ReleaseEvent):
         if not self.started or self.finished or self.stepper.released:
@@ -330,6 +337,8 @@ class DynamicsNode(Node):
         self._acks |= self.participants & (self._release_nodes | {self.wired_release})
         if self.lockstep:
             self._try_advance()
+        else:
+            self._catch_up()
 
     # --- stepping ------------------------------------------------------------------
     def _try_advance(self):
@@ -385,8 +394,50 @@ class DynamicsNode(Node):
                                      ", holding the last tension"))
         self._advance(fresh, answered=False)
 
+    # --- free run: each step at its due time on a fixed schedule (ros/sim_control.FreeRunMeter) ---
+    def reanchor(self):
+        """Free run: the schedule starts now, from the current state (the start, a resume, a reset)."""
+        if self._tick_timer is None:
+            return
+        now = time.monotonic()
+        self.control.meter.anchor(now, self.stepper.k)
+        self._arm(now)
+
+    def _arm(self, now: float):
+        """The next tick at the next step's due time; at once (back to back) when it is due already.
+        The timer is re-armed every step: a periodic timer counts its period from when it fired
+        (the EventsExecutor's do), so every late firing would push the whole schedule back.
+
+        A late step is not run before the current state could be answered, though: back to back,
+        every controlled step would be integrated on a held tension (and the watchdog would end
+        the run), and the release monitor's cut would come steps too late. It runs as soon as the
+        state is answered as in lockstep (its tension command, every participant's ack: ``_answered``),
+        at the latest one period from now."""
+        meter = self.control.meter
+        delay = meter.delay(now, self.stepper.k)
+        self._catching_up = delay == 0.0
+        if self._catching_up and not self._answered():
+            delay = meter.period_s
+        self._tick_timer.timer_period_ns = max(MIN_TIMER_NS, int(delay * 1e9))
+        self._tick_timer.reset()
+
+    def _answered(self) -> bool:
+        """Free run: the current state has its tension command (if one is expected) and every ack."""
+        if self.expects_tension and (self._latest is None or self._latest[0] < self.stepper.k):
+            return False
+        return self.participants <= self._acks
+
+    def _catch_up(self):
+        """Free run, late: an answer came; the step runs now if it was the last one missing."""
+        if self._catching_up and self._answered():
+            self._free_run_tick()
+
     def _free_run_tick(self):
-        if self.finished or self.stepper.done or not self.control.may_tick():
+        self._catching_up = False
+        if self.finished or self.stepper.done:
+            return
+        if not self.control.may_tick(time.monotonic()):
+            self._tick_timer.cancel()    # holding: a resume or a reset re-arms it
             return
         tension = None
         answered = True
@@ -401,6 +452,8 @@ class DynamicsNode(Node):
             if self._latest is not None:
                 tension = self._latest[1]
         self._advance(tension, answered)
+        if not self.finished and not self.stepper.done:
+            self._arm(time.monotonic())
 
 
 def main(args=None):

@@ -15,10 +15,12 @@ thread waits for the answer. Everything that changes the run happens in the dyna
 thread. The dynamics node asks this class at a few points (``may_advance``, ``may_tick``,
 ``holding``, ``published``, ``holds_at_end``); with no control and no free run it has none.
 
-``FreeRunMeter`` measures a free run against the wall clock: step n after an anchor is due at
-anchor + n * step_s / real_time_factor; how late each step starts, how many are late (more than
-``LATE_FRACTION`` of a period) and how many missed their deadline (started a whole period or
-more after it was due), and the real-time factor achieved. It goes out on /diagnostics
+``FreeRunMeter`` is the free run's schedule and its account: step n after an anchor (the start,
+a resume, a reset) is due at anchor + n * step_s / real_time_factor, whenever the steps before
+it ran, so a suite that fell behind runs its late steps back to back until it is on time again.
+It measures how late each step starts, how many are late (more than ``LATE_FRACTION`` of a
+period), how many missed their deadline (started a whole period or more after it was due), how
+many were caught up, and the real-time factor achieved. It goes out on /diagnostics
 (diagnostic_msgs/DiagnosticArray, about once a second and at the end) and into the run's JSON.
 """
 from __future__ import annotations
@@ -71,12 +73,21 @@ def _result(code: int = Result.RESULT_OK, message: str = "") -> Result:
     return r
 
 
-# --- free-run deadline accounting -------------------------------------------------------------
+# --- free-run schedule and deadline accounting -----------------------------------------------
 class FreeRunMeter:
-    """Lateness of each free-run step against its due time, and the real-time factor achieved.
+    """The free run's schedule, and how well each step kept it.
 
-    ``tick(now, k)`` is called just before step k+1 is integrated. The first tick after
-    ``anchor_next()`` (the start, a resume, a reset) is the new anchor: on time by definition.
+    Schedule: ``anchor(now, k)`` (the start, a resume, a reset) fixes the time line: the step
+    from state k + n to k + n + 1 is due at ``now + (n + 1) * period`` whenever the steps before
+    it ran. ``delay(now, k)`` is how long the node waits before the step from state k: 0 when
+    it is already due (a late suite catches up, running its steps back to back), never a
+    fraction of a period added to the last step's actual time (that drifts).
+
+    Account: ``tick(now, k)`` (just before the step from state k, while PLAYING) measures how
+    late it started (``now - due``, never negative); a step is late beyond ``LATE_FRACTION`` of a
+    period, a deadline miss at a whole period or more; ``caught_up_steps`` started at once because
+    they were already due. The achieved real-time factor is simulated over wall time from each
+    anchor to its last step (pauses left out).
     """
 
     def __init__(self, step_s: float, real_time_factor: float):
@@ -86,49 +97,69 @@ class FreeRunMeter:
         self.lateness = []           # s, one per measured step
         self.late_steps = 0
         self.deadline_misses = 0
+        self.caught_up_steps = 0     # measured steps already due when the last one ended
+        self.max_steps_behind = 0    # the most whole periods a measured step started late
         self.sim_s = 0.0             # simulated time stepped while measured
         self.wall_s = 0.0            # wall time those steps took (anchor to the last step)
-        self._anchor = None          # (wall, step) of the current segment
-        self._last = None
+        self._anchor = None          # (wall, state index) of the current segment
+        self._last = None            # (wall, state index) of its last measured step
+        self._at_once = False        # the last delay() was 0: the next step runs back to back
 
-    def anchor_next(self):
-        """The next tick starts a new segment (after a pause or a reset: the wait is not lateness)."""
+    def anchor(self, now: float, k: int):
+        """From now on the step from state k + n is due at now + (n + 1) * period."""
+        self._close_segment()
+        self._anchor = (now, k)
+
+    def pause(self):
+        """Playing stopped (PAUSED, STOPPED): the wait that follows is not lateness."""
         self._close_segment()
         self._anchor = None
 
     def _close_segment(self):
         if self._anchor is not None and self._last is not None:
-            self.sim_s += (self._last[1] - self._anchor[1]) * self.step_s
+            self.sim_s += (self._last[1] + 1 - self._anchor[1]) * self.step_s
             self.wall_s += self._last[0] - self._anchor[0]
         self._last = None
 
+    def due(self, k: int) -> float:
+        """Wall time at which the step from state k is due (an anchor must be set)."""
+        return self._anchor[0] + (k + 1 - self._anchor[1]) * self.period_s
+
+    def delay(self, now: float, k: int) -> float:
+        """How long to wait before the step from state k: 0 if it is due already."""
+        wait = self.due(k) - now
+        self._at_once = wait <= 0.0
+        return max(0.0, wait)
+
     def tick(self, now: float, k: int):
-        if self._anchor is None:
-            self._anchor = (now, k)
-            self._last = (now, k)
-            return
-        due = self._anchor[0] + (k - self._anchor[1]) * self.period_s
-        late = max(0.0, now - due)
+        late = max(0.0, now - self.due(k))
         self.lateness.append(late)
         if late > LATE_FRACTION * self.period_s:
             self.late_steps += 1
         if late >= self.period_s:
             self.deadline_misses += 1
+            self.max_steps_behind = max(self.max_steps_behind, int(late // self.period_s))
+        if self._at_once:
+            self.caught_up_steps += 1
         self._last = (now, k)
 
     def summary(self) -> dict:
         sim_s, wall_s = self.sim_s, self.wall_s
         if self._anchor is not None and self._last is not None:
-            sim_s += (self._last[1] - self._anchor[1]) * self.step_s
+            sim_s += (self._last[1] + 1 - self._anchor[1]) * self.step_s
             wall_s += self._last[0] - self._anchor[0]
         lat = sorted(self.lateness)
         n = len(lat)
+
+        def quantile(q):
+            return lat[min(n - 1, max(0, int(math.ceil(q * n)) - 1))] if n else 0.0
         return {"target_real_time_factor": self.target, "step_period_s": self.period_s,
                 "achieved_real_time_factor": sim_s / wall_s if wall_s > 0 else None,
                 "measured_steps": n, "late_steps": self.late_steps, "deadline_misses": self.deadline_misses,
+                "caught_up_steps": self.caught_up_steps, "max_steps_behind": self.max_steps_behind,
                 "late_threshold_s": LATE_FRACTION * self.period_s,
                 "max_lateness_s": lat[-1] if n else 0.0, "mean_lateness_s": sum(lat) / n if n else 0.0,
-                "p99_lateness_s": lat[min(n - 1, int(math.ceil(0.99 * n)) - 1)] if n else 0.0}
+                "p50_lateness_s": quantile(0.5), "p99_lateness_s": quantile(0.99)}
 
     def status(self, name: str, hardware_id: str) -> DiagnosticStatus:
         s = self.summary()
@@ -445,10 +476,9 @@ class SimControl:
             self._set(STOPPED)
         self.resets += 1
         self.at_end = False
-        if self.meter is not None:
-            self.meter.anchor_next()
         self.held_step = None
         node.restart()
+        node.reanchor()                   # free run: the schedule starts again at step 0
         req.finish()
         if self.state == PLAYING and node.lockstep:
             node._try_advance()
@@ -492,14 +522,13 @@ class SimControl:
         if state == PLAYING and was != PLAYING:
             self._resume()
         elif state != PLAYING and self.meter is not None:
-            self.meter.anchor_next()
+            self.meter.pause()
 
     def _resume(self):
         """Stepping again (PLAYING, or a step budget): the watchdog's wait starts now."""
         node = self.node
         node._published_wall = time.monotonic()
-        if self.meter is not None:
-            self.meter.anchor_next()
+        node.reanchor()                   # free run: the schedule starts now (the wait was no lateness)
         if node.lockstep and node.started:
             node._try_advance()
 
@@ -521,14 +550,15 @@ class SimControl:
         self.held_step = self.node.stepper.k
         return False
 
-    def may_tick(self) -> bool:
-        """Free run: may this tick integrate a step (and it is measured)?"""
+    def may_tick(self, now: float) -> bool:
+        """Free run: may this tick integrate a step (measured when PLAYING)? False: hold; a
+        resume or a reset schedules the next tick (``DynamicsNode.reanchor``)."""
         if self.pending_reset is not None or self.holding():
             return False
         if self.state != PLAYING:
             self.budget -= 1
-        elif self.meter is not None:
-            self.meter.tick(time.monotonic(), self.node.stepper.k)
+        else:
+            self.meter.tick(now, self.node.stepper.k)
         return True
 
     def published(self, s):
