@@ -8,9 +8,15 @@ process (all its threads, DDS included: time.process_time). On a shared, loaded 
 wall-clock figure is noise-dominated (it can even come out negative); the CPU-time figure is the
 one to compare between versions.
 
-Then the writer alone, on the messages of the controlled run's bag, in the recorder's batches:
-the lean MCAP writer (bag/mcap_file.py) against the mcap package's Writer (the reference), and
-sqlite3 (with its CRC table), CPU time per message.
+Then where a recorded message's time goes, each part measured beside its absence in the same run
+(thread CPU time, so that waiting for a core under load is left out):
+- delivery: what one more DDS reader (the recorder's, KEEP_ALL) adds to a ``publish`` of the
+  suite's messages (FastDDS delivers in-process readers in the publisher's thread);
+- take: ``take_message`` of rclpy for one raw message, and the raw tap's Python around it
+  (stamp, time order; ros/raw_tap.py);
+- write: the writer alone, on the messages of the controlled run's bag, in the recorder's batches:
+  the lean MCAP writer (bag/mcap_file.py) against the mcap package's Writer (the reference), and
+  sqlite3 (with its CRC table).
 """
 from __future__ import annotations
 
@@ -71,7 +77,76 @@ def main(argv=None):
                   f"cost {100 * (1 - r1 / r0):5.1f} % of the rate (wall), {100 * (1 - c0 / c1):5.1f} % (CPU)   "
                   f"bag {bag_bytes(path) / 1e6:.1f} MB")
         last = best["mcap"][3]
+    delivery_and_take(args.repeat)
     writer_alone(last, tmp, args.repeat)
+
+
+def delivery_and_take(repeat: int, steps: int = 300, per_poll: int = 10):
+    """Per message: the publish with and without the recorder's reader, and its take."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from tether_capture_msgs.msg import StepAck, TetherState
+
+    from tether_capture.ros import qos
+    from tether_capture.ros.raw_tap import RawTap
+
+    ctx = rclpy.Context()
+    rclpy.init(args=[], context=ctx)
+    node = Node("bench_publisher", context=ctx)
+    kinds = [(node.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK), serialize_message(Clock())),
+             (node.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM), serialize_message(TetherState())),
+             (node.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM), serialize_message(StepAck()))]
+
+    def publish_cost(tap):
+        best = float("inf")
+        for _ in range(repeat):
+            spent = 0.0
+            for _ in range(steps // per_poll):
+                t0 = time.thread_time()
+                for _ in range(per_poll):
+                    for pub, data in kinds:
+                        pub.publish(data)
+                spent += time.thread_time() - t0
+                if tap is not None:
+                    tap.take()
+            best = min(best, spent / (steps * len(kinds)))
+        return best
+
+    bare = publish_cost(None)
+    tap = RawTap("bench_tap", ctx)
+    time.sleep(1.0)                               # discovery: the reader matched
+    with_reader = publish_cost(tap)
+    raw_take, tap_take = float("inf"), float("inf")
+    handles = [(r[2], r[3]) for r in tap.readers]
+    for _ in range(repeat):
+        for mode in ("raw", "tap"):
+            spent, n = 0.0, 0
+            for _ in range(steps // per_poll):
+                for _ in range(per_poll):
+                    for pub, data in kinds:
+                        pub.publish(data)
+                t0 = time.thread_time()
+                if mode == "tap":
+                    n += len(tap.take())
+                else:
+                    for take, msgtype in handles:
+                        while take(msgtype, True) is not None:
+                            n += 1
+                spent += time.thread_time() - t0
+            if mode == "raw":
+                raw_take = min(raw_take, spent / n)
+            else:
+                tap_take = min(tap_take, spent / n)
+    tap.destroy()
+    node.destroy_node()
+    rclpy.shutdown(context=ctx)
+    print(f"where a recorded message's time goes (clock, state, ack; {per_poll} steps a poll), best of {repeat}:")
+    print(f"  delivery to the recorder's reader, in publish: {1e6 * (with_reader - bare):5.2f} us/message "
+          f"(publish {1e6 * bare:.2f} us without it, {1e6 * with_reader:.2f} us with it)")
+    print(f"  take: rclpy take_message {1e6 * raw_take:5.2f} us/message; the raw tap's take in all "
+          f"{1e6 * tap_take:5.2f} us/message (its Python {1e6 * (tap_take - raw_take):.2f})")
 
 
 def writer_alone(src: Path, tmp: Path, repeat: int):
@@ -80,7 +155,7 @@ def writer_alone(src: Path, tmp: Path, repeat: int):
     from tether_capture import bag as bagmod
 
     with AnyReader([src]) as reader:
-        records = [(c.topic, ts, bytes(raw)) for c, ts, raw in reader.messages() if c.topic != bagmod.SCENARIO_TOPIC]
+        records = [(ts, c.topic, bytes(raw)) for c, ts, raw in reader.messages() if c.topic != bagmod.SCENARIO_TOPIC]
     costs = {}
     for i in range(repeat):
         for label, storage, library in (("lean MCAP", "mcap", False), ("mcap.writer", "mcap", True),
@@ -88,7 +163,7 @@ def writer_alone(src: Path, tmp: Path, repeat: int):
             w = bagmod.BagWriter(tmp / f"w_{storage}_{library}_{i}", storage, "", mcap_library=library)
             c0 = time.process_time()
             for k in range(0, len(records), 12):     # a few steps per 5 ms poll, as the recorder takes them
-                w.write_many(records[k:k + 12])
+                w.write_stamped(records[k:k + 12])
                 if k % 3000 == 0:
                     w.flush()
             w.close()

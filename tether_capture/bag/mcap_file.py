@@ -63,7 +63,7 @@ class McapFile:
 
     def _new_chunk(self):
         self.chunk = bytearray()
-        self.chunk_index = defaultdict(list)          # channel id -> [(log time, offset in chunk)]
+        self.chunk_index = {}          # channel id -> ([log time, ...], [offset in chunk, ...])
         self.chunk_start = self.chunk_end = None
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -82,21 +82,22 @@ class McapFile:
         return cid
 
     def add_messages(self, records) -> None:
-        """[(channel id, log time ns, data), ...]; publish time = log time, as rosbag2 writes."""
-        chunk, index, pack, counts = self.chunk, self.chunk_index, _MESSAGE.pack, self.channel_counts
-        lo = hi = None
+        """[(channel id, log time ns, data), ...]; publish time = log time, as rosbag2 writes.
+        Per message: one struct call and two appends to its channel's index (the recorder's hot
+        path); the counts and the index records are made when the chunk is closed."""
+        if not records:
+            return
+        chunk, index, pack = self.chunk, self.chunk_index, _MESSAGE.pack
         for cid, ts, data in records:
-            index[cid].append((ts, len(chunk)))
+            entry = index.get(cid)
+            if entry is None:
+                entry = index[cid] = ([], [])
+            entry[0].append(ts)
+            entry[1].append(len(chunk))
             chunk += pack(OP_MESSAGE, _MESSAGE_BODY + len(data), cid, 0, ts, ts)
             chunk += data
-            counts[cid] += 1
-            if lo is None or ts < lo:
-                lo = ts
-            if hi is None or ts > hi:
-                hi = ts
-        if lo is None:
-            return
         self.message_count += len(records)
+        lo, hi = min(r[1] for r in records), max(r[1] for r in records)
         self.chunk_start = lo if self.chunk_start is None else min(lo, self.chunk_start)
         self.chunk_end = hi if self.chunk_end is None else max(hi, self.chunk_end)
         if len(chunk) > self.chunk_size:
@@ -115,10 +116,13 @@ class McapFile:
         chunk_length = self.fh.tell() - offset
         index_offsets, indexes = [], bytearray()
         base = self.fh.tell()
-        for cid, entries in self.chunk_index.items():
+        for cid, (times, places) in self.chunk_index.items():
             index_offsets.append((cid, base + len(indexes)))
-            pairs = b"".join(_U64.pack(t) + _U64.pack(o) for t, o in entries)
+            pairs = [0] * (2 * len(times))
+            pairs[0::2], pairs[1::2] = times, places
+            pairs = struct.pack(f"<{len(pairs)}Q", *pairs)
             indexes += record(OP_MESSAGE_INDEX, _U16.pack(cid) + _U32.pack(len(pairs)) + pairs)
+            self.channel_counts[cid] += len(times)
         self.fh.write(indexes)
         offsets = _map(b"".join(_U16.pack(c) + _U64.pack(o) for c, o in index_offsets))
         self.chunk_indexes.append(record(OP_CHUNK_INDEX, _U64.pack(start) + _U64.pack(end) + _U64.pack(offset)

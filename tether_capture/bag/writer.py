@@ -240,25 +240,34 @@ class BagWriter:
                                                    "what reached the disk before is readable") from None
 
     def write_many(self, records) -> None:
-        """Write [(topic, timestamp_ns, data), ...] in order (the recorder's batches)."""
-        if self.closed:
+        """Write [(topic, timestamp_ns, data), ...] in order."""
+        self.write_stamped([(ts, topic, data) for topic, ts, data in records])
+
+    def write_stamped(self, batch) -> None:
+        """Write [(timestamp_ns, topic, data), ...] in order: the recorder's batches, as the raw
+        tap takes them (ros/raw_tap.py), with no pass over them to reorder the fields."""
+        if self.closed or not batch:
             return
         try:
-            self._write_many(records)
+            self._write_many(batch)
         except OSError as exc:
             self._failed(exc)
 
-    def _write_many(self, records) -> None:
+    def _write_many(self, batch) -> None:
+        # the hot path of recording: one pass, a list lookup per message (bench_record.py)
         out = []
+        add = out.append
         stats = self._stats
-        for topic, ts, data in records:
+        for ts, topic, data in batch:
             t = stats.get(topic) or self._topic(topic)
             t[1] += 1
-            if ts < t[2]:
-                t[2] = ts
             if ts > t[3]:
                 t[3] = ts
-            out.append((t[0], ts, data))
+                if t[2] > ts:        # the first message of the topic
+                    t[2] = ts
+            elif ts < t[2]:
+                t[2] = ts
+            add((t[0], ts, data))
         self._st.write_many(out)
 
     @property

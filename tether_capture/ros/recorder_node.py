@@ -54,7 +54,7 @@ class RecorderNode(Node):
             return 0
         batch = self._tap.take()
         if batch:
-            self.bag.write_many([(topic, ts, data) for ts, topic, data in batch])
+            self.bag.write_stamped(batch)
         return len(batch)
 
     def flush(self):
