@@ -119,12 +119,20 @@ def test_the_topic_table_is_what_the_recorder_records_and_a_bag_holds():
     from tether_capture.ros import qos, raw_tap
 
     assert [t[0] for t in raw_tap.SUITE_TOPICS] == [t.name for t in qos.TOPICS]
-    for (name, cls, reader, writer), topic in zip(raw_tap.SUITE_TOPICS, qos.TOPICS):
+    for (name, cls, reader, writer, _stamp_at), topic in zip(raw_tap.SUITE_TOPICS, qos.TOPICS):
         pkg, _, typename = topic.type.split("/")
         assert cls.__name__ == typename and cls.__module__.startswith(pkg)
         assert reader is getattr(qos, topic.reader_qos) and writer is getattr(qos, topic.writer_qos)
     assert set(qos.RECORDED_TYPES) == {"/" + t.name.lstrip("/") for t in qos.TOPICS}
     assert bag_topics.SUITE_TOPICS == qos.RECORDED_TYPES
+
+
+def test_the_topic_table_of_the_interfaces_page_is_the_topic_table():
+    from tether_capture.ros import qos
+    text = (PACKAGE.parent / "docs" / "interfaces.md").read_text()
+    section = text.split("## Topics", 1)[1].split("\n## ", 1)[0]
+    rows = set(re.findall(r"^\| `([^`]+)` \| `([^`/]+)/([^`]+)` \|", section, re.M))
+    assert rows == {(t.name, *t.type.split("/msg/")) for t in qos.TOPICS}
 
 
 def test_a_run_is_captured_by_the_one_rule():

@@ -268,6 +268,28 @@ def test_signal_leaves_a_complete_bag(tmp_path, sig, delay):
     assert "closed and readable" in err
 
 
+def test_a_free_run_bag_holds_its_diagnostics_on_the_simulation_time_line(tmp_path):
+    """/diagnostics is in the one topic table: recorded, with the free run's final account, and
+    stamped on the simulation's time line as every other message of the bag."""
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    scen = scenario("table3_venus", step_s=200.0, mode="free_run", real_time_factor=20000.0)
+    path = tmp_path / "free"
+    result = record(scen, path)
+    fr = result.extra["free_run"]
+    with open(next(path.glob("*.mcap")), "rb") as fh:
+        msgs = [(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(fh).iter_messages()]
+    diag = [(t, deserialize_message(d, DiagnosticArray)) for topic, t, d in msgs if topic == "/diagnostics"]
+    states = [t for topic, t, _ in msgs if topic == "/tether_state"]
+    assert diag, "no /diagnostics in the bag"
+    assert all(states[0] <= t <= states[-1] for t, _ in diag)          # sim time, not wall time
+    final = {kv.key: kv.value for kv in diag[-1][1].status[0].values}
+    assert int(final["measured_steps"]) == fr["measured_steps"] == result.steps
+    assert diag[-1][0] == states[-1]                                     # published with the last state
+
+
 def _record_with_graph_hashes(scen, path, storage):
     """Record a run; also note the type hashes the ROS graph (rosidl's C type support, not rosbags)
     reports for the publishers of the state and the release event."""

@@ -19,17 +19,15 @@ import time
 
 from . import environment  # noqa: F401
 from rclpy.node import Node
-from visualization_msgs.msg import MarkerArray
 
 from ..core import InputError
 from . import qos
-from .markers import TOPIC_MARKERS
 from .raw_tap import SUITE_TOPICS, RawTap, type_name
 
 DEFAULT_PORT = 8765
 POLL_INTERVAL_S = 0.005
 BACKLOG = 1 << 17
-TOPICS = SUITE_TOPICS + ((TOPIC_MARKERS, MarkerArray, qos.STREAM, qos.STREAM, 8),)
+TOPICS = SUITE_TOPICS             # the one topic table (ros/qos.py), tether_markers included
 
 
 def require_foxglove():

@@ -18,7 +18,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from . import qos
 
-TOPIC_MARKERS = "tether_markers"
+TOPIC_MARKERS = qos.TOPIC_MARKERS
 NAMESPACE = "tether_capture"
 PLANET, MAIN, PAYLOAD, TETHER = 0, 1, 2, 3
 _COLOURS = {PLANET: (0.85, 0.65, 0.35, 1.0), MAIN: (0.55, 0.65, 0.85, 1.0), PAYLOAD: (0.35, 0.85, 0.45, 1.0),

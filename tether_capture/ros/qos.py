@@ -1,7 +1,9 @@
 """The suite's topics and their QoS profiles (documented in docs/interfaces.md).
 
-``TOPICS`` is the one topic table: the nodes name their topics from it, the recorder records
-exactly these, and a bag is checked against it (``RECORDED_TYPES``). It is plain data: reading
+``TOPICS`` is the one topic table, every topic the suite publishes: the nodes name their topics
+from it, the recorder records exactly these, the live view serves them (ros/raw_tap.py), the
+topic table of docs/interfaces.md lists them (a test compares), and a bag is checked against it
+(``RECORDED_TYPES``). It is plain data: reading
 it (bag tools, replay) does not load rclpy; the QoS profiles are built at first use.
 """
 from __future__ import annotations
@@ -15,6 +17,7 @@ TOPIC_RELEASE = "release_event"
 TOPIC_ACK = "step_ack"
 TOPIC_CLOCK = "/clock"
 TOPIC_DIAGNOSTICS = "/diagnostics"      # free run's timing (ros/sim_control.py), absolute as ROS nodes publish it
+TOPIC_MARKERS = "tether_markers"        # the live view's 3-D markers (ros/markers.py, run --foxglove)
 
 
 class Topic(NamedTuple):
@@ -22,6 +25,9 @@ class Topic(NamedTuple):
     type: str          # the message type, package/msg/Name
     writer_qos: str    # the name of the publishers' profile in this module
     reader_qos: str    # ... and of a subscriber's that must hear everything (the recorder's)
+    stamp_offset: int = 4   # where the first sec/nanosec pair lies in the CDR bytes: 4 (after the
+    #                         encapsulation header: a message that starts with a Header or Time),
+    #                         8 (a sequence of such, e.g. a MarkerArray)
 
     @property
     def recorded_name(self) -> str:
@@ -37,6 +43,8 @@ TOPICS = (
     Topic(TOPIC_TENSION, "tether_capture_msgs/msg/TensionCommand", "STREAM", "STREAM"),
     Topic(TOPIC_ACK, "tether_capture_msgs/msg/StepAck", "STREAM", "STREAM"),
     Topic(TOPIC_RELEASE, "tether_capture_msgs/msg/ReleaseEvent", "LATCHED", "LATCHED_READER"),
+    Topic(TOPIC_DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS", "DIAGNOSTICS"),
+    Topic(TOPIC_MARKERS, "visualization_msgs/msg/MarkerArray", "STREAM", "STREAM", 8),
 )
 # recorded topic name -> message type, what a bag of the suite holds
 RECORDED_TYPES = {t.recorded_name: t.type for t in TOPICS}
@@ -75,13 +83,16 @@ def _profiles() -> dict:
                                       reliability=ReliabilityPolicy.RELIABLE,
                                       durability=DurabilityPolicy.TRANSIENT_LOCAL),
             CLOCK=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE))
+                             durability=DurabilityPolicy.VOLATILE),
+            # Free run's timing account: about 1 Hz; rclpy's default profile (keep last 10).
+            DIAGNOSTICS=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.VOLATILE))
     return _PROFILES
 
 
 def __getattr__(name):
-    """qos.STREAM, qos.LATCHED, qos.LATCHED_READER, qos.CLOCK: built at first use."""
-    if name in ("STREAM", "LATCHED", "LATCHED_READER", "CLOCK"):
+    """qos.STREAM, qos.LATCHED, qos.LATCHED_READER, qos.CLOCK, qos.DIAGNOSTICS: built at first use."""
+    if name in ("STREAM", "LATCHED", "LATCHED_READER", "CLOCK", "DIAGNOSTICS"):
         return _profiles()[name]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 

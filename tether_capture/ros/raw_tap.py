@@ -21,9 +21,10 @@ from . import qos
 
 # topic, type, reader QoS, the QoS its publisher in the suite offers; the order breaks ties between
 # equal stamps (a clock tick before its state)
-SUITE_TOPICS = tuple((t.name, qos.message_class(t), qos.profile(t.reader_qos), qos.profile(t.writer_qos))
-                     for t in qos.TOPICS)
+SUITE_TOPICS = tuple((t.name, qos.message_class(t), qos.profile(t.reader_qos), qos.profile(t.writer_qos),
+                      t.stamp_offset) for t in qos.TOPICS)
 _STAMP = struct.Struct("<iI")   # after the 4-byte CDR encapsulation header: sec, nanosec
+_ORDERS = 64                    # sort key: stamp * _ORDERS + the topic's place (fewer topics than this)
 
 
 def keep_all(profile: QoSProfile) -> QoSProfile:
@@ -45,26 +46,35 @@ class RawTap:
         self.node = Node(name, context=context)   # never added to an executor
         self.readers = []
         self.declared = {}      # recorded name (/tether_state) -> (resolved topic, type name, offered QoS)
+        if len(topics) > _ORDERS:
+            raise ValueError(f"at most {_ORDERS} topics in one tap")
         for order, (topic, msgtype, profile, offered, *offset) in enumerate(topics):
             sub = self.node.create_subscription(msgtype, topic, lambda _m: None, keep_all(profile), raw=True)
             recorded = "/" + topic.lstrip("/")
-            self.readers.append((order, recorded, sub.handle, msgtype, offset[0] if offset else 4))
+            self.readers.append((order, recorded, sub.handle.take_message, msgtype, offset[0] if offset else 4))
             self.declared[recorded] = (sub.topic_name, type_name(msgtype), offered)
         self.subscriptions = list(self.node.subscriptions)
 
     def take(self) -> list:
-        """Everything that has arrived: [(stamp_ns, topic, data), ...] in time order."""
-        batch = []
-        for order, topic, handle, msgtype, at in self.readers:
+        """Everything that has arrived: [(stamp_ns, topic, data), ...] in time order (equal stamps
+        in the topics' order, then as they arrived). The hot path of recording: per message one
+        take and one unpack; the order is one sort of integer keys (bench_record.py)."""
+        batch, keys = [], []
+        add, key = batch.append, keys.append
+        unpack = _STAMP.unpack_from
+        for order, topic, take, msgtype, at in self.readers:
             while True:
-                taken = handle.take_message(msgtype, True)
+                taken = take(msgtype, True)
                 if taken is None:
                     break
                 data = taken[0]
-                sec, nsec = _STAMP.unpack_from(data, at) if len(data) >= at + 8 else (0, 0)
-                batch.append((sec * 1_000_000_000 + nsec, order, len(batch), topic, data))
-        batch.sort()
-        return [(ts, topic, data) for ts, _, _, topic, data in batch]
+                sec, nsec = unpack(data, at) if len(data) >= at + 8 else (0, 0)
+                ts = sec * 1_000_000_000 + nsec
+                add((ts, topic, data))
+                key(ts * _ORDERS + order)
+        if len(batch) > 1:
+            batch = [batch[i] for i in sorted(range(len(batch)), key=keys.__getitem__)]    # stable
+        return batch
 
     def offered_profiles(self, topic: str) -> list:
         """The rclpy QoS profiles offered on ``topic`` (recorded name): those of its publishers

@@ -44,7 +44,7 @@ from tether_capture_msgs.srv import (GetSimulationState, GetSimulatorFeatures, L
                                      SetSimulationState, StepSimulation)
 
 from ..core import InputError
-from . import qos
+from . import qos, wire
 
 STOPPED, PLAYING, PAUSED, QUITTING = (SimulationState.STATE_STOPPED, SimulationState.STATE_PLAYING,
                                       SimulationState.STATE_PAUSED, SimulationState.STATE_QUITTING)
@@ -227,7 +227,7 @@ class SimControl:
         self.meter = None
         if not node.lockstep:
             self.meter = FreeRunMeter(node.scen["step_s"], node.scen["real_time_factor"])
-            self.diag_pub = node.create_publisher(DiagnosticArray, qos.TOPIC_DIAGNOSTICS, 10)
+            self.diag_pub = node.create_publisher(DiagnosticArray, qos.TOPIC_DIAGNOSTICS, qos.DIAGNOSTICS)
             self._diag_timer = node.create_timer(DIAGNOSTICS_S, self.publish_diagnostics)
         self._helper = self._executor = self._thread = None
         if serve:
@@ -594,7 +594,9 @@ class SimControl:
         if self.meter is None or not self.node.started:
             return
         arr = DiagnosticArray()
-        arr.header.stamp = self.node.get_clock().now().to_msg()
+        # on the simulation's time line, as everything else the suite publishes (a bag's timestamps)
+        s = self.node.last_state
+        arr.header.stamp.sec, arr.header.stamp.nanosec = wire.stamp_parts(s.sim_time if s is not None else 0.0)
         arr.status = [self.meter.status(f"{self.node.get_name()}: free run", self.node.get_fully_qualified_name())]
         self.diag_pub.publish(arr)
 
