@@ -81,6 +81,9 @@ RUN_SCHEMA = {
     "min_state_subscribers": (int, 0, ("range", 0, 10**6, False, False),
                               "tether_state subscriptions (in all: probes, recorders too) to wait for before "
                               "step 0; the participants' and the controller's are waited for anyway"),
+    "start_paused": (bool, False, None,
+                     "tether_dynamics: hold PAUSED after step 0 (and at the end of the flyby) until a "
+                     "simulation-control call says otherwise, as tether-capture run --paused"),
 }
 ALL_SCHEMA = {**SCHEMA, **RUN_SCHEMA}
 
@@ -93,7 +96,8 @@ NODE_PARAMETERS = {
                                  "young_modulus_pa", "damping_ratio", "tabulated_length", "elastic_start",
                                  "tension_max_n",
                                  "command_timeout_s", "max_stale_steps", "rtol", "atol",
-                                 "start_timeout_s", "lockstep_participants", "min_state_subscribers"),
+                                 "start_timeout_s", "lockstep_participants", "min_state_subscribers",
+                                 "start_paused"),
     "tether_controller": _SYSTEM + ("k1", "k2", "tension_min_n", "tension_max_n"),
     "length_profile": ("planet", "asymptote_margin_deg", "step_s", "tether_length_m", "length_profile"),
     "release_monitor": ("release_policy", "capture_eccentricity", "release_true_anomaly_deg"),

@@ -246,3 +246,55 @@ def test_run_flags_real_time_factor_and_bad_values(capsys):
         assert cli.main(["run", venus, *bad]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "real_time_factor" in err[0]
+
+
+def test_the_standalone_dynamics_executable_starts_paused_and_loads_a_world(tmp_path):
+    """tether_dynamics as ros2 run starts it (its own process, -p start_paused:=true), its release
+    monitor and a rig here: held at step 0 until stepped, then stopped and given another world,
+    which it comes back on, STOPPED at that world's step 0; STATE_QUITTING ends the process (0)."""
+    import rclpy
+    from tether_capture.ros.release_node import ReleaseNode
+    from tether_capture.tools.sim_rig import SimRig
+
+    scen = scenario("table3_venus", step_s=200.0)
+    params, world = tmp_path / "venus.yaml", tmp_path / "world.yaml"
+    params.write_text(yaml.safe_dump(scen.as_params_file()))
+    world.write_text(yaml.safe_dump(scen.with_values(theta0_deg=100.0).as_params_file()))
+    ns = f"/standalone_{os.getpid()}"
+    proc = subprocess.Popen([sys.executable, "-m", "tether_capture.ros.dynamics_node", "--ros-args",
+                             "--params-file", str(params), "-p", "start_paused:=true", "-r", f"__ns:={ns}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    context = rclpy.Context()
+    rclpy.init(args=["--ros-args", "-r", f"__ns:={ns}"], context=context)
+    rig = SimRig(context, ns, timeout_s=60.0)
+    release = ReleaseNode(context=context)                    # the dynamics' lockstep participant
+    rig.executor_.add_node(release)
+    try:
+        rig.wait_for_services()
+        assert SimulatorFeatures.WORLD_LOADING in rig.call("get_simulator_features").features.features
+        rig.wait_for_step(0)
+        rig.spin_for(0.5)
+        assert rig.sim_state() == SimulationState.STATE_PAUSED
+        assert [rig.state(i).step for i in range(len(rig.raw))] == [0]          # held at step 0
+        assert rig.step(10).result == Result.RESULT_OK
+        rig.wait_for_step(10)
+        assert [rig.state(i).step for i in range(len(rig.raw))] == list(range(11))
+        assert rig.set_state(SimulationState.STATE_STOPPED).result == Result.RESULT_OK
+        rig.spin_until(lambda: rig.state().step == 0, "step 0 after STOPPED")
+        resp = rig.load(uri=str(world))
+        assert resp.result.result == Result.RESULT_OK, resp.result.error_message
+        rig.spin_until(lambda: rig.state().step == 0 and rig.state().theta == pytest.approx(math.radians(100.0)),
+                       "step 0 of the loaded world")
+        rig.spin_for(0.5)
+        assert rig.sim_state() == SimulationState.STATE_STOPPED
+        assert rig.state().step == 0                                           # stopped there
+        assert rig.set_state(SimulationState.STATE_QUITTING).result == Result.RESULT_OK
+        _, err = proc.communicate(timeout=30)
+    finally:
+        rig.executor_.shutdown()
+        release.destroy_node()
+        rig.destroy_node()
+        rclpy.shutdown(context=context)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err[-3000:]

@@ -51,6 +51,8 @@ class DynamicsNode(Node):
         if min_state_subscribers is not None:
             defaults["min_state_subscribers"] = int(min_state_subscribers)
         self.scen = declare_node_parameters(self, ROLE, defaults)
+        if self.scen["start_paused"] and start_state == "playing":
+            start_state, sim_control = "paused", True     # held: only the services can let it go on
         self.stepper: FlybyStepper = make_stepper(self.scen)
         self.lockstep = self.scen["mode"] == "lockstep"
         self.participants = frozenset(self.resolve_node_name(p) for p in self.scen["lockstep_participants"])
@@ -456,9 +458,28 @@ class DynamicsNode(Node):
             self._arm(time.monotonic())
 
 
+def loaded_world_node(node: DynamicsNode):
+    """The executable's LoadWorld: what builds a new tether_dynamics on the world ``node`` accepted,
+    STOPPED at its step 0 (None: no world was loaded, the run has ended). The world's flyby and physics
+    parameters replace the node's; how it takes part in the run (``RUN_SCHEMA``: participants,
+    start timeout, ...) stays as the process was started. Peers in other processes keep their own
+    parameters and take the new step 0 as the start of a new run."""
+    from rclpy.parameter import Parameter
+
+    from ..scenario import NODE_PARAMETERS, RUN_SCHEMA
+    world = node.control.loaded if node.control is not None else None
+    if world is None:
+        return None
+    overrides = [Parameter(name, value=world.get(name)) for name in NODE_PARAMETERS[ROLE] if name not in RUN_SCHEMA]
+    context, name = node.context, node.get_name()
+    return lambda: DynamicsNode(context=context, name=name, parameter_overrides=overrides,
+                                sim_control=True, start_state="stopped", loadable=True)
+
+
 def main(args=None):
     from .executable import run_node
-    return run_node(lambda: DynamicsNode(sim_control=True), args, until_finished=True)
+    return run_node(lambda: DynamicsNode(sim_control=True, loadable=True), args, until_finished=True,
+                    successor=loaded_world_node)
 
 
 if __name__ == "__main__":

@@ -19,8 +19,10 @@ from ..core import InputError
 EXIT_BAD_PARAMETER = 2
 
 
-def run_node(make, args=None, *, until_finished: bool = False) -> int:
-    """Run the node ``make()`` builds; returns the exit status (the console scripts exit with it)."""
+def run_node(make, args=None, *, until_finished: bool = False, successor=None) -> int:
+    """Run the node ``make()`` builds; returns the exit status (the console scripts exit with it).
+    ``successor(node)``: when an ``until_finished`` node has finished, what builds the node that
+    takes its place once it is gone (tether_dynamics after LoadWorld), or None to end."""
     rclpy.init(args=sys.argv if args is None else args)
     node = None
     try:
@@ -34,7 +36,16 @@ def run_node(make, args=None, *, until_finished: bool = False) -> int:
         executor = events_executor(node.context)
         executor.add_node(node)
         try:
-            while rclpy.ok(context=node.context) and not (until_finished and node.finished):
+            while rclpy.ok(context=node.context):
+                if until_finished and node.finished:
+                    build = successor(node) if successor is not None else None
+                    if build is None:
+                        break
+                    executor.remove_node(node)
+                    _close(node)
+                    node = None
+                    node = build()
+                    executor.add_node(node)
                 executor.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
@@ -42,8 +53,12 @@ def run_node(make, args=None, *, until_finished: bool = False) -> int:
         return node.exit_status if until_finished else 0
     finally:
         if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
+            _close(node)
         rclpy.try_shutdown()
+
+
+def _close(node):
+    close = getattr(node, "close", None)
+    if close is not None:
+        close()
+    node.destroy_node()
