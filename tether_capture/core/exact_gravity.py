@@ -270,10 +270,8 @@ def parameters(flyby: Flyby, tether_mass: float, model: int, units: Units, gl_po
     return q
 
 
-def initial_state(flyby: Flyby, units: Units) -> np.ndarray:
-    """Centre of mass on the conic at f_start; u and du/dt from (theta, phi) and their rates."""
-    if flyby.control.varies_length or flyby.initial.length_rate != 0.0:
-        raise errors.InputError("length_mode", flyby.control.mode, "rigid (0) for the exact-gravity model")
+def _attitude_state(flyby: Flyby, units: Units) -> np.ndarray:
+    """[R, V, u, w] at f_start: the centre of mass on the conic, u and du/dt from (theta, phi)."""
     f0 = flyby.f_start
     pos, vel = flyby.conic.state(f0)
     fd = flyby.conic.anomaly_rate(f0)
@@ -285,6 +283,13 @@ def initial_state(flyby: Flyby, units: Units) -> np.ndarray:
     w = (ad * math.cos(ph) * np.array([-math.sin(a), math.cos(a), 0.0])
          + phd * np.array([-math.sin(ph) * math.cos(a), -math.sin(ph) * math.sin(a), math.cos(ph)]))
     return np.concatenate([pos / units.length, vel / units.velocity, u, w * units.time])
+
+
+def initial_state(flyby: Flyby, units: Units) -> np.ndarray:
+    """Centre of mass on the conic at f_start; u and du/dt from (theta, phi) and their rates."""
+    if flyby.control.varies_length or flyby.initial.length_rate != 0.0:
+        raise errors.InputError("length_mode", flyby.control.mode, "rigid (0) for the exact-gravity model")
+    return _attitude_state(flyby, units)
 
 
 @dataclass
@@ -632,21 +637,6 @@ def reeled_tension_cm(t, y, q, glx, glw, p, node_f, node_lambda):
     ms = m1 + rhoa * r1
     w2 = y[9] * y[9] + y[10] * y[10] + y[11] * y[11]
     return ms * (d[3] * ux + d[4] * uy + d[5] * uz) + (m1 * r1 + 0.5 * rhoa * r1 * r1) * w2 - Fsu
-
-
-def _attitude_state(flyby: Flyby, units: Units) -> np.ndarray:
-    """[R, V, u, w] at f_start: the centre of mass on the conic, u and du/dt from (theta, phi)."""
-    f0 = flyby.f_start
-    pos, vel = flyby.conic.state(f0)
-    fd = flyby.conic.anomaly_rate(f0)
-    ic = flyby.initial
-    a = f0 + ic.theta
-    ad = fd + ic.theta_rate
-    ph, phd = ic.phi, ic.phi_rate
-    u = np.array([math.cos(ph) * math.cos(a), math.cos(ph) * math.sin(a), math.sin(ph)])
-    w = (ad * math.cos(ph) * np.array([-math.sin(a), math.cos(a), 0.0])
-         + phd * np.array([-math.sin(ph) * math.cos(a), -math.sin(ph) * math.sin(a), math.cos(ph)]))
-    return np.concatenate([pos / units.length, vel / units.velocity, u, w * units.time])
 
 
 @dataclass
