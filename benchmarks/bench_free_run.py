@@ -4,8 +4,10 @@ Venus flyby at 1 s steps, rigid and tension-controlled, in free run at a ladder 
 real-time factors (one step every 1/RTF s of wall time), each for at most ``STEPS`` steps;
 side by side with the lockstep rate of the same suite (the ceiling: lockstep steps as fast
 as the nodes answer). For each target: the achieved real-time factor, late steps (started
-more than 10 % of a period after they were due), deadline misses (a whole period or more)
-and the worst lateness, as the run's own accounting (ros/sim_control.py) reports them.
+more than 10 % of a period after they were due), deadline misses (a whole period or more),
+steps caught up (run back to back because they were due already), the most whole periods
+behind, and the lateness p50 / p99 / max, as the run's own accounting (ros/sim_control.py)
+reports them against the fixed schedule (anchor + n period).
 Run: .venv/bin/python benchmarks/bench_free_run.py [--steps N] [--rtf 100,200,...]
 """
 from __future__ import annotations
@@ -58,16 +60,17 @@ def main():
         print(f"\n{label}: lockstep {lock_rate:.0f} steps/s over {lock.steps} steps (the real-time factor "
               f"ceiling at 1 s steps on this load); {1e3 * cpu:.3f} ms of CPU per step, all threads "
               f"(load-independent ceiling: about {1.0 / cpu:.0f} steps/s on one idle core)")
-        print(f"  {'target RTF':>10} {'achieved':>9} {'ratio':>6} {'late':>6} {'missed':>6} {'max late ms':>11} "
-              f"{'p99 ms':>7}  of steps   target/lockstep")
+        print(f"  {'target RTF':>10} {'achieved':>9} {'ratio':>6} {'late':>6} {'missed':>6} {'caught up':>9} "
+              f"{'behind':>6} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>7}  of steps  stale  target/lockstep")
         for rtf in map(float, a.rtf.split(",")):
             count["n"] = 0
             r = run_suite(scen.with_values(mode="free_run", real_time_factor=rtf), progress=progress, interrupt=stop)
             fr = summary_dict(r)["free_run"]
             ach = fr["achieved_real_time_factor"] or 0.0
             print(f"  {rtf:10.0f} {ach:9.1f} {ach / rtf:6.3f} {fr['late_steps']:6d} {fr['deadline_misses']:6d} "
-                  f"{1e3 * fr['max_lateness_s']:11.2f} {1e3 * fr['p99_lateness_s']:7.2f}  {fr['measured_steps']:8d}"
-                  f"   {rtf / lock_rate:6.2f}")
+                  f"{fr['caught_up_steps']:9d} {fr['max_steps_behind']:6d} {1e3 * fr['p50_lateness_s']:7.3f} "
+                  f"{1e3 * fr['p99_lateness_s']:7.2f} {1e3 * fr['max_lateness_s']:7.2f}  {fr['measured_steps']:8d}"
+                  f"  {r.stale_commands:5d}   {rtf / lock_rate:6.2f}" + (f"   {r.fault_name}" if r.fault else ""))
 
 
 if __name__ == "__main__":
