@@ -28,6 +28,7 @@ from .sim_control import SimControl
 ROLE = "tether_dynamics"
 MAX_LENGTHS_KEPT = 1000       # length commands remembered for the length check (a flood cannot grow it)
 MIN_TIMER_NS = 1000           # free run: a step that is due already runs after this (the executor's other events first)
+CATCH_UP_WAIT_S = 0.01        # free run, late: the longest a step waits for the answers to its state (or a period)
 
 
 # Discovery is not symmetric: this node can see a reader matched before the reader has matched
@@ -414,12 +415,12 @@ class DynamicsNode(Node):
         every controlled step would be integrated on a held tension (and the watchdog would end
         the run), and the release monitor's cut would come steps too late. It runs as soon as the
         state is answered as in lockstep (its tension command, every participant's ack: ``_answered``),
-        at the latest one period from now."""
+        at the latest ``CATCH_UP_WAIT_S`` (or one period, if longer) from now."""
         meter = self.control.meter
         delay = meter.delay(now, self.stepper.k)
         self._catching_up = delay == 0.0
         if self._catching_up and not self._answered():
-            delay = meter.period_s
+            delay = max(meter.period_s, CATCH_UP_WAIT_S)
         self._tick_timer.timer_period_ns = max(MIN_TIMER_NS, int(delay * 1e9))
         self._tick_timer.reset()
 
