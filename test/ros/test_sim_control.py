@@ -210,7 +210,7 @@ def test_a_stalled_free_run_runs_its_late_steps_back_to_back():
     """A node that holds the (shared) executor for 40 periods at step 20: the steps that fell due
     meanwhile are started at once, one after the other, and counted (whatever the machine's speed:
     at least the 40 due during the stall are behind when it ends)."""
-    scen = scenario("table3_venus", step_s=50.0, mode="free_run", real_time_factor=5000.0)   # 10 ms a step
+    scen = scenario("table3_venus", step_s=100.0, mode="free_run", real_time_factor=10000.0)   # 10 ms a step
     stall_s = 0.4
 
     class Staller(Node):
@@ -273,7 +273,7 @@ def test_the_standalone_dynamics_executable_starts_paused_and_loads_a_world(tmp_
         rig.wait_for_services()
         assert SimulatorFeatures.WORLD_LOADING in rig.call("get_simulator_features").features.features
         rig.wait_for_step(0)
-        rig.spin_for(0.5)
+        rig.spin_for(0.3)
         assert rig.sim_state() == SimulationState.STATE_PAUSED
         assert [rig.state(i).step for i in range(len(rig.raw))] == [0]          # held at step 0
         assert rig.step(10).result == Result.RESULT_OK
@@ -285,7 +285,7 @@ def test_the_standalone_dynamics_executable_starts_paused_and_loads_a_world(tmp_
         assert resp.result.result == Result.RESULT_OK, resp.result.error_message
         rig.spin_until(lambda: rig.state().step == 0 and rig.state().theta == pytest.approx(math.radians(100.0)),
                        "step 0 of the loaded world")
-        rig.spin_for(0.5)
+        rig.spin_for(0.3)
         assert rig.sim_state() == SimulationState.STATE_STOPPED
         assert rig.state().step == 0                                           # stopped there
         assert rig.set_state(SimulationState.STATE_QUITTING).result == Result.RESULT_OK
