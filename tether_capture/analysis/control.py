@@ -20,11 +20,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from .. import data
 from ..core import (Flyby, InputError, IntegrationError, LengthControl, Material, errors,
                     solve)
-from ..core import kernels as K
+from ..core import extrema as E, kernels as K
+from ..core.dop853 import state_at
+from ..core.flyby import EXTREMUM_XTOL
+from ..core.hill import apoapsis_over_hill
 from ..core.system import diameter_from_area
 from ..core.capture import (BOUND_ECCENTRICITY, CAPTURE_CRITERIA, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
                             is_captured)
@@ -125,6 +129,43 @@ class Evaluation:
                 "apoapsis_hill": self.apoapsis_hill if math.isfinite(self.apoapsis_hill) else None}
 
 
+@njit(cache=True)
+def loop_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """What one closed-loop simulation is judged by, in one compiled call: the release at the
+    global minimum of e2 over the flyby, and up to it the extrema of the reel rate, the control
+    tension, eq (29) and the length, then the payload's apoapsis at the release. The same
+    searches, in the same order, as Solution.extremum / Solution.extrema.
+
+    Returns (e2, f_release, reel max, reel min, T max, T min, eq-29 max, length max, length min,
+    payload apoapsis at the release (m; inf or negative when unbound), evaluations spent)."""
+    fa = ts[0]
+    e2, f_rel, spent = E.sample_extremum(K.Q_PAYLOAD_ECC, -1.0, fa, ts[ts.shape[0] - 1], ts, ys, Fs, have, p,
+                                         nf, nl, xtol, fs, states, safety)
+    fb = min(f_rel, ts[ts.shape[0] - 1])
+    out = np.empty(7)
+    at = 0
+    for q in (K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_TENSION_CM, K.Q_LENGTH):
+        xs, vs, s = E.sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+        spent += s
+        vmax, _, s, _ = E.search_samples(q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+        spent += s
+        out[at] = vmax
+        at += 1
+        if q != K.Q_TENSION_CM:
+            vmin, _, s, _ = E.search_samples(q, -1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+            spent += s
+            out[at] = vmin
+            at += 1
+    y = np.empty(ys.shape[1])
+    state_at(f_rel, ts, ys, Fs, y)
+    pos = np.empty(3)
+    vel = np.empty(3)
+    el = np.empty(7)
+    K.body_state(f_rel, y, p, K.BODY_PAYLOAD, pos, vel)
+    K.orbital_elements(pos, vel, K.gravitational_parameter(p), el)
+    return e2, f_rel, out[0], out[1], out[2], out[3], out[4], out[5], out[6], el[4], spent
+
+
 def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluation:
     """The closed loop for one set of node values: J, e2 at release, tension and length ranges."""
     x = np.asarray(node_values, float)
@@ -134,17 +175,15 @@ def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluatio
         sol = solve(case.flyby(x), integrator)
     except (IntegrationError, InputError):
         return Evaluation(x, False, math.inf, 0.0, math.inf, -math.inf, math.inf, math.inf, 0.0, math.inf, False)
-    e2, f_rel = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
-    (rmax, _), (rmin, _) = sol.extrema(K.Q_REEL_RATE, fb=f_rel)   # max and min from one pass
-    (tmax, _), (tmin, _) = sol.extrema(K.Q_CONTROL_TENSION, fb=f_rel)
-    tcm, _ = sol.extremum(K.Q_TENSION_CM, 1.0, fb=f_rel)
-    (lmax, _), (lmin, _) = sol.extrema(K.Q_LENGTH, fb=f_rel)
-    from ..core import BODY_PAYLOAD, body_elements
-    from ..core.hill import apoapsis_over_hill
-    q = apoapsis_over_hill(body_elements(sol, f_rel, BODY_PAYLOAD)["apoapsis_m"], data.hill_radius(case["planet"]))
+    fs, states = sol.dense_samples()
+    e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo, spent = loop_summary(
+        sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, EXTREMUM_XTOL, fs, states,
+        E.BOUND_SAFETY)
+    sol.dense_evaluations += int(spent)
+    q = apoapsis_over_hill(float(apo), data.hill_radius(case["planet"]))
     captured = is_captured(case["capture"], e2, q, case["hill_fraction"], case["capture_eccentricity"]) and tmin > 0.0
-    return Evaluation(x, captured, e2, f_rel, max(abs(rmax), abs(rmin)), tmin, tmax, tcm, lmin, lmax,
-                      apoapsis_hill=q)
+    return Evaluation(x, captured, float(e2), float(f_rel), max(abs(rmax), abs(rmin)), float(tmin), float(tmax),
+                      float(tcm), float(lmin), float(lmax), apoapsis_hill=q)
 
 
 def _evaluate_exact(case: ControlCase, x) -> Evaluation:
@@ -190,6 +229,9 @@ def penalised(case: ControlCase, ev: Evaluation) -> float:
     return ev.max_reel_rate + pen
 
 
+TENSION_FLOOR_N = 1.0   # the polish keeps the control tension up to the release at least this (T > 0)
+
+
 class _Budget(Exception):
     pass
 
@@ -200,7 +242,7 @@ class OptimizationResult:
     evaluations: int
     wall_s: float
     method: str
-    history: list = field(default_factory=list, repr=False)
+    history: list = field(default_factory=list, repr=False)   # (simulations, penalised J, wall s) at each improvement
 
     @property
     def captured(self) -> bool:
@@ -208,7 +250,7 @@ class OptimizationResult:
 
 
 def optimize(case: ControlCase, method: str | None = None, progress=None, interrupt=None,
-             global_fraction: float = 0.5, restarts: int = 3) -> OptimizationResult:
+             global_fraction: float = 0.5, restarts: int = 3, rounds: int = 3) -> OptimizationResult:
     """Minimise J for ``case``; seeded and reproducible for a given evaluation budget.
 
     Stage 1 (dual_annealing or differential_evolution, the paper's method class) searches
@@ -241,7 +283,7 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
         if val < state["best_val"]:
             state["best_val"] = val
             state["best"] = ev
-            history.append((state["n"], val))
+            history.append((state["n"], val, time.perf_counter() - t0))
         if progress:
             progress(state["n"], case["max_evaluations"], state["best"])
         if target > 0 and good(state["best"]) and state["best"].max_reel_rate <= target:
@@ -249,26 +291,38 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
         return val
 
     x0 = np.ones(n)
-    if method != "polish":
-        state["limit"] = max(1, int(global_fraction * case["max_evaluations"]))
-        try:
-            if method == "dual_annealing":
-                so.dual_annealing(f, [(lo, hi)] * n, seed=case["seed"], x0=x0, maxfun=state["limit"],
-                                  no_local_search=True)
-            else:
-                so.differential_evolution(f, [(lo, hi)] * n, seed=case["seed"], maxiter=10**6, popsize=8, tol=0,
-                                          polish=False, init="sobol", x0=x0)
-        except _Budget:
-            pass
-        state["limit"] = case["max_evaluations"]
-    rng = np.random.default_rng(case["seed"])
-    starts = ([state["best"].node_values] if state["best"] is not None else []) + [x0] + [
-        np.clip(1.0 + 0.02 * rng.standard_normal(n), lo, hi) for _ in range(restarts)]
-    for start in starts:
-        try:
-            slsqp_polish(case, start, f)
-        except _Budget:
-            break
+    polished = []
+
+    def polish(start):
+        polished.append(np.array(start, float))
+        slsqp_polish(case, start, f, rounds=rounds)
+
+    try:
+        # stage 0: the local optimum next to the nominal profile (no seed involved): the epigraph
+        # polish reaches a capture with a small J within a few hundred simulations, so a target
+        # J is met here and the global stage below starts from a known good value
+        polish(x0)
+        if method != "polish":
+            state["limit"] = state["n"] + max(1, int(global_fraction * (case["max_evaluations"] - state["n"])))
+            try:
+                if method == "dual_annealing":
+                    so.dual_annealing(f, [(lo, hi)] * n, seed=case["seed"], x0=x0, maxfun=state["limit"],
+                                      no_local_search=True)
+                else:
+                    so.differential_evolution(f, [(lo, hi)] * n, seed=case["seed"], maxiter=10**6, popsize=8,
+                                              tol=0, polish=False, init="sobol", x0=x0)
+            except _Budget:
+                pass
+            state["limit"] = case["max_evaluations"]
+        rng = np.random.default_rng(case["seed"])
+        starts = [state["best"].node_values] if state["best"] is not None else []
+        starts += [np.clip(1.0 + 0.02 * rng.standard_normal(n), lo, hi) for _ in range(restarts)]
+        for start in starts:
+            if any(np.array_equal(start, p) for p in polished):
+                continue
+            polish(start)
+    except _Budget:
+        pass
     best = state["best"] if state["best"] is not None else evaluate(case, x0)
     return OptimizationResult(best, state["n"], time.perf_counter() - t0, method, history)
 
@@ -330,7 +384,7 @@ def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
         I = np.hstack([-R, np.ones((len(fs), 1))])
         J = np.hstack([R, np.ones((len(fs), 1))])
         e2f = lambda z: target - ev(z[:-1]).e2_at_release              # noqa: E731
-        tf = lambda z: ev(z[:-1]).tension_min - 1.0                      # noqa: E731
+        tf = lambda z: ev(z[:-1]).tension_min - TENSION_FLOOR_N          # noqa: E731
         cons = [
             {"type": "ineq", "fun": lambda z: z[-1] - R @ (z[:-1] - 1.0), "jac": lambda z: I},
             {"type": "ineq", "fun": lambda z: z[-1] + R @ (z[:-1] - 1.0), "jac": lambda z: J},

@@ -429,36 +429,46 @@ def _step_anomaly(k, f_start, timing):
 
 
 @njit(cache=True)
-def _record(k, f, y, p, e2_out, tcm_out, length_out, apo_out):
-    """What the release monitor and the sizing read at step k, as core.kernels.snapshot computes it."""
+def _record(k, f, y, p, e2_out, tcm_out, length_out, ys_out):
+    """What the release monitor and the sizing read at step k, as core.kernels.snapshot computes it
+    (e2 by the same operations as kernels.orbital_elements); the state is kept for the payload's
+    orbit at the step of the cut (``_apoapsis_at``)."""
+    e2_out[k] = K.body_eccentricity(f, y, p, K.BODY_PAYLOAD)
+    tcm_out[k] = K.tension_cm(f, y, p)
+    length_out[k] = y[4] * K.nominal_length(p)
+    for j in range(y.shape[0]):
+        ys_out[k, j] = y[j]
+
+
+@njit(cache=True)
+def _apoapsis_at(f, y, p):
+    """The payload's osculating apoapsis radius (m; inf when unbound) at (f, y), as kernels.snapshot."""
     pos = np.empty(3)
     vel = np.empty(3)
     el = np.empty(7)
     K.body_state(f, y, p, K.BODY_PAYLOAD, pos, vel)
     K.orbital_elements(pos, vel, K.gravitational_parameter(p), el)
-    e2_out[k] = el[1]
-    apo_out[k] = el[4]
-    tcm_out[k] = K.tension_cm(f, y, p)
-    length_out[k] = y[4] * K.nominal_length(p)
+    return el[4]
 
 
 @njit(cache=True)
 def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, state, p_hold, p_law, prof_f, prof_l,
-                rtol, atol, tension_min, tension_max, bias, lag_alpha, noise, e2_out, tcm_out, length_out, apo_out):
+                rtol, atol, tension_min, tension_max, bias, lag_alpha, noise, e2_out, tcm_out, length_out, ys_out):
     """Steps k0 .. k_stop of the sampled closed loop (core.stepper's zero-order hold): eq (43)
     evaluated on the state of every step, its clamped command through the actuator (bias,
     first-order lag with lag_alpha = 1 - exp(-step/tau), additive noise) and held over the
     step. ``y`` and ``state`` = [h, actuator output] carry the loop from one call to the next.
     Records e2, the tension at the centre of mass (eq 29) and the length at every step; with
     ``stop_below`` it stops at the first step whose e2 + seen_noise is below ``threshold``.
-    The step anomalies ``fs`` are filled as the loop reaches them (``_step_anomaly``; fs[k0] is known):
-    a sample that is cut at periapsis does not solve Kepler's equation for the rest of the flyby.
+    The step anomalies ``fs`` are filled as the loop reaches them (``_step_anomaly``, where fs is still
+    NaN; fs[k0] is known): a sample that is cut at periapsis does not solve Kepler's equation for the
+    rest of the flyby, and the samples of one conic share the array (``_step_anomalies``).
     Returns (last step reached, fault: 0 none, 1 slack tether, 2 integration failed)."""
     no_nodes = np.zeros(0)
     one_f = np.zeros(1)
     one_l = np.ones(1)
     if k0 == 0:
-        _record(0, fs[0], y, p_hold, e2_out, tcm_out, length_out, apo_out)
+        _record(0, fs[0], y, p_hold, e2_out, tcm_out, length_out, ys_out)
         if stop_below and e2_out[0] + seen_noise[0] < threshold:
             return 0, 0
     for k in range(k0, k_stop):
@@ -476,7 +486,8 @@ def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, st
         if not applied > 0.0:
             return k, 1
         K.set_held_tension(p_hold, applied)
-        fs[k + 1] = _step_anomaly(k + 1, fs[0], timing)
+        if math.isnan(fs[k + 1]):
+            fs[k + 1] = _step_anomaly(k + 1, fs[0], timing)
         ts, ys, nfev, status, h_next = dop853.integrate(f, fs[k + 1], y, p_hold, no_nodes, no_nodes, rtol, atol,
                                                         state[0], 100_000)
         last = ys.shape[0] - 1
@@ -489,7 +500,7 @@ def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, st
         state[0] = h_next
         for j in range(y.shape[0]):
             y[j] = ys[last, j]
-        _record(k + 1, fs[k + 1], y, p_hold, e2_out, tcm_out, length_out, apo_out)
+        _record(k + 1, fs[k + 1], y, p_hold, e2_out, tcm_out, length_out, ys_out)
         if tcm_out[k + 1] <= 0.0:
             return k + 1, 1
         if stop_below and e2_out[k + 1] + seen_noise[k + 1] < threshold:
@@ -498,6 +509,21 @@ def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, st
 
 
 RELEASE_LOOKAHEAD_STEPS = 32
+_ANOMALIES = {}      # the step anomalies of the last conic flown in this process (see _step_anomalies)
+
+
+def _step_anomalies(f_start: float, timing: np.ndarray, n: int) -> np.ndarray:
+    """The array of step anomalies closed_loop fills, shared by the samples of one conic: they are a
+    function of (f_start, timing) alone, so a sample reads what an earlier one solved. One conic is
+    kept (a dispersed arrival makes every sample's conic its own)."""
+    key = (f_start, n) + tuple(timing)
+    fs = _ANOMALIES.get(key)
+    if fs is None:
+        _ANOMALIES.clear()
+        fs = np.full(n + 1, np.nan)
+        fs[0] = f_start
+        _ANOMALIES[key] = fs
+    return fs
 
 
 def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material, drawn: dict, scales: dict,
@@ -512,9 +538,8 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     t_start = c.time_from_periapsis(fb.f_start)
     duration = c.time_from_periapsis(fb.f_end) - t_start
     n = max(1, int(math.ceil(duration / step - 1e-9)))
-    fs = np.full(n + 1, np.nan)
-    fs[0] = fb.f_start
     timing = np.array([t_start, duration, step, c.eccentricity, c.mu, c.semi_latus_rectum])
+    fs = _step_anomalies(fb.f_start, timing, n)
     p_hold = fb.params()
     K.set_mode(p_hold, K.MODE_HELD_TENSION)
     p_law = p_hold.copy()
@@ -541,7 +566,7 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     e2 = np.full(n + 1, np.nan)
     tcm = np.full(n + 1, np.nan)
     length = np.full(n + 1, np.nan)
-    apo = np.full(n + 1, np.nan)
+    ys = np.empty((n + 1, 6))
     y = fb.initial_state()
     state = np.zeros(2)
     threshold = sc["capture_eccentricity"]
@@ -550,7 +575,7 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     def advance(k0, k_stop, stop_below):
         return closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, state, p_hold, p_law, prof_f,
                            prof_l, sc["rtol"], sc["atol"], sc["tension_min_n"], sc["tension_max_n"], bias, alpha,
-                           noise, e2, tcm, length, apo)
+                           noise, e2, tcm, length, ys)
 
     # up to the first sample the monitor could act on (the whole flyby for a release by true anomaly);
     # the monitor (core.release) remembers three samples: it is fed from two samples before that
@@ -582,7 +607,7 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
             row["required_mass_kg"] = math.nan
         return
     row.update(outcome=OK, e2_release=float(e2[k_rel]), f_release_deg=math.degrees(fs[k_rel]),
-               apoapsis_m=float(apo[k_rel]))
+               apoapsis_m=float(_apoapsis_at(fs[k_rel], ys[k_rel], p_hold)))
 
 
 # --- chunks -------------------------------------------------------------------------------------
