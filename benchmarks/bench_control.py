@@ -1,25 +1,66 @@
 """Controlled capture: closed-loop simulations per second (compiled against scipy), and the
-time to a case-1 capture with J <= 1.5 m/s and a case-2 capture with J <= 20 m/s.
+optimiser against issue 15's targets, over three seeds.
 
-Run: .venv/bin/python benchmarks/bench_control.py [--skip-case2] [--closed-loop-only]
+- closed loop: ``analysis.control.evaluate`` on Table 4 case 1 (one simulation with its release,
+  J and constraints), the compiled path against the scipy reference (CPU time of this process);
+  the compiled one split into integration and the summary of the searches.
+- optimiser, each case with seeds 1, 2, 3 under a wall-time limit (the shared machine's wall
+  clock: the figures scale with its load): case 1 for 15 s (targets: J <= 1.5 m/s within 5 s,
+  its best, about 0.85 m/s, within 15 s), case 2 for 30 s (J <= 20 m/s within 30 s), case 2
+  with the length capped at 157.7 km for 60 s (J <= 30 m/s). The times to a J come from the
+  optimiser's history (the wall time of every improvement).
+
+Run: .venv/bin/python benchmarks/bench_control.py [--closed-loop-only] [--skip-case2]
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import time as _time  # noqa: E402
-from functools import partial  # noqa: E402
-
 from _common import best_of as _best_of, machine  # noqa: E402
 
 # CPU time of this process for the closed-loop rate (the shared machine's wall clock measures the queue)
-best_of = partial(_best_of, clock=_time.process_time)
+best_of = partial(_best_of, clock=time.process_time)
+
+SEEDS = (1, 2, 3)
+RUNS = (  # (label, case file, changes, wall limit s, J targets (m/s, within s))
+    ("case 1", "table4_case1", {}, 15.0, ((1.5, 5.0),)),
+    ("case 2", "table4_case2", {}, 30.0, ((20.0, 30.0),)),
+    ("case 2 capped at 157.7 km", "table4_case2", {"length_cap_m": 157.7e3}, 60.0, ((30.0, 60.0),)),
+)
+
+
+def time_to(history, j):
+    """Wall s at which a penalised J <= j (a capture within every constraint) was first reached."""
+    return next((t for _, v, t in history if v <= j), None)
+
+
+def closed_loop(C, np):
+    from tether_capture.core import extrema as E, solve
+    from tether_capture.core.flyby import EXTREMUM_XTOL
+
+    case1 = C.load_case(ROOT / "config" / "control" / "table4_case1.yaml")
+    x = 1.0 + 0.02 * np.sin(np.arange(13))
+    C.evaluate(case1, x)
+    t_c = best_of(lambda: C.evaluate(case1, x, "compiled"), repeat=5, number=50)
+    t_s = best_of(lambda: C.evaluate(case1, x, "scipy"), repeat=3, number=3)
+    fb = case1.flyby(x)
+    t_int = best_of(lambda: solve(fb).dense_samples(), repeat=5, number=50)
+    sol = solve(fb)
+    fs, st = sol.dense_samples()
+    t_sum = best_of(lambda: C.loop_summary(sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda,
+                                           EXTREMUM_XTOL, fs, st, E.BOUND_SAFETY), repeat=5, number=50)
+    print(f"closed loop, case 1 (one simulation with release, J and constraints): compiled {1 / t_c:.0f} /s "
+          f"({t_c * 1e3:.3f} ms: integration with dense output {t_int * 1e3:.3f} ms over {len(sol.ts) - 1} steps "
+          f"and {sol.nfev} right-hand sides, searches {t_sum * 1e3:.3f} ms), scipy {1 / t_s:.1f} /s, "
+          f"ratio {t_s / t_c:.0f}x (CPU time); target 60x: {'met' if t_s / t_c >= 60 else 'MISSED'}")
 
 
 def main():
@@ -27,30 +68,31 @@ def main():
 
     from tether_capture.analysis import control as C
 
-    import os
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    case1 = C.load_case(ROOT / "config" / "control" / "table4_case1.yaml")
-    x = 1.0 + 0.02 * np.sin(np.arange(13))
-    C.evaluate(case1, x)
-    t_c = best_of(lambda: C.evaluate(case1, x, "compiled"), repeat=5, number=50)
-    t_s = best_of(lambda: C.evaluate(case1, x, "scipy"), repeat=3, number=3)
-    print(f"closed loop, case 1 (one simulation with release, J and constraints): compiled {1 / t_c:.0f} /s, "
-          f"scipy {1 / t_s:.1f} /s, ratio {t_s / t_c:.0f}x (CPU time)")
+    closed_loop(C, np)
     if "--closed-loop-only" in sys.argv:
         return
-    for name, target, skip in (("table4_case1", 1.5, False), ("table4_case2", 20.0, "--skip-case2" in sys.argv)):
-        if skip:
+    for label, name, changes, limit, targets in RUNS:
+        if "--skip-case2" in sys.argv and name == "table4_case2":
             continue
-        case = C.load_case(ROOT / "config" / "control" / f"{name}.yaml")
-        case = C.case_from_dict(dict(case.values, target_reel_rate_m_s=target), case.source)
-        t0 = time.perf_counter()
-        res = C.optimize(case)
-        wall = time.perf_counter() - t0
-        print(f"{name}: target J <= {target} m/s reached: {res.best.captured and res.best.max_reel_rate <= target} "
-              f"in {wall:.1f} s ({res.evaluations} simulations); J = {res.best.max_reel_rate:.3f} m/s")
-        full = C.optimize(C.load_case(ROOT / "config" / "control" / f"{name}.yaml"))
-        print(f"{name}: full budget J = {full.best.max_reel_rate:.3f} m/s in {full.wall_s:.1f} s "
-              f"({full.evaluations} simulations)")
+        base = C.load_case(ROOT / "config" / "control" / f"{name}.yaml")
+        finals = []
+        for seed in SEEDS:
+            case = C.case_from_dict(dict(base.values, seed=seed, time_limit_s=limit, **changes), base.source)
+            res = C.optimize(case)
+            j = res.best.max_reel_rate if res.best.captured else float("inf")
+            finals.append(j)
+            reached = "; ".join(
+                f"J <= {tj:g} m/s at {'never' if time_to(res.history, tj) is None else f'{time_to(res.history, tj):.2f} s'}"
+                f" (target {ts:g} s: {'met' if (time_to(res.history, tj) or 1e9) <= ts else 'MISSED'})"
+                for tj, ts in targets)
+            t_best = res.history[-1][2] if res.history else float("nan")
+            print(f"{label}, seed {seed}: J = {j:.3f} m/s after {limit:g} s ({res.evaluations} simulations; best "
+                  f"first reached at {t_best:.2f} s); {reached}")
+        spread = (max(finals) - min(finals)) / min(finals)
+        print(f"{label}: J over seeds {', '.join(f'{j:.3f}' for j in finals)}: spread {100 * spread:.2f} % "
+              f"(target <= 2 %: {'met' if spread <= 0.02 else 'MISSED'})")
+    print(f"load average after the run {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -39,3 +39,17 @@ def test_fused_summary_is_the_solution_searches_bit_for_bit(name, x):
            ev.tension_cm_max, ev.length_min, ev.length_max, ev.apoapsis_hill)
     assert got == ref
     assert ev.ok and math.isfinite(ev.e2_at_release)
+
+
+def test_reel_rate_basis_is_the_solution_quantities():
+    """The compiled sampling of reel_rate_basis reads the dense output as Solution.quantity does."""
+    case = C.load_case(CASES / "table4_case1.yaml")
+    fb = case.flyby()
+    fs = np.linspace(fb.f_start, 0.0, 17)
+    R, Lam = C.reel_rate_basis(case, fs)
+    x = np.ones(13)
+    x[4] += 0.01
+    sol = solve(case.flyby(x))
+    assert np.array_equal(R[:, 4], np.array([sol.quantity(K.Q_REEL_RATE, float(f)) / 0.01 for f in fs]))
+    assert np.array_equal(Lam[:, 4], np.array([(sol.quantity(K.Q_LENGTH, float(f)) - case["tether_length_m"]) / 0.01
+                                              for f in fs]))

@@ -253,10 +253,13 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
              global_fraction: float = 0.5, restarts: int = 3, rounds: int = 3) -> OptimizationResult:
     """Minimise J for ``case``; seeded and reproducible for a given evaluation budget.
 
-    Stage 1 (dual_annealing or differential_evolution, the paper's method class) searches
-    the node box globally on the penalised objective with part of the budget; stage 2
-    polishes the best profile found, and a few seeded restarts, with SLSQP on the
-    epigraph form (see slsqp_polish). ``polish`` skips stage 1.
+    Stage 0 polishes the nominal profile (all nodes 1) with SLSQP on the epigraph form
+    (see slsqp_polish): no seed enters, and it finds the case's capture with a small J
+    within a few hundred simulations. Stage 1 (dual_annealing or differential_evolution,
+    the paper's method class) searches the node box globally on the penalised objective
+    with ``global_fraction`` of the budget left; stage 2 polishes the best profile found
+    (if stage 1 improved on stage 0) and a few seeded restarts. ``polish`` skips stage 1.
+    A target J (``target_reel_rate_m_s``) ends the search as soon as it is met.
     """
     from scipy import optimize as so
 
@@ -291,23 +294,18 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
         return val
 
     x0 = np.ones(n)
-    polished = []
-
-    def polish(start):
-        polished.append(np.array(start, float))
-        slsqp_polish(case, start, f, rounds=rounds)
-
     try:
         # stage 0: the local optimum next to the nominal profile (no seed involved): the epigraph
         # polish reaches a capture with a small J within a few hundred simulations, so a target
         # J is met here and the global stage below starts from a known good value
-        polish(x0)
+        slsqp_polish(case, x0, f, rounds=rounds)
+        polished_val = state["best_val"]
         if method != "polish":
             state["limit"] = state["n"] + max(1, int(global_fraction * (case["max_evaluations"] - state["n"])))
             try:
                 if method == "dual_annealing":
-                    so.dual_annealing(f, [(lo, hi)] * n, seed=case["seed"], x0=x0, maxfun=state["limit"],
-                                      no_local_search=True)
+                    so.dual_annealing(f, [(lo, hi)] * n, seed=case["seed"], x0=x0,
+                                      maxfun=state["limit"] - state["n"], no_local_search=True)
                 else:
                     so.differential_evolution(f, [(lo, hi)] * n, seed=case["seed"], maxiter=10**6, popsize=8,
                                               tol=0, polish=False, init="sobol", x0=x0)
@@ -315,12 +313,11 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
                 pass
             state["limit"] = case["max_evaluations"]
         rng = np.random.default_rng(case["seed"])
-        starts = [state["best"].node_values] if state["best"] is not None else []
+        # the global stage's best, unless it is the polished one already
+        starts = [state["best"].node_values] if state["best_val"] < polished_val else []
         starts += [np.clip(1.0 + 0.02 * rng.standard_normal(n), lo, hi) for _ in range(restarts)]
         for start in starts:
-            if any(np.array_equal(start, p) for p in polished):
-                continue
-            polish(start)
+            slsqp_polish(case, start, f, rounds=rounds)
     except _Budget:
         pass
     best = state["best"] if state["best"] is not None else evaluate(case, x0)
@@ -337,13 +334,29 @@ def reel_rate_basis(case: ControlCase, fs):
     Lam = np.empty((len(fs), n))
     delta = 0.01
     L = case["tether_length_m"]
+    fs = np.asarray(fs, float)
     for i in range(n):
         x = np.ones(n)
         x[i] += delta
         sol = solve(case.flyby(x))
-        R[:, i] = [sol.quantity(K.Q_REEL_RATE, float(f)) / delta for f in fs]
-        Lam[:, i] = [(sol.quantity(K.Q_LENGTH, float(f)) - L) / delta for f in fs]
+        rate, length = _reel_and_length(fs, sol.ts, sol.ys, sol.Fs, sol.p, sol.node_f, sol.node_lambda)
+        R[:, i] = rate / delta
+        Lam[:, i] = (length - L) / delta
     return R, Lam
+
+
+@njit(cache=True)
+def _reel_and_length(fs, ts, ys, Fs, p, nf, nl):
+    """The reel rate and the length at every f of fs on the dense output (Solution.quantity's
+    state_at and extrema.value, without a Python call per point)."""
+    y = np.empty(ys.shape[1])
+    rate = np.empty(fs.shape[0])
+    length = np.empty(fs.shape[0])
+    for i in range(fs.shape[0]):
+        state_at(fs[i], ts, ys, Fs, y)
+        rate[i] = E.value(K.Q_REEL_RATE, fs[i], y, p, nf, nl)
+        length[i] = E.value(K.Q_LENGTH, fs[i], y, p, nf, nl)
+    return rate, length
 
 
 def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
