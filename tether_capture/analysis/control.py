@@ -189,7 +189,6 @@ def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluatio
 def _evaluate_exact(case: ControlCase, x) -> Evaluation:
     """evaluate() with exact point-mass gravity, the centre of mass free (issue 18)."""
     from ..core.exact_gravity import controlled_summary
-    from ..core.hill import apoapsis_over_hill
 
     try:
         r = controlled_summary(case.flyby(x), "exact")
