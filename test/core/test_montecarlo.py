@@ -198,6 +198,25 @@ def test_actuator_errors_enter_the_closed_loop(controlled_study):
         assert M.evaluate_sample(one, 3)["e2_min"] == row["e2_min"]   # its own stream: the same again
 
 
+def test_shared_step_anomalies_leave_a_sample_as_it_is(controlled_study):
+    """The samples of one conic share the array of step anomalies that the closed loop fills as it
+    goes: a sample run first (nothing solved yet) and one run after others (reading what they
+    solved) give the same row, and the array holds Kepler's solution of every step reached."""
+    M._ANOMALIES.clear()
+    first = M.evaluate_sample(controlled_study, 5)
+    for i in (0, 1, 2):
+        M.evaluate_sample(controlled_study, i)
+    again = M.evaluate_sample(controlled_study, 5)
+    assert all(first[k] == again[k] or (math.isnan(first[k]) and math.isnan(again[k])) for k in M.FIELDS)
+    (key, fs), = M._ANOMALIES.items()
+    f_start, n, t_start, duration, step, ecc, mu, slr = key
+    reached = np.flatnonzero(np.isfinite(fs))
+    assert reached[0] == 0 and len(reached) > n // 2
+    from tether_capture.core.conic import true_anomaly_at
+    for k in reached[1::997]:
+        assert fs[k] == true_anomaly_at(t_start + min(k * step, duration), ecc, mu, slr)
+
+
 def test_uncontrolled_profile_of_case1_is_no_release_with_its_reason():
     """Table 4 case 1 with the nominal commanded length: min e2 about 1.006 (the paper, the model
     notes), so the release monitor never fires: a failure with that reason, not a capture."""
