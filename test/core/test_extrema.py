@@ -24,7 +24,7 @@ REL = 1e-9
 @njit(cache=False)
 def _all_dense(ts, ys, Fs, have, p, nf, nl):
     for k in range(ts.shape[0] - 1):
-        dop853.ensure_dense(k, ts, ys, Fs, have, p, nf, nl)
+        dop853.ensure_dense(K.RHS, k, ts, ys, Fs, have, p, nf, nl)
 
 
 @njit(cache=False, parallel=True)

@@ -20,8 +20,13 @@ def paper_flyby(planet, theta0_deg, rate_deg_s):
                             ps.asymptote_margin_rad)
 
 
+def _oscillator(t, y, a, b, c, dy):
+    dy[0] = y[1]
+    dy[1] = -y[0]
+
+
 def test_dense_output_object_reproduces_a_harmonic_oscillator():
-    s = ode.ScipyDOP853(lambda t, y: np.array([y[1], -y[0]]), 0.0, [0.0, 1.0], 10.0, 1e-10, 1e-10)
+    s = ode.ScipyDOP853(_oscillator, 0.0, [0.0, 1.0], 10.0, (None, None, None), 1e-10, 1e-10)
     worst = 0.0
     while s.status == ode.RUNNING:
         s.step()

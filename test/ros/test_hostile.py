@@ -224,7 +224,7 @@ def test_the_compiled_integrator_fails_cleanly_on_a_non_finite_start(rate_deg_s,
     from dataclasses import replace
     import numpy as np
     from tether_capture import data
-    from tether_capture.core import Flyby, InitialConditions, IntegrationError, dop853, simulate
+    from tether_capture.core import Flyby, InitialConditions, IntegrationError, dop853, kernels as K, simulate
     from tether_capture.core.stepper import FAULT_INTEGRATION, FlybyStepper
 
     ps = data.paper_system()
@@ -239,7 +239,7 @@ def test_the_compiled_integrator_fails_cleanly_on_a_non_finite_start(rate_deg_s,
     # and the integrator itself, given a NaN state
     y0 = fb.initial_state()
     y0[0] = float("nan")
-    ts, ys, nfev, status, _ = dop853.integrate(fb.f_start, fb.f_end, y0, fb.params(), np.zeros(0), np.zeros(0),
+    ts, ys, nfev, status, _ = dop853.integrate(K.RHS, fb.f_start, fb.f_end, y0, fb.params(), np.zeros(0), np.zeros(0),
                                                1e-9, 1e-9, 0.0, 1000)
     assert status == dop853.STATUS_NON_FINITE and len(ts) == 1
 

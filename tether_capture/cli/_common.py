@@ -20,8 +20,7 @@ EXIT_BAD_INPUT = 2
 EXIT_NOT_STARTED = 3   # run: the node suite's participants did not all appear (FAULT_START_TIMEOUT)
 EXIT_INTERRUPTED = 130
 
-# core.flyby.INTEGRATORS, repeated here so that parsing imports no numpy (test_cli checks they agree)
-INTEGRATORS = ("compiled", "scipy")
+from ..core.integrators import INTEGRATORS  # noqa: E402  (the core's one list; imports no numpy)
 
 
 class UsageError(Exception):

@@ -23,7 +23,8 @@ from numba import njit
 # drift apart.
 from scipy.integrate._ivp import dop853_coefficients as _coef
 
-from .kernels import interval_index, rhs
+from .jitarg import call
+from .kernels import interval_index
 
 N_STAGES = _coef.N_STAGES                      # 12
 N_STAGES_EXTENDED = _coef.N_STAGES_EXTENDED    # 16
@@ -48,7 +49,7 @@ STATUS_NON_FINITE = 3
 N_STATE = 6
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _row_sums6(W, i, count, K):
     """sum_{r < count} W[i, r] K[r, j] for the six components j: the six sums side by side
     (independent chains that overlap), each in the order r = 0, 1, ..., so the same bits as
@@ -65,7 +66,7 @@ def _row_sums6(W, i, count, K):
     return a0, a1, a2, a3, a4, a5
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stage_state(s, y, h, K, tmp):
     """tmp = y + h * sum_{r < s} A[s, r] K[r]: the state at which stage s is evaluated."""
     if y.shape[0] == 6:
@@ -84,24 +85,24 @@ def _stage_state(s, y, h, K, tmp):
         tmp[j] = y[j] + h * acc
 
 
-@njit(cache=True, inline="always")
-def _stages(f, y, fy, h, p, nf, nl, K, y_new, tmp):
+@njit(cache=True, error_model="numpy", inline="always")
+def _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp):
     """One DOP853 step: stages into K, the 8th-order result into y_new."""
     n = y.shape[0]
     for j in range(n):
         K[0, j] = fy[j]
     for s in range(1, N_STAGES):
         _stage_state(s, y, h, K, tmp)
-        rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
+        call(fun, f + C[s] * h, tmp, p, nf, nl, K[s])
     for j in range(n):
         acc = 0.0
         for r in range(N_STAGES):
             acc += B[r] * K[r, j]
         y_new[j] = y[j] + h * acc
-    rhs(f + h, y_new, p, nf, nl, K[N_STAGES])
+    call(fun, f + h, y_new, p, nf, nl, K[N_STAGES])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _error_norm(K, h, y, y_new, rtol, atol):
     n = y.shape[0]
     e5sum = 0.0
@@ -123,7 +124,7 @@ def _error_norm(K, h, y, y_new, rtol, atol):
     return abs(h) * e5sum / math.sqrt(denom * n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rms(x, scale):
     acc = 0.0
     for j in range(x.shape[0]):
@@ -132,8 +133,8 @@ def _rms(x, scale):
     return math.sqrt(acc / x.shape[0])
 
 
-@njit(cache=True)
-def initial_step(f0, y0, fy0, f1, p, nf, nl, rtol, atol):
+@njit(cache=True, error_model="numpy")
+def initial_step(fun, f0, y0, fy0, f1, p, nf, nl, rtol, atol):
     """scipy's select_initial_step (Hairer et al. II.4) for order 7."""
     n = y0.shape[0]
     interval = abs(f1 - f0)
@@ -154,7 +155,7 @@ def initial_step(f0, y0, fy0, f1, p, nf, nl, rtol, atol):
     for j in range(n):
         y1[j] = y0[j] + h0 * direction * fy0[j]
     fy1 = np.empty(n)
-    rhs(f0 + h0 * direction, y1, p, nf, nl, fy1)
+    call(fun, f0 + h0 * direction, y1, p, nf, nl, fy1)
     diff = np.empty(n)
     for j in range(n):
         diff[j] = fy1[j] - fy0[j]
@@ -166,15 +167,15 @@ def initial_step(f0, y0, fy0, f1, p, nf, nl, rtol, atol):
     return min(100.0 * h0, h1, interval)
 
 
-@njit(cache=True, inline="always")
-def _dense_from_stages(K, y, y_new, h, tmp, fun_args, f, F):
+@njit(cache=True, error_model="numpy", inline="always")
+def _dense_from_stages(fun, K, y, y_new, h, tmp, fun_args, f, F):
     """Step (f, y) -> y_new's dense-output coefficients (scipy's F layout) into F, from the
     step's own stages K[0..12]: the 3 extra interpolation stages go into K[13..15]."""
     p, nf, nl = fun_args
     n = y.shape[0]
     for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
         _stage_state(s, y, h, K, tmp)
-        rhs(f + C[s] * h, tmp, p, nf, nl, K[s])
+        call(fun, f + C[s] * h, tmp, p, nf, nl, K[s])
     for j in range(n):
         dlt = y_new[j] - y[j]
         F[0, j] = dlt
@@ -197,28 +198,28 @@ def _dense_from_stages(K, y, y_new, h, tmp, fun_args, f, F):
             F[3 + i, j] = h * acc
 
 
-@njit(cache=True)
-def integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
+@njit(cache=True, error_model="numpy")
+def integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
     """Integrate eqs (13)-(15) from f0 to f1.
 
     Returns (ts, ys, nfev, status, h_next): the accepted steps, the number of
     right-hand-side evaluations, a STATUS_* code and the step size to start a
     continuation with. ``h_start`` <= 0 selects the initial step automatically.
     """
-    ts, ys, _, nfev, status, h = _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, False)
+    ts, ys, _, nfev, status, h = _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, False)
     return ts, ys, nfev, status, h
 
 
-@njit(cache=True)
-def integrate_dense(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
+@njit(cache=True, error_model="numpy")
+def integrate_dense(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps):
     """``integrate`` that also keeps every accepted step's dense-output coefficients, built from
     the step's own stages (3 more evaluations a step, as scipy's dense output):
     (ts, ys, Fs, nfev, status, h_next) with Fs[k] scipy's F layout for step k."""
-    return _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, True)
+    return _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, True)
 
 
-@njit(cache=True)
-def _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense):
+@njit(cache=True, error_model="numpy")
+def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense):
     n = y0.shape[0]
     cap = 256
     ts = np.empty(cap)
@@ -234,14 +235,14 @@ def _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense):
     y_new = np.empty(n)
     tmp = np.empty(n)
     fy = np.empty(n)
-    rhs(f0, y, p, nf, nl, fy)
+    call(fun, f0, y, p, nf, nl, fy)
     nfev = 1
     if f1 == f0:
         return ts[:1].copy(), ys[:1].copy(), Fs[:0].copy(), nfev, STATUS_OK, h_start
     if h_start > 0.0:
         h_abs = h_start
     else:
-        h_abs = initial_step(f0, y, fy, f1, p, nf, nl, rtol, atol)
+        h_abs = initial_step(fun, f0, y, fy, f1, p, nf, nl, rtol, atol)
         nfev += 1
     # a non-finite start (state, derivative or step size) can only give NaN steps: refuse it
     # here, since NaN compares false with every bound below and the loop would never end
@@ -272,7 +273,7 @@ def _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense):
                 f_new = f1
             h = f_new - f
             h_abs = abs(h)
-            _stages(f, y, fy, h, p, nf, nl, K, y_new, tmp)
+            _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp)
             nfev += N_STAGES
             err = _error_norm(K, h, y, y_new, rtol, atol)
             if not math.isfinite(err):
@@ -307,7 +308,7 @@ def _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense):
                 Fs2[:count - 1] = Fs[:count - 1]
                 Fs = Fs2
         if dense:
-            _dense_from_stages(K, y, y_new, h, tmp, (p, nf, nl), f, Fs[count - 1])
+            _dense_from_stages(fun, K, y, y_new, h, tmp, (p, nf, nl), f, Fs[count - 1])
             nfev += N_STAGES_EXTENDED - N_STAGES - 1
         f = f_new
         for j in range(n):
@@ -323,8 +324,8 @@ def _integrate(f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense):
     return ts[:count].copy(), ys[:count].copy(), Fs[:count - 1].copy(), nfev, status, h_abs
 
 
-@njit(cache=True)
-def dense_coefficients(ts, ys, k, p, nf, nl, F):
+@njit(cache=True, error_model="numpy")
+def dense_coefficients(fun, ts, ys, k, p, nf, nl, F):
     """Rebuild step k's dense-output coefficients (scipy's F layout) into F.
 
     Redoes the step's 12 stages from (ts[k], ys[k]) and adds the 3 extra
@@ -338,15 +339,15 @@ def dense_coefficients(ts, ys, k, p, nf, nl, F):
     K = np.empty((N_STAGES_EXTENDED, n))
     tmp = np.empty(n)
     fy = np.empty(n)
-    rhs(f, y, p, nf, nl, fy)
+    call(fun, f, y, p, nf, nl, fy)
     # bitwise the same stages as the accepted step (same f, y, h), so stage 12
     # is the derivative at the stored ys[k + 1]
-    _stages(f, y, fy, h, p, nf, nl, K, np.empty(n), tmp)
-    _dense_from_stages(K, y, y_new, h, tmp, (p, nf, nl), f, F)
+    _stages(fun, f, y, fy, h, p, nf, nl, K, np.empty(n), tmp)
+    _dense_from_stages(fun, K, y, y_new, h, tmp, (p, nf, nl), f, F)
     return 1 + N_STAGES + 1 + (N_STAGES_EXTENDED - N_STAGES - 1)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dense_eval(Fs, k, f_old, h, ys, f, out):
     """Evaluate step k's interpolant at f (scipy's Dop853DenseOutput), index by index."""
     x = (f - f_old) / h
@@ -382,23 +383,23 @@ def dense_eval(Fs, k, f_old, h, ys, f, out):
 
 
 # --- the continuous solution: (ts, ys, Fs) --------------------------------------------
-@njit(cache=True)
-def ensure_dense(k, ts, ys, Fs, have, p, nf, nl):
+@njit(cache=True, error_model="numpy")
+def ensure_dense(fun, k, ts, ys, Fs, have, p, nf, nl):
     """Build step k's coefficients into Fs[k] unless have[k] says they are there (16 evaluations)."""
     if have[k] == 0:
-        dense_coefficients(ts, ys, k, p, nf, nl, Fs[k])
+        dense_coefficients(fun, ts, ys, k, p, nf, nl, Fs[k])
         have[k] = 1
         return 16
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_index(ts, f):
     """Index k of the step [ts[k], ts[k+1]] holding f (clamped); ts increasing."""
     return interval_index(ts, f)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def state_at(f, ts, ys, Fs, out):
     """The continuous solution at f: a stored step point as it is, else its step's interpolant.
 

@@ -18,9 +18,9 @@ from . import dop853, errors, extrema, kernels as K, ode
 from .capture import DESIGN_MARGIN_ECCENTRICITY, meets_design_margin
 from .arrival import Arrival
 from .conic import Conic
+from .integrators import INTEGRATORS
 from .system import TetherSystem
 
-INTEGRATORS = ("compiled", "scipy")
 DEFAULT_TOLERANCE = 1e-9
 CAPTURE_ECCENTRICITY = DESIGN_MARGIN_ECCENTRICITY  # kept for existing callers
 MAX_STEPS = 1_000_000
@@ -270,19 +270,10 @@ class Solution:
 
 
 def make_solver(integrator: str, y0, f0, f1, p, nf, nl, rtol, atol) -> ode.OdeSolver:
-    """The flyby's ODE solver behind the seam of core/ode.py: compiled DOP853 or scipy's."""
-    if integrator == "compiled":
-        return ode.CompiledDOP853(f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
-    # The same source as the compiled kernel, run by the Python interpreter: an
-    # independent integrator on the one written-down model.
-    rhs_python = K.rhs.py_func
-
-    def fun(f, y):
-        dy = np.empty(6)
-        rhs_python(f, y, p, nf, nl, dy)
-        return dy
-
-    return ode.ScipyDOP853(fun, f0, y0, f1, rtol, atol)
+    """The flyby's ODE solver behind the seam of core/ode.py, by its name in core/integrators.py,
+    on the right-hand side of the flyby's length mode."""
+    solver = getattr(ode, INTEGRATORS[integrator])
+    return solver(K.rhs_for_mode(p[K.P_MODE]), f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
 
 
 def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,
@@ -290,7 +281,7 @@ def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLE
           f_end: float | None = None) -> Solution:
     """Integrate ``flyby`` from f_start to f_end (default: the flyby's end)."""
     if integrator not in INTEGRATORS:
-        raise errors.InputError("integrator", integrator, "compiled or scipy")
+        raise errors.InputError("integrator", integrator, " or ".join(INTEGRATORS))
     errors.in_range("rtol", rtol, 1e-14, 1e-2)
     errors.in_range("atol", atol, 1e-16, 1e-2)
     p = flyby.params() if params is None else params

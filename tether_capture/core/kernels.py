@@ -20,6 +20,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .jitarg import CompiledFunction
+
 # --- layout of the parameter vector -------------------------------------------
 P_ECC = 0          # eccentricity of the centre of mass's conic
 P_MU = 1           # gravitational parameter, m^3/s^2
@@ -307,8 +309,8 @@ def elastic_tension(f, y, p):
 
 # --- equations of motion (13)-(15) -------------------------------------------
 @njit(cache=True, inline="always")
-def rhs(f, y, p, node_f, node_lambda, dy):
-    """Eqs (13)-(15) in true anomaly; writes dy/df into ``dy``."""
+def libration_accelerations(f, y, p):
+    """theta'' and phi'' of eqs (13)-(14) at (f, y)."""
     ecc = p[P_ECC]
     kappa = 1.0 + ecc * math.cos(f)
     esk = ecc * math.sin(f) / kappa
@@ -323,20 +325,53 @@ def rhs(f, y, p, node_f, node_lambda, dy):
     sph = math.sin(ph)
     cph = math.cos(ph)
     rate_ratio = p[P_PHI2] * dlam / lam
-    dy[0] = y[1]
     # eq (13)
-    dy[1] = 2.0 * w * (esk + dph * sph / cph - rate_ratio) - 3.0 / kappa * sth * cth
-    dy[2] = dph
+    ddth = 2.0 * w * (esk + dph * sph / cph - rate_ratio) - 3.0 / kappa * sth * cth
     # eq (14)
-    dy[3] = (2.0 * esk * dph - 2.0 * rate_ratio * dph
-             - (w * w + 3.0 / kappa * cth * cth) * sph * cph)
-    dy[4] = dlam
+    ddph = (2.0 * esk * dph - 2.0 * rate_ratio * dph
+            - (w * w + 3.0 / kappa * cth * cth) * sph * cph)
+    return ddth, ddph
+
+
+@njit(cache=True, inline="always")
+def rhs(f, y, p, node_f, node_lambda, dy):
+    """Eqs (13)-(15) in true anomaly, in the length mode of ``p``; writes dy/df into ``dy``."""
+    ddth, ddph = libration_accelerations(f, y, p)
+    dy[0] = y[1]
+    dy[1] = ddth
+    dy[2] = y[3]
+    dy[3] = ddph
+    dy[4] = y[5]
     # eq (15): lambda'' = (free terms) - u
     if int(p[P_MODE]) == MODE_RIGID:
         dy[5] = 0.0
     else:
         u0 = length_acceleration_free(f, y, p)
         dy[5] = u0 - control_input_from_free(f, y, p, node_f, node_lambda, u0)
+
+
+@njit(cache=True, inline="always")
+def rhs_rigid(f, y, p, node_f, node_lambda, dy):
+    """``rhs`` for MODE_RIGID, whatever p says: the same operations, so the same bits, without the
+    length modes' calls (which make numba keep reference counts on every array at every call:
+    about half the cost of an evaluation)."""
+    ddth, ddph = libration_accelerations(f, y, p)
+    dy[0] = y[1]
+    dy[1] = ddth
+    dy[2] = y[3]
+    dy[3] = ddph
+    dy[4] = y[5]
+    dy[5] = 0.0
+
+
+# The right-hand sides as arguments of the compiled integrator (core/jitarg.py, core/ode.py).
+RHS = CompiledFunction(rhs)
+RHS_RIGID = CompiledFunction(rhs_rigid)
+
+
+def rhs_for_mode(mode) -> CompiledFunction:
+    """The right-hand side to integrate a tether in length mode ``mode`` with."""
+    return RHS_RIGID if int(mode) == MODE_RIGID else RHS
 
 
 # --- end-mass kinematics (16)-(17) and osculating elements (19)-(20) -----------

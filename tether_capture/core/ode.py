@@ -7,20 +7,18 @@ offers ``step()`` (one accepted step; ``status`` "running", "finished" or "faile
 every step's coefficients Fs in scipy's DOP853 layout), which the extremum search
 (core/extrema.py) reads and nothing else.
 
-Two solvers stand behind the seam:
+Every solver is made the same way, ``Solver(fun, t0, y0, t_bound, args, rtol, atol,
+max_steps)``: ``fun`` is the model's right-hand side, a compiled kernel with the signature
+``fun(t, y, a, b, c, dy)`` wrapped as a ``jitarg.CompiledFunction`` (kernels.RHS,
+kernels.RHS_RIGID, or another model's), ``args = (a, b, c)`` the model's data (the flyby
+model: p, nf, nl). Two solvers stand behind the seam:
 
-- ``CompiledDOP853``: core/dop853.py, compiled with numba. Its right-hand side is a
-  compiled kernel with the model's signature ``fun(t, y, p, nf, nl, dy)`` taking the
-  model's data ``args = (p, nf, nl)``; today the model's ``kernels.rhs`` is bound into
-  the compiled loop at compile time. (Measured, numba 0.68: passing a compiled function
-  into the loop as a first-class value costs ~1.3 ns a call and caches only with an
-  explicitly typed loop called from Python; as a dispatcher argument or a closure it is
-  recompiled in every process, ~5 s, so the Monte Carlo kernels, which call the loop
-  from compiled code, could not use it.)
-- ``ScipyDOP853``: ``scipy.integrate.DOP853`` on any Python callable ``fun(t, y)``: the
-  reference path.
+- ``CompiledDOP853``: core/dop853.py, compiled with numba and specialised to ``fun`` passed
+  in as an argument (cached per right-hand side like any compiled function: core/jitarg.py).
+- ``ScipyDOP853``: ``scipy.integrate.DOP853`` on ``fun``'s Python source: the reference path.
 
-A new integrator is a class here with the same four members.
+A new integrator is a class here with the same constructor and members, and its name in
+core/integrators.py.
 """
 from __future__ import annotations
 
@@ -28,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import dop853
+from . import dop853, jitarg
 
 RUNNING, FINISHED, FAILED = "running", "finished", "failed"
 
@@ -92,10 +90,11 @@ class OdeSolver:
 
 
 class CompiledDOP853(OdeSolver):
-    """core/dop853.py behind the seam; ``args = (p, nf, nl)`` is the model's data."""
+    """core/dop853.py behind the seam, specialised to the right-hand side ``fun``."""
 
-    def __init__(self, t0: float, y0, t_bound: float, args, rtol: float, atol: float,
+    def __init__(self, fun, t0: float, y0, t_bound: float, args, rtol: float, atol: float,
                  max_steps: int = 1_000_000):
+        self.fun = fun
         self.t = float(t0)
         self.y = np.array(y0, dtype=float)
         self.t_bound = float(t_bound)
@@ -108,7 +107,7 @@ class CompiledDOP853(OdeSolver):
         self._last = None
 
     def _run(self, max_steps):
-        ts, ys, Fs, nfev, status, h = dop853.integrate_dense(self.t, self.t_bound, self.y, *self.args, self.rtol,
+        ts, ys, Fs, nfev, status, h = dop853.integrate_dense(self.fun, self.t, self.t_bound, self.y, *self.args, self.rtol,
                                                              self.atol, self._h, max_steps)
         self.nfev += int(nfev)
         ok = status in (dop853.STATUS_OK, dop853.STATUS_MAX_STEPS) and len(ts) > 1
@@ -148,12 +147,24 @@ class CompiledDOP853(OdeSolver):
 
 
 class ScipyDOP853(OdeSolver):
-    """scipy.integrate.DOP853 behind the seam, on a Python callable fun(t, y)."""
+    """scipy.integrate.DOP853 behind the seam, on the Python source of ``fun`` (the same source
+    as the compiled kernel, run by the interpreter: an independent integrator on the one
+    written-down model). ``fun`` may also be a plain Python ``fun(t, y, *args, dy)``."""
 
-    def __init__(self, fun, t0: float, y0, t_bound: float, rtol: float, atol: float):
+    def __init__(self, fun, t0: float, y0, t_bound: float, args=(), rtol: float = 1e-9, atol: float = 1e-9,
+                 max_steps: int | None = None):
         from scipy.integrate import DOP853
 
-        self._s = DOP853(fun, t0, np.asarray(y0, float), t_bound, rtol=rtol, atol=atol)
+        source = jitarg.python_twin(fun)
+        y0 = np.asarray(y0, float)
+        dim = y0.shape[0]
+
+        def f(t, y):
+            dy = np.empty(dim)
+            source(t, y, *args, dy)
+            return dy
+
+        self._s = DOP853(f, t0, y0, t_bound, rtol=rtol, atol=atol)
         self.message = ""
 
     t = property(lambda self: float(self._s.t))

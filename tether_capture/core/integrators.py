@@ -1,0 +1,11 @@
+"""The integrators behind the solver seam, by name: the one list of them.
+
+Each name is a class of core/ode.py. This module imports nothing, so that the command
+line can offer the choices (``--integrator``) without loading numpy; core/flyby.py makes
+its solvers from it. A new integrator is its class in core/ode.py and its line here.
+"""
+INTEGRATORS = {
+    "compiled": "CompiledDOP853",   # core/dop853.py, compiled with numba (the default)
+    "scipy": "ScipyDOP853",         # scipy.integrate.DOP853 on the Python source (the reference)
+}
+DEFAULT_INTEGRATOR = "compiled"

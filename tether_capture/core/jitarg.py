@@ -1,0 +1,144 @@
+"""A compiled function as an argument of compiled code, that numba's cache can keep.
+
+The solver seam (core/ode.py) hands the integrator the model's right-hand side as an
+argument, so that one compiled DOP853 serves any model. numba specialises a function on
+the type of each argument; passed as is, a jitted function's type is its dispatcher
+object, which is different in every process, so an integrator compiled for it is never
+found in the cache again (measured, numba 0.68: recompiled in every process), and a
+compiled caller that passes it cannot be cached at all ("dynamic globals").
+
+``CompiledFunction(fn)`` wraps the jitted ``fn`` in a numba type named after the function
+(module and qualified name): the same in every process, so the specialised integrator is
+cached like any other, and a compiled caller holding one as a global stays cacheable (the
+value carries no data: what is called is fixed by the type). In compiled code
+``call(fun, t, y, a, b, c, out)`` calls it; numba inlines the function where it is ``inline="always"``,
+so passing the right-hand side in costs nothing against calling it by name.
+"""
+from __future__ import annotations
+
+import importlib
+import types as pytypes
+import warnings
+
+from numba import types
+from numba.core.dispatcher import Dispatcher
+from numba.core.errors import NumbaIRAssumptionWarning
+from numba.core.imputils import lower_constant
+from numba.extending import NativeValue, models, overload, register_model, typeof_impl, unbox
+
+
+class CompiledFunction:
+    """A numba-jitted function, passed to compiled code as a cache-stable argument."""
+
+    def __init__(self, fn):
+        if not hasattr(fn, "py_func"):
+            raise TypeError(f"{fn!r} is not a numba-jitted function")
+        self.fn = fn
+        self.name = f"{fn.py_func.__module__}:{fn.py_func.__qualname__}"
+        _LIVE[self.name] = fn
+
+    @property
+    def py_func(self):
+        """The Python source of the function (the scipy reference path calls this)."""
+        return self.fn.py_func
+
+    def __call__(self, *args):
+        return self.fn(*args)
+
+    def __repr__(self):
+        return f"CompiledFunction({self.name})"
+
+
+_LIVE: dict = {}
+
+
+def _resolve(name: str):
+    """The jitted function of a type: from this process's wrappers, else imported by name
+    (a type read back from numba's cache in a process that has not made the wrapper yet)."""
+    if name not in _LIVE:
+        module, qualname = name.split(":")
+        obj = importlib.import_module(module)
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+        _LIVE[name] = obj
+    return _LIVE[name]
+
+
+class CompiledFunctionType(types.Opaque):
+    """numba type of a CompiledFunction: identified by the function's name alone."""
+
+    def __init__(self, name: str):
+        self.function_name = name
+        super().__init__(name=f"CompiledFunction({name})")
+
+    @property
+    def key(self):
+        return self.function_name
+
+    @property
+    def dispatcher(self):
+        return _resolve(self.function_name)
+
+
+@typeof_impl.register(CompiledFunction)
+def _typeof(val, c):
+    return CompiledFunctionType(val.name)
+
+
+register_model(CompiledFunctionType)(models.OpaqueModel)
+
+
+@lower_constant(CompiledFunctionType)
+def _constant(context, builder, ty, pyval):
+    return context.get_dummy_value()
+
+
+@unbox(CompiledFunctionType)
+def _unbox(typ, obj, c):
+    return NativeValue(c.context.get_dummy_value())
+
+
+def call(fun, t, y, a, b, c, out):
+    """``fun(t, y, a, b, c, out)`` for a CompiledFunction (the integrator's right-hand side
+    signature: state, three data arguments, the derivative written into ``out``), in compiled
+    code and in Python."""
+    return fun(t, y, a, b, c, out)
+
+
+# inlining the right-hand side inside the inlined ``call`` trips a pedantic check of numba's
+# inliner (a renamed variable "not in scope"); the compiled code is right (the integrator gives
+# the bits it gave with the right-hand side called by name: test/ros/test_golden_stream.py)
+warnings.filterwarnings("ignore", message=r"variable '.*impl.*' is not in scope", category=NumbaIRAssumptionWarning)
+
+
+@overload(call, inline="always")
+def _call(fun, t, y, a, b, c, out):
+    if not isinstance(fun, CompiledFunctionType):
+        return None
+    # the function as a global of the implementation, not a closure variable: numba's inliner
+    # warns about inlining a closure's free variable
+    scope = {"fn": fun.dispatcher}
+    exec("def impl(fun, t, y, a, b, c, out):\n    return fn(t, y, a, b, c, out)\n", scope)
+    return scope["impl"]
+
+
+def python_twin(fn):
+    """The Python source of a compiled function, run by the interpreter: every compiled function
+    it calls by name is replaced by its own twin as well (the scipy reference path integrates
+    this, so that nothing of it runs compiled). A plain Python function comes back as it is."""
+    fn = fn.fn if isinstance(fn, CompiledFunction) else fn
+    if not isinstance(fn, Dispatcher):
+        return fn
+    py = fn.py_func
+    twin = _TWINS.get(id(py))
+    if twin is None:
+        scope = dict(py.__globals__)
+        twin = pytypes.FunctionType(py.__code__, scope, py.__name__, py.__defaults__, py.__closure__)
+        _TWINS[id(py)] = twin
+        for name, value in list(scope.items()):
+            if isinstance(value, Dispatcher):
+                scope[name] = python_twin(value)
+    return twin
+
+
+_TWINS: dict = {}
