@@ -138,7 +138,7 @@ def test_the_command_modules_import_only_the_standard_library():
     --help does) adds nothing outside the standard library and the package itself."""
     probe = ("import sys\nbefore = set(sys.modules)\nimport tether_capture.cli\n"
              "print(sorted(m for m in set(sys.modules) - before if m.split('.')[0] not in sys.stdlib_module_names "
-             "and not m.startswith('tether_capture.cli') and m != 'tether_capture'))")
+             "and not m.startswith('tether_capture.cli') and m not in ('tether_capture', 'tether_capture.integrators')))")
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]", proc.stdout
 

@@ -5,12 +5,15 @@ scipy's coefficients), and the two independent implementations of the same metho
 stepping the same flyby side by side.
 """
 import math
+import pickle
 
 import numpy as np
+from numba import njit, typeof
 
 from tether_capture import data
 from tether_capture.core import Flyby, InitialConditions, kernels as K, ode
 from tether_capture.core.flyby import make_solver
+from tether_capture.core.jitarg import CompiledFunction
 
 
 def paper_flyby(planet, theta0_deg, rate_deg_s):
@@ -84,3 +87,71 @@ def test_parameter_vector_only_through_kernels():
     K.set_length_law(p, 100.0, 10.0)
     K.set_held_tension(p, 5.0)
     assert (p[K.P_MODE], p[K.P_K1], p[K.P_K2], p[K.P_TENSION_HOLD]) == (K.MODE_LENGTH_LAW, 100.0, 10.0, 5.0)
+
+
+# --- the right-hand side passed in (issue 17's solver seam) ---------------------------------
+@njit(cache=True)
+def _compiled_oscillator(t, y, a, b, c, dy):
+    dy[0] = y[1]
+    dy[1] = -a[0] * y[0]
+
+
+OSCILLATOR = CompiledFunction(_compiled_oscillator)
+
+
+def test_another_model_runs_on_the_same_compiled_integrator():
+    """A model that is not the flyby's, passed in: the compiled DOP853 follows the exact solution
+    (sin 2t) and takes the steps scipy's DOP853 takes on the same right-hand side."""
+    omega2 = np.array([4.0])
+    none = np.zeros(0)
+    a = ode.CompiledDOP853(OSCILLATOR, 0.0, [0.0, 2.0], 10.0, (omega2, none, none), 1e-10, 1e-10)
+    b = ode.ScipyDOP853(OSCILLATOR, 0.0, [0.0, 2.0], 10.0, (omega2, none, none), 1e-10, 1e-10)
+    d = a.solve()
+    assert d.status == ode.FINISHED
+    np.testing.assert_allclose(d.ys[:, 0], np.sin(2.0 * d.ts), rtol=0, atol=1e-8)
+    ts = [b.t]
+    while b.status == ode.RUNNING:
+        b.step()
+        ts.append(b.t)
+    # the same method and step control: the same steps, up to the rounding of the step sizes
+    assert len(d.ts) == len(ts)
+    np.testing.assert_allclose(d.ts, ts, rtol=1e-5, atol=1e-9)
+
+
+def test_the_rigid_right_hand_side_is_the_general_one_in_rigid_mode():
+    """rhs_rigid (what rigid flybies integrate) gives rhs's bits on a rigid tether, random states."""
+    fb = paper_flyby("venus", 95.0, 0.16)
+    p = fb.params()
+    nf, nl = fb.nodes()
+    rng = np.random.default_rng(3)
+    a, b = np.empty(6), np.empty(6)
+    for _ in range(200):
+        y = np.array([rng.uniform(-7, 7), rng.uniform(-2, 2), rng.uniform(-1.5, 1.5), rng.uniform(-1, 1),
+                      rng.uniform(0.5, 1.5), rng.uniform(-0.1, 0.1)])
+        f = rng.uniform(-2.0, 2.0)
+        K.rhs(f, y, p, nf, nl, a)
+        K.rhs_rigid(f, y, p, nf, nl, b)
+        assert a.tobytes() == b.tobytes()
+    assert K.rhs_for_mode(K.MODE_RIGID) is K.RHS_RIGID and K.rhs_for_mode(K.MODE_HELD_TENSION) is K.RHS
+
+
+def test_a_passed_in_function_has_a_type_the_cache_finds_again():
+    """numba's cache index holds pickled argument types and finds a compiled integrator again only
+    if the type read back equals the live one: so it must not hold the process's dispatcher
+    object (which a new process does not have), only the function's name and its file's hash."""
+    ty = typeof(K.RHS_RIGID)
+    back = pickle.loads(pickle.dumps(ty))
+    assert back == ty and hash(back) == hash(ty)
+    assert ty.key == ("tether_capture.core.kernels:rhs_rigid", K.RHS_RIGID.digest)
+    assert typeof(K.RHS) != ty
+    # a plain dispatcher's type is not stable in this sense: it is the dispatcher object itself
+    assert typeof(K.rhs_rigid).dispatcher is K.rhs_rigid
+
+
+def test_the_integrator_choices_are_one_list():
+    from tether_capture.cli import _common
+    from tether_capture import integrators
+    from tether_capture.core import flyby
+
+    assert _common.INTEGRATORS is integrators.INTEGRATORS is flyby.INTEGRATORS
+    assert all(hasattr(ode, cls) for cls in integrators.INTEGRATORS.values())

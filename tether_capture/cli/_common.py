@@ -20,7 +20,7 @@ EXIT_BAD_INPUT = 2
 EXIT_NOT_STARTED = 3   # run: the node suite's participants did not all appear (FAULT_START_TIMEOUT)
 EXIT_INTERRUPTED = 130
 
-from ..core.integrators import INTEGRATORS  # noqa: E402  (the core's one list; imports no numpy)
+from ..integrators import INTEGRATORS  # noqa: E402  (the one list, beside the core; imports nothing)
 
 
 class UsageError(Exception):

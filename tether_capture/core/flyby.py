@@ -18,7 +18,7 @@ from . import dop853, errors, extrema, kernels as K, ode
 from .capture import DESIGN_MARGIN_ECCENTRICITY, meets_design_margin
 from .arrival import Arrival
 from .conic import Conic
-from .integrators import INTEGRATORS
+from ..integrators import INTEGRATORS
 from .system import TetherSystem
 
 DEFAULT_TOLERANCE = 1e-9
@@ -270,7 +270,7 @@ class Solution:
 
 
 def make_solver(integrator: str, y0, f0, f1, p, nf, nl, rtol, atol) -> ode.OdeSolver:
-    """The flyby's ODE solver behind the seam of core/ode.py, by its name in core/integrators.py,
+    """The flyby's ODE solver behind the seam of core/ode.py, by its name in tether_capture/integrators.py,
     on the right-hand side of the flyby's length mode."""
     solver = getattr(ode, INTEGRATORS[integrator])
     return solver(K.rhs_for_mode(p[K.P_MODE]), f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)

@@ -8,7 +8,9 @@ found in the cache again (measured, numba 0.68: recompiled in every process), an
 compiled caller that passes it cannot be cached at all ("dynamic globals").
 
 ``CompiledFunction(fn)`` wraps the jitted ``fn`` in a numba type named after the function
-(module and qualified name): the same in every process, so the specialised integrator is
+(module and qualified name) and a hash of the file defining it: the same in every process
+until that file changes (what ``fn`` calls in other files is covered, for the core, by the
+cache directory keyed by every core source: core/_numba_cache.py), so the specialised integrator is
 cached like any other, and a compiled caller holding one as a global stays cacheable (the
 value carries no data: what is called is fixed by the type). In compiled code
 ``call(fun, t, y, a, b, c, out)`` calls it; numba inlines the function where it is ``inline="always"``,
@@ -16,7 +18,9 @@ so passing the right-hand side in costs nothing against calling it by name.
 """
 from __future__ import annotations
 
+import hashlib
 import importlib
+import inspect
 import types as pytypes
 import warnings
 
@@ -35,6 +39,7 @@ class CompiledFunction:
             raise TypeError(f"{fn!r} is not a numba-jitted function")
         self.fn = fn
         self.name = f"{fn.py_func.__module__}:{fn.py_func.__qualname__}"
+        self.digest = _source_digest(fn.py_func)
         _LIVE[self.name] = fn
 
     @property
@@ -52,6 +57,17 @@ class CompiledFunction:
 _LIVE: dict = {}
 
 
+def _source_digest(py_func) -> str:
+    """A hash of the file defining the function: part of its type, so that an integrator cached
+    for it is not reused once that file changes (numba checks only the integrator's own file)."""
+    try:
+        path = inspect.getsourcefile(py_func)
+        data = open(path, "rb").read() if path else py_func.__code__.co_code
+    except (OSError, TypeError):
+        data = py_func.__code__.co_code
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
 def _resolve(name: str):
     """The jitted function of a type: from this process's wrappers, else imported by name
     (a type read back from numba's cache in a process that has not made the wrapper yet)."""
@@ -65,15 +81,16 @@ def _resolve(name: str):
 
 
 class CompiledFunctionType(types.Opaque):
-    """numba type of a CompiledFunction: identified by the function's name alone."""
+    """numba type of a CompiledFunction: identified by the function's name and its file's hash."""
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, digest: str):
         self.function_name = name
-        super().__init__(name=f"CompiledFunction({name})")
+        self.digest = digest
+        super().__init__(name=f"CompiledFunction({name}, {digest})")
 
     @property
     def key(self):
-        return self.function_name
+        return self.function_name, self.digest
 
     @property
     def dispatcher(self):
@@ -82,7 +99,7 @@ class CompiledFunctionType(types.Opaque):
 
 @typeof_impl.register(CompiledFunction)
 def _typeof(val, c):
-    return CompiledFunctionType(val.name)
+    return CompiledFunctionType(val.name, val.digest)
 
 
 register_model(CompiledFunctionType)(models.OpaqueModel)

@@ -18,7 +18,7 @@ model: p, nf, nl). Two solvers stand behind the seam:
 - ``ScipyDOP853``: ``scipy.integrate.DOP853`` on ``fun``'s Python source: the reference path.
 
 A new integrator is a class here with the same constructor and members, and its name in
-core/integrators.py.
+tether_capture/integrators.py.
 """
 from __future__ import annotations
 

@@ -1,8 +1,9 @@
 """The integrators behind the solver seam, by name: the one list of them.
 
-Each name is a class of core/ode.py. This module imports nothing, so that the command
-line can offer the choices (``--integrator``) without loading numpy; core/flyby.py makes
-its solvers from it. A new integrator is its class in core/ode.py and its line here.
+Each name is a class of core/ode.py. This module sits beside the core and imports nothing,
+so that the command line offers the choices (``--integrator``) without loading the core
+(numpy, numba); core/flyby.py makes its solvers from it. A new integrator is its class in
+core/ode.py and its line here: two files.
 """
 INTEGRATORS = {
     "compiled": "CompiledDOP853",   # core/dop853.py, compiled with numba (the default)
