@@ -309,8 +309,10 @@ def elastic_tension(f, y, p):
 
 # --- equations of motion (13)-(15) -------------------------------------------
 @njit(cache=True, inline="always")
-def libration_accelerations(f, y, p):
-    """theta'' and phi'' of eqs (13)-(14) at (f, y)."""
+def rhs_rigid(f, y, p, node_f, node_lambda, dy):
+    """Eqs (13)-(15) for a fixed length (lambda'' = 0), whatever the mode in p says; writes dy/df
+    into ``dy``. Calls no function: a call (``rhs``'s length modes) makes numba keep reference
+    counts on every array at every evaluation, about half of what an evaluation costs."""
     ecc = p[P_ECC]
     kappa = 1.0 + ecc * math.cos(f)
     esk = ecc * math.sin(f) / kappa
@@ -325,43 +327,26 @@ def libration_accelerations(f, y, p):
     sph = math.sin(ph)
     cph = math.cos(ph)
     rate_ratio = p[P_PHI2] * dlam / lam
+    dy[0] = y[1]
     # eq (13)
-    ddth = 2.0 * w * (esk + dph * sph / cph - rate_ratio) - 3.0 / kappa * sth * cth
+    dy[1] = 2.0 * w * (esk + dph * sph / cph - rate_ratio) - 3.0 / kappa * sth * cth
+    dy[2] = dph
     # eq (14)
-    ddph = (2.0 * esk * dph - 2.0 * rate_ratio * dph
-            - (w * w + 3.0 / kappa * cth * cth) * sph * cph)
-    return ddth, ddph
+    dy[3] = (2.0 * esk * dph - 2.0 * rate_ratio * dph
+             - (w * w + 3.0 / kappa * cth * cth) * sph * cph)
+    dy[4] = dlam
+    dy[5] = 0.0
 
 
 @njit(cache=True, inline="always")
 def rhs(f, y, p, node_f, node_lambda, dy):
-    """Eqs (13)-(15) in true anomaly, in the length mode of ``p``; writes dy/df into ``dy``."""
-    ddth, ddph = libration_accelerations(f, y, p)
-    dy[0] = y[1]
-    dy[1] = ddth
-    dy[2] = y[3]
-    dy[3] = ddph
-    dy[4] = y[5]
+    """Eqs (13)-(15) in true anomaly, in the length mode of ``p``; writes dy/df into ``dy``
+    (in MODE_RIGID exactly ``rhs_rigid``)."""
+    rhs_rigid(f, y, p, node_f, node_lambda, dy)
     # eq (15): lambda'' = (free terms) - u
-    if int(p[P_MODE]) == MODE_RIGID:
-        dy[5] = 0.0
-    else:
+    if int(p[P_MODE]) != MODE_RIGID:
         u0 = length_acceleration_free(f, y, p)
         dy[5] = u0 - control_input_from_free(f, y, p, node_f, node_lambda, u0)
-
-
-@njit(cache=True, inline="always")
-def rhs_rigid(f, y, p, node_f, node_lambda, dy):
-    """``rhs`` for MODE_RIGID, whatever p says: the same operations, so the same bits, without the
-    length modes' calls (which make numba keep reference counts on every array at every call:
-    about half the cost of an evaluation)."""
-    ddth, ddph = libration_accelerations(f, y, p)
-    dy[0] = y[1]
-    dy[1] = ddth
-    dy[2] = y[3]
-    dy[3] = ddph
-    dy[4] = y[5]
-    dy[5] = 0.0
 
 
 # The right-hand sides as arguments of the compiled integrator (core/jitarg.py, core/ode.py).
