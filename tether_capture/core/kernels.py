@@ -20,6 +20,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .jitarg import CompiledFunction
+
 # --- layout of the parameter vector -------------------------------------------
 P_ECC = 0          # eccentricity of the centre of mass's conic
 P_MU = 1           # gravitational parameter, m^3/s^2
@@ -307,8 +309,10 @@ def elastic_tension(f, y, p):
 
 # --- equations of motion (13)-(15) -------------------------------------------
 @njit(cache=True, inline="always")
-def rhs(f, y, p, node_f, node_lambda, dy):
-    """Eqs (13)-(15) in true anomaly; writes dy/df into ``dy``."""
+def rhs_rigid(f, y, p, node_f, node_lambda, dy):
+    """Eqs (13)-(15) for a fixed length (lambda'' = 0), whatever the mode in p says; writes dy/df
+    into ``dy``. Calls no function: a call (``rhs``'s length modes) makes numba keep reference
+    counts on every array at every evaluation, about half of what an evaluation costs."""
     ecc = p[P_ECC]
     kappa = 1.0 + ecc * math.cos(f)
     esk = ecc * math.sin(f) / kappa
@@ -331,12 +335,28 @@ def rhs(f, y, p, node_f, node_lambda, dy):
     dy[3] = (2.0 * esk * dph - 2.0 * rate_ratio * dph
              - (w * w + 3.0 / kappa * cth * cth) * sph * cph)
     dy[4] = dlam
+    dy[5] = 0.0
+
+
+@njit(cache=True, inline="always")
+def rhs(f, y, p, node_f, node_lambda, dy):
+    """Eqs (13)-(15) in true anomaly, in the length mode of ``p``; writes dy/df into ``dy``
+    (in MODE_RIGID exactly ``rhs_rigid``)."""
+    rhs_rigid(f, y, p, node_f, node_lambda, dy)
     # eq (15): lambda'' = (free terms) - u
-    if int(p[P_MODE]) == MODE_RIGID:
-        dy[5] = 0.0
-    else:
+    if int(p[P_MODE]) != MODE_RIGID:
         u0 = length_acceleration_free(f, y, p)
         dy[5] = u0 - control_input_from_free(f, y, p, node_f, node_lambda, u0)
+
+
+# The right-hand sides as arguments of the compiled integrator (core/jitarg.py, core/ode.py).
+RHS = CompiledFunction(rhs)
+RHS_RIGID = CompiledFunction(rhs_rigid)
+
+
+def rhs_for_mode(mode) -> CompiledFunction:
+    """The right-hand side to integrate a tether in length mode ``mode`` with."""
+    return RHS_RIGID if int(mode) == MODE_RIGID else RHS
 
 
 # --- end-mass kinematics (16)-(17) and osculating elements (19)-(20) -----------
