@@ -273,7 +273,7 @@ def make_solver(integrator: str, y0, f0, f1, p, nf, nl, rtol, atol) -> ode.OdeSo
     """The flyby's ODE solver behind the seam of core/ode.py, by its name in tether_capture/integrators.py,
     on the right-hand side of the flyby's length mode."""
     solver = getattr(ode, INTEGRATORS[integrator])
-    return solver(K.rhs_for_mode(p[K.P_MODE]), f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
+    return solver(K.rhs_for(p), f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
 
 
 def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,

@@ -359,6 +359,11 @@ def rhs_for_mode(mode) -> CompiledFunction:
     return RHS_RIGID if int(mode) == MODE_RIGID else RHS
 
 
+def rhs_for(p) -> CompiledFunction:
+    """The right-hand side to integrate the parameter vector ``p`` with (by its length mode)."""
+    return rhs_for_mode(p[P_MODE])
+
+
 # --- end-mass kinematics (16)-(17) and osculating elements (19)-(20) -----------
 @njit(cache=True)
 def body_position_velocity(f, y, p, body):

@@ -225,7 +225,7 @@ class FlybyStepper:
                 if tension is not None:
                     self.applied_tension = self.check_tension(tension)
                 K.set_held_tension(self.p, self.applied_tension)
-            ts, ys, nfev, status, h = dop853.integrate(K.rhs_for_mode(self.p[K.P_MODE]), self.f, f_next, self.y,
+            ts, ys, nfev, status, h = dop853.integrate(K.rhs_for(self.p), self.f, f_next, self.y,
                                                        self.p, self.nf, self.nl,
                                                        self.rtol, self.atol, self._h, MAX_STEPS_PER_INTERVAL)
             self.rhs_evaluations += int(nfev)
