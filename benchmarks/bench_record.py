@@ -2,8 +2,11 @@
 
 Run: .venv/bin/python benchmarks/bench_record.py [--repeat N]
 
-Side by side in one run, interleaved (plain, mcap, sqlite3, plain, ...), best of N each. Two
-measures of the cost: the loss of wall-clock step rate, and the extra CPU time per step of the
+Side by side in one run, interleaved (plain, mcap, sqlite3, own process, plain, ...), best of N
+each: the recorder in the run's process (mcap, sqlite3), and the bag_recorder executable in a
+process of its own (mcap; started first, the run waits until it has matched on every recorded topic,
+``run --record-process``, ros/recorder_process.py), whose take and write then cost the suite's
+process nothing but the DDS delivery inside ``publish``. Two measures of the cost: the loss of wall-clock step rate, and the extra CPU time per step of the
 process (all its threads, DDS included: time.process_time). On a shared, loaded machine the
 wall-clock figure is noise-dominated (it can even come out negative); the CPU-time figure is the
 one to compare between versions.
@@ -23,6 +26,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -44,7 +48,9 @@ def bag_bytes(path: Path) -> int:
 def main(argv=None):
     from tether_capture.bag import scenario_yaml_text
     from tether_capture.ros.bringup import run_suite
+    from tether_capture.ros import guards
     from tether_capture.ros.recorder_node import RecorderNode
+    from tether_capture.ros.recorder_process import RecorderProcess
     from tether_capture.scenario import load_scenario
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -53,29 +59,48 @@ def main(argv=None):
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f}")
     base = load_scenario(ROOT / "config" / "scenarios" / "table3_venus.yaml")
     tmp = Path(tempfile.mkdtemp(prefix="bench_bags_"))
+    modes = (None, "mcap", "sqlite3", "process")
     for label, scen in (("rigid length", base), ("tension-controlled", base.with_values(controller=True))):
         run_suite(scen.with_values(step_s=200.0))    # warm-up (JIT, discovery)
         best = {}
         for i in range(args.repeat):
-            for storage in (None, "mcap", "sqlite3"):
+            for storage in modes:
                 path = tmp / f"{label.split()[0]}_{storage}_{i}"
-                extra = [] if storage is None else [lambda ctx, p=path, s=storage: RecorderNode(
-                    p, scenario_yaml=scenario_yaml_text(scen), storage=s, context=ctx)]
+                extra, peers, ns, child = [], [], "auto", 0.0
+                if storage in ("mcap", "sqlite3"):
+                    extra = [lambda ctx, p=path, s=storage: RecorderNode(
+                        p, scenario_yaml=scenario_yaml_text(scen), storage=s, context=ctx)]
+                elif storage == "process":     # started first; the run waits until it has matched
+                    ns = guards.run_namespace()
+                    peers = [RecorderProcess(path, scenario=scen, namespace=ns)]
                 c0 = time.process_time()
-                r = run_suite(scen, extra_nodes=extra)
-                cpu = time.process_time() - c0
+                try:
+                    r = run_suite(scen, extra_nodes=extra, peers=peers, namespace=ns)
+                    cpu = time.process_time() - c0
+                finally:
+                    if peers:
+                        u0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                        status = peers[0].stop()
+                        u1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                        child = (u1.ru_utime + u1.ru_stime - u0.ru_utime - u0.ru_stime)
+                        if status != 0:
+                            raise SystemExit(f"the recorder process exited with status {status}")
                 wall_rate, cpu_step = r.steps / r.wall_s, cpu / r.steps
                 old = best.get(storage)
                 best[storage] = (max(old[0], wall_rate) if old else wall_rate,
-                                 min(old[1], cpu_step) if old else cpu_step, r.steps, path)
-        r0, c0, steps, _ = best[None]
+                                 min(old[1], cpu_step) if old else cpu_step, r.steps, path,
+                                 min(old[4], child / r.steps) if old else child / r.steps)
+        r0, c0, steps, _, _ = best[None]
         print(f"{label}: {steps} steps, best of {args.repeat}")
         print(f"  without recording   {r0:8.0f} steps/s   {c0 * 1e6:7.1f} us CPU/step")
-        for storage in ("mcap", "sqlite3"):
-            r1, c1, _, path = best[storage]
-            print(f"  recording, {storage:7s}  {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step   "
+        for storage in modes[1:]:
+            r1, c1, _, path, child = best[storage]
+            name = "mcap, own process" if storage == "process" else f"{storage}, in-process"
+            print(f"  recording, {name:18s} {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step of the suite's process   "
                   f"cost {100 * (1 - r1 / r0):5.1f} % of the rate (wall), {100 * (1 - c0 / c1):5.1f} % (CPU)   "
-                  f"bag {bag_bytes(path) / 1e6:.1f} MB")
+                  f"bag {bag_bytes(path) / 1e6:.1f} MB"
+                  + (f"   (the recorder process: {child * 1e6:.1f} us CPU/step, its start-up included)"
+                     if storage == "process" else ""))
         last = best["mcap"][3]
     delivery_and_take(args.repeat)
     writer_alone(last, tmp, args.repeat)

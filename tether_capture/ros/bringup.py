@@ -65,7 +65,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
               progress=None, keep_states: bool = False, domain_id: int | None = None, extra_nodes=(),
               participants=None, start_subscribers: int | None = None, start_timeout_s: float | None = None,
               interrupt=None, executor: str = "events", length_node=None, on_ready=None,
-              namespace="auto", sim_control: bool = False, start_state: str = "playing") -> SuiteResult:
+              namespace="auto", sim_control: bool = False, start_state: str = "playing",
+              peers=()) -> SuiteResult:
     """Run a scenario through the node suite in this process and return its outcome.
 
     The nodes read their parameters as separately started nodes do: from
@@ -90,6 +91,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
     until a client says otherwise, and at its end until STATE_QUITTING; such a run keeps the plain
     names unless ``namespace`` or ``ros_args`` choose one (the client must find it). A LoadWorld
     call rebuilds the suite here on the new scenario, stopped at its step 0.
+    ``peers``: outside participants (a recorder in its own process, ros/recorder_process.py):
+    ``peer.ready(nodes)`` before the first spin, ``peer.finish(nodes)`` before the nodes are destroyed.
     """
     if namespace == "auto" and sim_control and start_state != "playing":
         namespace = None
@@ -179,6 +182,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
             executor.add_node(n)
         if on_ready is not None:
             on_ready(dynamics)
+        for peer in peers:
+            peer.ready(nodes)
         t0 = time.perf_counter()
         while not done["flag"] and context.ok():
             # many events per call (one per call costs a Python round trip each, issue 15)
@@ -205,6 +210,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                                                        "simulation_control": control.summary()
                                                        if sim_control and control is not None else None})
     finally:
+        for peer in peers:
+            peer.finish(nodes)
         for n in nodes:
             close = getattr(n, "close", None)
             if close is not None:
@@ -223,7 +230,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                      keep_states=keep_states, domain_id=domain_id, extra_nodes=extra_nodes, participants=participants,
                      start_subscribers=start_subscribers, start_timeout_s=start_timeout_s, interrupt=interrupt,
                      executor=executor_kind, length_node=length_node, on_ready=on_ready,
-                     namespace=namespace or "", sim_control=True, start_state="stopped")
+                     namespace=namespace or "", sim_control=True, start_state="stopped", peers=peers)
 
 
 def _params_in_any_namespace(path):

@@ -25,12 +25,13 @@ from .raw_tap import RawTap
 
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
+MATCH_POLL_S = 0.01
 
 
 class RecorderNode(Node):
     def __init__(self, path, *, scenario_yaml: str, storage: str = "mcap", run_options=None, context=None,
                  flush_interval_s: float = FLUSH_INTERVAL_S, poll_interval_s: float = POLL_INTERVAL_S,
-                 name: str = "bag_recorder"):
+                 name: str = "bag_recorder", announce=None):
         super().__init__(name, context=context)
         self._tap = RawTap(name + "_tap", context)
         self.tap_subscriptions = self._tap.subscriptions
@@ -42,6 +43,22 @@ class RecorderNode(Node):
             raise
         self.create_timer(poll_interval_s, self.poll)
         self.create_timer(flush_interval_s, self.flush)
+        self._announce = announce
+        if announce is not None:
+            # the handshake of a recorder in its own process (ros/recorder_process.py): the topics it
+            # records, then each one whose reader has matched a publisher (nothing it sends is lost)
+            self._unmatched = list(self.tap_subscriptions)
+            for sub in self._unmatched:
+                announce(f"recording {sub.topic_name}")
+            announce("listening")
+            self._match_timer = self.create_timer(MATCH_POLL_S, self._announce_matches)
+
+    def _announce_matches(self):
+        for sub in [s for s in self._unmatched if s.get_publisher_count() > 0]:
+            self._unmatched.remove(sub)
+            self._announce(f"matched {sub.topic_name}")
+        if not self._unmatched:
+            self._match_timer.cancel()
 
     def offered_qos(self, topic: str) -> list:
         """The QoS profiles offered on ``topic`` (as recorded, e.g. /release_event) in rosbag2's
@@ -84,7 +101,11 @@ ROLE = "bag_recorder"
 
 def _recorder_from_parameters(**kw):
     """The recorder as its own executable: ``bag_path`` (required), ``storage``, ``scenario_file``
-    (embedded so that ``tether-capture replay`` can re-run the bag)."""
+    (embedded so that ``tether-capture replay`` can re-run the bag), ``run_options`` (a JSON object
+    recorded as how the run was composed), ``announce_matches`` (the handshake lines on stdout that
+    ``run --record-process`` waits for, ros/recorder_process.py)."""
+    import json
+
     from rcl_interfaces.msg import ParameterDescriptor
 
     from ..core import InputError
@@ -99,15 +120,33 @@ def _recorder_from_parameters(**kw):
             description="mcap or sqlite3", additional_constraints="one of mcap, sqlite3", read_only=True)).value
         scenario_file = probe.declare_parameter("scenario_file", "", ParameterDescriptor(
             description="the scenario file embedded in the bag (empty: none)", read_only=True)).value
+        options_text = probe.declare_parameter("run_options", "", ParameterDescriptor(
+            description="a JSON object: how the run was composed (empty: this executable)", read_only=True)).value
+        announce = probe.declare_parameter("announce_matches", False, ParameterDescriptor(
+            description="print the topics recorded and each one's first matched publisher on stdout",
+            read_only=True)).value
     finally:
         probe.destroy_node()
     if not path:
         raise InputError("bag_path", path, "a path for the new bag")
     if storage not in ("mcap", "sqlite3"):
         raise InputError("storage", storage, "one of mcap, sqlite3")
+    run_options = {"executable": ROLE}
+    if options_text:
+        try:
+            run_options = json.loads(options_text)
+        except ValueError:
+            run_options = None
+        if not isinstance(run_options, dict):
+            raise InputError("run_options", options_text, "a JSON object")
     text = bagmod.scenario_yaml_text(load_scenario(scenario_file)) if scenario_file else ""
     bagmod.check_output_location(path, storage)
-    return RecorderNode(path, scenario_yaml=text, storage=storage, run_options={"executable": ROLE}, **kw)
+    return RecorderNode(path, scenario_yaml=text, storage=storage, run_options=run_options,
+                        announce=_print_line if announce else None, **kw)
+
+
+def _print_line(text: str):
+    print(text, flush=True)
 
 
 def main(args=None):
