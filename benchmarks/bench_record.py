@@ -41,6 +41,14 @@ os.environ.setdefault("ROS_DOMAIN_ID", "78")
 from _common import machine  # noqa: E402
 
 
+def bag_states(path: Path) -> int:
+    """The tether_state messages the bag's metadata counts."""
+    import yaml
+    meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    return sum(t["message_count"] for t in meta["topics_with_message_count"]
+               if t["topic_metadata"]["name"] == "/tether_state")
+
+
 def bag_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
@@ -62,7 +70,7 @@ def main(argv=None):
     modes = (None, "mcap", "sqlite3", "process")
     for label, scen in (("rigid length", base), ("tension-controlled", base.with_values(controller=True))):
         run_suite(scen.with_values(step_s=200.0))    # warm-up (JIT, discovery)
-        best = {}
+        best, lost = {}, {}
         for i in range(args.repeat):
             for storage in modes:
                 path = tmp / f"{label.split()[0]}_{storage}_{i}"
@@ -86,10 +94,19 @@ def main(argv=None):
                         if status != 0:
                             raise SystemExit(f"the recorder process exited with status {status}")
                 wall_rate, cpu_step = r.steps / r.wall_s, cpu / r.steps
+                if storage is not None:
+                    lost[storage] = max(lost.get(storage, 0), r.steps + 1 - bag_states(path))
                 old = best.get(storage)
                 best[storage] = (max(old[0], wall_rate) if old else wall_rate,
                                  min(old[1], cpu_step) if old else cpu_step, r.steps, path,
                                  min(old[4], child / r.steps) if old else child / r.steps)
+        # the recorder process's start-up and stop alone (no run): what its CPU per step above includes
+        u0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        idle = RecorderProcess(tmp / f"{label.split()[0]}_idle", scenario=scen, namespace=guards.run_namespace())
+        idle.heard.wait(30)
+        idle.stop()
+        u1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        idle_cpu = u1.ru_utime + u1.ru_stime - u0.ru_utime - u0.ru_stime
         r0, c0, steps, _, _ = best[None]
         print(f"{label}: {steps} steps, best of {args.repeat}")
         print(f"  without recording   {r0:8.0f} steps/s   {c0 * 1e6:7.1f} us CPU/step")
@@ -98,8 +115,9 @@ def main(argv=None):
             name = "mcap, own process" if storage == "process" else f"{storage}, in-process"
             print(f"  recording, {name:18s} {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step of the suite's process   "
                   f"cost {100 * (1 - r1 / r0):5.1f} % of the rate (wall), {100 * (1 - c0 / c1):5.1f} % (CPU)   "
-                  f"bag {bag_bytes(path) / 1e6:.1f} MB"
-                  + (f"   (the recorder process: {child * 1e6:.1f} us CPU/step, its start-up included)"
+                  f"bag {bag_bytes(path) / 1e6:.1f} MB, at worst {lost[storage]} of {steps + 1} states lost"
+                  + (f"   (the recorder process: {child * 1e6:.1f} us CPU/step, its start-up and stop included; "
+                     f"those alone, without a run: {idle_cpu:.2f} s CPU = {idle_cpu / steps * 1e6:.1f} us/step)"
                      if storage == "process" else ""))
         last = best["mcap"][3]
     delivery_and_take(args.repeat)

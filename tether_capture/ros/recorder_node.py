@@ -13,7 +13,9 @@ republishes it latched.
 
 What a SIGKILL can lose: the messages not yet written to the file, at most
 ``flush_interval_s`` (1 s) of wall time of the run. SIGINT and SIGTERM close the
-bag properly and lose nothing.
+bag properly and lose nothing: as its own executable, a signal only marks the recorder
+finished (rclpy's handler would raise KeyboardInterrupt wherever the recorder is, between
+taking a batch and writing it too); the spin then ends, and the close takes what is left.
 """
 from __future__ import annotations
 
@@ -43,6 +45,8 @@ class RecorderNode(Node):
             raise
         self.create_timer(poll_interval_s, self.poll)
         self.create_timer(flush_interval_s, self.flush)
+        self.stop_signal = None     # as its own executable: the signal that ended it
+        self.exit_status = 0
         self._announce = announce
         if announce is not None:
             # the handshake of a recorder in its own process (ros/recorder_process.py): the topics it
@@ -79,6 +83,20 @@ class RecorderNode(Node):
         if not self.bag.closed:
             self.poll()
             self.bag.flush()
+
+    @property
+    def finished(self) -> bool:
+        """A signal asked the executable to stop (run_node then ends the spin and closes it)."""
+        return self.stop_signal is not None
+
+    def stop_on_signals(self):
+        """SIGINT and SIGTERM mark the recorder finished, instead of raising in a callback."""
+        import signal
+
+        def on_signal(signum, _frame):
+            self.stop_signal = signum
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, on_signal)
 
     @property
     def counts(self) -> dict:
@@ -141,8 +159,10 @@ def _recorder_from_parameters(**kw):
             raise InputError("run_options", options_text, "a JSON object")
     text = bagmod.scenario_yaml_text(load_scenario(scenario_file)) if scenario_file else ""
     bagmod.check_output_location(path, storage)
-    return RecorderNode(path, scenario_yaml=text, storage=storage, run_options=run_options,
+    node = RecorderNode(path, scenario_yaml=text, storage=storage, run_options=run_options,
                         announce=_print_line if announce else None, **kw)
+    node.stop_on_signals()      # after rclpy.init, whose handlers these replace
+    return node
 
 
 def _print_line(text: str):
@@ -151,7 +171,7 @@ def _print_line(text: str):
 
 def main(args=None):
     from .executable import run_node
-    return run_node(_recorder_from_parameters, args)
+    return run_node(_recorder_from_parameters, args, until_finished=True)
 
 
 if __name__ == "__main__":

@@ -57,7 +57,8 @@ class RecorderProcess:
         self.path = str(path)
         self.ready_timeout_s = ready_timeout_s
         self.recording, self.matched = set(), set()
-        self.listening = threading.Event()
+        self.listening = False                  # its "listening" line came
+        self.heard = threading.Event()          # that line came, or the process's output ended
         self.exit_status = None
         self._files = []
         scen_file = self._temp_yaml(scenario.as_params_file(), "scenario_")
@@ -87,8 +88,9 @@ class RecorderProcess:
             elif word == "matched":
                 self.matched.add(topic)
             elif word == "listening":
-                self.listening.set()
-        self.listening.set()    # the process ended: nobody waits for a line that never comes
+                self.listening = True
+                self.heard.set()
+        self.heard.set()    # the process ended: nobody waits for a line that never comes
 
     @staticmethod
     def _writers(nodes, topics):
@@ -98,10 +100,14 @@ class RecorderProcess:
         """Block until the recorder's readers and the suite's writers (of ``nodes``) have matched
         on every recorded topic those nodes publish; RecorderProcessError if not in time."""
         t_end = time.monotonic() + self.ready_timeout_s
-        self.listening.wait(self.ready_timeout_s)
+        self.heard.wait(self.ready_timeout_s)
         while True:
-            if self.proc.poll() is not None:
-                raise RecorderProcessError(f"the recorder process exited with status {self.proc.returncode} "
+            if self.heard.is_set() and not self.listening or self.proc.poll() is not None:
+                try:
+                    status = self.proc.wait(STOP_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    status = "none (it closed its output)"
+                raise RecorderProcessError(f"the recorder process exited with status {status} "
                                            "before the run started (see its log line above)")
             missing = []
             for node, pub in self._writers(nodes, self.recording):
@@ -110,7 +116,7 @@ class RecorderProcess:
                 if topic not in self.matched or not any(r.node_name == TAP_NODE for r in readers) \
                         or pub.get_subscription_count() < len(readers):
                     missing.append(topic)
-            if self.listening.is_set() and not missing:
+            if self.listening and not missing:
                 return
             if time.monotonic() > t_end:
                 raise RecorderProcessError(f"the recorder process did not match {sorted(set(missing))} within "
