@@ -66,3 +66,42 @@ def test_a_recorder_in_its_own_process_records_what_the_in_process_one_does(tmp_
     assert _qos(outside) == _qos(inside)
     c_in, c_out = bagmod.read_bag(inside), bagmod.read_bag(outside)
     assert c_out.scenario_yaml == c_in.scenario_yaml and c_out.run_options == c_in.run_options == RUN_OPTIONS
+
+
+def _recorder(tmp_path, *params):
+    import os
+    import subprocess
+    import sys
+    args = [sys.executable, "-m", "tether_capture.ros.recorder_node", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+
+
+def test_the_recorder_executable_closes_its_bag_on_a_signal_at_any_moment(tmp_path):
+    import signal
+    bag = tmp_path / "early"
+    proc = _recorder(tmp_path, f"bag_path:={bag}", "announce_matches:=true",
+                     "run_options:='{\"builtin_controller\": false}'")
+    lines = []
+    for line in proc.stdout:                 # SIGINT as soon as it says it listens (the handshake's end)
+        lines.append(line.strip())
+        if line.strip() == "listening":
+            proc.send_signal(signal.SIGINT)
+            break
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "KeyboardInterrupt" not in err and "Traceback" not in err
+    assert "recording /tether_state" in lines and "recording /clock" in lines
+    contents = bagmod.read_bag(bag)
+    assert not contents.recovered and contents.states == []   # closed properly, nothing to hold
+    assert contents.run_options == {"builtin_controller": False}
+
+
+@pytest.mark.slow
+def test_the_recorder_executable_refuses_run_options_that_are_not_a_json_object(tmp_path):
+    proc = _recorder(tmp_path, f"bag_path:={tmp_path / 'b'}", "run_options:='[1, 2]'")
+    _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert len(err.strip().splitlines()) == 1 and "run_options" in err

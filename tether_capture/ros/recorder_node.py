@@ -45,7 +45,7 @@ class RecorderNode(Node):
             raise
         self.create_timer(poll_interval_s, self.poll)
         self.create_timer(flush_interval_s, self.flush)
-        self.stop_signal = None     # as its own executable: the signal that ended it
+        self.stop_signals = None    # as its own executable: its StopSignals
         self.exit_status = 0
         self._announce = announce
         if announce is not None:
@@ -87,16 +87,7 @@ class RecorderNode(Node):
     @property
     def finished(self) -> bool:
         """A signal asked the executable to stop (run_node then ends the spin and closes it)."""
-        return self.stop_signal is not None
-
-    def stop_on_signals(self):
-        """SIGINT and SIGTERM mark the recorder finished, instead of raising in a callback."""
-        import signal
-
-        def on_signal(signum, _frame):
-            self.stop_signal = signum
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, on_signal)
+        return self.stop_signals is not None and self.stop_signals.signum is not None
 
     @property
     def counts(self) -> dict:
@@ -159,10 +150,25 @@ def _recorder_from_parameters(**kw):
             raise InputError("run_options", options_text, "a JSON object")
     text = bagmod.scenario_yaml_text(load_scenario(scenario_file)) if scenario_file else ""
     bagmod.check_output_location(path, storage)
+    signals = StopSignals()     # before the handshake's first line (whoever reads it may stop it at once)
     node = RecorderNode(path, scenario_yaml=text, storage=storage, run_options=run_options,
                         announce=_print_line if announce else None, **kw)
-    node.stop_on_signals()      # after rclpy.init, whose handlers these replace
+    node.stop_signals = signals
     return node
+
+
+class StopSignals:
+    """SIGINT and SIGTERM only noted (after rclpy.init, whose handlers these replace): the recorder
+    is then finished, instead of a KeyboardInterrupt raised wherever it was."""
+
+    def __init__(self):
+        import signal
+        self.signum = None
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._note)
+
+    def _note(self, signum, _frame):
+        self.signum = signum
 
 
 def _print_line(text: str):
