@@ -132,7 +132,9 @@ def test_the_rigid_right_hand_side_is_the_general_one_in_rigid_mode():
         K.rhs(f, y, p, nf, nl, a)
         K.rhs_rigid(f, y, p, nf, nl, b)
         assert a.tobytes() == b.tobytes()
-    assert K.rhs_for_mode(K.MODE_RIGID) is K.RHS_RIGID and K.rhs_for_mode(K.MODE_HELD_TENSION) is K.RHS
+    assert K.rhs_for(p) is K.RHS_RIGID
+    K.set_mode(p, K.MODE_HELD_TENSION)
+    assert K.rhs_for(p) is K.RHS
 
 
 def test_a_passed_in_function_has_a_type_the_cache_finds_again():
