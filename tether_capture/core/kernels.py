@@ -354,9 +354,9 @@ RHS = CompiledFunction(rhs)
 RHS_RIGID = CompiledFunction(rhs_rigid)
 
 
-def rhs_for(p) -> CompiledFunction:
-    """The right-hand side to integrate the tether of parameter vector ``p`` with (its length mode)."""
-    return RHS_RIGID if int(p[P_MODE]) == MODE_RIGID else RHS
+def rhs_for_mode(mode) -> CompiledFunction:
+    """The right-hand side to integrate a tether in length mode ``mode`` with."""
+    return RHS_RIGID if int(mode) == MODE_RIGID else RHS
 
 
 def rhs_for(p) -> CompiledFunction:
