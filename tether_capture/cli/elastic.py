@@ -16,7 +16,7 @@ def add_arguments(el):
     el.add_argument("--tabulated", choices=("stretched", "unstretched"), default="stretched",
                     help="the tether length is the settled length at the start (default) or the rest length")
     el.add_argument("--start", choices=("settled", "slack"), default="settled")
-    el.add_argument("--segments", type=int, default=0, help="also run the lumped-mass chain with N segments")
+    el.add_argument("--segments", type=int, default=0, help="also run the lumped-mass chain with N >= 1 segments (default 0: no chain)")
     el.add_argument("--tether-mass-kg", type=float, default=None,
                     help="tether mass (default: sized for the elastic tether, eqs 30-31)")
 
@@ -26,6 +26,8 @@ def main(args):
     from ..core.elastic import Elasticity, simulate_elastic, size_elastic
     from ..core.lumped import simulate_lumped
 
+    if args.gravity != "second-order":     # the elastic model is eq (15)'s second-order gravity only
+        raise errors.InputError("gravity", args.gravity, "second-order (the elastic tether has no exact-gravity model)")
     flyby, ps, _ = flyby_from_args(args)
     el = Elasticity(errors.positive("young_gpa", args.young_gpa) * 1e9, args.damping_ratio, args.tabulated, args.start)
     if args.tether_mass_kg is None:
