@@ -283,3 +283,11 @@ def test_an_unforeseen_error_is_one_line_not_a_traceback(capsys, monkeypatch):
     monkeypatch.setenv("TETHER_CAPTURE_DEBUG", "1")
     with pytest.raises(RuntimeError):
         cli.main(["arrival"])
+
+
+def test_a_fifo_inside_a_bag_directory_names_the_directory_given(tmp_path, capsys):
+    # the value in the error line is what the user typed (the directory), the entry that is not a
+    # regular file is named beside the allowed range
+    os.mkfifo(tmp_path / "pipe")
+    line = _check_failure(capsys, ["bag", "info", str(tmp_path)])
+    assert f"{tmp_path.name[-12:]}' is invalid: allowed a rosbag2 directory of regular files (pipe in it" in line, line

@@ -104,7 +104,8 @@ def check_bag_files(path: Path):
         except OSError as exc:
             raise InputError("bag", str(p), f"a readable rosbag2 bag ({exc.strerror})") from None
         if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
-            raise InputError("bag", str(p), "a rosbag2 directory of regular files")
+            inside = "" if p == path else f" ({p.name} in it is not one)"
+            raise InputError("bag", str(path), f"a rosbag2 directory of regular files{inside}")
 
 
 def check_sqlite3_crcs(path: Path) -> int:
