@@ -12,9 +12,12 @@ HELP = "Table 4: commanded-length optimisation for a controlled capture"
 
 def add_arguments(oc):
     oc.add_argument("case", help="a case file, e.g. config/control/table4_case1.yaml")
-    oc.add_argument("--optimizer", choices=("dual_annealing", "differential_evolution", "polish"), default=None)
-    oc.add_argument("--seed", type=int, default=None)
-    oc.add_argument("--max-evaluations", type=int, default=None)
+    oc.add_argument("--optimizer", choices=("dual_annealing", "differential_evolution", "polish"), default=None,
+                    help="the global search after the SLSQP polish of the nominal profile, or polish alone "
+                         "(default: the case file's, dual_annealing)")
+    oc.add_argument("--seed", type=int, default=None, help="the optimiser's seed (default: the case file's)")
+    oc.add_argument("--max-evaluations", type=int, default=None,
+                    help="budget of simulations (default: the case file's max_evaluations)")
     oc.add_argument("--length-cap-km", type=float, default=None, help="cap on the tether length up to release")
     oc.add_argument("--out", default=None, help="output directory (default out/control_<case>)")
     oc.add_argument("--no-progress", action="store_true")
