@@ -5,7 +5,11 @@ suite's ``tether_state`` (serialized bytes, as published), calls the services an
 SimulateSteps action of ``tether_dynamics`` (ros/sim_control.py) and reports what it saw.
 
     python -m tether_capture.tools.sim_rig --namespace /rig lockstep   # reset, step 100, step to release, x2
-    python -m tether_capture.tools.sim_rig --namespace /rig pause      # pause a free run, hold, play on
+    python -m tether_capture.tools.sim_rig --namespace /rig pause      # play a paused free run, pause, hold, play on
+
+against a suite started paused in that namespace, e.g. ``tether-capture run S.yaml --paused --namespace /rig``
+(for ``pause`` also ``--real-time-factor X``; without ``--namespace`` the rig's default ``/`` finds a
+``--paused`` run, but a run not started paused lives in a private namespace no rig reaches).
 
 Each script prints one JSON object (the test reads it: test/ros/test_sim_control.py) and ends the
 suite with STATE_QUITTING. Nothing here imports the physics core.
