@@ -132,7 +132,8 @@ def main(args):
         out["interrupted"] = True
         msg = (f"tether-capture: stopped by signal {stop.signum} at step {result.steps}"
                + (f"; the bag {args.record} is closed and readable" if args.record else ""))
-        if args.json:
+        if args.json:             # the run's summary so far, with the keys every interrupted command has
+            out.update(error=msg, exit_status=128 + stop.signum)
             print(json.dumps(out, allow_nan=False))
         print(msg, file=sys.stderr)
         return 128 + stop.signum
