@@ -58,8 +58,9 @@ def test_long_commands_stop_on_a_signal_with_one_json_object(tmp_path, name, sig
     assert len(objs) == 1, out[:500]
     obj = json.loads(objs[0])
     assert obj["interrupted"] is True
-    if name == "run":        # its summary so far, plus the keys of every interrupted command
-        assert obj["exit_status"] == 128 + sig and "stopped by signal" in obj["error"] and "steps" in obj
+    assert obj["exit_status"] == 128 + sig and obj["error"], obj     # the keys of every interrupted command
+    if name == "run":        # with its summary so far
+        assert "stopped by signal" in obj["error"] and "steps" in obj
     assert "Traceback" not in err
     # no worker is left behind (they were forked with the out directory on their command line)
     left = []

@@ -109,6 +109,9 @@ def main(args):
             f"({result['tether_mass_pct_of_propellant']:.0f} % of {m_prop:.1f} kg of propellant); "
             f"{res.evaluations} simulations in {res.wall_s:.1f} s\n"
             f"  wrote {scen_path} (tether-capture run it), {', '.join(figures)}")
+    if stop.signum is not None:       # the keys every interrupted command's JSON has
+        result.update(error=f"tether-capture: optimize-control stopped by signal {stop.signum}; the best so far is "
+                      f"written", exit_status=128 + stop.signum)
     emit(args, result, text)
     if stop.signum is not None:
         return 128 + stop.signum
