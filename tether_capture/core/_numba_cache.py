@@ -5,13 +5,43 @@ function it calls (in another file) changes, so a cached integrator could keep
 an old right-hand side. Keying the cache directory by a hash of every core
 source file makes any edit start from a clean cache; otherwise the compile is
 paid once per machine. A NUMBA_CACHE_DIR set by the user wins.
+
+Each version leaves a directory (tens of MB), so a version seen for the first time
+removes the others that no process has used for KEEP_UNUSED_S, beyond the KEEP
+most recently used ones (a use touches its directory; a checkout running beside
+this one keeps its own).
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import sys
+import time
 from pathlib import Path
+
+KEEP = 4                     # versions kept whatever their age
+KEEP_UNUSED_S = 3600.0       # older unused versions than this go (beyond KEEP)
+
+
+def prune(root: Path, current: Path, now: float | None = None) -> list:
+    """Remove root's numba-* directories other than ``current`` beyond the KEEP most recently
+    used that nobody used for KEEP_UNUSED_S; returns what was removed."""
+    now = time.time() if now is None else now
+    try:
+        others = sorted((d for d in root.glob("numba-*") if d.is_dir() and d != current),
+                        key=lambda d: d.stat().st_mtime, reverse=True)
+    except OSError:
+        return []
+    removed = []
+    for d in others[KEEP:]:
+        try:
+            if now - d.stat().st_mtime > KEEP_UNUSED_S:
+                shutil.rmtree(d, ignore_errors=True)
+                removed.append(d)
+        except OSError:
+            pass
+    return removed
 
 
 def configure() -> str | None:
@@ -37,8 +67,11 @@ def configure() -> str | None:
     fresh = not target.is_dir() or not any(target.iterdir())
     try:
         target.mkdir(parents=True, exist_ok=True)
+        os.utime(target)     # used now (what prune() goes by)
     except OSError:
         return None   # numba falls back to its default locations
+    if fresh:
+        prune(target.parent, target)
     numba = sys.modules.get("numba")
     if numba is not None:   # imported before the core: numba has read its configuration already
         numba.config.CACHE_DIR = str(target)
