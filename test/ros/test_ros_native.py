@@ -129,6 +129,9 @@ def test_read_only_and_out_of_range_sets_are_refused(venus_nodes):
     ("tether_controller", "k2:=0.0", "k2"),
     ("length_profile", "length_profile:=[1.0,3.0]", "length_profile"),
     ("release_monitor", "capture_eccentricity:=1.5", "capture_eccentricity"),
+    # rcl itself drops an override of another type than the params file's value: checked by us
+    ("tether_dynamics", "step_s:=fast", "step_s"),
+    ("release_monitor", "controller:=1", "controller"),
 ])
 def test_out_of_range_parameter_is_one_line_and_exit_2(role, bad, name):
     proc = subprocess.run(node_cmd(role, "--params-file", str(VENUS), "-p", bad), env=_env(),

@@ -19,14 +19,42 @@ from ..core import InputError
 EXIT_BAD_PARAMETER = 2
 
 
+def check_command_line_parameters(args) -> None:
+    """Every ``-p name:=value`` of ``args``' --ros-args sections that names a parameter of the
+    suite, checked as the node would check it (InputError). rcl drops an override whose type
+    differs from the params file's value for that name, so without this a mistyped
+    ``-p step_s:=fast`` beside ``--params-file`` ran silently with the file's value."""
+    import yaml
+
+    from ..scenario import ALL_SCHEMA, check_value
+    in_ros_args = False
+    tokens = list(args)
+    for i, tok in enumerate(tokens):
+        if tok == "--ros-args":
+            in_ros_args = True
+        elif tok == "--":
+            in_ros_args = False
+        elif in_ros_args and tok in ("-p", "--param") and i + 1 < len(tokens) and ":=" in tokens[i + 1]:
+            name, _, text = tokens[i + 1].partition(":=")
+            if name not in ALL_SCHEMA:
+                continue
+            try:
+                value = yaml.safe_load(text)
+            except yaml.YAMLError:
+                value = text
+            check_value(name, value)
+
+
 def run_node(make, args=None, *, until_finished: bool = False, successor=None) -> int:
     """Run the node ``make()`` builds; returns the exit status (the console scripts exit with it).
     ``successor(node)``: when an ``until_finished`` node has finished, what builds the node that
     takes its place once it is gone (tether_dynamics after LoadWorld), or None to end."""
-    rclpy.init(args=sys.argv if args is None else args)
+    args = sys.argv if args is None else args
+    rclpy.init(args=args)
     node = None
     try:
         try:
+            check_command_line_parameters(args)
             node = make()
         except InputError as exc:
             role = getattr(sys.modules.get(make.__module__), "ROLE", "tether_capture")
