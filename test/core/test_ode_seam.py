@@ -134,7 +134,28 @@ def test_the_rigid_right_hand_side_is_the_general_one_in_rigid_mode():
         assert a.tobytes() == b.tobytes()
     assert K.rhs_for(p) is K.RHS_RIGID
     K.set_mode(p, K.MODE_HELD_TENSION)
+    assert K.rhs_for(p) is K.RHS_HELD_TENSION
+    K.set_mode(p, K.MODE_LENGTH_LAW)
     assert K.rhs_for(p) is K.RHS
+
+
+def test_the_held_tension_right_hand_side_is_the_general_one_in_held_tension_mode():
+    """rhs_held_tension (the suite's and the Monte Carlo's controlled steps) gives rhs's bits with a
+    held tension, random states and tensions: eq (15) with the tension input included."""
+    fb = paper_flyby("venus", 95.0, 0.16)
+    p = fb.params()
+    nf, nl = fb.nodes()
+    K.set_mode(p, K.MODE_HELD_TENSION)
+    rng = np.random.default_rng(4)
+    a, b = np.empty(6), np.empty(6)
+    for _ in range(200):
+        K.set_held_tension(p, rng.uniform(0.0, 2000.0))
+        y = np.array([rng.uniform(-7, 7), rng.uniform(-2, 2), rng.uniform(-1.5, 1.5), rng.uniform(-1, 1),
+                      rng.uniform(0.5, 1.5), rng.uniform(-0.1, 0.1)])
+        f = rng.uniform(-2.0, 2.0)
+        K.rhs(f, y, p, nf, nl, a)
+        K.rhs_held_tension(f, y, p, nf, nl, b)
+        assert a.tobytes() == b.tobytes() and a[5] != 0.0
 
 
 def test_a_passed_in_function_has_a_type_the_cache_finds_again():

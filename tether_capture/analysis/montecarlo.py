@@ -488,7 +488,7 @@ def closed_loop(k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, st
         K.set_held_tension(p_hold, applied)
         if math.isnan(fs[k + 1]):
             fs[k + 1] = _step_anomaly(k + 1, fs[0], timing)
-        ts, ys, nfev, status, h_next = dop853.integrate(K.RHS, f, fs[k + 1], y, p_hold, no_nodes, no_nodes, rtol,
+        ts, ys, nfev, status, h_next = dop853.integrate(K.RHS_HELD_TENSION, f, fs[k + 1], y, p_hold, no_nodes, no_nodes, rtol,
                                                         atol, state[0], 100_000)
         last = ys.shape[0] - 1
         ok = status == dop853.STATUS_OK and ys[last, 4] > 0.0

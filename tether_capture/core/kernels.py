@@ -203,7 +203,7 @@ def conic_radius(f, ecc, slr):
     return slr / (1.0 + ecc * math.cos(f))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def conic_anomaly_rate(f, ecc, mu, slr):
     """df/dt of eq (12), written with the semi-latus rectum p = a(1 - e^2)."""
     kappa = 1.0 + ecc * math.cos(f)
@@ -251,14 +251,14 @@ def commanded_length(f, node_f, node_lambda):
     return node_lambda[lo] + w * (node_lambda[hi] - node_lambda[lo])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tension_scale(f, p):
     """N per unit of nondimensional tension u: the axial mass (m1 (m2 + mt) / m) * L * fdot^2."""
     fd = conic_anomaly_rate(f, p[P_ECC], p[P_MU], p[P_SLR])
     return p[P_AXIAL_MASS] * p[P_LENGTH] * fd * fd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def length_acceleration_free(f, y, p):
     """Eq (15) without the tension term: u0, the u that makes lambda'' = 0."""
     ecc = p[P_ECC]
@@ -349,14 +349,28 @@ def rhs(f, y, p, node_f, node_lambda, dy):
         dy[5] = u0 - control_input_from_free(f, y, p, node_f, node_lambda, u0)
 
 
+@njit(cache=True, inline="always")
+def rhs_held_tension(f, y, p, node_f, node_lambda, dy):
+    """``rhs`` in MODE_HELD_TENSION (the suite's and the Monte Carlo's controlled steps), the same
+    operations without the mode dispatch: every callee is inlined, so numba keeps no reference
+    counts per evaluation (see rhs_rigid)."""
+    rhs_rigid(f, y, p, node_f, node_lambda, dy)
+    u0 = length_acceleration_free(f, y, p)
+    dy[5] = u0 - p[P_TENSION_HOLD] / tension_scale(f, p)
+
+
 # The right-hand sides as arguments of the compiled integrator (core/jitarg.py, core/ode.py).
 RHS = CompiledFunction(rhs)
 RHS_RIGID = CompiledFunction(rhs_rigid)
+RHS_HELD_TENSION = CompiledFunction(rhs_held_tension)
 
 
 def rhs_for_mode(mode) -> CompiledFunction:
     """The right-hand side to integrate a tether in length mode ``mode`` with."""
-    return RHS_RIGID if int(mode) == MODE_RIGID else RHS
+    mode = int(mode)
+    if mode == MODE_RIGID:
+        return RHS_RIGID
+    return RHS_HELD_TENSION if mode == MODE_HELD_TENSION else RHS
 
 
 def rhs_for(p) -> CompiledFunction:
