@@ -136,6 +136,8 @@ def test_the_rigid_right_hand_side_is_the_general_one_in_rigid_mode():
     K.set_mode(p, K.MODE_HELD_TENSION)
     assert K.rhs_for(p) is K.RHS_HELD_TENSION
     K.set_mode(p, K.MODE_LENGTH_LAW)
+    assert K.rhs_for(p) is K.RHS_LENGTH_LAW
+    K.set_mode(p, K.MODE_ELASTIC)
     assert K.rhs_for(p) is K.RHS
 
 
@@ -178,3 +180,22 @@ def test_the_integrator_choices_are_one_list():
 
     assert _common.INTEGRATORS is integrators.INTEGRATORS is flyby.INTEGRATORS
     assert all(hasattr(ode, cls) for cls in integrators.INTEGRATORS.values())
+
+
+def test_the_length_law_right_hand_side_is_the_general_one_in_length_law_mode():
+    """rhs_length_law (the closed loop, the control optimiser) gives rhs's bits under eq (43) on a
+    commanded length profile, random states, inside and outside the profile's nodes."""
+    fb = paper_flyby("venus", 120.0, 0.16)
+    p = fb.params()
+    K.set_length_law(p, 100.0, 10.0)          # Table 4's gains
+    nf = np.linspace(-1.5, 1.5, 12)
+    rng = np.random.default_rng(5)
+    nl = rng.uniform(0.6, 1.0, 12)
+    a, b = np.empty(6), np.empty(6)
+    for _ in range(200):
+        y = np.array([rng.uniform(-7, 7), rng.uniform(-2, 2), rng.uniform(-1.5, 1.5), rng.uniform(-1, 1),
+                      rng.uniform(0.5, 1.5), rng.uniform(-0.1, 0.1)])
+        f = rng.uniform(-2.0, 2.0)
+        K.rhs(f, y, p, nf, nl, a)
+        K.rhs_length_law(f, y, p, nf, nl, b)
+        assert a.tobytes() == b.tobytes() and a[5] != 0.0

@@ -25,7 +25,7 @@ def _free_port():
 class Client(threading.Thread):
     """A Foxglove WebSocket protocol client (the `websockets` package, nothing of the suite's):
     subscribes to every advertised channel and keeps (channel, log time, payload) of each message
-    until the last state (finished) and its markers have come, or 60 s of silence."""
+    until the last state (finished) and a marker for every state have come, or 60 s of silence."""
 
     def __init__(self, port):
         super().__init__(daemon=True)
@@ -56,7 +56,7 @@ class Client(threading.Thread):
         factory = DecoderFactory()       # mcap-ros2-support's dynamic decoder, from the schema text
         subs, decoders, finished_at = {}, {}, None
         while True:
-            msg = ws.recv(timeout=60 if finished_at is None else 2)
+            msg = ws.recv(timeout=60)    # silence only ends a broken run: markers may come seconds late on a busy machine
             if isinstance(msg, str):
                 obj = json.loads(msg)
                 if obj.get("op") == "advertise":
@@ -95,7 +95,7 @@ def test_a_client_receives_every_state_raw_and_decodes_it(tmp_path):
     # the server waits for the client to disconnect (however busy the machine): every state reaches it
     nodes = live_view_nodes(scen, port, wait_for_client=True, on_ready=bridges.append, linger_s=300.0)
     result = run_suite(scen, extra_nodes=[lambda ctx: probe.append(Probe(ctx)) or probe[0]] + nodes)
-    client.join(90)
+    client.join(300)
     assert client.error is None, client.error
     assert client.subprotocol == "foxglove.sdk.v1"
     channels = {c["topic"]: c for c in client.channels.values()}

@@ -216,7 +216,7 @@ def conic_radial_rate(f, ecc, mu, slr):
 
 
 # --- control ------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interval_index(xs, x):
     """k with xs[k] <= x < xs[k+1] (xs increasing), clamped to [0, len(xs) - 2]."""
     n = xs.shape[0]
@@ -235,7 +235,7 @@ def interval_index(xs, x):
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def commanded_length(f, node_f, node_lambda):
     """lambda_c(f): linear between nodes, held flat outside them."""
     n = node_f.shape[0]
@@ -359,10 +359,21 @@ def rhs_held_tension(f, y, p, node_f, node_lambda, dy):
     dy[5] = u0 - p[P_TENSION_HOLD] / tension_scale(f, p)
 
 
+@njit(cache=True, inline="always")
+def rhs_length_law(f, y, p, node_f, node_lambda, dy):
+    """``rhs`` in MODE_LENGTH_LAW (eq 43 on the commanded length: the closed loop and the control
+    optimiser), the same operations without the mode dispatch, every callee inlined."""
+    rhs_rigid(f, y, p, node_f, node_lambda, dy)
+    u0 = length_acceleration_free(f, y, p)
+    lam_c = commanded_length(f, node_f, node_lambda)
+    dy[5] = u0 - (u0 + p[P_K1] * (y[4] - lam_c) + p[P_K2] * y[5])
+
+
 # The right-hand sides as arguments of the compiled integrator (core/jitarg.py, core/ode.py).
 RHS = CompiledFunction(rhs)
 RHS_RIGID = CompiledFunction(rhs_rigid)
 RHS_HELD_TENSION = CompiledFunction(rhs_held_tension)
+RHS_LENGTH_LAW = CompiledFunction(rhs_length_law)
 
 
 def rhs_for_mode(mode) -> CompiledFunction:
@@ -370,7 +381,9 @@ def rhs_for_mode(mode) -> CompiledFunction:
     mode = int(mode)
     if mode == MODE_RIGID:
         return RHS_RIGID
-    return RHS_HELD_TENSION if mode == MODE_HELD_TENSION else RHS
+    if mode == MODE_HELD_TENSION:
+        return RHS_HELD_TENSION
+    return RHS_LENGTH_LAW if mode == MODE_LENGTH_LAW else RHS
 
 
 def rhs_for(p) -> CompiledFunction:
