@@ -8,6 +8,7 @@ import math
 import pickle
 
 import numpy as np
+import pytest
 from numba import njit, typeof
 
 from tether_capture import data
@@ -118,46 +119,46 @@ def test_another_model_runs_on_the_same_compiled_integrator():
     np.testing.assert_allclose(d.ts, ts, rtol=1e-5, atol=1e-9)
 
 
-def test_the_rigid_right_hand_side_is_the_general_one_in_rigid_mode():
-    """rhs_rigid (what rigid flybies integrate) gives rhs's bits on a rigid tether, random states."""
-    fb = paper_flyby("venus", 95.0, 0.16)
+def _params_in_mode(mode):
+    """A Venus flyby's parameter vector and length nodes in ``mode`` (with a profile for the law)."""
+    fb = paper_flyby("venus", 120.0, 0.16)
     p = fb.params()
     nf, nl = fb.nodes()
+    if mode == K.MODE_HELD_TENSION:
+        K.set_mode(p, mode)
+    elif mode == K.MODE_LENGTH_LAW:
+        K.set_length_law(p, 100.0, 10.0)          # Table 4's gains
+        nf, nl = np.linspace(-1.5, 1.5, 12), np.random.default_rng(5).uniform(0.6, 1.0, 12)
+    return p, nf, nl
+
+
+@pytest.mark.parametrize("mode,name", [(K.MODE_RIGID, "rhs_rigid"), (K.MODE_HELD_TENSION, "rhs_held_tension"),
+                                       (K.MODE_LENGTH_LAW, "rhs_length_law")])
+def test_each_call_free_right_hand_side_is_the_general_one_in_its_mode(mode, name):
+    """The call-free right-hand sides (rigid flybies; the suite's and the Monte Carlo's held-tension
+    steps; the closed loop's eq 43) give rhs's bits in their mode: random states, held tensions,
+    inside and outside a commanded length profile's nodes."""
+    p, nf, nl = _params_in_mode(mode)
+    fast = getattr(K, name)
     rng = np.random.default_rng(3)
     a, b = np.empty(6), np.empty(6)
     for _ in range(200):
+        if mode == K.MODE_HELD_TENSION:
+            K.set_held_tension(p, rng.uniform(0.0, 2000.0))
         y = np.array([rng.uniform(-7, 7), rng.uniform(-2, 2), rng.uniform(-1.5, 1.5), rng.uniform(-1, 1),
                       rng.uniform(0.5, 1.5), rng.uniform(-0.1, 0.1)])
         f = rng.uniform(-2.0, 2.0)
         K.rhs(f, y, p, nf, nl, a)
-        K.rhs_rigid(f, y, p, nf, nl, b)
-        assert a.tobytes() == b.tobytes()
-    assert K.rhs_for(p) is K.RHS_RIGID
-    K.set_mode(p, K.MODE_HELD_TENSION)
-    assert K.rhs_for(p) is K.RHS_HELD_TENSION
-    K.set_mode(p, K.MODE_LENGTH_LAW)
-    assert K.rhs_for(p) is K.RHS_LENGTH_LAW
-    K.set_mode(p, K.MODE_ELASTIC)
-    assert K.rhs_for(p) is K.RHS
+        fast(f, y, p, nf, nl, b)
+        assert a.tobytes() == b.tobytes() and (mode == K.MODE_RIGID) == (a[5] == 0.0)
 
 
-def test_the_held_tension_right_hand_side_is_the_general_one_in_held_tension_mode():
-    """rhs_held_tension (the suite's and the Monte Carlo's controlled steps) gives rhs's bits with a
-    held tension, random states and tensions: eq (15) with the tension input included."""
-    fb = paper_flyby("venus", 95.0, 0.16)
-    p = fb.params()
-    nf, nl = fb.nodes()
-    K.set_mode(p, K.MODE_HELD_TENSION)
-    rng = np.random.default_rng(4)
-    a, b = np.empty(6), np.empty(6)
-    for _ in range(200):
-        K.set_held_tension(p, rng.uniform(0.0, 2000.0))
-        y = np.array([rng.uniform(-7, 7), rng.uniform(-2, 2), rng.uniform(-1.5, 1.5), rng.uniform(-1, 1),
-                      rng.uniform(0.5, 1.5), rng.uniform(-0.1, 0.1)])
-        f = rng.uniform(-2.0, 2.0)
-        K.rhs(f, y, p, nf, nl, a)
-        K.rhs_held_tension(f, y, p, nf, nl, b)
-        assert a.tobytes() == b.tobytes() and a[5] != 0.0
+def test_the_right_hand_side_is_chosen_by_the_length_mode():
+    p, _, _ = _params_in_mode(K.MODE_RIGID)
+    for mode, fun in ((K.MODE_RIGID, K.RHS_RIGID), (K.MODE_HELD_TENSION, K.RHS_HELD_TENSION),
+                      (K.MODE_LENGTH_LAW, K.RHS_LENGTH_LAW), (K.MODE_ELASTIC, K.RHS)):
+        K.set_mode(p, mode)
+        assert K.rhs_for(p) is fun
 
 
 def test_a_passed_in_function_has_a_type_the_cache_finds_again():
@@ -180,22 +181,3 @@ def test_the_integrator_choices_are_one_list():
 
     assert _common.INTEGRATORS is integrators.INTEGRATORS is flyby.INTEGRATORS
     assert all(hasattr(ode, cls) for cls in integrators.INTEGRATORS.values())
-
-
-def test_the_length_law_right_hand_side_is_the_general_one_in_length_law_mode():
-    """rhs_length_law (the closed loop, the control optimiser) gives rhs's bits under eq (43) on a
-    commanded length profile, random states, inside and outside the profile's nodes."""
-    fb = paper_flyby("venus", 120.0, 0.16)
-    p = fb.params()
-    K.set_length_law(p, 100.0, 10.0)          # Table 4's gains
-    nf = np.linspace(-1.5, 1.5, 12)
-    rng = np.random.default_rng(5)
-    nl = rng.uniform(0.6, 1.0, 12)
-    a, b = np.empty(6), np.empty(6)
-    for _ in range(200):
-        y = np.array([rng.uniform(-7, 7), rng.uniform(-2, 2), rng.uniform(-1.5, 1.5), rng.uniform(-1, 1),
-                      rng.uniform(0.5, 1.5), rng.uniform(-0.1, 0.1)])
-        f = rng.uniform(-2.0, 2.0)
-        K.rhs(f, y, p, nf, nl, a)
-        K.rhs_length_law(f, y, p, nf, nl, b)
-        assert a.tobytes() == b.tobytes() and a[5] != 0.0
