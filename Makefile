@@ -26,7 +26,7 @@ demo: $(STAMP)
 	$(VENV)/bin/tether-capture run config/scenarios/table3_venus.yaml
 
 # The default set (CI runs this too). The long reproductions marked slow (about 15 min more on
-# 2 cores: Table 4 case 2 twice, the 2,000-flyby extremum property test, the colcon workspace,
+# 2 cores: Table 4 case 2 twice, the 2,000-flyby extremum property test, the colcon workspace, the quick report, a planet added to the YAML,
 # the full four-process scenario files) no longer fit CI's 10-minute budget: `make test-all`.
 test: $(STAMP)
 	$(PY) -m pytest -q

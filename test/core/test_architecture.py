@@ -78,6 +78,7 @@ def test_the_paper_flyby_matches_its_parts():
     assert fb.f_start == pytest.approx(ps.asymptote_margin_rad - math.acos(-1.0 / e), rel=1e-12)
 
 
+@pytest.mark.slow      # about 30 s idle: the suite kept under CI's 10 minutes
 def test_a_planet_added_to_the_yaml_alone_works_everywhere(tmp_path, monkeypatch):
     """config/planets.yaml is the only planet list: a new planet (a copy of Venus 20 % farther from
     the Sun) is known to the builder, the Hill radius and the length sweep of maps.py."""

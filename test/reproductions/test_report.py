@@ -12,6 +12,7 @@ def quick_report(tmp_path_factory):
     return write_report(out, quick=True, progress=lambda m: None), out
 
 
+@pytest.mark.slow      # the longest default test (about 70 s idle): the suite kept under CI's 10 minutes
 def test_quick_report_tables_and_marks(quick_report):
     res, out = quick_report
     md = Path(res["report_md"]).read_text()
