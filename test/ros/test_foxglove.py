@@ -61,7 +61,9 @@ class Client(threading.Thread):
                 obj = json.loads(msg)
                 if obj.get("op") == "advertise":
                     new = []
-                    for ch in obj["channels"]:
+                    # /tether_state last: its subscription starts the run, so every other channel is
+                    # subscribed by then (a marker logged before its channel had a subscriber is dropped)
+                    for ch in sorted(obj["channels"], key=lambda c: c["topic"] == "/tether_state"):
                         self.channels[ch["id"]] = ch
                         sub = len(subs) + 1
                         subs[sub] = ch["id"]

@@ -32,6 +32,8 @@ from .raw_tap import SUITE_TOPICS, RawTap, type_name
 DEFAULT_PORT = 8765
 POLL_INTERVAL_S = 0.005
 LINGER_S = 5.0
+SUBSCRIBE_SETTLE_S = 0.2
+SUBSCRIBE_SETTLE_MAX_S = 2.0
 BACKLOG = 1 << 17
 TOPICS = SUITE_TOPICS             # the one topic table (ros/qos.py), tether_markers included
 
@@ -63,6 +65,7 @@ class FoxgloveBridgeNode(Node):
         self._client_channels = set()     # (client id, channel id) now subscribed (not rclpy's _subscriptions)
         self._no_subscriber = threading.Event()
         self._no_subscriber.set()
+        self._last_subscribe = 0.0
         bridge = self
 
         class Listener(ServerListener):
@@ -71,6 +74,7 @@ class FoxgloveBridgeNode(Node):
                     bridge.client_ids.add(client.id)
                     bridge._client_channels.add((client.id, channel.id))
                     bridge._no_subscriber.clear()
+                    bridge._last_subscribe = time.monotonic()
                 if channel.topic == "/" + qos.TOPIC_STATE:
                     bridge._subscribed.set()
 
@@ -113,6 +117,11 @@ class FoxgloveBridgeNode(Node):
         while not self._subscribed.wait(0.05):
             if (stop is not None and stop()) or (t_end is not None and time.monotonic() > t_end):
                 return False
+        # a client subscribes its panels' channels one after another: let the others follow
+        # (at most SUBSCRIBE_SETTLE_MAX_S), so that their first messages are not dropped
+        t_max = time.monotonic() + SUBSCRIBE_SETTLE_MAX_S
+        while time.monotonic() - self._last_subscribe < SUBSCRIBE_SETTLE_S and time.monotonic() < t_max:
+            time.sleep(0.02)
         return True
 
     def poll(self) -> int:
