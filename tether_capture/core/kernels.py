@@ -281,15 +281,27 @@ def control_input(f, y, p, node_f, node_lambda):
                                    length_acceleration_free(f, y, p))
 
 
+@njit(cache=True, inline="always")
+def length_law_input(f, y, p, node_f, node_lambda, u0):
+    """Eq (43): u = u0 + k1 (lambda - lambda_c) + k2 lambda' (MODE_LENGTH_LAW)."""
+    lam_c = commanded_length(f, node_f, node_lambda)
+    return u0 + p[P_K1] * (y[4] - lam_c) + p[P_K2] * y[5]
+
+
+@njit(cache=True, inline="always")
+def held_tension_input(f, p):
+    """u of the held tension T: T / (N per unit u) (MODE_HELD_TENSION)."""
+    return p[P_TENSION_HOLD] / tension_scale(f, p)
+
+
 @njit(cache=True)
 def control_input_from_free(f, y, p, node_f, node_lambda, u0):
     """u given u0 (eq 43's zero-acceleration input), so callers compute u0 once."""
     mode = int(p[P_MODE])
     if mode == MODE_LENGTH_LAW:
-        lam_c = commanded_length(f, node_f, node_lambda)
-        return u0 + p[P_K1] * (y[4] - lam_c) + p[P_K2] * y[5]
+        return length_law_input(f, y, p, node_f, node_lambda, u0)
     if mode == MODE_HELD_TENSION:
-        return p[P_TENSION_HOLD] / tension_scale(f, p)
+        return held_tension_input(f, p)
     if mode == MODE_ELASTIC:
         return elastic_tension(f, y, p) / tension_scale(f, p)
     return u0
@@ -356,7 +368,7 @@ def rhs_held_tension(f, y, p, node_f, node_lambda, dy):
     counts per evaluation (see rhs_rigid)."""
     rhs_rigid(f, y, p, node_f, node_lambda, dy)
     u0 = length_acceleration_free(f, y, p)
-    dy[5] = u0 - p[P_TENSION_HOLD] / tension_scale(f, p)
+    dy[5] = u0 - held_tension_input(f, p)
 
 
 @njit(cache=True, inline="always")
@@ -365,8 +377,7 @@ def rhs_length_law(f, y, p, node_f, node_lambda, dy):
     optimiser), the same operations without the mode dispatch, every callee inlined."""
     rhs_rigid(f, y, p, node_f, node_lambda, dy)
     u0 = length_acceleration_free(f, y, p)
-    lam_c = commanded_length(f, node_f, node_lambda)
-    dy[5] = u0 - (u0 + p[P_K1] * (y[4] - lam_c) + p[P_K2] * y[5])
+    dy[5] = u0 - length_law_input(f, y, p, node_f, node_lambda, u0)
 
 
 # The right-hand sides as arguments of the compiled integrator (core/jitarg.py, core/ode.py).
