@@ -143,7 +143,6 @@ class FoxgloveBridgeNode(Node):
             try:
                 while self.poll():
                     pass
-                self.closed = True
                 if not self._no_subscriber.is_set():
                     print(f"live view: run finished; serving queued messages until the client disconnects "
                           f"(at most {self.linger_s:g} s)", file=sys.stderr, flush=True)
