@@ -28,12 +28,16 @@ demo: $(STAMP)
 # The default set (CI runs this too). The long reproductions marked slow (about 15 min more on
 # 2 cores: Table 4 case 2 twice, the 2,000-flyby extremum property test, the colcon workspace, the quick report, a planet added to the YAML,
 # the full four-process scenario files) no longer fit CI's 10-minute budget: `make test-all`.
+# Two pytest workers (pytest-xdist), a test file to a worker so that a module's fixtures are built once:
+# the ROS tests spend much of their time waiting on other processes, so this halves the wall time on 2 cores.
+# `make test TEST_WORKERS=0` runs in one process.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # The long reproductions too (marked slow).
 test-all: $(STAMP)
-	$(PY) -m pytest -q -m "slow or not slow"
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "slow or not slow"
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_startup.py
