@@ -22,7 +22,7 @@ setup: $(STAMP)
 	$(PY) -m tether_capture.core.warmup
 
 # The main job: a capture scenario (the Venus optimum of Table 3) through the node suite.
-demo: $(STAMP)
+demo: setup
 	$(VENV)/bin/tether-capture run config/scenarios/table3_venus.yaml
 
 # The default set (CI runs this too). The long reproductions marked slow (about 15 min more on
@@ -32,11 +32,11 @@ demo: $(STAMP)
 # the ROS tests spend much of their time waiting on other processes, so this halves the wall time on 2 cores.
 # `make test TEST_WORKERS=0` runs in one process.
 TEST_WORKERS ?= 2
-test: $(STAMP)
+test: setup
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # The long reproductions too (marked slow).
-test-all: $(STAMP)
+test-all: setup
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "slow or not slow"
 
 bench: $(STAMP)

@@ -1,23 +1,33 @@
 """Build the compiled core into numba's cache (``make setup`` runs this), so that the first
-demo run does not compile. ``python -m tether_capture.core.warmup``; prints what it built."""
+demo run does not compile. ``python -m tether_capture.core.warmup``; prints what it built.
+
+The two halves (the solver's flyby, sizing and searches; the suite's stepper) compile in two
+processes at once when the machine has two cores: numba compiles on one core, and the cache's
+files are written atomically, so the halves can share the cache directory."""
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 
 
-def warm() -> float:
-    t0 = time.perf_counter()
+def _venus_flyby():
     from .. import data
-    from . import Flyby, InitialConditions, LengthControl, size_tether, solve, summarize
-    from . import kernels as K
-    from .control import TensionLaw
-    from .stepper import FlybyStepper
+    from . import Flyby, InitialConditions
 
     ps = data.paper_system()
     fb = Flyby.hyperbolic(data.arrival("venus"), ps.system(tether_mass=37.1),
                           InitialConditions(math.radians(95.0), math.radians(0.16)), ps.asymptote_margin_rad)
+    return ps, fb
+
+
+def warm_solver() -> None:
+    """The compiled flyby, the sizing, the length law and the extremum searches."""
+    from . import LengthControl, size_tether, solve, summarize
+    from . import kernels as K
+
+    ps, fb = _venus_flyby()
     size_tether(fb, ps.material)
     law = fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
     sol = solve(law)
@@ -25,6 +35,14 @@ def warm() -> float:
     for q in (K.Q_PAYLOAD_ECC, K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_TENSION_CM, K.Q_LENGTH):
         sol.extrema(q, fb=0.0)
     sol.extremum_and_candidates(K.Q_TENSION_CM, 1.0, 2e-3)
+
+
+def warm_stepper() -> None:
+    """The node suite's stepper, rigid and tension-controlled, and the tension law."""
+    from .control import TensionLaw
+    from .stepper import FlybyStepper
+
+    _, fb = _venus_flyby()
     for controlled in (False, True):
         st = FlybyStepper(fb, 1.0, controlled)
         tl = TensionLaw(st.p, 100.0, 10.0, 1.0, 1e6)
@@ -32,6 +50,21 @@ def warm() -> float:
         for _ in range(3):
             cmd = tl.decide(s.true_anomaly, s.nondimensional, 1.0).tension if controlled else None
             s = st.advance(cmd)
+
+
+def warm() -> float:
+    t0 = time.perf_counter()
+    if (os.cpu_count() or 1) < 2:
+        warm_solver()
+        warm_stepper()
+        return time.perf_counter() - t0
+    import multiprocessing
+
+    # spawn: the child starts from a clean interpreter (no numba state forked mid-compile)
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        stepper = pool.apply_async(warm_stepper)
+        warm_solver()
+        stepper.get()
     return time.perf_counter() - t0
 
 
