@@ -22,6 +22,7 @@ from ..scenario import check_value, make_tension_law
 from . import qos, wire
 from .convert import FRAME_ID, nondimensional_state
 from .parameters import declare_node_parameters, live_update_check
+from .raw_tap import recordable
 
 ROLE = "tether_controller"
 
@@ -48,7 +49,7 @@ class ControllerNode(Node):
         self._lengths = {}
         self.direct_command = self.own_state = None   # guards.wire (same process)
         self.rejected_states = 0
-        self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
+        self.pub = recordable(self, self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM))
         # raw: a wired controller takes the dynamics node's own state object and never decodes the bytes
         self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_raw_state, qos.STREAM, raw=True)
         self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length, qos.STREAM, raw=True)

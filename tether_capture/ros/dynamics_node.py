@@ -23,6 +23,7 @@ from ..scenario import make_stepper
 from . import guards, qos
 from . import wire
 from .parameters import declare_node_parameters
+from .raw_tap import recordable
 from .sim_control import SimControl
 
 ROLE = "tether_dynamics"
@@ -86,8 +87,9 @@ class DynamicsNode(Node):
         self.previous_state = (None, None)  # (bytes, state) published before it
         self.published_states = 0
 
-        self.state_pub = self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM)
-        self.clock_pub = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)
+        # recordable: an in-process recorder takes the bytes at the publisher (ros/raw_tap.py)
+        self.state_pub = recordable(self, self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM))
+        self.clock_pub = recordable(self, self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK))
         self.trusted = guards.TrustedInputs(self)   # filled by bringup when the nodes share a process
         self.wired_release = None                   # that release monitor's fully qualified name
         t = self.trusted

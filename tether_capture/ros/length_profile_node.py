@@ -17,6 +17,7 @@ from ..core.stepper import FlybyStepper
 from ..scenario import commanded_length_ratio
 from . import guards, qos, wire
 from .parameters import declare_node_parameters
+from .raw_tap import recordable
 
 ROLE = "length_profile"
 
@@ -31,7 +32,7 @@ class LengthProfileNode(Node):
         commanded_length_ratio(self.profile, flyby.f_start)   # compiled code loaded before the topics exist
         self.nominal_length = self.scen["tether_length_m"]
         self.published_commands = 0
-        self.pub = self.create_publisher(LengthCommand, qos.TOPIC_LENGTH, qos.STREAM)
+        self.pub = recordable(self, self.create_publisher(LengthCommand, qos.TOPIC_LENGTH, qos.STREAM))
         self.clock_guard = guards.ClockGuard()
         # raw both ways (ros/wire.py): a tick's stamp is read, and the command written, by one struct call
         self.create_subscription(Clock, qos.TOPIC_CLOCK, self._on_clock, qos.CLOCK, raw=True)

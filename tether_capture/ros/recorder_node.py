@@ -1,9 +1,16 @@
 """bag_recorder: writes every topic of the suite, /clock included, into a rosbag2 bag.
 
-The subscriptions are raw (nothing is decoded, see ros/raw_tap.py): a timer takes
-whatever has arrived every ``poll_interval_s``, in one batch, which keeps recording
-cheap for the lockstep suite. A message's simulation-time stamp is its bag timestamp:
-a bag replays on the simulation's time line.
+In the run's process (``at_publisher``, the default) the suite's own publishers hand the
+recorder the bytes they publish (ros/raw_tap.py): no DDS delivery to a reader of the
+recorder's and no take, which keeps recording cheap for the lockstep suite. Every other topic
+(an outside controller's, ``--tension-from``, the markers, /diagnostics), and every topic of
+the recorder as its own executable, is taken from raw subscriptions (nothing is decoded); so
+are the messages of any other publisher that joins a topic recorded at its publishers (told by
+its GID, checked every ``GRAPH_POLL_S``). A timer takes whatever has arrived every
+``poll_interval_s``, in one batch. A message's simulation-time stamp is its bag timestamp
+(``log_time`` and ``publish_time`` alike, whichever way it was recorded): a bag replays on the
+simulation's time line, and a message recorded at its publisher is filed in the order it was
+published.
 
 Each topic's channel records the QoS profiles its publishers offered, read from the ROS graph
 when the topic's first message is written (as rosbag2 does on discovering a topic); a topic
@@ -23,7 +30,7 @@ from . import environment  # noqa: F401
 from rclpy.node import Node
 
 from ..bag import BagWriter, qos_profile_dict
-from .raw_tap import RawTap
+from .raw_tap import GRAPH_POLL_S, RawTap
 
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
@@ -33,9 +40,9 @@ MATCH_POLL_S = 0.01
 class RecorderNode(Node):
     def __init__(self, path, *, scenario_yaml: str, storage: str = "mcap", run_options=None, context=None,
                  flush_interval_s: float = FLUSH_INTERVAL_S, poll_interval_s: float = POLL_INTERVAL_S,
-                 name: str = "bag_recorder", announce=None):
+                 name: str = "bag_recorder", announce=None, at_publisher: bool = True):
         super().__init__(name, context=context)
-        self._tap = RawTap(name + "_tap", context)
+        self._tap = RawTap(name + "_tap", context, at_publisher=at_publisher)
         self.tap_subscriptions = self._tap.subscriptions
         try:
             self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options,
@@ -45,6 +52,9 @@ class RecorderNode(Node):
             raise
         self.create_timer(poll_interval_s, self.poll)
         self.create_timer(flush_interval_s, self.flush)
+        if self._tap.at_publisher:
+            self._tap.check_publishers()
+            self.create_timer(GRAPH_POLL_S, self._tap.check_publishers)
         self.stop_signals = None    # as its own executable: its StopSignals
         self.exit_status = 0
         self._announce = announce
@@ -93,8 +103,14 @@ class RecorderNode(Node):
     def counts(self) -> dict:
         return dict(self.bag.counts)
 
+    @property
+    def recorded_at_publisher(self) -> list:
+        """The topics (recorded names) the suite's own publishers hand over."""
+        return sorted(t[1] for t in self._tap.at_publisher.values())
+
     def close(self):
         if not self.bag.closed:
+            self._tap.detach()      # the local publishers hand over nothing more; what they did is taken
             while self.poll():
                 pass
             self.bag.close()

@@ -18,6 +18,7 @@ from ..scenario import make_release_monitor
 from . import qos, wire
 from .convert import FRAME_ID
 from .parameters import declare_node_parameters
+from .raw_tap import recordable
 
 ROLE = "release_monitor"
 
@@ -33,8 +34,8 @@ class ReleaseNode(Node):
         self.direct_release = self.direct_ack = self.own_state = None   # guards.wire (same process)
         self.rejected_states = 0
         self._participant_cdr = wire.cdr_string(self.participant)
-        self.ack_pub = self.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM)
-        self.release_pub = self.create_publisher(ReleaseEvent, qos.TOPIC_RELEASE, qos.LATCHED)
+        self.ack_pub = recordable(self, self.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM))
+        self.release_pub = recordable(self, self.create_publisher(ReleaseEvent, qos.TOPIC_RELEASE, qos.LATCHED))
         # raw: a wired monitor takes the dynamics node's own state object and never decodes the bytes
         self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_raw_state, qos.STREAM, raw=True)
 
