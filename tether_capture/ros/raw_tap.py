@@ -162,7 +162,7 @@ class RawTap:
         self._gids = None
         if len(topics) > _ORDERS:
             raise ValueError(f"at most {_ORDERS} topics in one tap")
-        local = _local(context) if at_publisher else None
+        local = _local(self.node.context) if at_publisher else None
         if local is not None:
             try:
                 self._gids = _Gids()
