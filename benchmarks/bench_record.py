@@ -53,6 +53,15 @@ def bag_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
+MODES = {   # key: (what is printed, storage, recorder's at_publisher; None: the recorder process)
+    None: ("without recording", None, None),
+    "publisher": ("mcap, at the publisher", "mcap", True),
+    "subscribed": ("mcap, by subscription", "mcap", False),
+    "sqlite3": ("sqlite3, at the publisher", "sqlite3", True),
+    "process": ("mcap, own process", "mcap", None),
+}
+
+
 def main(argv=None):
     from tether_capture.bag import scenario_yaml_text
     from tether_capture.ros.bringup import run_suite
@@ -63,22 +72,25 @@ def main(argv=None):
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--process", action="store_true", help="also the recorder in its own process")
+    ap.add_argument("--only-suite", action="store_true", help="the suite runs alone (no per-message parts)")
     args = ap.parse_args(argv)
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f}")
     base = load_scenario(ROOT / "config" / "scenarios" / "table3_venus.yaml")
     tmp = Path(tempfile.mkdtemp(prefix="bench_bags_"))
-    modes = (None, "mcap", "sqlite3", "process")
+    modes = [m for m in MODES if m != "process" or args.process]
     for label, scen in (("rigid length", base), ("tension-controlled", base.with_values(controller=True))):
         run_suite(scen.with_values(step_s=200.0))    # warm-up (JIT, discovery)
         best, lost = {}, {}
         for i in range(args.repeat):
-            for storage in modes:
-                path = tmp / f"{label.split()[0]}_{storage}_{i}"
+            for mode in modes:
+                _, storage, at_publisher = MODES[mode]
+                path = tmp / f"{label.split()[0]}_{mode}_{i}"
                 extra, peers, ns, child = [], [], "auto", 0.0
-                if storage in ("mcap", "sqlite3"):
-                    extra = [lambda ctx, p=path, s=storage: RecorderNode(
-                        p, scenario_yaml=scenario_yaml_text(scen), storage=s, context=ctx)]
-                elif storage == "process":     # started first; the run waits until it has matched
+                if at_publisher is not None:
+                    extra = [lambda ctx, p=path, s=storage, a=at_publisher: RecorderNode(
+                        p, scenario_yaml=scenario_yaml_text(scen), storage=s, context=ctx, at_publisher=a)]
+                elif mode == "process":     # started first; the run waits until it has matched
                     ns = guards.run_namespace()
                     peers = [RecorderProcess(path, scenario=scen, namespace=ns)]
                 c0 = time.process_time()
@@ -94,32 +106,38 @@ def main(argv=None):
                         if status != 0:
                             raise SystemExit(f"the recorder process exited with status {status}")
                 wall_rate, cpu_step = r.steps / r.wall_s, cpu / r.steps
-                if storage is not None:
-                    lost[storage] = max(lost.get(storage, 0), r.steps + 1 - bag_states(path))
-                old = best.get(storage)
-                best[storage] = (max(old[0], wall_rate) if old else wall_rate,
-                                 min(old[1], cpu_step) if old else cpu_step, r.steps, path,
-                                 min(old[4], child / r.steps) if old else child / r.steps)
-        # the recorder process's start-up and stop alone (no run): what its CPU per step above includes
-        u0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        idle = RecorderProcess(tmp / f"{label.split()[0]}_idle", scenario=scen, namespace=guards.run_namespace())
-        idle.heard.wait(30)
-        idle.stop()
-        u1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        idle_cpu = u1.ru_utime + u1.ru_stime - u0.ru_utime - u0.ru_stime
+                if mode is not None:
+                    lost[mode] = max(lost.get(mode, 0), r.steps + 1 - bag_states(path))
+                old = best.get(mode)
+                best[mode] = (max(old[0], wall_rate) if old else wall_rate,
+                              min(old[1], cpu_step) if old else cpu_step, r.steps, path,
+                              min(old[4], child / r.steps) if old else child / r.steps)
+        idle_cpu = None
+        if args.process:    # the recorder process's start-up and stop alone (no run): in its CPU per step above
+            u0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            idle = RecorderProcess(tmp / f"{label.split()[0]}_idle", scenario=scen, namespace=guards.run_namespace())
+            idle.heard.wait(30)
+            idle.stop()
+            u1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            idle_cpu = u1.ru_utime + u1.ru_stime - u0.ru_utime - u0.ru_stime
         r0, c0, steps, _, _ = best[None]
-        print(f"{label}: {steps} steps, best of {args.repeat}")
-        print(f"  without recording   {r0:8.0f} steps/s   {c0 * 1e6:7.1f} us CPU/step")
-        for storage in modes[1:]:
-            r1, c1, _, path, child = best[storage]
-            name = "mcap, own process" if storage == "process" else f"{storage}, in-process"
-            print(f"  recording, {name:18s} {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step of the suite's process   "
-                  f"cost {100 * (1 - r1 / r0):5.1f} % of the rate (wall), {100 * (1 - c0 / c1):5.1f} % (CPU)   "
-                  f"bag {bag_bytes(path) / 1e6:.1f} MB, at worst {lost[storage]} of {steps + 1} states lost"
+        print(f"{label}: {steps} steps, best of {args.repeat}; load average {os.getloadavg()[0]:.1f}")
+        print(f"  {MODES[None][0]:28s} {r0:8.0f} steps/s   {c0 * 1e6:7.1f} us CPU/step")
+        for mode in modes[1:]:
+            r1, c1, _, path, child = best[mode]
+            print(f"  recording, {MODES[mode][0]:17s} {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step of the suite's "
+                  f"process (+{(c1 - c0) * 1e6:5.1f})   cost {100 * (1 - r1 / r0):5.1f} % of the rate (wall), "
+                  f"{100 * (1 - c0 / c1):5.1f} % (CPU)   bag {bag_bytes(path) / 1e6:.1f} MB, at worst {lost[mode]} of "
+                  f"{steps + 1} states lost"
                   + (f"   (the recorder process: {child * 1e6:.1f} us CPU/step, its start-up and stop included; "
                      f"those alone, without a run: {idle_cpu:.2f} s CPU = {idle_cpu / steps * 1e6:.1f} us/step)"
-                     if storage == "process" else ""))
-        last = best["mcap"][3]
+                     if mode == "process" else ""))
+        pub, sub = best["publisher"][1] - c0, best["subscribed"][1] - c0
+        print(f"  ratio: recording at the publisher adds {pub * 1e6:.1f} us CPU a step, by subscription "
+              f"{sub * 1e6:.1f} us: x{pub / sub:.2f}" if sub > 0 else "  ratio: n/a (no cost measured)")
+        last = best["publisher"][3]
+    if args.only_suite:
+        return
     delivery_and_take(args.repeat)
     writer_alone(last, tmp, args.repeat)
 
@@ -133,14 +151,16 @@ def delivery_and_take(repeat: int, steps: int = 300, per_poll: int = 10):
     from tether_capture_msgs.msg import StepAck, TetherState
 
     from tether_capture.ros import qos
-    from tether_capture.ros.raw_tap import RawTap
+    from tether_capture.ros.raw_tap import RawTap, recordable
 
     ctx = rclpy.Context()
     rclpy.init(args=[], context=ctx)
     node = Node("bench_publisher", context=ctx)
-    kinds = [(node.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK), serialize_message(Clock())),
-             (node.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM), serialize_message(TetherState())),
-             (node.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM), serialize_message(StepAck()))]
+    # registered as the suite's publishers are: the publisher-side tap hands their bytes over
+    kinds = [(recordable(node, node.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)), serialize_message(Clock())),
+             (recordable(node, node.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM)),
+              serialize_message(TetherState())),
+             (recordable(node, node.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM)), serialize_message(StepAck()))]
 
     def publish_cost(tap):
         best = float("inf")
@@ -158,6 +178,22 @@ def delivery_and_take(repeat: int, steps: int = 300, per_poll: int = 10):
         return best
 
     bare = publish_cost(None)
+    # at the publisher: the hand-over inside publish, then the tap's take of what was handed over
+    tap = RawTap("bench_tap_at_publisher", ctx, at_publisher=True)
+    assert len(tap.at_publisher) == 3, "the bench's publishers were not attached"
+    handing = publish_cost(tap)
+    hand_take = float("inf")
+    for _ in range(repeat):
+        spent, n = 0.0, 0
+        for _ in range(steps // per_poll):
+            for _ in range(per_poll):
+                for pub, data in kinds:
+                    pub.publish(data)
+            t0 = time.thread_time()
+            n += len(tap.take())
+            spent += time.thread_time() - t0
+        hand_take = min(hand_take, spent / n)
+    tap.destroy()
     tap = RawTap("bench_tap", ctx)
     time.sleep(1.0)                               # discovery: the reader matched
     with_reader = publish_cost(tap)
@@ -190,6 +226,10 @@ def delivery_and_take(repeat: int, steps: int = 300, per_poll: int = 10):
           f"(publish {1e6 * bare:.2f} us without it, {1e6 * with_reader:.2f} us with it)")
     print(f"  take: rclpy take_message {1e6 * raw_take:5.2f} us/message; the raw tap's take in all "
           f"{1e6 * tap_take:5.2f} us/message (its Python {1e6 * (tap_take - raw_take):.2f})")
+    print(f"  at the publisher instead: the hand-over in publish {1e6 * (handing - bare):5.2f} us/message, "
+          f"the tap's take of it {1e6 * hand_take:5.2f} us/message: {1e6 * (handing - bare + hand_take):.2f} "
+          f"against {1e6 * (with_reader - bare + tap_take):.2f} by subscription (the writer's share below comes "
+          f"on top of both)")
 
 
 def writer_alone(src: Path, tmp: Path, repeat: int):

@@ -54,6 +54,26 @@ def type_name(msgtype) -> str:
     return msgtype.__module__.split(".")[0] + "/msg/" + msgtype.__name__
 
 
+_STORE = []
+
+
+def _cdr_serializer(msgtype):
+    """``f(msg)``: the bytes rmw's ``publish(msg)`` puts on the wire. rclpy's serialize_message
+    leaves its alignment padding as the heap had it (rmw zeroes it); so a message published as an
+    object (the release event, a command in a foreign frame: never the lockstep's packed bytes) is
+    serialized and then written again by the bag's typestore, whose padding is zero. Prepared
+    (rosbags generates its code on first use) when a tap attaches, not in the middle of a run."""
+    if not _STORE:
+        from ..bag.types import typestore
+        _STORE.append(typestore())
+    store, name = _STORE[0], type_name(msgtype)
+
+    def serialize(msg) -> bytes:
+        return bytes(store.serialize_cdr(store.deserialize_cdr(serialize_message(msg), name), name))
+    serialize(msgtype())
+    return serialize
+
+
 class _Tapped:
     """A registered publisher; while taps are attached its ``publish`` also hands them the bytes."""
 
@@ -67,11 +87,12 @@ class _Tapped:
         self.sinks.append((append, key))
         if len(self.sinks) > 1:
             return
-        pub, sinks, serialize = self.pub, self.sinks, serialize_message
+        pub, sinks = self.pub, self.sinks
+        serialize = _cdr_serializer(pub.msg_type)
         publish_bytes = type(pub).publish.__get__(pub)      # rclpy's: bytes go out through publish_raw
 
         def publish(msg):
-            data = msg if isinstance(msg, bytes) else serialize(msg)   # what publish(msg) would serialize
+            data = msg if isinstance(msg, bytes) else serialize(msg)   # what publish(msg) would put out
             publish_bytes(data)
             for add, at in sinks:
                 add((at, data))
