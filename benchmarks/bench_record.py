@@ -93,10 +93,17 @@ def main(argv=None):
                 elif mode == "process":     # started first; the run waits until it has matched
                     ns = guards.run_namespace()
                     peers = [RecorderProcess(path, scenario=scen, namespace=ns)]
+                marks = {}
                 c0 = time.process_time()
                 try:
-                    r = run_suite(scen, extra_nodes=extra, peers=peers, namespace=ns)
-                    cpu = time.process_time() - c0
+                    # CPU time of the stepping alone (first spin to the final state), and of the rest (the
+                    # nodes' and the recorder's start and end) apart; the wall rate is the stepping's
+                    r = run_suite(scen, extra_nodes=extra, peers=peers, namespace=ns,
+                                  on_ready=lambda _d: marks.setdefault("ready", time.process_time()),
+                                  progress=lambda s: s.finished and marks.setdefault("end", time.process_time()))
+                    total = time.process_time() - c0
+                    cpu = marks["end"] - marks["ready"]
+                    fixed = total - cpu
                 finally:
                     if peers:
                         u0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -111,7 +118,8 @@ def main(argv=None):
                 old = best.get(mode)
                 best[mode] = (max(old[0], wall_rate) if old else wall_rate,
                               min(old[1], cpu_step) if old else cpu_step, r.steps, path,
-                              min(old[4], child / r.steps) if old else child / r.steps)
+                              min(old[4], child / r.steps) if old else child / r.steps,
+                              min(old[5], fixed) if old else fixed)
         idle_cpu = None
         if args.process:    # the recorder process's start-up and stop alone (no run): in its CPU per step above
             u0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -120,21 +128,23 @@ def main(argv=None):
             idle.stop()
             u1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             idle_cpu = u1.ru_utime + u1.ru_stime - u0.ru_utime - u0.ru_stime
-        r0, c0, steps, _, _ = best[None]
+        r0, c0, steps, _, _, f0 = best[None]
         print(f"{label}: {steps} steps, best of {args.repeat}; load average {os.getloadavg()[0]:.1f}")
-        print(f"  {MODES[None][0]:28s} {r0:8.0f} steps/s   {c0 * 1e6:7.1f} us CPU/step")
+        print(f"  {MODES[None][0]:27s} {r0:8.0f} steps/s   {c0 * 1e6:7.1f} us CPU/step           "
+              f"start and end {f0 * 1e3:6.1f} ms CPU")
         for mode in modes[1:]:
-            r1, c1, _, path, child = best[mode]
-            print(f"  recording, {MODES[mode][0]:17s} {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step of the suite's "
-                  f"process (+{(c1 - c0) * 1e6:5.1f})   cost {100 * (1 - r1 / r0):5.1f} % of the rate (wall), "
-                  f"{100 * (1 - c0 / c1):5.1f} % (CPU)   bag {bag_bytes(path) / 1e6:.1f} MB, at worst {lost[mode]} of "
-                  f"{steps + 1} states lost"
+            r1, c1, _, path, child, f1 = best[mode]
+            print(f"  recording, {MODES[mode][0]:16s} {r1:8.0f} steps/s   {c1 * 1e6:7.1f} us CPU/step (+{(c1 - c0) * 1e6:5.1f})   "
+                  f"start and end {f1 * 1e3:6.1f} ms CPU (+{(f1 - f0) * 1e3:5.1f})   cost {100 * (1 - r1 / r0):5.1f} % of "
+                  f"the rate (wall), {100 * (1 - c0 / c1):5.1f} % (CPU)   bag {bag_bytes(path) / 1e6:.1f} MB, at worst "
+                  f"{lost[mode]} of {steps + 1} states lost"
                   + (f"   (the recorder process: {child * 1e6:.1f} us CPU/step, its start-up and stop included; "
                      f"those alone, without a run: {idle_cpu:.2f} s CPU = {idle_cpu / steps * 1e6:.1f} us/step)"
                      if mode == "process" else ""))
         pub, sub = best["publisher"][1] - c0, best["subscribed"][1] - c0
-        print(f"  ratio: recording at the publisher adds {pub * 1e6:.1f} us CPU a step, by subscription "
-              f"{sub * 1e6:.1f} us: x{pub / sub:.2f}" if sub > 0 else "  ratio: n/a (no cost measured)")
+        print(f"  ratio: recording at the publisher adds {pub * 1e6:.1f} us CPU a step ({100 * pub / (c0 + pub):.1f} % of "
+              f"the rate), by subscription {sub * 1e6:.1f} us ({100 * sub / (c0 + sub):.1f} %): x{pub / sub:.2f}"
+              if sub > 0 else "  ratio: n/a (no cost measured)")
         last = best["publisher"][3]
     if args.only_suite:
         return

@@ -48,7 +48,7 @@ SCENARIO_QOS = {"history": "keep_last", "depth": 1, "reliability": "reliable", "
 
 def qos_text(profiles: list) -> str:
     """The YAML text of a list of profiles (MCAP channel metadata, sqlite3 topics table)."""
-    return yaml.safe_dump(list(profiles), sort_keys=False, default_flow_style=False).strip() if profiles else ""
+    return _dump(list(profiles)).strip() if profiles else ""
 
 
 def parse_qos_text(text: str) -> list:
@@ -85,14 +85,28 @@ def bag_metadata(storage: str, files: list, topics: list, custom_data: dict) -> 
     }}
 
 
+# libyaml's emitter when PyYAML has it: closing a bag spent 0.1 s CPU in the pure-Python one
+# (bench_record.py, start and end); the same documents (a long string may break its lines elsewhere)
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def _dump(data) -> str:
+    return yaml.dump(data, Dumper=_DUMPER, sort_keys=False, default_flow_style=False)
+
+
 def dump(metadata: dict) -> str:
-    return yaml.safe_dump(metadata, sort_keys=False, default_flow_style=False)
+    return _dump(metadata)
 
 
-def write_metadata_file(directory: Path, metadata: dict) -> None:
-    """metadata.yaml, replaced atomically (a reader never sees half a file)."""
+def write_metadata_file(directory: Path, metadata: dict, information_text: str | None = None) -> None:
+    """metadata.yaml, replaced atomically (a reader never sees half a file). ``information_text``:
+    ``dump(metadata["rosbag2_bagfile_information"])`` when the caller has it already (the writer,
+    for its storage file), nested here instead of dumped a second time."""
+    import textwrap
     tmp = directory / "metadata.yaml.tmp"
-    tmp.write_text(dump(metadata), "utf8")
+    text = dump(metadata) if information_text is None else \
+        "rosbag2_bagfile_information:\n" + textwrap.indent(information_text, "  ")
+    tmp.write_text(text, "utf8")
     tmp.replace(directory / "metadata.yaml")
 
 

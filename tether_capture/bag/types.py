@@ -18,9 +18,22 @@ def suite_message_definitions() -> dict:
     raise FileNotFoundError(f"no {MSG_PACKAGE} .msg files found")
 
 
+_DEFAULT = []
+
+
 def typestore(extra_definitions: dict | None = None):
     """A ROS 2 Jazzy typestore with the suite's types registered; ``extra_definitions``
-    ({type: .msg text}, e.g. those a bag carries) take the place of the installed ones."""
+    ({type: .msg text}, e.g. those a bag carries) take the place of the installed ones.
+    Without them the one store of the process (parsing the definitions cost every recording
+    50-70 ms CPU; the writers and readers only read from it)."""
+    if not extra_definitions:
+        if not _DEFAULT:
+            _DEFAULT.append(_typestore(None))
+        return _DEFAULT[0]
+    return _typestore(extra_definitions)
+
+
+def _typestore(extra_definitions: dict | None):
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)

@@ -296,8 +296,9 @@ class BagWriter:
             for topic in self.topic_types:      # every topic of the bag, also those that stayed silent
                 self._topic(topic)
             info = self.metadata()
-            self._st.close(meta.dump(info["rosbag2_bagfile_information"]).strip())
+            text = meta.dump(info["rosbag2_bagfile_information"])
+            self._st.close(text.strip())
             self.closed = True
-            meta.write_metadata_file(self.path, info)
+            meta.write_metadata_file(self.path, info, text)
         except OSError as exc:
             self._failed(exc)

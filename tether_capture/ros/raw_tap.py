@@ -54,19 +54,14 @@ def type_name(msgtype) -> str:
     return msgtype.__module__.split(".")[0] + "/msg/" + msgtype.__name__
 
 
-_STORE = []
-
-
 def _cdr_serializer(msgtype):
     """``f(msg)``: the bytes rmw's ``publish(msg)`` puts on the wire. rclpy's serialize_message
     leaves its alignment padding as the heap had it (rmw zeroes it); so a message published as an
     object (the release event, a command in a foreign frame: never the lockstep's packed bytes) is
     serialized and then written again by the bag's typestore, whose padding is zero. Prepared
     (rosbags generates its code on first use) when a tap attaches, not in the middle of a run."""
-    if not _STORE:
-        from ..bag.types import typestore
-        _STORE.append(typestore())
-    store, name = _STORE[0], type_name(msgtype)
+    from ..bag.types import typestore
+    store, name = typestore(), type_name(msgtype)
 
     def serialize(msg) -> bytes:
         return bytes(store.serialize_cdr(store.deserialize_cdr(serialize_message(msg), name), name))
@@ -75,19 +70,24 @@ def _cdr_serializer(msgtype):
 
 
 class _Tapped:
-    """A registered publisher; while taps are attached its ``publish`` also hands them the bytes."""
+    """A registered publisher (held weakly: its node owns it); while taps are attached its
+    ``publish`` also hands them the bytes."""
 
-    __slots__ = ("pub", "sinks", "__weakref__")
+    __slots__ = ("ref", "topic", "sinks", "__weakref__")
 
     def __init__(self, pub):
-        self.pub = pub
+        self.ref = weakref.ref(pub)
+        self.topic = pub.topic_name
         self.sinks = []         # (append, key): a tap's buffer and what the tap files the bytes under
 
     def attach(self, append, key):
+        pub = self.ref()
+        if pub is None:
+            return
         self.sinks.append((append, key))
         if len(self.sinks) > 1:
             return
-        pub, sinks = self.pub, self.sinks
+        sinks = self.sinks
         serialize = _cdr_serializer(pub.msg_type)
         publish_bytes = type(pub).publish.__get__(pub)      # rclpy's: bytes go out through publish_raw
 
@@ -100,8 +100,9 @@ class _Tapped:
 
     def detach(self, append):
         self.sinks[:] = [s for s in self.sinks if s[0] != append]
-        if not self.sinks and "publish" in vars(self.pub):
-            del self.pub.publish
+        pub = self.ref()
+        if not self.sinks and pub is not None and "publish" in vars(pub):
+            del pub.publish
 
 
 class _Local:
@@ -128,7 +129,7 @@ def recordable(node, pub):
     publisher while no recorder is attached."""
     entry = _Tapped(pub)
     local = _local(node.context)
-    local.tapped.append(entry)
+    local.tapped[:] = [e for e in local.tapped if e.ref() is not None] + [entry]
     for tap in list(local.taps):
         tap._offer(entry)
     return pub
@@ -154,12 +155,19 @@ class _Gids:
         self.rcl, self.rmw, self.Gid = rcl, rmw, Gid
         self.taker = _RclTake()
 
-    def of_publisher(self, pub) -> bytes:
+    def of_publisher(self, pub) -> bytes | None:
+        """None: the publisher is gone (destroyed with its node: it sends nothing more)."""
+        from rclpy._rclpy_pybind11 import InvalidHandle
         gid = self.Gid()
-        with pub.handle:
-            handle = self.rcl.rcl_publisher_get_rmw_handle(pub.handle.pointer)
-            if not handle or self.rmw.rmw_get_gid_for_publisher(handle, ctypes.byref(gid)) != 0:
-                raise OSError("rmw_get_gid_for_publisher failed")
+        if pub is None:
+            return None
+        try:
+            with pub.handle:
+                handle = self.rcl.rcl_publisher_get_rmw_handle(pub.handle.pointer)
+                if not handle or self.rmw.rmw_get_gid_for_publisher(handle, ctypes.byref(gid)) != 0:
+                    raise OSError("rmw_get_gid_for_publisher failed")
+        except InvalidHandle:
+            return None
         return bytes(gid.data)
 
     def close(self):
@@ -193,7 +201,7 @@ class RawTap:
             recorded = "/" + topic.lstrip("/")
             at = offset[0] if offset else 4
             resolved = self.node.resolve_topic_name(topic)
-            mine = [e for e in local.tapped if e.pub.topic_name == resolved] if local is not None else []
+            mine = [e for e in local.tapped if e.topic == resolved and e.ref() is not None] if local else []
             if mine:
                 self.at_publisher[resolved] = [order, recorded, msgtype, profile, at, [], None]
                 for entry in mine:
@@ -209,19 +217,18 @@ class RawTap:
         self._local = local
 
     def _attach(self, entry):
-        t = self.at_publisher[entry.pub.topic_name]
+        t = self.at_publisher[entry.topic]
         t[5].append(entry)
         entry.attach(self._buffer.append, (t[0], t[1], t[4]))
 
     def _offer(self, entry):
         """A publisher registered after the tap was made: recorded at it if its topic is recorded at
         publishers (a topic already subscribed to stays so: its reader hears the new one)."""
-        if entry.pub.topic_name in self.at_publisher:
+        if entry.topic in self.at_publisher:
             self._attach(entry)
-            if self._gids is not None:
-                for f in self.filtered:
-                    if f[2].topic_name == entry.pub.topic_name:
-                        f[4].add(self._gids.of_publisher(entry.pub))
+            for f in self.filtered:
+                if f[2].topic_name == entry.topic:
+                    f[4].add(self._gids.of_publisher(entry.ref()))
 
     def check_publishers(self) -> int:
         """Subscribe to every topic recorded at its publishers on which the graph shows more
@@ -230,7 +237,7 @@ class RawTap:
             if t[6] is None and self.node.count_publishers(resolved) > len(t[5]):
                 sub = self.node.create_subscription(t[2], resolved, lambda _m: None, keep_all(t[3]), raw=True)
                 t[6] = sub
-                self.filtered.append((t[0], t[1], sub, t[4], {self._gids.of_publisher(e.pub) for e in t[5]}))
+                self.filtered.append((t[0], t[1], sub, t[4], {self._gids.of_publisher(e.ref()) for e in t[5]}))
         return len(self.filtered)
 
     def take(self) -> list:

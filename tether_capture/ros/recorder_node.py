@@ -34,6 +34,7 @@ from .raw_tap import GRAPH_POLL_S, RawTap
 
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
+IDLE_POLLS = 10             # empty polls in a row: then poll every GRAPH_POLL_S until something comes
 MATCH_POLL_S = 0.01
 
 
@@ -50,11 +51,17 @@ class RecorderNode(Node):
         except BaseException:
             self._tap.destroy()
             raise
-        self.create_timer(poll_interval_s, self.poll)
+        # one poll timer, every poll_interval_s while messages come and every GRAPH_POLL_S when none
+        # have for IDLE_POLLS polls: an idle recorder does not keep the executor busy (the run's end
+        # waits for a quiet executor, bringup._drain: a 5 ms timer held it 2 s); the graph is looked
+        # at for other publishers every GRAPH_POLL_S either way
+        self._periods = (poll_interval_s, max(GRAPH_POLL_S, poll_interval_s))
+        self._graph_every = max(1, round(GRAPH_POLL_S / poll_interval_s))
+        self._idle, self._empty_polls, self._polls = False, 0, 0
+        self._poll_timer = self.create_timer(poll_interval_s, self._on_poll_timer)
         self.create_timer(flush_interval_s, self.flush)
         if self._tap.at_publisher:
             self._tap.check_publishers()
-            self.create_timer(GRAPH_POLL_S, self._tap.check_publishers)
         self.stop_signals = None    # as its own executable: its StopSignals
         self.exit_status = 0
         self._announce = announce
@@ -78,6 +85,19 @@ class RecorderNode(Node):
         """The QoS profiles offered on ``topic`` (as recorded, e.g. /release_event) in rosbag2's
         mappings: those of its publishers in the ROS graph, else the suite's declared one."""
         return [qos_profile_dict(p) for p in self._tap.offered_profiles(topic)]
+
+    def _on_poll_timer(self):
+        self._polls += 1
+        if self._tap.at_publisher and (self._idle or self._polls % self._graph_every == 0):
+            self._tap.check_publishers()
+        taken = self.poll()
+        self._empty_polls = 0 if taken else self._empty_polls + 1
+        if self._idle == (self._empty_polls >= IDLE_POLLS):
+            return
+        self._idle = not self._idle
+        self._poll_timer.cancel()
+        self.destroy_timer(self._poll_timer)
+        self._poll_timer = self.create_timer(self._periods[self._idle], self._on_poll_timer)
 
     def poll(self) -> int:
         """Take everything that has arrived and write it, in time order; returns the count."""
