@@ -187,47 +187,41 @@ def delivery_and_take(repeat: int, steps: int = 300, per_poll: int = 10):
             best = min(best, spent / (steps * len(kinds)))
         return best
 
-    bare = publish_cost(None)
-    # at the publisher: the hand-over inside publish, then the tap's take of what was handed over
-    tap = RawTap("bench_tap_at_publisher", ctx, at_publisher=True)
-    assert len(tap.at_publisher) == 3, "the bench's publishers were not attached"
-    handing = publish_cost(tap)
-    hand_take = float("inf")
-    for _ in range(repeat):
-        spent, n = 0.0, 0
-        for _ in range(steps // per_poll):
-            for _ in range(per_poll):
-                for pub, data in kinds:
-                    pub.publish(data)
-            t0 = time.thread_time()
-            n += len(tap.take())
-            spent += time.thread_time() - t0
-        hand_take = min(hand_take, spent / n)
-    tap.destroy()
-    tap = RawTap("bench_tap", ctx)
-    time.sleep(1.0)                               # discovery: the reader matched
-    with_reader = publish_cost(tap)
-    raw_take, tap_take = float("inf"), float("inf")
-    handles = [(r[2], r[3]) for r in tap.readers]
-    for _ in range(repeat):
-        for mode in ("raw", "tap"):
+    def take_cost(take):
+        """Thread CPU time per message of ``take()`` (returns how many it took), after each poll's steps."""
+        best = float("inf")
+        for _ in range(repeat):
             spent, n = 0.0, 0
             for _ in range(steps // per_poll):
                 for _ in range(per_poll):
                     for pub, data in kinds:
                         pub.publish(data)
                 t0 = time.thread_time()
-                if mode == "tap":
-                    n += len(tap.take())
-                else:
-                    for take, msgtype in handles:
-                        while take(msgtype, True) is not None:
-                            n += 1
+                n += take()
                 spent += time.thread_time() - t0
-            if mode == "raw":
-                raw_take = min(raw_take, spent / n)
-            else:
-                tap_take = min(tap_take, spent / n)
+            best = min(best, spent / n)
+        return best
+
+    bare = publish_cost(None)
+    # at the publisher: the hand-over inside publish, then the tap's take of what was handed over
+    tap = RawTap("bench_tap_at_publisher", ctx, at_publisher=True)
+    assert len(tap.at_publisher) == 3, "the bench's publishers were not attached"
+    handing = publish_cost(tap)
+    hand_take = take_cost(lambda: len(tap.take()))
+    tap.destroy()
+    tap = RawTap("bench_tap", ctx)
+    time.sleep(1.0)                               # discovery: the reader matched
+    with_reader = publish_cost(tap)
+    handles = [(r[2], r[3]) for r in tap.readers]
+
+    def raw_takes():
+        n = 0
+        for take, msgtype in handles:
+            while take(msgtype, True) is not None:
+                n += 1
+        return n
+    raw_take = take_cost(raw_takes)
+    tap_take = take_cost(lambda: len(tap.take()))
     tap.destroy()
     node.destroy_node()
     rclpy.shutdown(context=ctx)
