@@ -11,7 +11,7 @@ import time
 import pytest
 import yaml
 
-from suite_helpers import Probe, scenario
+from suite_helpers import Probe, ScriptedController, scenario
 from tether_capture import bag as bagmod
 from tether_capture.ros import environment  # noqa: F401
 from tether_capture.ros import guards, qos
@@ -183,3 +183,25 @@ def test_recording_at_the_publisher_leaves_the_golden_stream_as_it_was(tmp_path,
     bag = _per_topic(_mcap_messages(tmp_path / "b")[0])
     for topic, stream in taps[0].raw.items():
         assert [d for _, _, d in bag.get("/" + topic.lstrip("/"), [])] == [bytes(m) for m in stream], topic
+
+
+def test_a_controller_swapped_in_is_recorded_by_subscription(tmp_path):
+    """tension_command from a controller that is not one of the suite's registered publishers (as an
+    outside controller, run --no-controller): recorded from a reader, every command."""
+    scen = scenario("table3_venus", controller=True, step_s=50.0)
+    made, sent = [], []
+
+    def controller(ctx):
+        made.append(ScriptedController(ctx, scen["k1"], scen["k2"]))
+        publish = made[-1].pub.publish
+        made[-1].pub.publish = lambda m: (sent.append(m), publish(m))    # what it sent, counted
+        return made[-1]
+
+    def recorder(ctx):
+        made.append(RecorderNode(tmp_path / "b", scenario_yaml=bagmod.scenario_yaml_text(scen), context=ctx))
+        return made[-1]
+    r = run_suite(scen, builtin_controller=False, extra_nodes=[controller, recorder], start_subscribers=2)
+    rec = made[1]
+    assert "/tension_command" not in rec.recorded_at_publisher and "/length_command" in rec.recorded_at_publisher
+    assert r.stale_commands == 0 and rec.counts["/tension_command"] == len(sent) > 50
+    assert rec.counts["/tether_state"] == r.steps + 1
