@@ -232,7 +232,10 @@ class RawTap:
 
     def check_publishers(self) -> int:
         """Subscribe to every topic recorded at its publishers on which the graph shows more
-        publishers than the registered ones; returns how many readers of others it has."""
+        publishers than the registered ones; returns how many readers of others it has. Detached
+        (the recording closed): nothing more."""
+        if self._local is None:
+            return len(self.filtered)
         for resolved, t in self.at_publisher.items():
             if t[6] is None and self.node.count_publishers(resolved) > len(t[5]):
                 sub = self.node.create_subscription(t[2], resolved, lambda _m: None, keep_all(t[3]), raw=True)

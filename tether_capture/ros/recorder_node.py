@@ -87,6 +87,8 @@ class RecorderNode(Node):
         return [qos_profile_dict(p) for p in self._tap.offered_profiles(topic)]
 
     def _on_poll_timer(self):
+        if self.bag.closed:
+            return
         self._polls += 1
         if self._tap.at_publisher and (self._idle or self._polls % self._graph_every == 0):
             self._tap.check_publishers()
