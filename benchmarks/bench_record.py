@@ -1,13 +1,19 @@
 """Recording cost: the lockstep suite on the Venus flyby (1 s steps) with and without a bag.
 
-Run: .venv/bin/python benchmarks/bench_record.py [--repeat N]
+Run: .venv/bin/python benchmarks/bench_record.py [--repeat N] [--process] [--only-suite]
 
-Side by side in one run, interleaved (plain, mcap, sqlite3, own process, plain, ...), best of N
-each: the recorder in the run's process (mcap, sqlite3), and the bag_recorder executable in a
-process of its own (mcap; started first, the run waits until it has matched on every recorded topic,
-``run --record-process``, ros/recorder_process.py), whose take and write then cost the suite's
-process nothing but the DDS delivery inside ``publish``. Two measures of the cost: the loss of wall-clock step rate, and the extra CPU time per step of the
-process (all its threads, DDS included: time.process_time). On a shared, loaded machine the
+Side by side in one run, interleaved (none, mcap at the publisher, mcap by subscription, sqlite3,
+[own process,] none, ...), best of N each: the recorder in the run's process as ``run --record``
+makes it (at the publisher: the suite's own publishers hand it their bytes, ros/raw_tap.py), the
+same recorder taking every topic from DDS readers (``at_publisher=False``, the recorder before
+this change, as ``ros2 bag record`` takes them), sqlite3 at the publisher, and with ``--process``
+the bag_recorder executable in a process of its own (mcap; started first, the run waits until it
+has matched on every recorded topic, ros/recorder_process.py), whose take and write then cost the
+suite's process nothing but the DDS delivery inside ``publish``. Measures: the wall-clock step
+rate of the stepping, the CPU time per step of the suite's process (all its threads, DDS
+included: time.process_time) over the stepping alone (first spin to the final state), and apart
+from it the CPU time of the run's start and end (nodes, recorder, closing the bag); the ratio of
+the two in-process recorders' added CPU per step is printed. On a shared, loaded machine the
 wall-clock figure is noise-dominated (it can even come out negative); the CPU-time figure is the
 one to compare between versions.
 
