@@ -8,7 +8,6 @@ publisher that joins from outside is recorded too.
 import threading
 import time
 
-import pytest
 import yaml
 
 from suite_helpers import Probe, ScriptedController, scenario
@@ -155,34 +154,6 @@ def test_a_publisher_that_joins_from_outside_is_recorded_too(tmp_path):
     assert [d for d in states if d in outside] == outside            # each outside message, once
     assert len(ours) == result.steps + 1 == made["rec"].counts["/tether_state"] - len(outside)
     assert len(set(ours)) == len(ours)                                # nothing written twice
-
-
-@pytest.mark.parametrize("name", ["venus_rigid_10s", "case1_controlled_10s"])
-def test_recording_at_the_publisher_leaves_the_golden_stream_as_it_was(tmp_path, name):
-    """With the recorder attached to the suite's publishers, what goes out on every topic is still the
-    golden stream, recorded before (the release event, published as an object, included: its bytes
-    are rmw's, zero padding and all), and the run's summary too; the bag holds those messages."""
-    import test_golden_stream as golden
-
-    file, changes = golden.RUNS[name]
-    scen = scenario(file, **changes)
-    taps, recs = [], []
-    r = run_suite(scen, namespace=golden.NAMESPACE, extra_nodes=[
-        lambda ctx: taps.append(golden.RawTap(ctx)) or taps[-1],
-        lambda ctx: recs.append(RecorderNode(tmp_path / "b", scenario_yaml=bagmod.scenario_yaml_text(scen),
-                                             context=ctx)) or recs[-1]])
-    assert {"/tether_state", "/clock", "/release_event"} <= set(recs[0].recorded_at_publisher)
-    got = {"topics": {t: golden.digest(s) for t, s in taps[0].raw.items()},
-           "summary": {k: v for k, v in golden.summary_dict(r).items() if k not in golden.WALL_CLOCK_FIELDS}}
-    want = golden._golden()[name]
-    assert golden.first_mismatch(want, got) is None, golden.first_mismatch(want, got)
-    if "controlled" in name:
-        assert want["topics"][qos.TOPIC_TENSION]["count"] > 100 and "/tension_command" in recs[0].recorded_at_publisher
-    else:
-        assert want["topics"][qos.TOPIC_RELEASE]["count"] == 1
-    bag = _per_topic(_mcap_messages(tmp_path / "b")[0])
-    for topic, stream in taps[0].raw.items():
-        assert [d for _, _, d in bag.get("/" + topic.lstrip("/"), [])] == [bytes(m) for m in stream], topic
 
 
 def test_a_controller_swapped_in_is_recorded_by_subscription(tmp_path):

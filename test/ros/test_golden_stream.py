@@ -66,11 +66,11 @@ def digest(stream: list) -> dict:
     return {"count": len(stream), "blocks": blocks}
 
 
-def record(name: str) -> dict:
+def record(name: str, extra_nodes=()) -> dict:
     file, changes = RUNS[name]
     taps = []
     r = run_suite(scenario(file, **changes), namespace=NAMESPACE,
-                  extra_nodes=[lambda ctx: taps.append(RawTap(ctx)) or taps[-1]])
+                  extra_nodes=[lambda ctx: taps.append(RawTap(ctx)) or taps[-1], *extra_nodes])
     summary = {k: v for k, v in summary_dict(r).items() if k not in WALL_CLOCK_FIELDS}
     return {"topics": {t: digest(s) for t, s in taps[0].raw.items()}, "summary": summary}
 
@@ -117,6 +117,30 @@ def test_lockstep_stream_is_the_recorded_one(name):
 @pytest.mark.parametrize("name", [n for n in RUNS if n not in CHEAP])
 def test_lockstep_stream_is_the_recorded_one_all_runs(name):
     _check(name)
+
+
+@pytest.mark.parametrize("name", ["venus_rigid_10s", "case1_controlled_10s"])
+def test_recording_at_the_publisher_leaves_the_stream_as_it_was(tmp_path, name):
+    """With the in-process recorder attached to the suite's publishers (ros/raw_tap.py), every topic
+    still carries the golden stream (the release event, published as an object, included: its bytes
+    are rmw's, zero padding and all), the summary is the same, and the bag holds those messages."""
+    from mcap.reader import make_reader
+    from tether_capture import bag as bagmod
+    from tether_capture.ros.recorder_node import RecorderNode
+
+    file, changes = RUNS[name]
+    scen, recs = scenario(file, **changes), []
+    got = record(name, [lambda ctx: recs.append(RecorderNode(
+        tmp_path / "b", scenario_yaml=bagmod.scenario_yaml_text(scen), context=ctx)) or recs[-1]])
+    want = _golden()[name]
+    assert {"/tether_state", "/clock", "/release_event", "/step_ack"} <= set(recs[0].recorded_at_publisher)
+    assert ("/tension_command" in recs[0].recorded_at_publisher) == ("controlled" in name)
+    assert first_mismatch(want, got) is None, first_mismatch(want, got)
+    with open(next((tmp_path / "b").glob("*.mcap")), "rb") as fh:
+        in_bag = [(c.topic, bytes(m.data)) for _s, c, m in make_reader(fh).iter_messages()]
+    for topic, w in want["topics"].items():
+        assert digest([d for t, d in in_bag if t == "/" + topic.lstrip("/")]) == w, topic
+    assert want["topics"][qos.TOPIC_RELEASE]["count"] == (0 if "controlled" in name else 1)
 
 
 def test_the_comparison_sees_a_one_bit_change():
