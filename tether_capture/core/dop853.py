@@ -347,7 +347,7 @@ def dense_coefficients(fun, ts, ys, k, p, nf, nl, F):
     return 1 + N_STAGES + 1 + (N_STAGES_EXTENDED - N_STAGES - 1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def dense_eval(Fs, k, f_old, h, ys, f, out):
     """Evaluate step k's interpolant at f (scipy's Dop853DenseOutput), index by index."""
     x = (f - f_old) / h
@@ -393,13 +393,13 @@ def ensure_dense(fun, k, ts, ys, Fs, have, p, nf, nl):
     return 0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def step_index(ts, f):
     """Index k of the step [ts[k], ts[k+1]] holding f (clamped); ts increasing."""
     return interval_index(ts, f)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def state_at(f, ts, ys, Fs, out):
     """The continuous solution at f: a stored step point as it is, else its step's interpolant.
 

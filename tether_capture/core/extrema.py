@@ -29,7 +29,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import kernels as K
 from .dop853 import dense_eval, state_at
+from .jitarg import CompiledFunction, call_quantity
 from .kernels import Q_MAIN_ECC, Q_PAYLOAD_ECC, Q_TENSION_CM, quantity
 
 SAMPLES_PER_STEP = 4     # sub-intervals of every integrator step
@@ -48,6 +50,34 @@ def value(q, f, y, p, nf, nl):
     if q >= Q_STATE:
         return y[q - Q_STATE]
     return quantity(q, f, y, p, nf, nl)
+
+
+# The searches below evaluate their scalar through a CompiledFunction ``qf`` with value's
+# signature (core/jitarg.py): passed in, it is inlined into the search's loops. ``value``
+# dispatches on q to functions it does not inline, and a call in a branch makes numba keep
+# reference counts on every array at every evaluation (as kernels.rhs_rigid explains); the
+# quantities the flyby summary and the sizing search (min e2, eq 29) have call-free
+# evaluations: ``quantity`` with q fixed, every callee inlined. ``evaluator(q)`` picks one.
+@njit(cache=True, inline="always")
+def payload_eccentricity(q, f, y, p, nf, nl):
+    """``value(Q_PAYLOAD_ECC, ...)`` without the dispatch (the same operations)."""
+    return K.body_eccentricity(f, y, p, K.BODY_PAYLOAD)
+
+
+@njit(cache=True, inline="always")
+def tension_at_cm(q, f, y, p, nf, nl):
+    """``value(Q_TENSION_CM, ...)`` without the dispatch (the same operations)."""
+    return K.tension_cm(f, y, p)
+
+
+VALUE = CompiledFunction(value)
+PAYLOAD_ECCENTRICITY = CompiledFunction(payload_eccentricity)
+TENSION_AT_CM = CompiledFunction(tension_at_cm)
+
+
+def evaluator(q: int) -> CompiledFunction:
+    """The evaluation of quantity q for the searches' ``qf``: call-free where there is one."""
+    return {Q_PAYLOAD_ECC: PAYLOAD_ECCENTRICITY, Q_TENSION_CM: TENSION_AT_CM}.get(int(q), VALUE)
 
 
 @njit(cache=True)
@@ -80,14 +110,14 @@ def build_samples(ts, ys, Fs, have, p, nf, nl, m):
 
 
 @njit(cache=True)
-def _brent_max(q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
+def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
     """Largest sign*q on [a, b] by Brent's method (scipy's fminbound): (value, f, spent)."""
     n = ys.shape[1]
     y = np.empty(n)
     x = w = v = a + GOLDEN * (b - a)
     state_at(x, ts, ys, Fs, y)
     spent = 0
-    fx = -sign * value(q, x, y, p, nf, nl)
+    fx = -sign * call_quantity(qf, q, x, y, p, nf, nl)
     fw = fv = fx
     d = 0.0
     e = 0.0
@@ -119,7 +149,7 @@ def _brent_max(q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
             d = GOLDEN * e
         u = x + (d if abs(d) >= tol1 else (tol1 if d > 0 else -tol1))
         state_at(u, ts, ys, Fs, y)
-        fu = -sign * value(q, u, y, p, nf, nl)
+        fu = -sign * call_quantity(qf, q, u, y, p, nf, nl)
         if fu <= fx:
             if u >= x:
                 a = x
@@ -141,7 +171,7 @@ def _brent_max(q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
     return -fx, x, spent
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _curvature(xs, vs, i):
     """|second divided difference| of the samples at index i (needs 1 <= i <= len - 2)."""
     d1 = (vs[i + 1] - vs[i]) / (xs[i + 1] - xs[i])
@@ -169,6 +199,16 @@ def interval_bounds(xs, vs, safety):
 @njit(cache=True)
 def sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
     """q at fa, at every sample strictly inside (fa, fb) and at fb: (xs, vs, evaluations spent)."""
+    if q == Q_PAYLOAD_ECC:
+        return samples_of(PAYLOAD_ECCENTRICITY, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    if q == Q_TENSION_CM:
+        return samples_of(TENSION_AT_CM, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    return samples_of(VALUE, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+
+
+@njit(cache=True)
+def samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
+    """``sample_values`` with q evaluated by ``qf`` (``evaluator(q)``)."""
     n = ys.shape[1]
     y = np.empty(n)
     i0 = np.searchsorted(fs, fa, side="right")
@@ -179,14 +219,14 @@ def sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
     state_at(fa, ts, ys, Fs, y)
     spent = 0
     xs[0] = fa
-    vs[0] = value(q, fa, y, p, nf, nl)
+    vs[0] = call_quantity(qf, q, fa, y, p, nf, nl)
     for i in range(m):
         f = fs[i0 + i]
         xs[i + 1] = f
-        vs[i + 1] = value(q, f, states[i0 + i], p, nf, nl)
+        vs[i + 1] = call_quantity(qf, q, f, states[i0 + i], p, nf, nl)
     state_at(fb, ts, ys, Fs, y)
     xs[m + 1] = fb
-    vs[m + 1] = value(q, fb, y, p, nf, nl)
+    vs[m + 1] = call_quantity(qf, q, fb, y, p, nf, nl)
     return xs, vs, spent
 
 
@@ -196,6 +236,16 @@ def search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
 
     Returns (value of q, f where it is reached, evaluations spent, refinements run).
     """
+    if q == Q_PAYLOAD_ECC:
+        return search_of(PAYLOAD_ECCENTRICITY, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    if q == Q_TENSION_CM:
+        return search_of(TENSION_AT_CM, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    return search_of(VALUE, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+
+
+@njit(cache=True)
+def search_of(qf, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
+    """``search_samples`` with q evaluated by ``qf`` (``evaluator(q)``)."""
     n_pts = xs.shape[0]
     sv = sign * vs
     k_best = 0
@@ -218,7 +268,7 @@ def search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
             if done[j] or not bounds[j] > best:
                 continue
             done[j] = True
-            v, f, s = _brent_max(q, sign, xs[j], xs[j + 1], ts, ys, Fs, have, p, nf, nl, xtol)
+            v, f, s = _brent_max(qf, q, sign, xs[j], xs[j + 1], ts, ys, Fs, have, p, nf, nl, xtol)
             spent += s
             refined += 1
             if v > best:
@@ -268,11 +318,21 @@ def candidate_intervals(sign, xs, vs, safety, band):
 @njit(cache=True)
 def refine_intervals(q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
     """The largest sign*q found by Brent's method on each [lo[j], hi[j]]: (value of q, f, spent)."""
+    if q == Q_PAYLOAD_ECC:
+        return refine_of(PAYLOAD_ECCENTRICITY, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
+    if q == Q_TENSION_CM:
+        return refine_of(TENSION_AT_CM, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
+    return refine_of(VALUE, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
+
+
+@njit(cache=True)
+def refine_of(qf, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
+    """``refine_intervals`` with q evaluated by ``qf`` (``evaluator(q)``)."""
     best = -np.inf
     best_f = lo[0] if lo.shape[0] > 0 else 0.0
     spent = 0
     for j in range(lo.shape[0]):
-        v, f, s = _brent_max(q, sign, lo[j], hi[j], ts, ys, Fs, have, p, nf, nl, xtol)
+        v, f, s = _brent_max(qf, q, sign, lo[j], hi[j], ts, ys, Fs, have, p, nf, nl, xtol)
         spent += s
         if v > best:
             best = v
@@ -283,8 +343,19 @@ def refine_intervals(q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
 @njit(cache=True)
 def sample_extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``global_extremum`` as a flyby summary asks for it: (value, f, evaluations spent)."""
-    xs, vs, spent = sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
-    v, f, s, _ = search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    if q == Q_PAYLOAD_ECC:
+        return extremum_of(PAYLOAD_ECCENTRICITY, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states,
+                           safety)
+    if q == Q_TENSION_CM:
+        return extremum_of(TENSION_AT_CM, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+    return extremum_of(VALUE, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+
+
+@njit(cache=True)
+def extremum_of(qf, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """``sample_extremum`` with q evaluated by ``qf`` (``evaluator(q)``)."""
+    xs, vs, spent = samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    v, f, s, _ = search_of(qf, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
     return v, f, spent + s
 
 
@@ -297,13 +368,15 @@ def flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """
     fa = ts[0]
     fb = ts[ts.shape[0] - 1]
-    e2, fe, spent = sample_extremum(Q_PAYLOAD_ECC, -1.0, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs,
-                                    states, safety)
-    xs, vs, s = sample_values(Q_TENSION_CM, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    e2, fe, spent = extremum_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, -1.0, fa, fb, ts, ys, Fs, have, p, nf, nl,
+                                xtol, fs, states, safety)
+    xs, vs, s = samples_of(TENSION_AT_CM, Q_TENSION_CM, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
     spent += s
-    tmax, fmax, s, _ = search_samples(Q_TENSION_CM, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    tmax, fmax, s, _ = search_of(TENSION_AT_CM, Q_TENSION_CM, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol,
+                                 safety)
     spent += s
-    tmin, fmin, s, _ = search_samples(Q_TENSION_CM, -1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    tmin, fmin, s, _ = search_of(TENSION_AT_CM, Q_TENSION_CM, -1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol,
+                                 safety)
     spent += s
     y = np.empty(ys.shape[1])
     state_at(fe, ts, ys, Fs, y)

@@ -276,14 +276,19 @@ def make_solver(integrator: str, y0, f0, f1, p, nf, nl, rtol, atol) -> ode.OdeSo
     return solver(K.rhs_for(p), f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
 
 
-def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,
-          atol: float = DEFAULT_TOLERANCE, params: np.ndarray | None = None,
-          f_end: float | None = None) -> Solution:
-    """Integrate ``flyby`` from f_start to f_end (default: the flyby's end)."""
+def solve_args(flyby: Flyby, integrator: str, rtol: float, atol: float):
+    """What ``solve`` refuses: an unknown integrator, tolerances out of range (InputError)."""
     if integrator not in INTEGRATORS:
         raise errors.InputError("integrator", integrator, " or ".join(INTEGRATORS))
     errors.in_range("rtol", rtol, 1e-14, 1e-2)
     errors.in_range("atol", atol, 1e-16, 1e-2)
+
+
+def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,
+          atol: float = DEFAULT_TOLERANCE, params: np.ndarray | None = None,
+          f_end: float | None = None) -> Solution:
+    """Integrate ``flyby`` from f_start to f_end (default: the flyby's end)."""
+    solve_args(flyby, integrator, rtol, atol)
     p = flyby.params() if params is None else params
     nf, nl = flyby.nodes()
     y0 = flyby.initial_state()

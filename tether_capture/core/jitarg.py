@@ -122,21 +122,37 @@ def call(fun, t, y, a, b, c, out):
     return fun(t, y, a, b, c, out)
 
 
+def call_quantity(fun, q, t, y, a, b, c):
+    """``fun(q, t, y, a, b, c)`` for a CompiledFunction (a scalar of the state, the extremum
+    search's signature: quantity code, independent variable, state, three data arguments),
+    in compiled code and in Python."""
+    return fun(q, t, y, a, b, c)
+
+
 # inlining the right-hand side inside the inlined ``call`` trips a pedantic check of numba's
 # inliner (a renamed variable "not in scope"); the compiled code is right (the integrator gives
 # the bits it gave with the right-hand side called by name: test/ros/test_golden_stream.py)
 warnings.filterwarnings("ignore", message=r"variable '.*impl.*' is not in scope", category=NumbaIRAssumptionWarning)
 
 
-@overload(call, inline="always")
-def _call(fun, t, y, a, b, c, out):
-    if not isinstance(fun, CompiledFunctionType):
-        return None
-    # the function as a global of the implementation, not a closure variable: numba's inliner
-    # warns about inlining a closure's free variable
-    scope = {"fn": fun.dispatcher}
-    exec("def impl(fun, t, y, a, b, c, out):\n    return fn(t, y, a, b, c, out)\n", scope)
-    return scope["impl"]
+def _inline_caller(params: str):
+    """The typer of a ``call``-like function with these parameters (after ``fun``): its
+    implementation calls ``fun``'s jitted function with them (inlined)."""
+    def implementation(fun):
+        if not isinstance(fun, CompiledFunctionType):
+            return None
+        # the function as a global of the implementation, not a closure variable: numba's inliner
+        # warns about inlining a closure's free variable
+        scope = {"fn": fun.dispatcher}
+        exec(f"def impl(fun, {params}):\n    return fn({params})\n", scope)
+        return scope["impl"]
+    scope = {"implementation": implementation}
+    exec(f"def typer(fun, {params}):\n    return implementation(fun)\n", scope)
+    return scope["typer"]
+
+
+overload(call, inline="always")(_inline_caller("t, y, a, b, c, out"))
+overload(call_quantity, inline="always")(_inline_caller("q, t, y, a, b, c"))
 
 
 def python_twin(fn):

@@ -100,14 +100,14 @@ def set_tether_mass(p, mt):
         p[P_AXIAL_MASS] = p[P_M1] * (p[P_M2] + mt) / m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def distances_from_masses(l, m1, m2, mt):
     """r1, r2: m1 sits at x = -r1 and m2 at x = +r2 from the centre of mass (m)."""
     m = m1 + m2 + mt
     return l * (m2 + 0.5 * mt) / m, l * (m1 + 0.5 * mt) / m
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def end_mass_distances(p, lam):
     """Distances of m1 and m2 from the centre of mass at lambda = l / L (m)."""
     return distances_from_masses(lam * p[P_LENGTH], p[P_M1], p[P_M2], p[P_MT])
@@ -198,7 +198,7 @@ def elastic_spring(p):
     return ea, l0, k, 2.0 * p[P_DAMPING] * math.sqrt(k * m_axial), m_axial
 
 # --- the centre of mass's Keplerian conic, eqs (11)-(12) -----------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def conic_radius(f, ecc, slr):
     return slr / (1.0 + ecc * math.cos(f))
 
@@ -210,7 +210,7 @@ def conic_anomaly_rate(f, ecc, mu, slr):
     return math.sqrt(mu / (slr * slr * slr)) * kappa * kappa
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def conic_radial_rate(f, ecc, mu, slr):
     return math.sqrt(mu / slr) * ecc * math.sin(f)
 
@@ -403,7 +403,7 @@ def rhs_for(p) -> CompiledFunction:
 
 
 # --- end-mass kinematics (16)-(17) and osculating elements (19)-(20) -----------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def body_position_velocity(f, y, p, body):
     """Inertial position and velocity of an end mass, eqs (16)-(17), as a 6-tuple.
 
@@ -453,7 +453,7 @@ def body_state(f, y, p, body, pos, vel):
     vel[2] = vz
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def eccentricity_vector(px, py, pz, vx, vy, vz, mu):
     """Eq (20): e = ((V^2 - mu/R) R - (R.V) V) / mu."""
     r = math.sqrt(px * px + py * py + pz * pz)
@@ -489,7 +489,7 @@ def orbital_elements(pos, vel, mu, out):
     out[6] = math.atan2(ez, math.sqrt(ex * ex + ey * ey))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def body_eccentricity(f, y, p, body):
     px, py, pz, vx, vy, vz = body_position_velocity(f, y, p, body)
     ex, ey, ez = eccentricity_vector(px, py, pz, vx, vy, vz, p[P_MU])
@@ -497,7 +497,7 @@ def body_eccentricity(f, y, p, body):
 
 
 # --- tension: eqs (28), (29) and the control tension of eq (15) -------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _tension_geometry(f, y, p):
     """What eqs (28)-(29) share: R, r1, r2, cos(phi)cos(theta), the squared rotation rate."""
     ecc = p[P_ECC]
@@ -512,7 +512,7 @@ def _tension_geometry(f, y, p):
     return R, r1, r2, cc, omega2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tension_cm(f, y, p):
     """Eq (29): the tether's maximum tension, at the centre of mass (N)."""
     mu = p[P_MU]

@@ -20,15 +20,17 @@ iteration's fixed point, at a fraction of the cost.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from . import errors, extrema, kernels as K
+from . import dop853, errors, extrema, kernels as K
 from .capture import meets_design_margin
-from .flyby import EXTREMUM_XTOL, DEFAULT_TOLERANCE, Flyby, FlybySummary, Solution, solve, summarize
+from .flyby import (EXTREMUM_XTOL, DEFAULT_TOLERANCE, MAX_STEPS, Flyby, FlybySummary, IntegrationError, Solution,
+                    solve, solve_args, summarize)
 from .system import Material, diameter_from_area
 
 SIZING_TOLERANCE = 1e-7
@@ -132,6 +134,69 @@ def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safet
     return (area, iterations, converged, summarised) + summary
 
 
+@njit(cache=True)
+def rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
+                         tolerance, max_iterations, fb_limit, xtol, safety, band):
+    """``rigid_sizing`` and the flyby summary at the sized mass, whatever the iteration ended with:
+    (area, iterations, converged, e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, spent)."""
+    r = rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
+                     tolerance, max_iterations, fb_limit, xtol, safety, band)
+    area = r[0]
+    if r[3]:
+        return (area, r[1], r[2]) + r[4:]
+    K.set_tether_mass(p, density * max(area, 0.0) * length)
+    summary = extrema.flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+    return (area, r[1], r[2]) + summary[:7] + (r[11] + summary[7],)
+
+
+@njit(cache=True)
+def size_rigid(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps, samples_per_step, density, length,
+               safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety, band):
+    """A fixed-length sizing end to end in one compiled call: the integration with dense output
+    (``dop853.integrate_dense``), the dense samples (``extrema.build_samples``) and
+    ``rigid_sizing_summary`` on them, T_max up to min(f_limit, the end).
+
+    Returns (status, ts, ys, Fs, nfev, fs, states, sizing): ``sizing`` is rigid_sizing_summary's
+    tuple, zeros when the integration failed (status != STATUS_OK)."""
+    ts, ys, Fs, nfev, status, _ = dop853.integrate_dense(fun, f0, f1, y0, p, nf, nl, rtol, atol, 0.0, max_steps)
+    have = np.ones(max(ts.shape[0] - 1, 0), np.int8)
+    fs, states, spent = extrema.build_samples(ts, ys, Fs, have, p, nf, nl, samples_per_step)
+    if status != dop853.STATUS_OK or ts.shape[0] < 2:
+        return status, ts, ys, Fs, nfev, fs, states, (0.0, 0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, spent)
+    fb = min(f_limit, ts[ts.shape[0] - 1])
+    r = rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
+                             tolerance, max_iterations, fb, xtol, safety, band)
+    return status, ts, ys, Fs, nfev, fs, states, r[:10] + (r[10] + spent,)
+
+
+def _size_rigid(flyby: Flyby, p, material: Material, integrator: str, rtol, atol, tolerance, f_limit):
+    """The fixed-length sizing of ``flyby`` (tether mass 0 in ``p``): (Solution, rigid_sizing_summary's
+    tuple). The compiled integrator does it all in one call (size_rigid); another integrator's
+    solution goes through the same compiled iteration."""
+    f_lim = math.inf if f_limit is None else float(f_limit)
+    args = (EXTREMUM_XTOL, extrema.BOUND_SAFETY, CANDIDATE_BAND)
+    if integrator != "compiled":
+        sol = solve(flyby, integrator, rtol, atol, params=p)
+        fs, states = sol.dense_samples()
+        return sol, rigid_sizing_summary(
+            sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, fs, states, material.density,
+            flyby.system.length, material.safety_factor, material.strength, tolerance, MAX_ITERATIONS,
+            min(f_lim, sol.f_end), *args)
+    t0 = time.perf_counter()
+    solve_args(flyby, integrator, rtol, atol)   # the same checks as solve
+    nf, nl = flyby.nodes()
+    status, ts, ys, Fs, nfev, fs, states, r = size_rigid(
+        K.rhs_for(p), flyby.f_start, flyby.f_end, flyby.initial_state(), p, nf, nl, float(rtol), float(atol),
+        MAX_STEPS, extrema.SAMPLES_PER_STEP, material.density, flyby.system.length, material.safety_factor,
+        material.strength, tolerance, MAX_ITERATIONS, f_lim, *args)
+    if status != dop853.STATUS_OK or len(ts) < 2:
+        solve(flyby, integrator, rtol, atol, params=p)   # raises the integrator's own error
+        raise IntegrationError(f"compiled DOP853 stopped at f = {ts[-1]:.6g} rad (status {status})")
+    sol = Solution(ts, ys, Fs, np.ones(len(ts) - 1, dtype=np.int8), p, nf, nl, int(nfev),
+                   time.perf_counter() - t0, integrator, flyby, samples=(fs, states))
+    return sol, r
+
+
 def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
                 rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE,
                 tolerance: float = SIZING_TOLERANCE, f_limit: float | None = None) -> SizingResult:
@@ -153,17 +218,11 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
     summary = None
     if rigid:
         # one trajectory serves every iteration: the whole iteration in one compiled call
-        sol = solve(sized, integrator, rtol, atol, params=p)
-        fs, states = sol.dense_samples()
-        fb = sol.f_end if f_limit is None else min(f_limit, sol.f_end)
-        (area, iterations, converged, summarised, e2, fe, e1, tmax, fmax, tmin, fmin, spent) = rigid_sizing(
-            sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, fs, states, material.density,
-            length, material.safety_factor, material.strength, tolerance, MAX_ITERATIONS, fb, EXTREMUM_XTOL,
-            extrema.BOUND_SAFETY, CANDIDATE_BAND)
+        sol, (area, iterations, converged, e2, fe, e1, tmax, fmax, tmin, fmin, spent) = _size_rigid(
+            sized, p, material, integrator, rtol, atol, tolerance, f_limit)
         sol.dense_evaluations += int(spent)
-        if summarised:
-            summary = FlybySummary(float(e2), float(fe), float(e1), float(tmax), float(fmax), float(tmin),
-                                   float(fmin), sol.rhs_evaluations, len(sol.ts) - 1, 0.0)
+        summary = FlybySummary(float(e2), float(fe), float(e1), float(tmax), float(fmax), float(tmin),
+                               float(fmin), sol.rhs_evaluations, len(sol.ts) - 1, 0.0)
         p = sol.p
     while not rigid and iterations < MAX_ITERATIONS:
         # a varying length: the mass enters the dynamics, so every iteration re-integrates
@@ -190,10 +249,7 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
     sized = sized.with_system(sized.system.with_tether_mass(mass))
     if summary is None:
         K.set_tether_mass(p, mass)
-        if flyby.control.varies_length:
-            sol = solve(sized, integrator, rtol, atol, params=p.copy())
-        else:
-            sol.p[:] = p
+        sol = solve(sized, integrator, rtol, atol, params=p.copy())
         summary = summarize(sol)
     sol.flyby = sized
     return SizingResult(diameter_from_area(max(area, 0.0)), area, mass, iterations, converged,
