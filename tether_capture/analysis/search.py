@@ -40,6 +40,21 @@ def evaluate_chunk(spec: dict) -> dict:
     rate = math.radians(spec["rate_deg_s"])
     out = {k: np.empty(len(spec["thetas_deg"])) for k in FIELDS}
     exact = spec.get("gravity", "second-order") == "exact"
+    if not exact and spec.get("integrator", "compiled") == "compiled":
+        # the whole row in one compiled call (core/sizing.size_row: size_tether's operations, point by point)
+        from ..core.sizing import size_row
+        fb = data.paper_flyby(spec["planet"], 0.0, rate, system=system, arrival_conditions=arrival)
+        r = size_row(fb, [math.radians(th) for th in spec["thetas_deg"]], material)
+        out["tether_mass_kg"][:] = r["tether_mass"]
+        out["diameter_mm"][:] = r["diameter"] * 1e3
+        out["e2_min"][:] = r["e2_min"]
+        out["f_at_e2_min_deg"][:] = [math.degrees(f) for f in r["f_at_e2_min"].tolist()]
+        out["tension_max_n"][:] = r["tension_max"]
+        out["tension_min_n"][:] = r["tension_min"]
+        out["iterations"][:] = r["iterations"]
+        out["converged"][:] = r["converged"]
+        out["apoapsis_m"][:] = r["elements"][:, 4]   # the payload's apoapsis at the release point (min e2)
+        return {"key": spec["key"], "arrays": out}
     for i, th in enumerate(spec["thetas_deg"]):
         fb = data.paper_flyby(spec["planet"], math.radians(th), rate, system=system, arrival_conditions=arrival)
         if exact:   # issue 18: exact point-mass gravity, centre of mass free (core/exact_gravity.py)

@@ -171,29 +171,43 @@ def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
     return -fx, x, spent
 
 
-@njit(cache=True, inline="always")
-def _curvature(xs, vs, i):
-    """|second divided difference| of the samples at index i (needs 1 <= i <= len - 2)."""
-    d1 = (vs[i + 1] - vs[i]) / (xs[i + 1] - xs[i])
-    d0 = (vs[i] - vs[i - 1]) / (xs[i] - xs[i - 1])
-    return abs(2.0 * (d1 - d0) / (xs[i + 1] - xs[i - 1]))
+@njit(cache=True)
+def curvature_window(xs, vs):
+    """Per sub-interval [xs[j], xs[j+1]]: the largest |second divided difference| of the samples at
+    the points j-1 .. j+2 (those with both neighbours), what bounds q'' there. The same for -vs
+    (every operation is odd in vs, and the absolute value is taken), so a max and a min search
+    on the same samples share it."""
+    n = xs.shape[0]
+    window = np.empty(max(n - 1, 0))
+    curv = np.zeros(n)
+    if n >= 3:
+        d0 = (vs[1] - vs[0]) / (xs[1] - xs[0])
+        for i in range(1, n - 1):
+            d1 = (vs[i + 1] - vs[i]) / (xs[i + 1] - xs[i])
+            curv[i] = abs(2.0 * (d1 - d0) / (xs[i + 1] - xs[i - 1]))
+            d0 = d1
+    for j in range(n - 1):
+        c = 0.0
+        for i in range(max(j - 1, 1), min(j + 3, n - 1)):
+            c = max(c, curv[i])
+        window[j] = c
+    return window
+
+
+@njit(cache=True)
+def bounds_from(xs, sv, window, safety):
+    """Upper bound of the sampled function sv on each sub-interval, given ``curvature_window``."""
+    bounds = np.empty(window.shape[0])
+    for j in range(window.shape[0]):
+        dx = xs[j + 1] - xs[j]
+        bounds[j] = max(sv[j], sv[j + 1]) + safety * window[j] * dx * dx / 8.0
+    return bounds
 
 
 @njit(cache=True)
 def interval_bounds(xs, vs, safety):
     """Upper bound of the sampled function on each sub-interval [xs[j], xs[j+1]]."""
-    n = xs.shape[0]
-    bounds = np.empty(max(n - 1, 0))
-    curv = np.zeros(n)
-    for i in range(1, n - 1):
-        curv[i] = _curvature(xs, vs, i)
-    for j in range(n - 1):
-        c = 0.0
-        for i in range(max(j - 1, 1), min(j + 3, n - 1)):
-            c = max(c, curv[i])
-        dx = xs[j + 1] - xs[j]
-        bounds[j] = max(vs[j], vs[j + 1]) + safety * c * dx * dx / 8.0
-    return bounds
+    return bounds_from(xs, vs, curvature_window(xs, vs), safety)
 
 
 @njit(cache=True)
@@ -246,6 +260,12 @@ def search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
 @njit(cache=True)
 def search_of(qf, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
     """``search_samples`` with q evaluated by ``qf`` (``evaluator(q)``)."""
+    return search_bounded(qf, q, sign, xs, vs, curvature_window(xs, vs), ts, ys, Fs, have, p, nf, nl, xtol, safety)
+
+
+@njit(cache=True)
+def search_bounded(qf, q, sign, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety):
+    """``search_of`` given the samples' ``curvature_window``."""
     n_pts = xs.shape[0]
     sv = sign * vs
     k_best = 0
@@ -256,7 +276,7 @@ def search_of(qf, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
     best_f = xs[k_best]
     if n_pts < 2 or xs[n_pts - 1] <= xs[0]:
         return sign * best, best_f, 0, 0
-    bounds = interval_bounds(xs, sv, safety)
+    bounds = bounds_from(xs, sv, window, safety)
     done = np.zeros(n_pts - 1, np.bool_)
     spent = 0
     refined = 0
@@ -296,9 +316,15 @@ def candidate_intervals(sign, xs, vs, safety, band):
     Returns (lo, hi) arrays: where the global maximum can move to when the scalar
     changes a little (the sizing's tether mass), for ``refine_intervals``.
     """
+    return candidates_of(sign, xs, vs, curvature_window(xs, vs), safety, band)
+
+
+@njit(cache=True)
+def candidates_of(sign, xs, vs, window, safety, band):
+    """``candidate_intervals`` given the samples' ``curvature_window``."""
     sv = sign * vs
     best = sv.max()
-    bounds = interval_bounds(xs, sv, safety)
+    bounds = bounds_from(xs, sv, window, safety)
     cut = best - band * abs(best)
     count = 0
     for j in range(bounds.shape[0]):
@@ -366,19 +392,67 @@ def flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     Returns (e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, evaluations spent): the same searches
     as Solution.extremum / Solution.extrema, without a round trip through Python for each.
     """
+    xs, vs, s = samples_of(TENSION_AT_CM, Q_TENSION_CM, ts[0], ts[ts.shape[0] - 1], ts, ys, Fs, have, p, nf, nl,
+                           fs, states)
+    return summary_given_tension(xs, vs, s, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+
+
+@njit(cache=True)
+def summary_given_tension(xs, vs, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """``flyby_summary`` given eq (29)'s samples over the whole solution (xs, vs: sample_values')."""
     fa = ts[0]
     fb = ts[ts.shape[0] - 1]
-    e2, fe, spent = extremum_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, -1.0, fa, fb, ts, ys, Fs, have, p, nf, nl,
-                                xtol, fs, states, safety)
-    xs, vs, s = samples_of(TENSION_AT_CM, Q_TENSION_CM, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    e2, fe, s = extremum_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, -1.0, fa, fb, ts, ys, Fs, have, p, nf, nl,
+                            xtol, fs, states, safety)
     spent += s
-    tmax, fmax, s, _ = search_of(TENSION_AT_CM, Q_TENSION_CM, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol,
-                                 safety)
+    window = curvature_window(xs, vs)
+    tmax, fmax, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, 1.0, xs, vs, window, ts, ys, Fs, have, p, nf,
+                                      nl, xtol, safety)
     spent += s
-    tmin, fmin, s, _ = search_of(TENSION_AT_CM, Q_TENSION_CM, -1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol,
-                                 safety)
+    tmin, fmin, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, -1.0, xs, vs, window, ts, ys, Fs, have, p, nf,
+                                      nl, xtol, safety)
     spent += s
     y = np.empty(ys.shape[1])
     state_at(fe, ts, ys, Fs, y)
     e1 = value(Q_MAIN_ECC, fe, y, p, nf, nl)
     return e2, fe, e1, tmax, fmax, tmin, fmin, spent
+
+
+# --- eq (29) on one trajectory at many tether masses (the sizing) ------------------------------
+@njit(cache=True)
+def tension_geometry(fs, states, p):
+    """Per sample: what eq (29) takes of the state whatever the tether mass (kernels.libration_geometry:
+    R, cos(phi)cos(theta), squared rotation rate) and lambda, as rows of a (len(fs), 4) array."""
+    g = np.empty((fs.shape[0], 4))
+    for i in range(fs.shape[0]):
+        R, cc, omega2 = K.libration_geometry(fs[i], states[i], p)
+        g[i, 0] = R
+        g[i, 1] = cc
+        g[i, 2] = omega2
+        g[i, 3] = states[i, 4]
+    return g
+
+
+@njit(cache=True)
+def tension_samples(fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states, geometry):
+    """``sample_values(Q_TENSION_CM, ...)`` at the tether mass in p, the samples' mass-free part
+    read from ``tension_geometry`` (the same operations on the same numbers, so the same bits)."""
+    n = ys.shape[1]
+    y = np.empty(n)
+    i0 = np.searchsorted(fs, fa, side="right")
+    i1 = np.searchsorted(fs, fb, side="left")
+    m = max(i1 - i0, 0)
+    xs = np.empty(m + 2)
+    vs = np.empty(m + 2)
+    state_at(fa, ts, ys, Fs, y)
+    xs[0] = fa
+    vs[0] = K.tension_cm(fa, y, p)
+    for i in range(m):
+        k = i0 + i
+        xs[i + 1] = fs[k]
+        r1, _ = K.end_mass_distances(p, geometry[k, 3])
+        vs[i + 1] = K.tension_cm_from(geometry[k, 0], r1, geometry[k, 1], geometry[k, 2], p)
+    state_at(fb, ts, ys, Fs, y)
+    xs[m + 1] = fb
+    vs[m + 1] = K.tension_cm(fb, y, p)
+    return xs, vs, 0

@@ -498,31 +498,45 @@ def body_eccentricity(f, y, p, body):
 
 # --- tension: eqs (28), (29) and the control tension of eq (15) -------------------
 @njit(cache=True, inline="always")
-def _tension_geometry(f, y, p):
-    """What eqs (28)-(29) share: R, r1, r2, cos(phi)cos(theta), the squared rotation rate."""
+def libration_geometry(f, y, p):
+    """What eqs (28)-(29) take of the state whatever the tether mass: R, cos(phi)cos(theta) and
+    the squared rotation rate (a sizing changes the mass on one trajectory: core/extrema.py)."""
     ecc = p[P_ECC]
     slr = p[P_SLR]
     R = conic_radius(f, ecc, slr)
     fd = conic_anomaly_rate(f, ecc, p[P_MU], slr)
-    r1, r2 = end_mass_distances(p, y[4])
     cc = math.cos(y[2]) * math.cos(y[0])
     spin = fd * (1.0 + y[1])
     phd = fd * y[3]
     omega2 = phd * phd + spin * spin * math.cos(y[2]) ** 2
+    return R, cc, omega2
+
+
+@njit(cache=True, inline="always")
+def _tension_geometry(f, y, p):
+    """What eqs (28)-(29) share: R, r1, r2, cos(phi)cos(theta), the squared rotation rate."""
+    R, cc, omega2 = libration_geometry(f, y, p)
+    r1, r2 = end_mass_distances(p, y[4])
     return R, r1, r2, cc, omega2
 
 
 @njit(cache=True, inline="always")
-def tension_cm(f, y, p):
-    """Eq (29): the tether's maximum tension, at the centre of mass (N)."""
+def tension_cm_from(R, r1, cc, omega2, p):
+    """Eq (29) given the geometry (_tension_geometry's R, r1, cc, omega2), N."""
     mu = p[P_MU]
-    R, r1, _, cc, omega2 = _tension_geometry(f, y, p)
     m1 = p[P_M1]
     rho_a = p[P_LINE_DENSITY]
     R1 = math.sqrt(R * R + r1 * r1 - 2.0 * R * r1 * cc)
     return (r1 * (m1 + rho_a * 0.5 * r1) * omega2
             - mu / R * (m1 / R * cc + rho_a * (1.0 + r1 / R * cc))
             + mu / R1 * (rho_a + m1 * (R * cc - r1) / (R1 * R1)))
+
+
+@njit(cache=True, inline="always")
+def tension_cm(f, y, p):
+    """Eq (29): the tether's maximum tension, at the centre of mass (N)."""
+    R, r1, _, cc, omega2 = _tension_geometry(f, y, p)
+    return tension_cm_from(R, r1, cc, omega2, p)
 
 
 @njit(cache=True)

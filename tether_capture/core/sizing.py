@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -75,6 +75,8 @@ def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safet
     iterations, converged, summary done, e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, spent).
     """
     fa = ts[0]
+    fb_end = ts[ts.shape[0] - 1]
+    geometry = extrema.tension_geometry(fs, states, p)   # eq (29)'s mass-free part at every sample
     area = 0.0
     iterations = 0
     converged = False
@@ -85,22 +87,25 @@ def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safet
     spent = 0
     summary = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
     summarised = False
+    tf = extrema.TENSION_AT_CM
+    q = K.Q_TENSION_CM
     while iterations < max_iterations:
         iterations += 1
         K.set_tether_mass(p, density * area * length)
         if not full and iterations == 2:
-            xs, vs, sp = extrema.sample_values(K.Q_TENSION_CM, fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states)
-            tmax, _, s2, _ = extrema.search_samples(K.Q_TENSION_CM, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol,
+            xs, vs, sp = extrema.tension_samples(fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
+            window = extrema.curvature_window(xs, vs)
+            tmax, _, s2, _ = extrema.search_bounded(tf, q, 1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol,
                                                     safety)
-            lo, hi = extrema.candidate_intervals(1.0, xs, vs, safety, band)
+            lo, hi = extrema.candidates_of(1.0, xs, vs, window, safety, band)
             have_cands = True
             spent += sp + s2
         elif full or not have_cands:
-            tmax, _, sp = extrema.sample_extremum(K.Q_TENSION_CM, 1.0, fa, fb_limit, ts, ys, Fs, have, p, nf, nl,
-                                                  xtol, fs, states, safety)
-            spent += sp
+            xs, vs, sp = extrema.tension_samples(fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
+            tmax, _, s2, _ = extrema.search_of(tf, q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+            spent += sp + s2
         else:
-            tmax, _, sp = extrema.refine_intervals(K.Q_TENSION_CM, 1.0, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
+            tmax, _, sp = extrema.refine_of(tf, q, 1.0, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
             spent += sp
         new_area = _area_for(safety_factor, strength, tmax)
         if new_area <= 0.0:
@@ -112,18 +117,19 @@ def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safet
             continue
         # converged: on the candidates alone, check with the full search at the final mass
         K.set_tether_mass(p, density * area * length)
-        summary = extrema.flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+        xs, vs, sp = extrema.tension_samples(fa, fb_end, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
+        summary = extrema.summary_given_tension(xs, vs, sp, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
         summarised = True
         spent += summary[7]
         if full:
             converged = True
             break
-        if fb_limit >= ts[ts.shape[0] - 1]:
+        if fb_limit >= fb_end:
             t_check = summary[3]
         else:
-            t_check, _, sp = extrema.sample_extremum(K.Q_TENSION_CM, 1.0, fa, fb_limit, ts, ys, Fs, have, p, nf, nl,
-                                                     xtol, fs, states, safety)
-            spent += sp
+            xs, vs, sp = extrema.tension_samples(fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
+            t_check, _, s2, _ = extrema.search_of(tf, q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+            spent += sp + s2
         check = _area_for(safety_factor, strength, t_check)
         if check > 0.0 and abs(check - area) / check < tolerance:
             converged = True
@@ -167,6 +173,75 @@ def size_rigid(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps, samples_per_st
     r = rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
                              tolerance, max_iterations, fb, xtol, safety, band)
     return status, ts, ys, Fs, nfev, fs, states, r[:10] + (r[10] + spent,)
+
+
+@njit(cache=True)
+def size_rigid_row(fun, f0, f1, y0s, p0, nf, nl, rtol, atol, max_steps, samples_per_step, density, length,
+                   safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety, band, body):
+    """``size_rigid`` for every initial state y0s[i] of one flyby (p0: its parameters with no tether
+    mass), and the osculating elements of ``body`` at the minimum of e2 (kernels.orbital_elements
+    order): what a search grid keeps of each sizing, without a Python round trip per point.
+
+    Returns (status, area, iterations, converged, e2, f_e2, tmax, tmin, elements), one row per point."""
+    n = y0s.shape[0]
+    status = np.zeros(n, np.int64)
+    out = np.zeros((n, 7))
+    iterations = np.zeros(n, np.int64)
+    converged = np.zeros(n, np.bool_)
+    elements = np.zeros((n, 7))
+    y = np.empty(y0s.shape[1])
+    pos = np.empty(3)
+    vel = np.empty(3)
+    for i in range(n):
+        p = p0.copy()
+        st, ts, ys, Fs, _, _, _, r = size_rigid(fun, f0, f1, y0s[i], p, nf, nl, rtol, atol, max_steps,
+                                                samples_per_step, density, length, safety_factor, strength,
+                                                tolerance, max_iterations, f_limit, xtol, safety, band)
+        status[i] = st
+        if st != dop853.STATUS_OK or ts.shape[0] < 2:
+            continue
+        area, iterations[i], converged[i], e2, fe, _, tmax, _, tmin = r[:9]
+        out[i, 0] = area
+        out[i, 1] = e2
+        out[i, 2] = fe
+        out[i, 3] = tmax
+        out[i, 4] = tmin
+        dop853.state_at(fe, ts, ys, Fs, y)
+        K.body_state(fe, y, p, body, pos, vel)
+        K.orbital_elements(pos, vel, K.gravitational_parameter(p), elements[i])
+    return status, out, iterations, converged, elements
+
+
+def size_row(flyby: Flyby, thetas, material: Material, rtol: float = DEFAULT_TOLERANCE,
+             atol: float = DEFAULT_TOLERANCE, body: int = K.BODY_PAYLOAD) -> dict:
+    """``size_tether`` (compiled) of ``flyby`` started at each in-plane angle of ``thetas`` (rad), the
+    rest of its initial state as it is: {area, tether_mass, diameter, iterations, converged, e2_min,
+    f_at_e2_min, tension_max, tension_min, elements (at min e2, of ``body``)} as arrays. Fixed-length
+    tethers only; the same operations as size_tether point by point, so the same bits."""
+    if flyby.control.varies_length:
+        raise errors.InputError("length_mode", flyby.control.mode, "0 (rigid) for a sizing row")
+    sized = flyby.with_system(flyby.system.with_tether_mass(0.0))
+    solve_args(sized, "compiled", rtol, atol)
+    p = sized.params()
+    nf, nl = sized.nodes()
+    y0 = sized.initial_state()
+    y0s = np.repeat(y0[None, :], len(thetas), axis=0)
+    y0s[:, 0] = [errors.finite("theta0_rad", float(t)) for t in thetas]   # state component 0: theta
+    length = sized.system.length
+    status, out, iterations, converged, elements = size_rigid_row(
+        K.rhs_for(p), sized.f_start, sized.f_end, y0s, p, nf, nl, float(rtol), float(atol), MAX_STEPS,
+        extrema.SAMPLES_PER_STEP, material.density, length, material.safety_factor, material.strength,
+        SIZING_TOLERANCE, MAX_ITERATIONS, math.inf, EXTREMUM_XTOL, extrema.BOUND_SAFETY, CANDIDATE_BAND, body)
+    for i in np.flatnonzero(status != dop853.STATUS_OK):
+        solve(sized.with_initial(replace(sized.initial, theta=float(thetas[i]))), "compiled", rtol, atol,
+              params=p.copy())   # raises the integrator's own error
+        raise IntegrationError(f"compiled DOP853 failed at theta0 = {thetas[i]:g} rad (status {status[i]})")
+    area = out[:, 0]
+    mass = np.array([material.density * max(a, 0.0) * length for a in area.tolist()])
+    return {"area": area, "tether_mass": mass,
+            "diameter": np.array([diameter_from_area(max(a, 0.0)) for a in area.tolist()]),
+            "iterations": iterations, "converged": converged, "e2_min": out[:, 1], "f_at_e2_min": out[:, 2],
+            "tension_max": out[:, 3], "tension_min": out[:, 4], "elements": elements}
 
 
 def _size_rigid(flyby: Flyby, p, material: Material, integrator: str, rtol, atol, tolerance, f_limit):
