@@ -223,25 +223,31 @@ def sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
 @njit(cache=True)
 def samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
     """``sample_values`` with q evaluated by ``qf`` (``evaluator(q)``)."""
-    n = ys.shape[1]
-    y = np.empty(n)
+    i0, m, xs, vs = _span_ends(qf, q, fa, fb, ts, ys, Fs, p, nf, nl, fs)
+    for i in range(m):
+        f = fs[i0 + i]
+        xs[i + 1] = f
+        vs[i + 1] = call_quantity(qf, q, f, states[i0 + i], p, nf, nl)
+    return xs, vs, 0
+
+
+@njit(cache=True, inline="always")
+def _span_ends(qf, q, fa, fb, ts, ys, Fs, p, nf, nl, fs):
+    """The samples strictly inside (fa, fb) (the first index and how many) and (xs, vs) for them and
+    the two ends, with q at the ends (on the dense output) filled in."""
     i0 = np.searchsorted(fs, fa, side="right")
     i1 = np.searchsorted(fs, fb, side="left")
     m = max(i1 - i0, 0)
     xs = np.empty(m + 2)
     vs = np.empty(m + 2)
+    y = np.empty(ys.shape[1])
     state_at(fa, ts, ys, Fs, y)
-    spent = 0
     xs[0] = fa
     vs[0] = call_quantity(qf, q, fa, y, p, nf, nl)
-    for i in range(m):
-        f = fs[i0 + i]
-        xs[i + 1] = f
-        vs[i + 1] = call_quantity(qf, q, f, states[i0 + i], p, nf, nl)
     state_at(fb, ts, ys, Fs, y)
     xs[m + 1] = fb
     vs[m + 1] = call_quantity(qf, q, fb, y, p, nf, nl)
-    return xs, vs, spent
+    return i0, m, xs, vs
 
 
 @njit(cache=True)
@@ -343,11 +349,8 @@ def candidates_of(sign, xs, vs, window, safety, band):
 
 @njit(cache=True)
 def refine_intervals(q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
-    """The largest sign*q found by Brent's method on each [lo[j], hi[j]]: (value of q, f, spent)."""
-    if q == Q_PAYLOAD_ECC:
-        return refine_of(PAYLOAD_ECCENTRICITY, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
-    if q == Q_TENSION_CM:
-        return refine_of(TENSION_AT_CM, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
+    """The largest sign*q found by Brent's method on each [lo[j], hi[j]]: (value of q, f, spent).
+    ``refine_of(evaluator(q), ...)`` gives the same, faster for min e2 and eq (29)."""
     return refine_of(VALUE, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
 
 
@@ -369,12 +372,9 @@ def refine_of(qf, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
 @njit(cache=True)
 def sample_extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``global_extremum`` as a flyby summary asks for it: (value, f, evaluations spent)."""
-    if q == Q_PAYLOAD_ECC:
-        return extremum_of(PAYLOAD_ECCENTRICITY, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states,
-                           safety)
-    if q == Q_TENSION_CM:
-        return extremum_of(TENSION_AT_CM, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
-    return extremum_of(VALUE, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+    xs, vs, spent = sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    v, f, s, _ = search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    return v, f, spent + s
 
 
 @njit(cache=True)
@@ -437,22 +437,10 @@ def tension_geometry(fs, states, p):
 def tension_samples(fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states, geometry):
     """``sample_values(Q_TENSION_CM, ...)`` at the tether mass in p, the samples' mass-free part
     read from ``tension_geometry`` (the same operations on the same numbers, so the same bits)."""
-    n = ys.shape[1]
-    y = np.empty(n)
-    i0 = np.searchsorted(fs, fa, side="right")
-    i1 = np.searchsorted(fs, fb, side="left")
-    m = max(i1 - i0, 0)
-    xs = np.empty(m + 2)
-    vs = np.empty(m + 2)
-    state_at(fa, ts, ys, Fs, y)
-    xs[0] = fa
-    vs[0] = K.tension_cm(fa, y, p)
+    i0, m, xs, vs = _span_ends(TENSION_AT_CM, Q_TENSION_CM, fa, fb, ts, ys, Fs, p, nf, nl, fs)
     for i in range(m):
         k = i0 + i
         xs[i + 1] = fs[k]
         r1, _ = K.end_mass_distances(p, geometry[k, 3])
         vs[i + 1] = K.tension_cm_from(geometry[k, 0], r1, geometry[k, 1], geometry[k, 2], p)
-    state_at(fb, ts, ys, Fs, y)
-    xs[m + 1] = fb
-    vs[m + 1] = K.tension_cm(fb, y, p)
     return xs, vs, 0

@@ -259,8 +259,8 @@ class Solution:
     def refine(self, q: int, sign: float, intervals):
         """(value, f) of the best of sign*q over the sub-intervals of ``candidates``."""
         lo, hi = intervals
-        v, f, spent = extrema.refine_intervals(q, float(sign), lo, hi, self.ts, self.ys, self.Fs, self.have,
-                                               self.p, self.node_f, self.node_lambda, EXTREMUM_XTOL)
+        v, f, spent = extrema.refine_of(extrema.evaluator(q), q, float(sign), lo, hi, self.ts, self.ys, self.Fs,
+                                        self.have, self.p, self.node_f, self.node_lambda, EXTREMUM_XTOL)
         self.dense_evaluations += int(spent)
         return float(v), float(f)
 
