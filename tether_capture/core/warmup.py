@@ -29,6 +29,8 @@ def warm_solver() -> None:
 
     ps, fb = _venus_flyby()
     size_tether(fb, ps.material)
+    from .sizing import size_row
+    size_row(fb, [0.0], ps.material)   # the Table 3 search's compiled row
     law = fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
     sol = solve(law)
     summarize(sol)
