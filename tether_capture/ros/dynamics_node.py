@@ -35,7 +35,9 @@ CATCH_UP_WAIT_S = 0.01        # free run, late: the longest a step waits for the
 # Discovery is not symmetric: this node can see a reader matched before the reader has matched
 # it, and a VOLATILE reader then misses state 0 (seen across processes: one step held for the
 # whole command timeout). Step 0 waits this long after everything is first seen matched.
-START_SETTLE_S = 0.5
+# 0.5 s was not enough for four processes on two cores at a load of 9 (step 0 held for the whole
+# 60-s timeout: the stale command of the namespaced four-process test); in-process suites use 0.
+START_SETTLE_S = 2.0
 
 class DynamicsNode(Node):
     def __init__(self, *, context=None, name: str = ROLE, parameter_overrides=None, participants=None,
