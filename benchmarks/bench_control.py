@@ -44,6 +44,7 @@ def time_to(history, j):
 
 def closed_loop(C, np):
     from tether_capture.core import extrema as E, solve
+    from tether_capture.core.control import solve_between_nodes
     from tether_capture.core.flyby import EXTREMUM_XTOL
 
     case1 = C.load_case(ROOT / "config" / "control" / "table4_case1.yaml")
@@ -52,8 +53,10 @@ def closed_loop(C, np):
     t_c = best_of(lambda: C.evaluate(case1, x, "compiled"), repeat=5, number=50)
     t_s = best_of(lambda: C.evaluate(case1, x, "scipy"), repeat=3, number=3)
     fb = case1.flyby(x)
-    t_int = best_of(lambda: solve(fb).dense_samples(), repeat=5, number=50)
-    sol = solve(fb)
+    t_int = best_of(lambda: solve_between_nodes(fb).dense_samples(), repeat=5, number=50)
+    whole = solve(fb)     # before: the whole flyby as one span, every node crossed inside a step
+    t_whole = best_of(lambda: solve(fb).dense_samples(), repeat=5, number=50)
+    sol = solve_between_nodes(fb)
     fs, st = sol.dense_samples()
     t_sum = best_of(lambda: C.loop_summary(sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda,
                                            EXTREMUM_XTOL, fs, st, E.BOUND_SAFETY), repeat=5, number=50)
@@ -61,6 +64,8 @@ def closed_loop(C, np):
           f"({t_c * 1e3:.3f} ms: integration with dense output {t_int * 1e3:.3f} ms over {len(sol.ts) - 1} steps "
           f"and {sol.nfev} right-hand sides, searches {t_sum * 1e3:.3f} ms), scipy {1 / t_s:.1f} /s, "
           f"ratio {t_s / t_c:.0f}x (CPU time); target 60x: {'met' if t_s / t_c >= 60 else 'MISSED'}")
+    print(f"  before, the whole flyby as one span (every node crossed inside a step): integration "
+          f"{t_whole * 1e3:.3f} ms over {len(whole.ts) - 1} steps and {whole.nfev} right-hand sides")
 
 
 def main():

@@ -7,7 +7,8 @@ import pytest
 
 from tether_capture import data
 from tether_capture.analysis import control as C
-from tether_capture.core import BODY_PAYLOAD, body_elements, kernels as K, solve
+from tether_capture.core import BODY_PAYLOAD, body_elements, kernels as K
+from tether_capture.core.control import solve_between_nodes
 from tether_capture.core.hill import apoapsis_over_hill
 
 CASES = data.config_dir() / "control"
@@ -16,7 +17,7 @@ CASES = data.config_dir() / "control"
 def _by_solution_searches(case, x):
     """evaluate() written with one Solution.extremum / extrema call per quantity (the path before
     loop_summary fused them): an independent assembly of the same searches."""
-    sol = solve(case.flyby(x))
+    sol = solve_between_nodes(case.flyby(x))
     e2, f_rel = sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
     (rmax, _), (rmin, _) = sol.extrema(K.Q_REEL_RATE, fb=f_rel)
     (tmax, _), (tmin, _) = sol.extrema(K.Q_CONTROL_TENSION, fb=f_rel)
@@ -49,7 +50,51 @@ def test_reel_rate_basis_is_the_solution_quantities():
     R, Lam = C.reel_rate_basis(case, fs)
     x = np.ones(13)
     x[4] += 0.01
-    sol = solve(case.flyby(x))
+    sol = solve_between_nodes(case.flyby(x))
     assert np.array_equal(R[:, 4], np.array([sol.quantity(K.Q_REEL_RATE, float(f)) / 0.01 for f in fs]))
     assert np.array_equal(Lam[:, 4], np.array([(sol.quantity(K.Q_LENGTH, float(f)) - case["tether_length_m"]) / 0.01
                                               for f in fs]))
+
+
+def _case1_flyby():
+    case = C.load_case(CASES / "table4_case1.yaml")
+    return case.flyby(1.0 + 0.02 * np.sin(np.arange(13)))
+
+
+def test_between_nodes_every_node_is_a_step_boundary_and_the_paths_run_one_algorithm():
+    """The closed loop is integrated span by span between the nodes on both paths: every inner node
+    is a step end, the compiled loop is the seam's CompiledDOP853 span by span (bit for bit), and
+    scipy's DOP853 takes the same steps to within rounding."""
+    from tether_capture.core import flyby as F
+
+    fb = _case1_flyby()
+    fast = solve_between_nodes(fb)
+    ref = solve_between_nodes(fb, "scipy")
+    nf, _ = fb.nodes()
+    assert set(nf[1:-1]) <= set(fast.ts) and set(nf[1:-1]) <= set(ref.ts)
+    # the same spans through the seam, one CompiledDOP853 per span, from a fresh start each
+    p, nl = fb.params(), fb.nodes()[1]
+    ys, ts = [fb.initial_state()], [fb.f_start]
+    for a, b in zip(nf[:-1], nf[1:]):
+        d = F.make_solver("compiled", ys[-1], float(a), float(b), p, nf, nl, 1e-9, 1e-9).solve()
+        ts += list(d.ts[1:])
+        ys += list(d.ys[1:])
+    assert np.array_equal(fast.ts, np.array(ts)) and np.array_equal(fast.ys, np.array(ys))
+    assert abs(len(fast.ts) - len(ref.ts)) <= 2 and abs(fast.nfev - ref.nfev) <= 0.02 * ref.nfev
+    assert np.max(np.abs(fast.ys[-1] - ref.ys[-1])) < 1e-9
+
+
+def test_between_nodes_is_the_more_accurate_solution_for_fewer_evaluations():
+    """Against the same problem solved at 1e-13 (as one span; the two ways agree to 1e-11 there),
+    the span-by-span solution at the default 1e-9 is closer than the one that crosses every node
+    inside a step, and needs less than half of its right-hand sides (the steps across a node were
+    rejected until one ended near it)."""
+    from tether_capture.core import solve
+
+    fb = _case1_flyby()
+    exact = solve(fb, rtol=1e-13, atol=1e-13)
+    spans, whole = solve_between_nodes(fb), solve(fb)
+    err_spans = np.max(np.abs(spans.ys[-1] - exact.ys[-1]))
+    err_whole = np.max(np.abs(whole.ys[-1] - exact.ys[-1]))
+    assert err_spans < 0.1 * err_whole and err_spans < 1e-8
+    assert spans.nfev < 0.5 * whole.nfev

@@ -26,6 +26,7 @@ from .. import data
 from ..core import (Flyby, InputError, IntegrationError, LengthControl, Material, errors,
                     solve)
 from ..core import extrema as E, kernels as K
+from ..core.control import solve_between_nodes
 from ..core.dop853 import state_at
 from ..core.flyby import EXTREMUM_XTOL
 from ..core.hill import apoapsis_over_hill
@@ -172,7 +173,7 @@ def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluatio
     if case["gravity"] == "exact":
         return _evaluate_exact(case, x)
     try:
-        sol = solve(case.flyby(x), integrator)
+        sol = solve_between_nodes(case.flyby(x), integrator)
     except (IntegrationError, InputError):
         return Evaluation(x, False, math.inf, 0.0, math.inf, -math.inf, math.inf, math.inf, 0.0, math.inf, False)
     fs, states = sol.dense_samples()
@@ -337,7 +338,7 @@ def reel_rate_basis(case: ControlCase, fs):
     for i in range(n):
         x = np.ones(n)
         x[i] += delta
-        sol = solve(case.flyby(x))
+        sol = solve_between_nodes(case.flyby(x))
         rate, length = _reel_and_length(fs, sol.ts, sol.ys, sol.Fs, sol.p, sol.node_f, sol.node_lambda)
         R[:, i] = rate / delta
         Lam[:, i] = (length - L) / delta
@@ -473,7 +474,7 @@ def histories(case: ControlCase, node_values, samples: int = 1201) -> dict:
     out = {}
     for label, fb in (("controlled", case.flyby(node_values)),
                       ("uncontrolled", case.flyby().with_control(LengthControl()))):
-        sol = solve(fb)
+        sol = solve_between_nodes(fb)
         fs = np.linspace(sol.f_start, sol.f_end, samples)
         cols = {q: np.empty(samples) for q in ("e2", "tension", "length", "reel")}
         for i, f in enumerate(fs):

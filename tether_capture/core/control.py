@@ -1,12 +1,15 @@
-"""The tension law of eq (43) as a controller applies it to a sampled state."""
+"""The tension law of eq (43): as a controller applies it to a sampled state, and the closed loop
+it makes integrated between the commanded length's nodes."""
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from . import errors, kernels as K
+from . import dop853, errors, kernels as K
 
 
 @dataclass(frozen=True)
@@ -42,3 +45,113 @@ class TensionLaw:
             return TensionDecision(self.tension_min, t, True)
         clamped = min(max(t, self.tension_min), self.tension_max)
         return TensionDecision(clamped, t, clamped != t)
+
+
+# --- the closed loop integrated between the commanded length's nodes ----------------------
+# lambda_c is linear between nodes, so its slope jumps at every node: the solution's third
+# derivative in lambda does. A step across a node has an error far above what the step size
+# control expects, and is rejected and retried until a step ends near the node (on case 1 of
+# Table 4 about 70 % of the evaluations went there). Between two nodes the right-hand side is
+# smooth, so integrating each span as its own initial-value problem (from the state reached,
+# a fresh initial step) is the same method used where its error estimate holds: the more
+# accurate solution of the same problem, for less than half the evaluations.
+
+
+@njit(cache=True)
+def node_spans(f0, f1, node_f):
+    """The spans [a_k, b_k] of [f0, f1] between consecutive nodes (the nodes inside (f0, f1)
+    are the breaks): an array of shape (spans + 1,) of a_0 = f0 < ... < b_last = f1."""
+    inner = 0
+    for k in range(node_f.shape[0]):
+        if f0 < node_f[k] < f1:
+            inner += 1
+    out = np.empty(inner + 2)
+    out[0] = f0
+    at = 1
+    for k in range(node_f.shape[0]):
+        if f0 < node_f[k] < f1:
+            out[at] = node_f[k]
+            at += 1
+    out[at] = f1
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_between_nodes(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps):
+    """``dop853.integrate_dense`` span after span between the nodes (node_spans), each span
+    started afresh from the state the last one reached: (ts, ys, Fs, nfev, status) for the
+    whole of [f0, f1], the spans' steps one after the other (a node is a step boundary)."""
+    bounds = node_spans(f0, f1, nf)
+    n = y0.shape[0]
+    parts_t = []
+    parts_y = []
+    parts_F = []
+    y = y0.copy()
+    nfev = 0
+    status = dop853.STATUS_OK
+    steps = 0
+    for k in range(bounds.shape[0] - 1):
+        ts, ys, Fs, ne, status, _ = dop853.integrate_dense(fun, bounds[k], bounds[k + 1], y, p, nf, nl,
+                                                           rtol, atol, 0.0, max_steps - steps)
+        nfev += ne
+        parts_t.append(ts)
+        parts_y.append(ys)
+        parts_F.append(Fs)
+        steps += ts.shape[0] - 1
+        if status != dop853.STATUS_OK:
+            break
+        y = ys[ys.shape[0] - 1].copy()
+    count = steps + 1
+    ts_all = np.empty(count)
+    ys_all = np.empty((count, n))
+    Fs_all = np.empty((steps, dop853.INTERPOLATOR_POWER, n))
+    ts_all[0] = f0
+    ys_all[0] = y0
+    at = 0
+    for i in range(len(parts_t)):
+        m = parts_t[i].shape[0] - 1
+        ts_all[at + 1:at + 1 + m] = parts_t[i][1:]
+        ys_all[at + 1:at + 1 + m] = parts_y[i][1:]
+        Fs_all[at:at + m] = parts_F[i]
+        at += m
+    return ts_all, ys_all, Fs_all, nfev, status
+
+
+def solve_between_nodes(flyby, integrator: str = "compiled", rtol: float | None = None,
+                        atol: float | None = None):
+    """``flyby.solve`` for a tether under eq (43)'s law, integrated span by span between the
+    commanded length's nodes (see above), on either path: the compiled one in one call
+    (integrate_between_nodes), the reference one (scipy's DOP853) span by span through the
+    solver seam; the same spans and the same fresh start on both. Other length modes, which
+    have no nodes, are solved as a whole (flyby.solve)."""
+    from . import flyby as F, ode
+
+    rtol = F.DEFAULT_TOLERANCE if rtol is None else rtol
+    atol = F.DEFAULT_TOLERANCE if atol is None else atol
+    if flyby.control.mode != K.MODE_LENGTH_LAW:
+        return F.solve(flyby, integrator, rtol, atol)
+    if integrator not in F.INTEGRATORS:
+        raise errors.InputError("integrator", integrator, " or ".join(F.INTEGRATORS))
+    p = flyby.params()
+    nf, nl = flyby.nodes()
+    y0 = flyby.initial_state()
+    t0 = time.perf_counter()
+    if integrator == "compiled":
+        ts, ys, Fs, nfev, status = integrate_between_nodes(K.rhs_for(p), flyby.f_start, flyby.f_end, y0, p, nf,
+                                                           nl, rtol, atol, F.MAX_STEPS)
+        if status != dop853.STATUS_OK:
+            raise F.IntegrationError(f"compiled DOP853 stopped at f = {ts[-1]:.6g} rad (status {status})")
+    else:
+        ts, ys, Fs, nfev = [np.array([flyby.f_start])], [y0[None, :]], [], 0
+        bounds = node_spans(flyby.f_start, flyby.f_end, nf)
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            d = F.make_solver(integrator, ys[-1][-1], float(a), float(b), p, nf, nl, rtol, atol).solve()
+            nfev += d.nfev
+            if d.status != ode.FINISHED:
+                raise F.IntegrationError(f"scipy DOP853 failed: {d.message}")
+            ts.append(d.ts[1:])
+            ys.append(d.ys[1:])
+            Fs.append(d.Fs)
+        ts, ys, Fs = np.concatenate(ts), np.ascontiguousarray(np.concatenate(ys)), np.concatenate(Fs)
+    return F.Solution(ts, ys, Fs, np.ones(len(ts) - 1, dtype=np.int8), p, nf, nl, int(nfev),
+                      time.perf_counter() - t0, integrator, flyby)

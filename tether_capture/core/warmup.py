@@ -26,6 +26,7 @@ def warm_solver() -> None:
     """The compiled flyby, the sizing, the length law and the extremum searches."""
     from . import LengthControl, size_tether, solve, summarize
     from . import kernels as K
+    from .control import solve_between_nodes
 
     ps, fb = _venus_flyby()
     size_tether(fb, ps.material)
@@ -33,6 +34,7 @@ def warm_solver() -> None:
     size_row(fb, [0.0], ps.material)   # the Table 3 search's compiled row
     law = fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
     sol = solve(law)
+    solve_between_nodes(law)
     summarize(sol)
     for q in (K.Q_PAYLOAD_ECC, K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_TENSION_CM, K.Q_LENGTH):
         sol.extrema(q, fb=0.0)
