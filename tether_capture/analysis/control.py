@@ -230,6 +230,7 @@ def penalised(case: ControlCase, ev: Evaluation) -> float:
 
 
 TENSION_FLOOR_N = 1.0   # the polish keeps the control tension up to the release at least this (T > 0)
+LENGTH_CAP_CLEARANCE_M = 0.1   # and the length this far below a length cap (l <= cap)
 
 
 class _Budget(Exception):
@@ -359,6 +360,23 @@ def _reel_and_length(fs, ts, ys, Fs, p, nf, nl):
     return rate, length
 
 
+def _length_maxima(case: ControlCase, x, fa, fb):
+    """The true anomalies of the length's local maxima on [fa, fb] (the reel rate turning from out
+    to in), bisected on the dense output to 1e-12 rad."""
+    sol = solve_between_nodes(case.flyby(x))
+    fs, states = sol.dense_samples()
+    keep = (fs >= fa) & (fs <= fb)
+    fs, rate = fs[keep], states[keep, 5]
+    out = []
+    for i in np.flatnonzero((rate[:-1] > 0.0) & (rate[1:] <= 0.0)):
+        a, b = float(fs[i]), float(fs[i + 1])
+        while b - a > 1e-12:
+            m = 0.5 * (a + b)
+            a, b = (m, b) if sol.state_at(m)[5] > 0.0 else (a, m)
+        out.append(0.5 * (a + b))
+    return np.array(out)
+
+
 def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
     """Least J near x0 by SLSQP on the epigraph form: minimise t subject to
     |R (x - 1)| <= t on a grid up to the release (linear), e2 <= target and T > 0 (nonlinear).
@@ -392,7 +410,18 @@ def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
         f_rel = e0.release_true_anomaly if e0.ok else 0.0
         fb = case.flyby(x)
         fs = np.linspace(fb.f_start, f_rel, grid)
-        R, Lam = reel_rate_basis(case, fs)
+        cap = case["length_cap_m"]
+        fc = np.empty(0)
+        if cap > 0.0:
+            # the length is linear in the nodes, exactly, at any f; its maxima fall between the
+            # points of a coarse grid (by metres where the loop overshoots a commanded peak: enough
+            # for a polished profile to break the cap), so its rows are a fine grid and every local
+            # maximum of the length at the round's start
+            fc = np.linspace(fb.f_start, f_rel, 16 * grid)
+            if e0.ok:
+                fc = np.concatenate([fc, _length_maxima(case, x, fb.f_start, f_rel)])
+        R, Lam = reel_rate_basis(case, np.concatenate([fs, fc]))
+        R, Lc = R[:len(fs)], Lam[len(fs):]
         z0 = np.append(x, np.max(np.abs(R @ (x - 1.0))))
         I = np.hstack([-R, np.ones((len(fs), 1))])
         J = np.hstack([R, np.ones((len(fs), 1))])
@@ -411,15 +440,14 @@ def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
             hf = lambda xx: k_hill - min(ev(xx).apoapsis_hill, 10.0)     # noqa: E731
             cons.append({"type": "ineq", "fun": lambda z: hf(z[:-1]),
                          "jac": lambda z: np.append(fd_grad(hf, z[:-1]), 0.0)})
-        cap = case["length_cap_m"]
         if cap > 0.0:
             L = case["tether_length_m"]
-            C = np.hstack([-Lam, np.zeros((len(fs), 1))])
-            # the cap holds the commanded length; the eq-43 loop overshoots it a little (metres),
-            # so the round's measured overshoot is kept free below the cap
-            overshoot = max(0.0, e0.length_max - L - float(np.max(Lam @ (x - 1.0)))) if e0.ok else 0.0
-            cons.append({"type": "ineq", "fun": lambda z, o=overshoot: cap - o - L - Lam @ (z[:-1] - 1.0),
-                         "jac": lambda z: C})
+            C = np.hstack([-Lc, np.zeros((len(fc), 1))])
+            # what the rows miss (the maxima move with the nodes) is kept free below the cap, and
+            # LENGTH_CAP_CLEARANCE_M more: the penalty counts any excess, by a millimetre too
+            overshoot = max(0.0, e0.length_max - L - float(np.max(Lc @ (x - 1.0)))) if e0.ok else 0.0
+            room = cap - overshoot - LENGTH_CAP_CLEARANCE_M - L
+            cons.append({"type": "ineq", "fun": lambda z, r=room: r - Lc @ (z[:-1] - 1.0), "jac": lambda z: C})
         res = so.minimize(lambda z: z[-1], z0, jac=lambda z: np.append(np.zeros(n), 1.0), method="SLSQP",
                           bounds=[(lo, hi)] * n + [(0.0, None)], constraints=cons,
                           options={"maxiter": 60, "ftol": 1e-7})
