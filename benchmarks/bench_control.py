@@ -85,7 +85,7 @@ def main():
         for seed in SEEDS:
             case = C.case_from_dict(dict(base.values, seed=seed, time_limit_s=limit, **changes), base.source)
             res = C.optimize(case)
-            j = res.best.max_reel_rate if res.best.captured else float("inf")
+            j = res.best.max_reel_rate if res.best.captured and C.within_length_cap(case, res.best) else float("inf")
             finals.append(j)
             reached = "; ".join(
                 f"J <= {tj:g} m/s at {'never' if time_to(res.history, tj) is None else f'{time_to(res.history, tj):.2f} s'}"

@@ -210,6 +210,12 @@ def _eccentricity_target(case: ControlCase) -> float:
     return limit - case["design_margin"]
 
 
+def within_length_cap(case: ControlCase, ev: Evaluation) -> bool:
+    """The length up to the release stays at or below the case's cap (no cap: always)."""
+    cap = case["length_cap_m"]
+    return cap <= 0.0 or ev.length_max <= cap
+
+
 def penalised(case: ControlCase, ev: Evaluation) -> float:
     """J plus penalties for the constraints (design margin on e2, T > 0, the length cap)."""
     if not ev.ok:
@@ -276,9 +282,11 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
     target = case["target_reel_rate_m_s"]
 
     def good(ev):
-        return ev is not None and ev.captured and ev.e2_at_release <= _eccentricity_target(case)
+        return (ev is not None and ev.captured and ev.e2_at_release <= _eccentricity_target(case)
+                and within_length_cap(case, ev))
 
-    def f(x):
+    def counted(x) -> Evaluation:
+        """One simulation, counted against the budget; the best one is kept."""
         if state["n"] >= state["limit"] or time.perf_counter() - t0 > t_limit or (interrupt and interrupt()):
             raise _Budget
         ev = evaluate(case, x)
@@ -292,14 +300,17 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
             progress(state["n"], case["max_evaluations"], state["best"])
         if target > 0 and good(state["best"]) and state["best"].max_reel_rate <= target:
             raise _Budget
-        return val
+        return ev
+
+    def f(x):
+        return penalised(case, counted(x))
 
     x0 = np.ones(n)
     try:
         # stage 0: the local optimum next to the nominal profile (no seed involved): the epigraph
         # polish reaches a capture with a small J within a few hundred simulations, so a target
         # J is met here and the global stage below starts from a known good value
-        slsqp_polish(case, x0, f, rounds=rounds)
+        slsqp_polish(case, x0, counted, rounds=rounds)
         polished_val = state["best_val"]
         if method != "polish":
             state["limit"] = state["n"] + max(1, int(global_fraction * (case["max_evaluations"] - state["n"])))
@@ -318,7 +329,7 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
         starts = [state["best"].node_values] if state["best_val"] < polished_val else []
         starts += [np.clip(1.0 + 0.02 * rng.standard_normal(n), lo, hi) for _ in range(restarts)]
         for start in starts:
-            slsqp_polish(case, start, f, rounds=rounds)
+            slsqp_polish(case, start, counted, rounds=rounds)
     except _Budget:
         pass
     best = state["best"] if state["best"] is not None else evaluate(case, x0)
@@ -377,10 +388,10 @@ def _length_maxima(case: ControlCase, x, fa, fb):
     return np.array(out)
 
 
-def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
+def slsqp_polish(case: ControlCase, x0, counted, rounds: int = 3, grid: int = 240):
     """Least J near x0 by SLSQP on the epigraph form: minimise t subject to
     |R (x - 1)| <= t on a grid up to the release (linear), e2 <= target and T > 0 (nonlinear).
-    ``f(x)`` is the counted, penalised objective (it records the best evaluation)."""
+    ``counted(x)`` is the counted simulation (an Evaluation; it records the best one)."""
     from scipy import optimize as so
 
     n = case["nodes"]
@@ -391,8 +402,7 @@ def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
     def ev(x):
         key = tuple(np.round(x, 13))
         if key not in cache:
-            f(x)
-            cache[key] = evaluate(case, x)
+            cache[key] = counted(x)
         return cache[key]
 
     def fd_grad(fun, x, h=1e-4):
@@ -414,10 +424,10 @@ def slsqp_polish(case: ControlCase, x0, f, rounds: int = 3, grid: int = 240):
         fc = np.empty(0)
         if cap > 0.0:
             # the length is linear in the nodes, exactly, at any f; its maxima fall between the
-            # points of a coarse grid (by metres where the loop overshoots a commanded peak: enough
+            # points of the coarse grid (by metres where the loop overshoots a commanded peak: enough
             # for a polished profile to break the cap), so its rows are a fine grid and every local
             # maximum of the length at the round's start
-            fc = np.linspace(fb.f_start, f_rel, 16 * grid)
+            fc = np.linspace(fb.f_start, f_rel, 4 * grid)
             if e0.ok:
                 fc = np.concatenate([fc, _length_maxima(case, x, fb.f_start, f_rel)])
         R, Lam = reel_rate_basis(case, np.concatenate([fs, fc]))

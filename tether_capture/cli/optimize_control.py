@@ -95,12 +95,14 @@ def main(args):
                    "evaluations": res.evaluations, "wall_s": res.wall_s, "optimizer": res.method,
                    "uncontrolled_e2_min": uncontrolled.e2_at_release,
                    "paper_max_reel_rate_m_s": C.PAPER_REEL_RATE_M_S.get(name),
-                   "length_cap_m": case["length_cap_m"] or None, "gravity": case["gravity"],
+                   "length_cap_m": case["length_cap_m"] or None,
+                   "within_length_cap": C.within_length_cap(case, ev), "gravity": case["gravity"],
                    "scenario_file": str(scen_path), "figures": figures,
                    "interrupted": stop.signum is not None})
     write_json(out / f"{tag}_result.json", result)
     text = (f"{name}: {'CAPTURED' if ev.captured else 'not captured'} with max |dl/dt| = {ev.max_reel_rate:.3f} m/s "
-            f"up to release (paper: {result['paper_max_reel_rate_m_s'] or 'n/a'} m/s); "
+            f"up to release (paper: {result['paper_max_reel_rate_m_s'] or 'n/a'} m/s)"
+            f"{'' if result['within_length_cap'] else ', BREAKING the length cap'}; "
             f"without control min e2 = {uncontrolled.e2_at_release:.5f}\n"
             f"  release at f = {result['release_true_anomaly_deg']:.2f} deg with e2 = {ev.e2_at_release:.6f}; "
             f"length {ev.length_min / 1e3:.2f} .. {ev.length_max / 1e3:.2f} km; "
@@ -115,4 +117,4 @@ def main(args):
     emit(args, result, text)
     if stop.signum is not None:
         return 128 + stop.signum
-    return EXIT_OK if ev.captured else EXIT_FAILED
+    return EXIT_OK if ev.captured and result["within_length_cap"] else EXIT_FAILED
