@@ -98,3 +98,20 @@ def test_between_nodes_is_the_more_accurate_solution_for_fewer_evaluations():
     err_whole = np.max(np.abs(whole.ys[-1] - exact.ys[-1]))
     assert err_spans < 0.1 * err_whole and err_spans < 1e-8
     assert spans.nfev < 0.5 * whole.nfev
+
+
+def test_the_polish_holds_a_length_cap_on_the_continuous_profile():
+    """A cap halfway between L and case 1's uncapped longest length is active at the polished
+    optimum; the profile keeps it everywhere up to the release (the global maximum on the dense
+    output), not only on the polish's grid (where case 2's 157.7 km was broken by 2 m)."""
+    free = C.load_case(CASES / "table4_case1.yaml")
+    free = C.case_from_dict(dict(free.values, optimizer="polish", max_evaluations=150), free.source)
+    ev = C.optimize(free).best
+    L = free["tether_length_m"]
+    assert ev.captured and ev.length_max > L + 50.0
+    cap = L + 0.5 * (ev.length_max - L)
+    capped = C.case_from_dict(dict(free.values, length_cap_m=cap), free.source)
+    best = C.optimize(capped).best
+    assert best.captured and C.within_length_cap(capped, best)
+    assert best.length_max > cap - 1.0                      # active: the cap costs reel rate
+    assert best.max_reel_rate > ev.max_reel_rate

@@ -121,9 +121,10 @@ def test_case2_capture(tmp_path, capsys, cap):
     assert res["tension_min_n"] > 0.0
     if cap:
         # the paper's 58.5 kg at 0.371 kg/km: the length may not exceed 157.7 km; J is reported
-        assert res["length_max_m"] <= cap * 1e3 * (1 + 1e-6)
+        assert res["length_max_m"] <= cap * 1e3 and res["within_length_cap"]
         assert res["tether_mass_line_density_kg"] == pytest.approx(58.5, abs=0.1)
-        assert res["max_reel_rate_m_s"] < 135.0             # still below the paper's solution
+        # issue 15: 29-30 m/s is attainable (29.45 at the paper's e2 <= 0.995; the design margin costs 0.6)
+        assert res["max_reel_rate_m_s"] <= 30.1
     else:
         assert res["max_reel_rate_m_s"] <= 20.0             # the paper: 135 m/s
     scen = load_scenario(res["scenario_file"])
