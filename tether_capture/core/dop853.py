@@ -86,20 +86,38 @@ def _stage_state(s, y, h, K, tmp):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp):
-    """One DOP853 step: stages into K, the 8th-order result into y_new."""
+def _store_row(K, s, v):
+    """K[s] = v by scalar stores: a slice K[s] would be a new array object, whose reference
+    count numba keeps with atomic adds at every stage."""
+    if v.shape[0] == 6:
+        K[s, 0] = v[0]
+        K[s, 1] = v[1]
+        K[s, 2] = v[2]
+        K[s, 3] = v[3]
+        K[s, 4] = v[4]
+        K[s, 5] = v[5]
+        return
+    for j in range(v.shape[0]):
+        K[s, j] = v[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp, kout):
+    """One DOP853 step: stages into K, the 8th-order result into y_new (``kout``: scratch, each
+    stage's derivative before it is stored into K)."""
     n = y.shape[0]
-    for j in range(n):
-        K[0, j] = fy[j]
+    _store_row(K, 0, fy)
     for s in range(1, N_STAGES):
         _stage_state(s, y, h, K, tmp)
-        call(fun, f + C[s] * h, tmp, p, nf, nl, K[s])
+        call(fun, f + C[s] * h, tmp, p, nf, nl, kout)
+        _store_row(K, s, kout)
     for j in range(n):
         acc = 0.0
         for r in range(N_STAGES):
             acc += B[r] * K[r, j]
         y_new[j] = y[j] + h * acc
-    call(fun, f + h, y_new, p, nf, nl, K[N_STAGES])
+    call(fun, f + h, y_new, p, nf, nl, kout)
+    _store_row(K, N_STAGES, kout)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -168,14 +186,14 @@ def initial_step(fun, f0, y0, fy0, f1, p, nf, nl, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _dense_from_stages(fun, K, y, y_new, h, tmp, fun_args, f, F):
+def _dense_from_stages(fun, K, y, y_new, h, tmp, kout, p, nf, nl, f, F):
     """Step (f, y) -> y_new's dense-output coefficients (scipy's F layout) into F, from the
     step's own stages K[0..12]: the 3 extra interpolation stages go into K[13..15]."""
-    p, nf, nl = fun_args
     n = y.shape[0]
     for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
         _stage_state(s, y, h, K, tmp)
-        call(fun, f + C[s] * h, tmp, p, nf, nl, K[s])
+        call(fun, f + C[s] * h, tmp, p, nf, nl, kout)
+        _store_row(K, s, kout)
     for j in range(n):
         dlt = y_new[j] - y[j]
         F[0, j] = dlt
@@ -235,6 +253,8 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
     y_new = np.empty(n)
     tmp = np.empty(n)
     fy = np.empty(n)
+    kout = np.empty(n)
+    F = np.empty((INTERPOLATOR_POWER, n))
     call(fun, f0, y, p, nf, nl, fy)
     nfev = 1
     if f1 == f0:
@@ -252,17 +272,59 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
         if not (math.isfinite(y[j]) and math.isfinite(fy[j])):
             return ts[:1].copy(), ys[:1].copy(), Fs[:0].copy(), nfev, STATUS_NON_FINITE, h_start
     f = f0
+    while True:
+        f, h_abs, count, nfev, status, full = _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl,
+                                                     rtol, atol, max_steps, dense, ts, ys, Fs, K, y, y_new,
+                                                     tmp, fy, kout, F)
+        if not full:
+            break
+        # the arrays are full: grow them here, outside the step loop (arrays reassigned inside
+        # a loop make numba keep their reference counts at every iteration)
+        cap *= 2
+        ts2 = np.empty(cap)
+        ys2 = np.empty((cap, n))
+        ts2[:count] = ts[:count]
+        ys2[:count] = ys[:count]
+        ts = ts2
+        ys = ys2
+        if dense:
+            Fs2 = np.empty((cap, INTERPOLATOR_POWER, n))
+            Fs2[:count - 1] = Fs[:count - 1]
+            Fs = Fs2
+    for j in range(n):
+        if not math.isfinite(y[j]):
+            status = STATUS_NON_FINITE
+    return ts[:count].copy(), ys[:count].copy(), Fs[:count - 1].copy(), nfev, status, h_abs
+
+
+# compiled without numba's reference counting (NRT): the loop allocates nothing and every array
+# it touches belongs to the caller, which holds it for the whole call. With NRT, numba keeps a
+# count on each array argument of each inlined helper (and of the inlined right-hand side) at
+# every stage (atomic adds: about a quarter of the integration's time, issue 15). A right-hand
+# side that allocated would fail to compile here ("NRT required") rather than leak.
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl, rtol, atol, max_steps, dense,
+           ts, ys, Fs, K, y, y_new, tmp, fy, kout, F):
+    """The step loop of ``_integrate`` on its preallocated arrays, from (f, y) until f1, a
+    failure, max_steps or full arrays (ts has no room for another step): returns
+    (f, h_abs, count, nfev, status, full). Takes no slice and makes no array inside the loop,
+    so that numba keeps no reference count there."""
+    n = y.shape[0]
+    cap = ts.shape[0]
     status = STATUS_OK
     while direction * (f1 - f) > 0.0:
         if count - 1 >= max_steps:
             status = STATUS_MAX_STEPS
             break
+        if count == cap:
+            return f, h_abs, count, nfev, status, True
         min_step = 10.0 * abs(np.nextafter(f, direction * np.inf) - f)
         if h_abs < min_step:
             h_abs = min_step
         accepted = False
         rejected = False
         h = 0.0
+        f_new = f
         while not accepted:
             if not (h_abs >= min_step):   # also a NaN step size
                 status = STATUS_TOO_SMALL_STEP
@@ -273,7 +335,7 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
                 f_new = f1
             h = f_new - f
             h_abs = abs(h)
-            _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp)
+            _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp, kout)
             nfev += N_STAGES
             err = _error_norm(K, h, y, y_new, rtol, atol)
             if not math.isfinite(err):
@@ -295,21 +357,12 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
                 rejected = True
         if not accepted:
             break
-        if count == cap:
-            cap *= 2
-            ts2 = np.empty(cap)
-            ys2 = np.empty((cap, n))
-            ts2[:count] = ts[:count]
-            ys2[:count] = ys[:count]
-            ts = ts2
-            ys = ys2
-            if dense:
-                Fs2 = np.empty((cap, INTERPOLATOR_POWER, n))
-                Fs2[:count - 1] = Fs[:count - 1]
-                Fs = Fs2
         if dense:
-            _dense_from_stages(fun, K, y, y_new, h, tmp, (p, nf, nl), f, Fs[count - 1])
+            _dense_from_stages(fun, K, y, y_new, h, tmp, kout, p, nf, nl, f, F)
             nfev += N_STAGES_EXTENDED - N_STAGES - 1
+            for i in range(INTERPOLATOR_POWER):
+                for j in range(n):
+                    Fs[count - 1, i, j] = F[i, j]
         f = f_new
         for j in range(n):
             y[j] = y_new[j]
@@ -318,10 +371,7 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
         for j in range(n):
             ys[count, j] = y[j]
         count += 1
-    for j in range(n):
-        if not math.isfinite(y[j]):
-            status = STATUS_NON_FINITE
-    return ts[:count].copy(), ys[:count].copy(), Fs[:count - 1].copy(), nfev, status, h_abs
+    return f, h_abs, count, nfev, status, False
 
 
 @njit(cache=True, error_model="numpy")
@@ -342,8 +392,9 @@ def dense_coefficients(fun, ts, ys, k, p, nf, nl, F):
     call(fun, f, y, p, nf, nl, fy)
     # bitwise the same stages as the accepted step (same f, y, h), so stage 12
     # is the derivative at the stored ys[k + 1]
-    _stages(fun, f, y, fy, h, p, nf, nl, K, np.empty(n), tmp)
-    _dense_from_stages(fun, K, y, y_new, h, tmp, (p, nf, nl), f, F)
+    kout = np.empty(n)
+    _stages(fun, f, y, fy, h, p, nf, nl, K, np.empty(n), tmp, kout)
+    _dense_from_stages(fun, K, y, y_new, h, tmp, kout, p, nf, nl, f, F)
     return 1 + N_STAGES + 1 + (N_STAGES_EXTENDED - N_STAGES - 1)
 
 
