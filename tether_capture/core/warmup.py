@@ -1,8 +1,9 @@
 """Build the compiled core into numba's cache (``make setup`` runs this), so that the first
 demo run does not compile. ``python -m tether_capture.core.warmup``; prints what it built.
 
-The two halves (the solver's flyby, sizing and searches; the suite's stepper) compile in two
-processes at once when the machine has two cores: numba compiles on one core, and the cache's
+The two halves (the length law's flyby and the searches, about 115 s of compiling on this
+machine; the sizing and the suite's stepper, about 125 s) compile in two processes at once when
+the machine has two cores: numba compiles on one core, and the cache's
 files are written atomically, so the halves can share the cache directory."""
 from __future__ import annotations
 
@@ -22,16 +23,13 @@ def _venus_flyby():
     return ps, fb
 
 
-def warm_solver() -> None:
-    """The compiled flyby, the sizing, the length law and the extremum searches."""
-    from . import LengthControl, size_tether, solve, summarize
+def warm_law() -> None:
+    """The length law's flyby (whole and span by span), its summary and the extremum searches."""
+    from . import LengthControl, solve, summarize
     from . import kernels as K
     from .control import solve_between_nodes
 
-    ps, fb = _venus_flyby()
-    size_tether(fb, ps.material)
-    from .sizing import size_row
-    size_row(fb, [0.0], ps.material)   # the Table 3 search's compiled row
+    _, fb = _venus_flyby()
     law = fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
     sol = solve(law)
     solve_between_nodes(law)
@@ -41,12 +39,17 @@ def warm_solver() -> None:
     sol.extremum_and_candidates(K.Q_TENSION_CM, 1.0, 2e-3)
 
 
-def warm_stepper() -> None:
-    """The node suite's stepper, rigid and tension-controlled, and the tension law."""
+def warm_sizing_and_stepper() -> None:
+    """The rigid flyby's sizing (one and a Table 3 row), then the node suite's stepper, rigid and
+    tension-controlled, with the tension law."""
+    from . import size_tether
     from .control import TensionLaw
+    from .sizing import size_row
     from .stepper import FlybyStepper
 
-    _, fb = _venus_flyby()
+    ps, fb = _venus_flyby()
+    size_tether(fb, ps.material)
+    size_row(fb, [0.0], ps.material)   # the Table 3 search's compiled row
     for controlled in (False, True):
         st = FlybyStepper(fb, 1.0, controlled)
         tl = TensionLaw(st.p, 100.0, 10.0, 1.0, 1e6)
@@ -59,16 +62,16 @@ def warm_stepper() -> None:
 def warm() -> float:
     t0 = time.perf_counter()
     if (os.cpu_count() or 1) < 2:
-        warm_solver()
-        warm_stepper()
+        warm_law()
+        warm_sizing_and_stepper()
         return time.perf_counter() - t0
     import multiprocessing
 
     # spawn: the child starts from a clean interpreter (no numba state forked mid-compile)
     with multiprocessing.get_context("spawn").Pool(1) as pool:
-        stepper = pool.apply_async(warm_stepper)
-        warm_solver()
-        stepper.get()
+        other = pool.apply_async(warm_sizing_and_stepper)
+        warm_law()
+        other.get()
     return time.perf_counter() - t0
 
 
