@@ -9,8 +9,13 @@ With --figure DIR it also polishes the case under the node box before issue 15's
 against the box, length against the cap, control tension against T > 0, e2 against its target),
 which shows the constraints that are active at each.
 
+With --costs it prices each of the project's own constraints beside the paper's: the polish again
+with the tension floor at 1 mN and at 1 N (the paper: T > 0; ours: T >= TENSION_FLOOR_N), without
+the cap clearance (LENGTH_CAP_CLEARANCE_M), and without the design margin on e2 (the paper's
+e2 <= 0.995 itself), each J beside the default's.
+
 Run: .venv/bin/python benchmarks/check_capped_case2.py [--evaluations N] [--seed S]
-     [--nodes N] [--bounds LO HI] [--margin M] [--figure DIR]
+     [--nodes N] [--bounds LO HI] [--margin M] [--figure DIR] [--costs]
 Prints one line per search; the machine's load is printed (the wall times scale with it).
 """
 from __future__ import annotations
@@ -47,6 +52,7 @@ def main():
     ap.add_argument("--bounds", type=float, nargs=2, default=None, help="node box (default: the case file's)")
     ap.add_argument("--margin", type=float, default=None, help="design margin on e2 (default: the case file's)")
     ap.add_argument("--figure", default=None, help="write capped_case2_constraints.png into this directory")
+    ap.add_argument("--costs", action="store_true", help="the polish with each of our own constraints relaxed")
     a = ap.parse_args()
     base = C.load_case(ROOT / "config" / "control" / "table4_case2.yaml")
     changes = {"length_cap_m": CAP_M, "seed": a.seed, "time_limit_s": 36000.0}
@@ -66,6 +72,8 @@ def main():
         r_old = C.optimize(old)
         print(f"optimize-control's polish in the node box [0.9, 1.1]: {describe(old, r_old.best)}")
         print(f"wrote {figure(Path(a.figure), ((old, r_old.best), (case, res.best)))}")
+    if a.costs:
+        costs(C, case, res.best)
     if a.nodes:
         dense = C.case_from_dict(dict(case.values, nodes=a.nodes, optimizer="polish"), base.source)
         t0 = time.perf_counter()
@@ -92,6 +100,28 @@ def main():
                               init="sobol", mutation=(0.5, 1.0), recombination=0.9)
     print(f"differential_evolution alone, {best['n']} simulations: {describe(case, best['ev'])}; "
           f"{time.perf_counter() - t0:.0f} s")
+
+
+def costs(C, case, best):
+    """What each constraint of ours costs: the polish with it relaxed (module constants restored after)."""
+    polish = C.case_from_dict(dict(case.values, optimizer="polish"), case.source)
+    floor, clearance = C.TENSION_FLOOR_N, C.LENGTH_CAP_CLEARANCE_M
+    variants = (("tension floor 1 mN", {"TENSION_FLOOR_N": 1e-3}, {}),
+                ("tension floor 1 N", {"TENSION_FLOOR_N": 1.0}, {}),
+                ("no cap clearance", {"LENGTH_CAP_CLEARANCE_M": 0.0}, {}),
+                ("no design margin (e2 <= 0.995)", {}, {"design_margin": 0.0}))
+    print(f"the default: tension floor {floor:g} N, cap clearance {clearance:g} m, design margin "
+          f"{case['design_margin']:g}: J = {best.max_reel_rate:.4f} m/s")
+    for label, consts, changes in variants:
+        try:
+            for k, v in consts.items():
+                setattr(C, k, v)
+            c = C.case_from_dict(dict(polish.values, **changes), case.source) if changes else polish
+            ev = C.optimize(c).best
+        finally:
+            C.TENSION_FLOOR_N, C.LENGTH_CAP_CLEARANCE_M = floor, clearance
+        print(f"  {label}: J = {ev.max_reel_rate:.4f} m/s ({ev.max_reel_rate - best.max_reel_rate:+.4f}); "
+              f"{describe(c, ev)}")
 
 
 def figure(out: Path, runs) -> Path:

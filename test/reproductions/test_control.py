@@ -95,7 +95,7 @@ def test_case1_profile_through_the_node_suite(case1_result):
     scen = load_scenario(res["scenario_file"])
     assert scen["controller"] and len(scen["length_profile"]) == 13
     r = run_suite(scen)
-    assert r.captured and r.fault == 0
+    assert r.captured and r.fault == 0 and r.saturated_steps == 0   # the law played as optimised, never clamped
     assert r.release.payload.eccentricity == pytest.approx(res["e2_at_release"], abs=1e-3)
 
 
@@ -110,11 +110,7 @@ def test_optimiser_is_reproducible():
 @pytest.mark.parametrize("cap", [None, 157.7])
 def test_case2_capture(tmp_path, capsys, cap):
     case = tmp_path / "table4_case2.yaml"    # only the evaluation budget decides (see case1_result)
-    text = (CASES / "table4_case2.yaml").read_text().replace("time_limit_s: 300.0", "time_limit_s: 36000.0")
-    if cap:
-        # the paper's constraint, e2 <= 0.995 at release, without our design margin below it
-        text += "design_margin: 0.0\n"
-    case.write_text(text)
+    case.write_text((CASES / "table4_case2.yaml").read_text().replace("time_limit_s: 300.0", "time_limit_s: 36000.0"))
     argv = ["optimize-control", str(case), "--out", str(tmp_path / "result"), "--json", "--no-progress"]
     if cap:
         argv += ["--length-cap-km", str(cap)]
@@ -123,20 +119,19 @@ def test_case2_capture(tmp_path, capsys, cap):
     assert code == 0 and res["captured"]
     assert res["release_true_anomaly_deg"] > 0.0            # "the optimum payload release point occurs after periapsis"
     assert res["tension_min_n"] > 0.0
+    assert res["e2_at_release"] < 0.995
     if cap:
-        # the paper's 58.5 kg at 0.371 kg/km: the length may not exceed 157.7 km; J is reported
+        # the paper's 58.5 kg at 0.371 kg/km: the length may not exceed 157.7 km
         assert res["length_max_m"] <= cap * 1e3 and res["within_length_cap"]
         assert res["tether_mass_line_density_kg"] == pytest.approx(58.5, abs=0.1)
-        # issue 15: "29-30 m/s is attainable" under the paper's problem (with our 2e-4 design margin: 30.02)
-        assert res["e2_at_release"] <= 0.995
+        # issue 15: "29-30 m/s is attainable", with the design margin on e2 kept
         assert res["max_reel_rate_m_s"] <= 30.0
-        # No replay through the suite here: aimed at e2 = 0.995 itself, its 1-s steps cut just above it
-        # (not captured). That is what the design margin is for; with it the capped optimum is 30.02 m/s.
-        return
-    assert res["max_reel_rate_m_s"] <= 20.0                 # the paper: 135 m/s
+    else:
+        assert res["max_reel_rate_m_s"] <= 20.0             # the paper: 135 m/s
+    # the suite's 1-s steps with the tension held over each step capture too, the law never clamped
     scen = load_scenario(res["scenario_file"])
     r = run_suite(scen)
-    assert r.captured
+    assert r.captured and r.fault == 0 and r.saturated_steps == 0
     assert r.release.payload.eccentricity == pytest.approx(res["e2_at_release"], abs=1e-3)
 
 

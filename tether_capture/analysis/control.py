@@ -235,8 +235,16 @@ def penalised(case: ControlCase, ev: Evaluation) -> float:
     return ev.max_reel_rate + pen
 
 
-TENSION_FLOOR_N = 1.0   # the polish keeps the control tension up to the release at least this (T > 0)
-LENGTH_CAP_CLEARANCE_M = 0.1   # and the length this far below a length cap (l <= cap)
+# The paper's T > 0 (eq 42) as the polish holds it: the control tension up to the release stays at least
+# TENSION_FLOOR_N. Where it binds (capped case 2) it binds only at the flyby's first instant, where the
+# gravity-gradient tension is 2.28 N and the first node sets how fast the tether starts reeling out:
+# 1 N cost 0.10 m/s there (30.02 against 29.92 at 1 mN), 0.1 N costs 0.01 (29.93). The scenario the
+# optimiser writes clamps the suite's controller below it (scenario_for), so the suite plays the law
+# unclamped; its default clamp, 1 N, held the first 1,024 s of that profile at 1 N.
+TENSION_FLOOR_N = 0.1
+# and the length this far below a length cap (l <= cap): costs 0.2 mm/s on capped case 2; without it the
+# polished profile broke the cap by 4 cm (the maxima move between the polish's rows)
+LENGTH_CAP_CLEARANCE_M = 0.1
 
 
 class _Budget(Exception):
@@ -486,6 +494,8 @@ def scenario_for(case: ControlCase, ev: Evaluation, step_s: float = 1.0) -> dict
               "theta0_deg": v["theta0_deg"], "theta_rate0_deg_s": v["theta_rate0_deg_s"], "step_s": step_s,
               "mode": "lockstep", "controller": True, "k1": v["k1"], "k2": v["k2"],
               "length_profile": [float(x) for x in ev.node_values],
+              # the controller's lower clamp below the floor the polish held: the law is played unclamped
+              "tension_min_n": 0.5 * TENSION_FLOOR_N,
               "capture_eccentricity": v["capture_eccentricity"]}
     return {"/**": {"ros__parameters": params}}
 
