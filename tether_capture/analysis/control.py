@@ -489,13 +489,15 @@ def sized_mass(case: ControlCase, ev: Evaluation) -> dict:
 def scenario_for(case: ControlCase, ev: Evaluation, step_s: float = 1.0) -> dict:
     """A node-suite scenario that plays the optimised profile (params-file layout)."""
     v = case.values
+    # the controller's lower clamp below the tension the profile needs (the polish's floor, or the least
+    # tension of a profile that ended a little under it): the suite plays the law unclamped
+    clamp = 0.5 * (min(TENSION_FLOOR_N, ev.tension_min) if ev.tension_min > 0.0 else TENSION_FLOOR_N)
     params = {"planet": v["planet"], "tether_length_m": v["tether_length_m"],
               "tether_mass_kg": v["tether_line_density_kg_m"] * v["tether_length_m"],
               "theta0_deg": v["theta0_deg"], "theta_rate0_deg_s": v["theta_rate0_deg_s"], "step_s": step_s,
               "mode": "lockstep", "controller": True, "k1": v["k1"], "k2": v["k2"],
               "length_profile": [float(x) for x in ev.node_values],
-              # the controller's lower clamp below the floor the polish held: the law is played unclamped
-              "tension_min_n": 0.5 * TENSION_FLOOR_N,
+              "tension_min_n": clamp,
               "capture_eccentricity": v["capture_eccentricity"]}
     return {"/**": {"ros__parameters": params}}
 
