@@ -122,20 +122,70 @@ def test_dask_local_cluster_gives_the_local_result(tmp_path):
             assert np.array_equal(local[planet][k], remote[planet][k]), (planet, k)
 
 
-def test_interrupted_search_resumes_to_the_uninterrupted_result(tmp_path):
+def test_threads_give_the_processes_grid_bit_for_bit(tmp_path):
+    """The compiled rows in threads of this process (the default) and in worker processes (how the
+    search ran before): every field of every point the same bits, on two planets."""
+    grid = S.make_grid(["venus", "mars"], **SMALL)
+    assert all(S.releases_gil(s) for s in grid.chunks())
+    threads = S.run_search(grid, tmp_path / "threads", workers=2)
+    procs = S.run_search(grid, tmp_path / "procs", workers=2, threads=False)
+    for planet in grid.planets:
+        for k in S.FIELDS:
+            assert np.array_equal(threads[planet][k], procs[planet][k], equal_nan=True), (planet, k)
+    # the paths that hold the GIL are not threaded
+    assert not S.releases_gil(dict(next(grid.chunks()), integrator="scipy"))
+    assert not S.releases_gil(dict(next(grid.chunks()), gravity="exact"))
+
+
+def test_a_threaded_row_stops_between_its_pieces(monkeypatch):
+    """A thread cannot be killed: a stop request is honoured at the next piece of the row, and cutting a
+    row into pieces changes no bit."""
+    import threading
+
+    from tether_capture.core import sizing
+
+    spec = next(S.make_grid("venus", theta_step_deg=60.0, rate_min_deg_s=0.16, rate_max_deg_s=0.16).chunks())
+    whole = S.evaluate_chunk(spec)["arrays"]
+    monkeypatch.setattr(S, "ROW_PIECE", 2)       # 6 points: 3 pieces
+    calls = []
+    real = sizing.size_row
+
+    def counted(*a, **kw):
+        calls.append(len(a[1]))
+        return real(*a, **kw)
+    monkeypatch.setattr(sizing, "size_row", counted)
+    pieces = S.evaluate_chunk(spec, stop=threading.Event())["arrays"]
+    assert calls == [2, 2, 2]
+    for k in S.FIELDS:
+        assert np.array_equal(pieces[k], whole[k], equal_nan=True), k
+    calls.clear()
+    stop = threading.Event()
+
+    def stopping(*a, **kw):
+        stop.set()                                  # the request arrives while the first piece runs
+        return counted(*a, **kw)
+    monkeypatch.setattr(sizing, "size_row", stopping)
+    with pytest.raises(S._Stopped):
+        S.evaluate_chunk(spec, stop=stop)
+    assert calls == [2]
+
+
+@pytest.mark.parametrize("threads", [True, False], ids=["threads", "processes"])
+def test_interrupted_search_resumes_to_the_uninterrupted_result(tmp_path, threads):
     grid = S.make_grid(["venus", "earth"], **SMALL)
-    whole = S.run_search(grid, tmp_path / "whole", workers=2)
+    whole = S.run_search(grid, tmp_path / "whole", workers=2, threads=threads)
     seen = []
 
     def progress(done, total, resumed=False):
         seen.append(done)
 
     with pytest.raises(S.SearchInterrupted):
-        S.run_search(grid, tmp_path / "part", workers=2, progress=progress, interrupt=lambda: len(seen) >= 3)
+        S.run_search(grid, tmp_path / "part", workers=2, progress=progress, interrupt=lambda: len(seen) >= 3,
+                     threads=threads)
     kept = len(list((tmp_path / "part" / "chunks").glob("*.npz")))
     assert 0 < kept < 6
     resumed_from = []
-    again = S.run_search(grid, tmp_path / "part", workers=2,
+    again = S.run_search(grid, tmp_path / "part", workers=2, threads=threads,
                          progress=lambda d, t, resumed=False: resumed_from.append((d, resumed)))
     assert resumed_from[0] == (kept, True)
     for planet in grid.planets:

@@ -5,8 +5,11 @@ angles); every grid point gets the full sizing of eqs (30)-(31). Finished chunks
 are written to ``OUT/chunks/`` as they come, so that an interrupted search keeps
 them and a rerun with the same parameters resumes from them.
 
-Execution: local processes on all cores (default), or a Dask distributed cluster
-(``scheduler=ADDRESS``); both run the same ``evaluate_chunk``.
+Execution: on the compiled second-order path (the default), threads of this process on all
+cores: a row is one compiled call (core/sizing.size_rigid_row) that releases the GIL, so the
+threads run rows at once with no worker start-up, no pickling and one load of the compiled
+code. The paths that hold the GIL (scipy, exact gravity) run in local processes; a Dask
+distributed cluster (``scheduler=ADDRESS``) takes any path. All run the same ``evaluate_chunk``.
 """
 from __future__ import annotations
 
@@ -14,7 +17,7 @@ import hashlib
 import json
 import math
 import os
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,10 +29,23 @@ from ..core.capture import (DEFAULT_CAPTURE_CRITERION, STABLE_HILL_FRACTION, che
 
 FIELDS = ("tether_mass_kg", "diameter_mm", "e2_min", "f_at_e2_min_deg", "tension_max_n", "tension_min_n",
           "iterations", "converged", "apoapsis_m")
+ROW_PIECE = 256   # points per compiled call in a row: a stop request waits for one piece at most (~0.1 s)
 
 
-def evaluate_chunk(spec: dict) -> dict:
-    """Size the tether at every (theta0, rate) of one chunk. Runs in a worker process."""
+class _Stopped(Exception):
+    """A threaded chunk given up between two pieces of its row (the search is being stopped)."""
+
+
+def releases_gil(spec: dict) -> bool:
+    """Whether ``evaluate_chunk(spec)`` spends its time in compiled code that releases the GIL
+    (the compiled second-order row), so that threads can run such chunks at once."""
+    return spec.get("gravity", "second-order") != "exact" and spec.get("integrator", "compiled") == "compiled"
+
+
+def evaluate_chunk(spec: dict, stop=None) -> dict:
+    """Size the tether at every (theta0, rate) of one chunk. Runs in a worker process or, where
+    ``releases_gil(spec)``, a thread; ``stop`` (a threading.Event) set by the search gives the row up
+    between two of its pieces (ROW_PIECE points), raising _Stopped."""
     from .. import data
     from ..core import BODY_PAYLOAD, Material, body_elements, size_tether
 
@@ -40,11 +56,18 @@ def evaluate_chunk(spec: dict) -> dict:
     rate = math.radians(spec["rate_deg_s"])
     out = {k: np.empty(len(spec["thetas_deg"])) for k in FIELDS}
     exact = spec.get("gravity", "second-order") == "exact"
-    if not exact and spec.get("integrator", "compiled") == "compiled":
-        # the whole row in one compiled call (core/sizing.size_row: size_tether's operations, point by point)
+    if releases_gil(spec):
+        # the row in compiled calls of ROW_PIECE points (core/sizing.size_row: size_tether's operations,
+        # point by point, each point on its own: the pieces change no bit)
         from ..core.sizing import size_row
         fb = data.paper_flyby(spec["planet"], 0.0, rate, system=system, arrival_conditions=arrival)
-        r = size_row(fb, [math.radians(th) for th in spec["thetas_deg"]], material)
+        thetas = [math.radians(th) for th in spec["thetas_deg"]]
+        pieces = []
+        for start in range(0, max(len(thetas), 1), ROW_PIECE):
+            if stop is not None and stop.is_set():
+                raise _Stopped(spec["key"])
+            pieces.append(size_row(fb, thetas[start:start + ROW_PIECE], material))
+        r = pieces[0] if len(pieces) == 1 else {k: np.concatenate([q[k] for q in pieces]) for k in pieces[0]}
         out["tether_mass_kg"][:] = r["tether_mass"]
         out["diameter_mm"][:] = r["diameter"] * 1e3
         out["e2_min"][:] = r["e2_min"]
@@ -235,15 +258,38 @@ def _worker_init():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _first_done(futures, timeout):
+    finished, _ = wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
+    return finished
+
+
+def _thread_runner(workers, evaluate=evaluate_chunk):
+    """``workers`` threads of this process, for chunks whose evaluation releases the GIL
+    (releases_gil). A thread cannot be killed: on a stop the queued chunks are cancelled and the
+    running ones give up at their next piece (evaluate(spec, stop=Event))."""
+    import threading
+
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="search")
+    stop = threading.Event()
+
+    def submit(spec):
+        return pool.submit(evaluate, spec, stop=stop)
+
+    def close(cancel):
+        # whatever the reason (done, a signal, an error): nothing queued is wanted any more
+        stop.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+    return submit, _first_done, close
+
+
 def _local_runner(workers, evaluate=evaluate_chunk):
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
 
     def submit(spec):
         return pool.submit(evaluate, spec)
 
-    def done(futures, timeout):
-        finished, _ = wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
-        return finished
+    done = _first_done
 
     def close(cancel):
         if cancel:
@@ -287,22 +333,33 @@ def _dask_runner(address, evaluate=evaluate_chunk):
 
 
 def run_search(grid: Grid, out_dir, *, scheduler=None, workers=None, progress=None, interrupt=None,
-               fresh: bool = False) -> dict:
-    """Evaluate every chunk not yet on disk; returns {planet: {field: 2-D array [rate, theta]}}."""
+               fresh: bool = False, threads: bool | None = None) -> dict:
+    """Evaluate every chunk not yet on disk; returns {planet: {field: 2-D array [rate, theta]}}.
+
+    Locally, ``workers`` (default: the number of cores) chunks are computed at once: by threads of
+    this process where every chunk releases the GIL (the compiled second-order rows; ``threads``
+    None decides so, False forces processes), else by as many processes."""
     if workers is not None:
         errors.integer_at_least("workers", workers, 1)
         errors.cost("workers", workers, workers, MAX_WORKERS, "processes")
     chunk_dir = _prepare_out(Path(out_dir), grid, fresh)
-    results = run_chunks(list(grid.chunks()), chunk_dir, evaluate_chunk, FIELDS, scheduler=scheduler,
-                         workers=workers, progress=progress, interrupt=interrupt)
+    # the costly rows first (a row's cost grows with the spin rate, measured: 2-5x from 0 to 0.40 deg/s),
+    # so that the last ones to finish are short and the workers end together
+    specs = sorted(grid.chunks(), key=lambda s: -abs(s["rate_deg_s"]))
+    if threads is None:
+        threads = all(releases_gil(s) for s in specs)
+    results = run_chunks(specs, chunk_dir, evaluate_chunk, FIELDS, scheduler=scheduler, workers=workers,
+                         progress=progress, interrupt=interrupt, threads=threads)
     return assemble(grid, results)
 
 
 def run_chunks(specs: list, chunk_dir: Path, evaluate, fields, *, nan_ok: bool = False, scheduler=None,
-               workers=None, progress=None, interrupt=None) -> dict:
+               workers=None, progress=None, interrupt=None, threads: bool = False) -> dict:
     """The resumable chunk loop: {key: arrays} for every spec, computing (locally or on Dask) only
     the chunks not yet in ``chunk_dir`` (checked as _load_chunk does). ``evaluate(spec)`` returns
-    {"key", "arrays"}; a spec may carry "ident" (what its hash is of) and "size" (its length)."""
+    {"key", "arrays"}; a spec may carry "ident" (what its hash is of) and "size" (its length).
+    Locally ``workers`` processes run the chunks, or with ``threads`` (for an ``evaluate`` that
+    releases the GIL and takes ``stop=threading.Event``) that many threads of this process."""
     results = {}
     todo = []
     for spec in specs:
@@ -317,7 +374,8 @@ def run_chunks(specs: list, chunk_dir: Path, evaluate, fields, *, nan_ok: bool =
         if scheduler is not None:
             submit, done, close = _dask_runner(scheduler, evaluate)
         else:
-            submit, done, close = _local_runner(workers or os.cpu_count() or 1, evaluate)
+            runner = _thread_runner if threads else _local_runner
+            submit, done, close = runner(workers or os.cpu_count() or 1, evaluate)
         pending = {}
         queue = list(todo)
         limit = 4 * (workers or os.cpu_count() or 1) if scheduler is None else len(queue)
@@ -327,16 +385,21 @@ def run_chunks(specs: list, chunk_dir: Path, evaluate, fields, *, nan_ok: bool =
                 while queue and len(pending) < limit:
                     spec = queue.pop(0)
                     pending[submit(spec)] = spec
-                for fut in done(set(pending), 0.2):
+                finished = done(set(pending), 0.2)
+                while True:
+                    # asked after every chunk kept (and every 0.2 s): a stop keeps no more than it must
+                    if interrupt is not None and interrupt():
+                        cancelled = True
+                        raise SearchInterrupted(f"{len(results)} of {len(specs)} chunks finished and kept")
+                    if not finished:
+                        break
+                    fut = finished.pop()
                     spec = pending.pop(fut)
                     res = fut.result()
                     _save_chunk(chunk_dir, spec, res["arrays"])
                     results[res["key"]] = res["arrays"]
                     if progress:
                         progress(len(results), len(specs))
-                if interrupt is not None and interrupt():
-                    cancelled = True
-                    raise SearchInterrupted(f"{len(results)} of {len(specs)} chunks finished and kept")
         except KeyboardInterrupt:
             cancelled = True
             raise SearchInterrupted(f"{len(results)} of {len(specs)} chunks finished and kept") from None

@@ -19,7 +19,8 @@ def add_arguments(se):
     se.add_argument("--rate-max-deg-s", type=float, default=0.40)
     se.add_argument("--rate-min-deg-s", type=float, default=0.0)
     se.add_argument("--integrator", choices=INTEGRATORS, default="compiled")
-    se.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    se.add_argument("--workers", type=int, default=None, help="grid rows computed at once (default: all cores): threads of this process "
+                    "on the compiled second-order path, processes on the others")
     se.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")
     se.add_argument("--out", default=None, help="output directory (default out/search_<planet>_<length>km)")
     se.add_argument("--fresh", action="store_true", help="discard finished chunks in --out")

@@ -175,7 +175,7 @@ def size_rigid(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps, samples_per_st
     return status, ts, ys, Fs, nfev, fs, states, r[:10] + (r[10] + spent,)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)   # nogil: the search runs rows in threads (analysis/search.py)
 def size_rigid_row(fun, f0, f1, y0s, p0, nf, nl, rtol, atol, max_steps, samples_per_step, density, length,
                    safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety, band, body):
     """``size_rigid`` for every initial state y0s[i] of one flyby (p0: its parameters with no tether
