@@ -69,6 +69,29 @@ def _estimate(rows_cpu, main_cpu, longest, cores):
     return max((rows_cpu + main_cpu) / cores, longest)
 
 
+# the command with the search forced into worker processes (how it ran before: each worker loads the compiled code)
+_PROCESSES = ("import sys; from tether_capture import cli; from tether_capture.analysis import search as S; "
+              "run = S.run_search; S.run_search = lambda *a, **k: run(*a, **dict(k, threads=False)); "
+              "sys.exit(cli.main(sys.argv[1:]))")
+
+
+def _command(processes):
+    """`tether-capture search --planet all` in a fresh process: (its JSON, wall s, CPU s with its
+    children, the load at the start)."""
+    exe = Path(sys.executable).with_name("tether-capture")
+    with tempfile.TemporaryDirectory(prefix="bench_search_cli_") as tmp:
+        argv = ["search", "--planet", "all", "--out", tmp, "--no-progress", "--json"]
+        cmd = [sys.executable, "-c", _PROCESSES, *argv] if processes else [str(exe), *argv]
+        load = os.getloadavg()[0]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return json.loads(out), wall, cpu, load
+
+
 def _verdict(seconds):
     return "met" if seconds <= TARGET_S else "not met"
 
@@ -118,22 +141,12 @@ def main():
         print(f"  threads against processes: wall {pwall / wall:.2f}x, CPU {(p_workers + p_main) / cpu_all:.2f}x")
 
     if not args.no_cli:
-        exe = Path(sys.executable).with_name("tether-capture")
-        with tempfile.TemporaryDirectory(prefix="bench_search_cli_") as tmp:
-            load = os.getloadavg()[0]
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            t0 = time.perf_counter()
-            out = subprocess.run([str(exe), "search", "--planet", "all", "--out", tmp, "--no-progress", "--json"],
-                                 capture_output=True, text=True, check=True).stdout
-            cwall = time.perf_counter() - t0
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        ccpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-        res = json.loads(out)
-        same_opt = [r["tether_mass_kg"] for r in res["results"]] == [r["tether_mass_kg"] for r in rows]
-        print(f"`tether-capture search --planet all` end to end (a fresh process): {cwall:.2f} s wall at load "
-              f"{load:.1f}-{os.getloadavg()[0]:.1f} ({res['wall_s']:.2f} s of it the search, as the command "
-              f"reports); CPU {ccpu:.2f} s, on {cores} idle cores about {ccpu / cores:.1f}-{ccpu:.1f} s "
-              f"(import and cache load run on one core); the same optima: {same_opt}")
+        for how, forced in (("threads", False), ("processes", True)):
+            res, cwall, ccpu, load = _command(forced)
+            same_opt = [r["tether_mass_kg"] for r in res["results"]] == [r["tether_mass_kg"] for r in rows]
+            print(f"`tether-capture search --planet all` end to end in a fresh process, {how}: {cwall:.2f} s wall "
+                  f"at load {load:.1f}-{os.getloadavg()[0]:.1f} ({res['wall_s']:.2f} s of it the search, as the "
+                  f"command reports); CPU {ccpu:.2f} s with its workers; the same optima: {same_opt}")
 
     print(f"target (issue 15): the grid in at most {TARGET_S:.0f} s wall on {cores} cores: {wall:.2f} s at load "
           f"{t_load:.1f}: {_verdict(wall)}; the CPU estimate on idle cores {est:.2f} s: {_verdict(est)}")
