@@ -63,6 +63,15 @@ def _threads_run(S, grid, cores):
     return tables, wall, total, rows_cpu, chunk_cpu
 
 
+def _rss_mb(key="VmRSS"):
+    """This process's resident memory now (VmRSS) or at its peak so far (VmHWM), MB."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
 def _estimate(rows_cpu, main_cpu, longest, cores):
     """Wall time on ``cores`` idle cores: the rows shared among them (never less than the longest
     row), plus what the main thread does meanwhile shared too."""
@@ -109,6 +118,7 @@ def main():
     # load the compiled code in this process (forked workers inherit it; the threads share it)
     S.evaluate_chunk(next(grid.chunks()))
 
+    rss_before = _rss_mb()
     t_load = load = os.getloadavg()[0]
     tables, wall, cpu_all, rows_cpu, chunk_cpu = _threads_run(S, grid, cores)
     main_cpu = cpu_all - rows_cpu
@@ -118,7 +128,8 @@ def main():
     rows = S.summary(grid, tables)
     print(f"threads ({cores}, the default): {grid.points} sizings, 7 planets, in {wall:.2f} s wall "
           f"({grid.points / wall:.0f} points/s) at load {load:.1f}-{os.getloadavg()[0]:.1f}; "
-          f"peak RSS {peak_threads:.0f} MB (the only process)")
+          f"peak RSS {peak_threads:.0f} MB (the only process; {rss_before:.0f} MB before the search: "
+          f"the imports and the compiled code)")
     print(f"  CPU time {cpu_all:.2f} s: rows {rows_cpu:.2f} s ({rows_cpu / grid.points * 1e3:.3f} ms a sizing, "
           f"longest row {longest * 1e3:.0f} ms), the rest (chunk files, scheduling) {main_cpu:.2f} s; "
           f"on {cores} idle cores about {est:.2f} s wall")
