@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "test"))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "test" / "ros"))   # test_interrupts moved there
 from test_interrupts import EXE, long_commands  # noqa: E402
 
 import os  # noqa: E402
