@@ -170,6 +170,38 @@ def test_a_threaded_row_stops_between_its_pieces(monkeypatch):
     assert calls == [2]
 
 
+def test_a_stop_does_not_wait_for_a_thread_that_cannot_stop(tmp_path, monkeypatch):
+    """A thread busy where no stop reaches it (a first compile without the cache, here a wait on an
+    event) does not hold a stopped search: the search returns after the grace period, with the finished
+    chunks kept, and the thread is a daemon, so it cannot keep the command alive either."""
+    import threading
+
+    grid = S.make_grid("venus", **SMALL)
+    release = threading.Event()
+    stuck = []
+    real = S.evaluate_chunk
+
+    def evaluate(spec, stop=None):
+        if spec["rate_index"] == 0:
+            stuck.append(threading.current_thread())
+            release.wait(120)          # released by the test below, once the search has returned
+            raise S._Stopped(spec["key"])
+        return real(spec, stop=stop)
+    monkeypatch.setattr(S, "evaluate_chunk", evaluate)
+    monkeypatch.setattr(S, "STOP_GRACE_S", 0.0)
+    kept = []
+    try:
+        with pytest.raises(S.SearchInterrupted):
+            S.run_search(grid, tmp_path / "s", workers=2, progress=lambda d, t, resumed=False: kept.append(d),
+                         interrupt=lambda: len(kept) >= 3 and bool(stuck))   # two chunks kept, one thread stuck
+        assert not release.is_set() and stuck and stuck[0].is_alive() and stuck[0].daemon
+        assert len(list((tmp_path / "s" / "chunks").glob("*.npz"))) == 2
+    finally:
+        release.set()
+    stuck[0].join(60)
+    assert not stuck[0].is_alive()
+
+
 @pytest.mark.parametrize("threads", [True, False], ids=["threads", "processes"])
 def test_interrupted_search_resumes_to_the_uninterrupted_result(tmp_path, threads):
     grid = S.make_grid(["venus", "earth"], **SMALL)

@@ -17,7 +17,8 @@ import hashlib
 import json
 import math
 import os
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -263,22 +264,58 @@ def _first_done(futures, timeout):
     return finished
 
 
-def _thread_runner(workers, evaluate=evaluate_chunk):
-    """``workers`` threads of this process, for chunks whose evaluation releases the GIL
-    (releases_gil). A thread cannot be killed: on a stop the queued chunks are cancelled and the
-    running ones give up at their next piece (evaluate(spec, stop=Event))."""
-    import threading
+STOP_GRACE_S = 2.0   # on a stop, how long the threads' running pieces are waited for
 
-    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="search")
+
+def _thread_runner(workers, evaluate=evaluate_chunk, grace_s=None):
+    """``workers`` threads of this process, for chunks whose evaluation releases the GIL
+    (releases_gil). A thread cannot be killed: on a stop the queued chunks are cancelled, the
+    running ones give up at their next piece (evaluate(spec, stop=Event)) and are waited for
+    STOP_GRACE_S at most; one still busy then (a first compile on a machine without the cache) is a
+    daemon thread, so that it does not keep the stopped command alive (chunk files are written by
+    the caller's thread only, whole)."""
+    import queue
+    import threading
+    from concurrent.futures import Future
+
+    grace_s = STOP_GRACE_S if grace_s is None else grace_s
+    jobs = queue.SimpleQueue()
     stop = threading.Event()
+    futures = []
+
+    def work():
+        while True:
+            job = jobs.get()
+            if job is None:
+                return
+            fut, spec = job
+            if not fut.set_running_or_notify_cancel():
+                continue
+            try:
+                fut.set_result(evaluate(spec, stop=stop))
+            except BaseException as exc:   # noqa: BLE001 - handed to the caller, as a pool does
+                fut.set_exception(exc)
+
+    threads = [threading.Thread(target=work, name=f"search-{i}", daemon=True) for i in range(workers)]
+    for t in threads:
+        t.start()
 
     def submit(spec):
-        return pool.submit(evaluate, spec, stop=stop)
+        fut = Future()
+        futures.append(fut)
+        jobs.put((fut, spec))
+        return fut
 
     def close(cancel):
         # whatever the reason (done, a signal, an error): nothing queued is wanted any more
         stop.set()
-        pool.shutdown(wait=True, cancel_futures=True)
+        for fut in futures:
+            fut.cancel()         # the queued ones; a running one ends at its next piece
+        for _ in threads:
+            jobs.put(None)
+        deadline = time.monotonic() + grace_s
+        for t in threads:
+            t.join(max(0.0, deadline - time.monotonic()) if cancel else None)
 
     return submit, _first_done, close
 
