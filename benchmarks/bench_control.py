@@ -44,26 +44,39 @@ def time_to(history, j):
 
 def closed_loop(C, np):
     from tether_capture.core import extrema as E, solve
-    from tether_capture.core.control import solve_between_nodes
-    from tether_capture.core.flyby import EXTREMUM_XTOL
+    from tether_capture.core.control import closed_loop as compiled_loop, integrate_between_nodes, solve_between_nodes
+    from tether_capture.core.flyby import DEFAULT_TOLERANCE as TOL, EXTREMUM_XTOL, MAX_STEPS
+    from tether_capture.core.kernels import RHS_LENGTH_LAW
 
     case1 = C.load_case(ROOT / "config" / "control" / "table4_case1.yaml")
     x = 1.0 + 0.02 * np.sin(np.arange(13))
     C.evaluate(case1, x)
-    t_c = best_of(lambda: C.evaluate(case1, x, "compiled"), repeat=5, number=50)
-    t_s = best_of(lambda: C.evaluate(case1, x, "scipy"), repeat=3, number=3)
+    C.evaluate(case1, x, "scipy")
+    t_c = best_of(lambda: C.evaluate(case1, x, "compiled"), repeat=7, number=100)
+    t_s = best_of(lambda: C.evaluate(case1, x, "scipy"), repeat=3, number=5)
     fb = case1.flyby(x)
-    t_int = best_of(lambda: solve_between_nodes(fb).dense_samples(), repeat=5, number=50)
+    p, (nf, nl), y0 = fb.params(), fb.nodes(), fb.initial_state()
+    args = (fb.f_start, fb.f_end, y0, p, nf, nl, TOL, TOL, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
+    t_call = best_of(lambda: compiled_loop(*args), repeat=7, number=100)
+
+    def integration():
+        ts, ys, Fs, _, _ = integrate_between_nodes(RHS_LENGTH_LAW, fb.f_start, fb.f_end, y0, p, nf, nl, TOL, TOL,
+                                                   MAX_STEPS)
+        have = np.ones(len(ts) - 1, np.int8)
+        return (ts, ys, Fs, have) + E.build_samples(ts, ys, Fs, have, p, nf, nl, E.SAMPLES_PER_STEP)[:2]
+
+    t_int = best_of(integration, repeat=7, number=100)
+    ts, ys, Fs, have, fs, st = integration()
+    t_sum = best_of(lambda: C.loop_summary(ts, ys, Fs, have, p, nf, nl, EXTREMUM_XTOL, fs, st, E.BOUND_SAFETY),
+                    repeat=7, number=100)
+    sol = solve_between_nodes(fb)
     whole = solve(fb)     # before: the whole flyby as one span, every node crossed inside a step
     t_whole = best_of(lambda: solve(fb).dense_samples(), repeat=5, number=50)
-    sol = solve_between_nodes(fb)
-    fs, st = sol.dense_samples()
-    t_sum = best_of(lambda: C.loop_summary(sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda,
-                                           EXTREMUM_XTOL, fs, st, E.BOUND_SAFETY), repeat=5, number=50)
     print(f"closed loop, case 1 (one simulation with release, J and constraints): compiled {1 / t_c:.0f} /s "
-          f"({t_c * 1e3:.3f} ms: integration with dense output {t_int * 1e3:.3f} ms over {len(sol.ts) - 1} steps "
-          f"and {sol.nfev} right-hand sides, searches {t_sum * 1e3:.3f} ms), scipy {1 / t_s:.1f} /s, "
-          f"ratio {t_s / t_c:.0f}x (CPU time); target 60x: {'met' if t_s / t_c >= 60 else 'MISSED'}")
+          f"({t_c * 1e3:.3f} ms: the compiled call {t_call * 1e3:.3f} ms, of it integration with dense samples "
+          f"{t_int * 1e3:.3f} ms over {len(sol.ts) - 1} steps and {sol.nfev} right-hand sides and searches "
+          f"{t_sum * 1e3:.3f} ms; Python around it {(t_c - t_call) * 1e3:.3f} ms), scipy {1 / t_s:.1f} /s, "
+          f"ratio {t_s / t_c:.1f}x (CPU time); target 60x: {'met' if t_s / t_c >= 60 else 'MISSED'}")
     print(f"  before, the whole flyby as one span (every node crossed inside a step): integration "
           f"{t_whole * 1e3:.3f} ms over {len(whole.ts) - 1} steps and {whole.nfev} right-hand sides")
 

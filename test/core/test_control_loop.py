@@ -115,3 +115,101 @@ def test_the_polish_holds_a_length_cap_on_the_continuous_profile():
     assert best.captured and C.within_length_cap(capped, best)
     assert best.length_max > cap - 1.0                      # active: the cap costs reel rate
     assert best.max_reel_rate > ev.max_reel_rate
+
+
+def _general(case, x, integrator="compiled"):
+    """evaluate() the general way: the flyby built for these node values, solved span by span
+    (solve_between_nodes), its dense samples, loop_summary: what the one compiled call stands for."""
+    from tether_capture.core import extrema as E
+    from tether_capture.core.flyby import EXTREMUM_XTOL
+
+    sol = solve_between_nodes(case.flyby(x), integrator)
+    fs, states = sol.dense_samples()
+    return C.loop_summary(sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, EXTREMUM_XTOL,
+                          fs, states, E.BOUND_SAFETY)[:10]
+
+
+def _summary_of(ev):
+    return (ev.e2_at_release, ev.release_true_anomaly, ev.max_reel_rate, ev.tension_min, ev.tension_max,
+            ev.tension_cm_max, ev.length_min, ev.length_max, ev.apoapsis_hill, ev.captured, ev.ok)
+
+
+def test_the_one_compiled_call_is_the_general_path_bit_for_bit():
+    """closed_loop (integration, samples and searches in one call, the flyby validated once per case)
+    gives loop_summary's values on solve_between_nodes' solution (the same steps and right-hand
+    sides), and evaluate() (which makes that call) what the Solution's own searches give."""
+    from tether_capture.core import extrema as E
+    from tether_capture.core import flyby as F
+    from tether_capture.core.control import closed_loop
+
+    case = C.load_case(CASES / "table4_case1.yaml")
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        x = 1.0 + 0.05 * rng.standard_normal(13)
+        fb = case.flyby(x)
+        nf, nl = fb.nodes()
+        r = closed_loop(fb.f_start, fb.f_end, fb.initial_state(), fb.params(), nf, nl, F.DEFAULT_TOLERANCE,
+                        F.DEFAULT_TOLERANCE, F.MAX_STEPS, F.EXTREMUM_XTOL, E.BOUND_SAFETY)
+        sol = solve_between_nodes(fb)
+        assert r[:4] == (0, fb.f_end, len(sol.ts) - 1, sol.nfev)
+        assert r[5:] == _general(case, x)
+        ev = C.evaluate(case, x)
+        assert ev.ok and _summary_of(ev)[:9] == _by_solution_searches(case, x)
+
+
+def test_node_values_that_cannot_be_simulated_give_a_not_ok_evaluation_on_both_paths():
+    """A node value that is not finite and > 0 is refused by LengthControl on the general path
+    (InputError) and by closed_loop's own check on the fast one: both give the same not-ok
+    Evaluation; an integration that stops (too few steps allowed) is reported, not summarised."""
+    from tether_capture.core import dop853, extrema as E
+    from tether_capture.core import flyby as F
+    from tether_capture.core.control import LOOP_BAD_NODE, closed_loop
+
+    case = C.load_case(CASES / "table4_case1.yaml")
+    for bad in (0.0, -0.5, math.nan, math.inf):
+        x = np.ones(13)
+        x[5] = bad
+        fast = C.evaluate(case, x)
+        general = C.evaluate(case, x, "scipy")
+        assert not fast.ok and not fast.captured and fast.max_reel_rate == math.inf
+        assert _summary_of(fast) == _summary_of(general)
+        assert fast.node_values is not None and len(fast.node_values) == 13
+    fb = case.flyby()
+    nf, nl = fb.nodes()
+    args = (fb.f_start, fb.f_end, fb.initial_state(), fb.params(), nf)
+    bad = nl.copy()
+    bad[0] = math.nan
+    assert closed_loop(*args, bad, 1e-9, 1e-9, F.MAX_STEPS, F.EXTREMUM_XTOL, E.BOUND_SAFETY)[0] == LOOP_BAD_NODE
+    r = closed_loop(*args, nl, 1e-9, 1e-9, 5, F.EXTREMUM_XTOL, E.BOUND_SAFETY)
+    assert r[0] == dop853.STATUS_MAX_STEPS and r[1] < fb.f_end and math.isnan(r[5])
+
+
+def test_another_count_of_node_values_is_simulated_as_before():
+    """The case fixes its node count for the fast path only: 7 node values on a 13-node case are a
+    7-node profile, as evaluate() always took them (the flyby built for them)."""
+    case = C.load_case(CASES / "table4_case1.yaml")
+    x = 1.0 + 0.02 * np.cos(np.arange(7))
+    ev = C.evaluate(case, x)
+    assert ev.ok and _summary_of(ev)[:9] == _by_solution_searches(case, x)
+
+
+def test_the_closed_loops_call_free_evaluators_are_the_general_dispatch():
+    """The reel rate, the control tension under eq (43) and the length, evaluated without
+    extrema.value's dispatch: the same bits at every dense sample of a closed-loop flyby, and the
+    same max and min (one set of samples and one curvature window for both)."""
+    from tether_capture.core import control as CC, extrema as E
+    from tether_capture.core.flyby import EXTREMUM_XTOL
+
+    case = C.load_case(CASES / "table4_case2.yaml")
+    sol = solve_between_nodes(case.flyby(1.0 + 0.01 * np.sin(np.arange(33))))
+    fs, states = sol.dense_samples()
+    a = (sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda)
+    fa, fb = sol.f_start, 0.3
+    for q, fast in ((K.Q_REEL_RATE, CC.REEL_RATE), (K.Q_CONTROL_TENSION, CC.LAW_TENSION), (K.Q_LENGTH, CC.LENGTH)):
+        xs, vs, _ = E.samples_of(fast, q, fa, fb, *a, fs, states)
+        xs2, vs2, _ = E.sample_values(q, fa, fb, *a, fs, states)
+        assert xs.tobytes() == xs2.tobytes() and vs.tobytes() == vs2.tobytes()
+        for i in range(0, len(fs), 37):
+            assert fast(q, fs[i], states[i], *a[4:]) == E.value(q, fs[i], states[i], *a[4:])
+        vmax, vmin, _ = CC.max_and_min(fast, q, fa, fb, *a, EXTREMUM_XTOL, fs, states, E.BOUND_SAFETY)
+        assert (vmax, vmin) == (sol.extremum(q, 1.0, fb=fb)[0], sol.extremum(q, -1.0, fb=fb)[0])

@@ -26,9 +26,9 @@ from .. import data
 from ..core import (Flyby, InputError, IntegrationError, LengthControl, Material, errors,
                     solve)
 from ..core import extrema as E, kernels as K
-from ..core.control import solve_between_nodes
-from ..core.dop853 import state_at
-from ..core.flyby import EXTREMUM_XTOL
+from ..core.control import closed_loop, loop_summary, solve_between_nodes
+from ..core.dop853 import STATUS_OK, state_at
+from ..core.flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
 from ..core.hill import apoapsis_over_hill
 from ..core.system import diameter_from_area
 from ..core.capture import (BOUND_ECCENTRICITY, CAPTURE_CRITERIA, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
@@ -130,61 +130,74 @@ class Evaluation:
                 "apoapsis_hill": self.apoapsis_hill if math.isfinite(self.apoapsis_hill) else None}
 
 
-@njit(cache=True)
-def loop_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
-    """What one closed-loop simulation is judged by, in one compiled call: the release at the
-    global minimum of e2 over the flyby, and up to it the extrema of the reel rate, the control
-    tension, eq (29) and the length, then the payload's apoapsis at the release. The same
-    searches, in the same order, as Solution.extremum / Solution.extrema.
-
-    Returns (e2, f_release, reel max, reel min, T max, T min, eq-29 max, length max, length min,
-    payload apoapsis at the release (m; inf or negative when unbound), evaluations spent)."""
-    fa = ts[0]
-    e2, f_rel, spent = E.sample_extremum(K.Q_PAYLOAD_ECC, -1.0, fa, ts[ts.shape[0] - 1], ts, ys, Fs, have, p,
-                                         nf, nl, xtol, fs, states, safety)
-    fb = min(f_rel, ts[ts.shape[0] - 1])
-    out = np.empty(7)
-    at = 0
-    for q in (K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_TENSION_CM, K.Q_LENGTH):
-        xs, vs, s = E.sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
-        spent += s
-        vmax, _, s, _ = E.search_samples(q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
-        spent += s
-        out[at] = vmax
-        at += 1
-        if q != K.Q_TENSION_CM:
-            vmin, _, s, _ = E.search_samples(q, -1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
-            spent += s
-            out[at] = vmin
-            at += 1
-    y = np.empty(ys.shape[1])
-    state_at(f_rel, ts, ys, Fs, y)
-    pos = np.empty(3)
-    vel = np.empty(3)
-    el = np.empty(7)
-    K.body_state(f_rel, y, p, K.BODY_PAYLOAD, pos, vel)
-    K.orbital_elements(pos, vel, K.gravitational_parameter(p), el)
-    return e2, f_rel, out[0], out[1], out[2], out[3], out[4], out[5], out[6], el[4], spent
+@dataclass(frozen=True)
+class _Loop:
+    """What every closed-loop simulation of a case shares (its flyby with the nominal profile,
+    validated once): the span, the start state, the parameters, the nodes' true anomalies."""
+    f0: float
+    f1: float
+    y0: np.ndarray
+    p: np.ndarray
+    node_f: np.ndarray
+    hill_radius: float
 
 
-def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluation:
-    """The closed loop for one set of node values: J, e2 at release, tension and length ranges."""
-    x = np.asarray(node_values, float)
-    if case["gravity"] == "exact":
-        return _evaluate_exact(case, x)
-    try:
-        sol = solve_between_nodes(case.flyby(x), integrator)
-    except (IntegrationError, InputError):
-        return Evaluation(x, False, math.inf, 0.0, math.inf, -math.inf, math.inf, math.inf, 0.0, math.inf, False)
-    fs, states = sol.dense_samples()
-    e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo, spent = loop_summary(
-        sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, EXTREMUM_XTOL, fs, states,
-        E.BOUND_SAFETY)
-    sol.dense_evaluations += int(spent)
-    q = apoapsis_over_hill(float(apo), data.hill_radius(case["planet"]))
+_LOOPS: dict = {}   # id(case) -> (case, _Loop): the case is held, so its id is not reused while cached
+
+
+def _loop_of(case: ControlCase) -> _Loop:
+    hit = _LOOPS.get(id(case))
+    if hit is not None and hit[0] is case:
+        return hit[1]
+    fb = case.flyby()
+    nf, _ = fb.nodes()
+    loop = _Loop(fb.f_start, fb.f_end, fb.initial_state(), fb.params(), nf,
+                 errors.positive("hill_radius_m", data.hill_radius(case["planet"])))
+    if len(_LOOPS) >= 16:
+        _LOOPS.clear()
+    _LOOPS[id(case)] = (case, loop)
+    return loop
+
+
+def _not_ok(x) -> Evaluation:
+    """The Evaluation of node values that could not be simulated to the end."""
+    return Evaluation(x, False, math.inf, 0.0, math.inf, -math.inf, math.inf, math.inf, 0.0, math.inf, False)
+
+
+def _judged(case: ControlCase, x, e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo, hill) -> Evaluation:
+    """The Evaluation of a simulation given loop_summary's values."""
+    q = apoapsis_over_hill(float(apo), hill)
     captured = is_captured(case["capture"], e2, q, case["hill_fraction"], case["capture_eccentricity"]) and tmin > 0.0
     return Evaluation(x, captured, float(e2), float(f_rel), max(abs(rmax), abs(rmin)), float(tmin), float(tmax),
                       float(tcm), float(lmin), float(lmax), apoapsis_hill=q)
+
+
+def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluation:
+    """The closed loop for one set of node values: J, e2 at release, tension and length ranges.
+
+    Compiled, with as many node values as the case has nodes: one compiled call
+    (core.control.closed_loop) on what the case's flyby fixes (built and validated once per
+    case); otherwise (scipy, another count of nodes) the flyby is built for these node values and
+    solved span by span (solve_between_nodes), then summarised by the same loop_summary."""
+    x = np.asarray(node_values, float)
+    if case["gravity"] == "exact":
+        return _evaluate_exact(case, x)
+    if integrator == "compiled" and x.shape == (case["nodes"],):
+        lp = _loop_of(case)
+        r = closed_loop(lp.f0, lp.f1, lp.y0, lp.p, lp.node_f, np.ascontiguousarray(x), DEFAULT_TOLERANCE,
+                        DEFAULT_TOLERANCE, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
+        if r[0] != STATUS_OK:
+            return _not_ok(x)
+        return _judged(case, x, *r[5:], lp.hill_radius)
+    try:
+        sol = solve_between_nodes(case.flyby(x), integrator)
+    except (IntegrationError, InputError):
+        return _not_ok(x)
+    fs, states = sol.dense_samples()
+    *values, spent = loop_summary(sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda,
+                                  EXTREMUM_XTOL, fs, states, E.BOUND_SAFETY)
+    sol.dense_evaluations += int(spent)
+    return _judged(case, x, *values, data.hill_radius(case["planet"]))
 
 
 def _evaluate_exact(case: ControlCase, x) -> Evaluation:
@@ -194,7 +207,7 @@ def _evaluate_exact(case: ControlCase, x) -> Evaluation:
     try:
         r = controlled_summary(case.flyby(x), "exact")
     except (IntegrationError, InputError):
-        return Evaluation(x, False, math.inf, 0.0, math.inf, -math.inf, math.inf, math.inf, 0.0, math.inf, False)
+        return _not_ok(x)
     q = apoapsis_over_hill(r["payload"]["apoapsis_m"], data.hill_radius(case["planet"]))
     tmin = r["control_tension_min"]
     captured = is_captured(case["capture"], r["e2_min"], q, case["hill_fraction"], case["capture_eccentricity"]) \

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import dop853, errors, kernels as K
+from . import dop853, errors, extrema as E, kernels as K
+from .jitarg import CompiledFunction
 
 
 @dataclass(frozen=True)
@@ -155,3 +156,107 @@ def solve_between_nodes(flyby, integrator: str = "compiled", rtol: float | None 
         ts, ys, Fs = np.concatenate(ts), np.ascontiguousarray(np.concatenate(ys)), np.concatenate(Fs)
     return F.Solution(ts, ys, Fs, np.ones(len(ts) - 1, dtype=np.int8), p, nf, nl, int(nfev),
                       time.perf_counter() - t0, integrator, flyby)
+
+
+# --- what one closed-loop simulation is judged by, in one compiled call ---------------------
+# The searches evaluate their quantity through a CompiledFunction with extrema.value's signature
+# (core/extrema.py): these are value's quantities without its dispatch, every callee inlined, so
+# numba keeps no reference counts per evaluation (kernels.rhs_rigid explains why that matters).
+@njit(cache=True, inline="always")
+def reel_rate_value(q, f, y, p, nf, nl):
+    """``extrema.value(Q_REEL_RATE, ...)`` without the dispatch (the same operations)."""
+    return K.reel_rate(f, y, p)
+
+
+@njit(cache=True, inline="always")
+def law_tension_value(q, f, y, p, nf, nl):
+    """``extrema.value(Q_CONTROL_TENSION, ...)`` for a tether under eq (43)'s law (MODE_LENGTH_LAW),
+    without the mode dispatch: kernels.control_tension's operations in that mode."""
+    return K.length_law_input(f, y, p, nf, nl, K.length_acceleration_free(f, y, p)) * K.tension_scale(f, p)
+
+
+@njit(cache=True, inline="always")
+def length_value(q, f, y, p, nf, nl):
+    """``extrema.value(Q_LENGTH, ...)`` without the dispatch (the same operations)."""
+    return K.tether_length(y, p)
+
+
+REEL_RATE = CompiledFunction(reel_rate_value)
+LAW_TENSION = CompiledFunction(law_tension_value)
+LENGTH = CompiledFunction(length_value)
+
+
+@njit(cache=True)
+def max_and_min(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """The global max and min of q on [fa, fb] (``qf`` evaluates it), from one set of samples and
+    one curvature window: (max, min, evaluations spent), what Solution.extrema gives."""
+    xs, vs, spent = E.samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    window = E.curvature_window(xs, vs)
+    vmax, _, s, _ = E.search_bounded(qf, q, 1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    spent += s
+    vmin, _, s, _ = E.search_bounded(qf, q, -1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    return vmax, vmin, spent + s
+
+
+@njit(cache=True)
+def loop_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """What one closed-loop simulation (MODE_LENGTH_LAW) is judged by, in one compiled call: the
+    release at the global minimum of e2 over the flyby, and up to it the extrema of the reel rate,
+    the control tension, eq (29) and the length, then the payload's apoapsis at the release. The
+    same searches, in the same order, as Solution.extremum / Solution.extrema.
+
+    Returns (e2, f_release, reel max, reel min, T max, T min, eq-29 max, length max, length min,
+    payload apoapsis at the release (m; inf or negative when unbound), evaluations spent)."""
+    fa = ts[0]
+    f_end = ts[ts.shape[0] - 1]
+    e2, f_rel, spent = E.extremum_of(E.PAYLOAD_ECCENTRICITY, K.Q_PAYLOAD_ECC, -1.0, fa, f_end, ts, ys, Fs, have,
+                                     p, nf, nl, xtol, fs, states, safety)
+    fb = min(f_rel, f_end)
+    rmax, rmin, s = max_and_min(REEL_RATE, K.Q_REEL_RATE, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states,
+                                safety)
+    spent += s
+    tmax, tmin, s = max_and_min(LAW_TENSION, K.Q_CONTROL_TENSION, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs,
+                                states, safety)
+    spent += s
+    tcm, _, s = E.extremum_of(E.TENSION_AT_CM, K.Q_TENSION_CM, 1.0, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs,
+                              states, safety)
+    spent += s
+    lmax, lmin, s = max_and_min(LENGTH, K.Q_LENGTH, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+    spent += s
+    y = np.empty(ys.shape[1])
+    dop853.state_at(f_rel, ts, ys, Fs, y)
+    pos = np.empty(3)
+    vel = np.empty(3)
+    el = np.empty(7)
+    K.body_state(f_rel, y, p, K.BODY_PAYLOAD, pos, vel)
+    K.orbital_elements(pos, vel, K.gravitational_parameter(p), el)
+    return e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, el[4], spent
+
+
+LOOP_BAD_NODE = -1   # closed_loop's status for a node value that is not finite and > 0
+
+
+@njit(cache=True, error_model="numpy")
+def closed_loop(f0, f1, y0, p, nf, nl, rtol, atol, max_steps, xtol, safety):
+    """One closed-loop simulation (MODE_LENGTH_LAW) from its node values to what it is judged by:
+    the integration between the nodes (integrate_between_nodes), the dense samples
+    (extrema.build_samples) and loop_summary, without a return to Python in between.
+
+    Returns (status, f reached, steps, right-hand sides, evaluations spent on the samples and
+    searches, then loop_summary's first ten values). status is a dop853.STATUS_* code, or
+    LOOP_BAD_NODE when a node value (nl) is not finite and > 0 (nothing is integrated); the
+    summary is NaN unless status is STATUS_OK."""
+    nan = np.nan
+    for k in range(nl.shape[0]):
+        if not (math.isfinite(nl[k]) and nl[k] > 0.0):
+            return LOOP_BAD_NODE, f0, 0, 0, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan
+    ts, ys, Fs, nfev, status = integrate_between_nodes(K.RHS_LENGTH_LAW, f0, f1, y0, p, nf, nl, rtol, atol,
+                                                       max_steps)
+    steps = ts.shape[0] - 1
+    if status != dop853.STATUS_OK:
+        return status, ts[steps], steps, nfev, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan
+    have = np.ones(steps, np.int8)
+    fs, states, spent = E.build_samples(ts, ys, Fs, have, p, nf, nl, E.SAMPLES_PER_STEP)
+    e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo, s = loop_summary(ts, ys, Fs, have, p, nf, nl, xtol,
+                                                                             fs, states, safety)
+    return status, f1, steps, nfev, spent + s, e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo

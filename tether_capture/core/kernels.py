@@ -558,10 +558,16 @@ def control_tension(f, y, p, node_f, node_lambda):
     return control_input(f, y, p, node_f, node_lambda) * tension_scale(f, p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reel_rate(f, y, p):
     """dl/dt = lambda' * L * fdot (m/s)."""
     return y[5] * p[P_LENGTH] * conic_anomaly_rate(f, p[P_ECC], p[P_MU], p[P_SLR])
+
+
+@njit(cache=True, inline="always")
+def tether_length(y, p):
+    """l = lambda L (m)."""
+    return y[4] * p[P_LENGTH]
 
 
 @njit(cache=True, inline="always")
@@ -577,7 +583,7 @@ def quantity(q, f, y, p, node_f, node_lambda):
         return reel_rate(f, y, p)
     if q == Q_CONTROL_TENSION:
         return control_tension(f, y, p, node_f, node_lambda)
-    return y[4] * p[P_LENGTH]
+    return tether_length(y, p)
 
 
 # --- one call for everything a published state carries ---------------------------
