@@ -2,8 +2,10 @@
 optimiser against issue 15's targets, over three seeds.
 
 - closed loop: ``analysis.control.evaluate`` on Table 4 case 1 (one simulation with its release,
-  J and constraints), the compiled path against the scipy reference (CPU time of this process);
-  the compiled one split into integration and the summary of the searches.
+  J and constraints), the compiled path against the scipy reference (the same spans and
+  tolerances, scipy's DOP853 with a Python right-hand side; CPU time of this process); the
+  compiled one split into its one compiled call (core.control.closed_loop: integration with the
+  dense samples, then the searches, loop_summary) and the Python around it.
 - optimiser, each case with seeds 1, 2, 3 under a wall-time limit (the shared machine's wall
   clock: the figures scale with its load): case 1 for 15 s (targets: J <= 1.5 m/s within 5 s,
   its best, about 0.85 m/s, within 15 s), case 2 for 30 s (J <= 20 m/s within 30 s), case 2

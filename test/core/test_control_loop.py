@@ -213,3 +213,14 @@ def test_the_closed_loops_call_free_evaluators_are_the_general_dispatch():
             assert fast(q, fs[i], states[i], *a[4:]) == E.value(q, fs[i], states[i], *a[4:])
         vmax, vmin, _ = CC.max_and_min(fast, q, fa, fb, *a, EXTREMUM_XTOL, fs, states, E.BOUND_SAFETY)
         assert (vmax, vmin) == (sol.extremum(q, 1.0, fb=fb)[0], sol.extremum(q, -1.0, fb=fb)[0])
+
+
+def test_between_nodes_refuses_what_solve_refuses():
+    """solve_between_nodes shares flyby.solve's checks (the integrator, the tolerances' ranges)."""
+    from tether_capture.core import InputError
+
+    fb = _case1_flyby()
+    with pytest.raises(InputError, match="rtol"):
+        solve_between_nodes(fb, rtol=0.5)
+    with pytest.raises(InputError, match="integrator"):
+        solve_between_nodes(fb, "euler")

@@ -131,8 +131,7 @@ def solve_between_nodes(flyby, integrator: str = "compiled", rtol: float | None 
     atol = F.DEFAULT_TOLERANCE if atol is None else atol
     if flyby.control.mode != K.MODE_LENGTH_LAW:
         return F.solve(flyby, integrator, rtol, atol)
-    if integrator not in F.INTEGRATORS:
-        raise errors.InputError("integrator", integrator, " or ".join(F.INTEGRATORS))
+    F.solve_args(flyby, integrator, rtol, atol)   # what flyby.solve refuses, refused alike
     p = flyby.params()
     nf, nl = flyby.nodes()
     y0 = flyby.initial_state()
