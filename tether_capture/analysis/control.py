@@ -142,10 +142,13 @@ class _Loop:
     hill_radius: float
 
 
-_LOOPS: dict = {}   # id(case) -> (case, _Loop): the case is held, so its id is not reused while cached
+# id(case) -> (case, _Loop): the case is held, so its id is not reused while cached; a case is not
+# changed once made (case_from_dict makes a new one for other values)
+_LOOPS: dict = {}
 
 
 def _loop_of(case: ControlCase) -> _Loop:
+    """The case's _Loop, built (its flyby made and validated) on the case's first evaluation."""
     hit = _LOOPS.get(id(case))
     if hit is not None and hit[0] is case:
         return hit[1]
