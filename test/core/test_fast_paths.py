@@ -3,7 +3,8 @@
 - The extremum searches evaluate min e2 and eq (29) by call-free evaluations (extrema.evaluator):
   the samples, the searches and the refinements equal those of the general dispatch (extrema.VALUE).
 - The sizing reads eq (29)'s mass-free part of every sample once (extrema.tension_geometry).
-- The bound of core/extrema.py's search against the formula written out here in plain Python.
+- The bound of core/extrema.py's search against the formula written out here in plain Python, and
+  against the maximum of the curvature envelope it stands for (brute force).
 - A grid row sized in one compiled call (sizing.size_row, what the Table 3 search runs) is
   size_tether point by point.
 """
@@ -76,8 +77,30 @@ def _bounds_written_out(xs, vs, safety):
         for i in range(max(j - 1, 1), min(j + 3, n - 1)):
             c = max(c, curv[i])
         dx = xs[j + 1] - xs[j]
-        out.append(max(vs[j], vs[j + 1]) + safety * c * dx * dx / 8.0)
+        k = 0.5 * safety * c * dx * dx    # the envelope chord + k u (1 - u), u = (t - a) / dx: its maximum
+        rise = vs[j + 1] - vs[j]
+        if abs(rise) >= k:
+            out.append(max(vs[j], vs[j + 1]))
+        else:
+            out.append(0.5 * (vs[j] + vs[j + 1]) + 0.25 * k + rise * rise / (4.0 * k))
     return np.array(out)
+
+
+def test_the_envelope_bound_is_the_maximum_of_chord_plus_curvature_term():
+    """The bound is max over [a, b] of the chord + C (t - a)(b - t) / 2, by brute force over t, and never
+    above the cruder max(end values) + C (b - a)^2 / 8 it replaced."""
+    rng = np.random.default_rng(16)
+    for _ in range(200):
+        a = rng.uniform(-1.0, 1.0)
+        dx = rng.uniform(1e-3, 1.0)
+        va, vb = rng.normal(0.0, 1.0, 2)
+        c = rng.uniform(0.0, 10.0) * rng.integers(0, 2)
+        xs = np.array([a, a + dx])
+        bound = extrema.bounds_from(xs, np.array([va, vb]), np.array([c]), 1.0)[0]
+        t = np.linspace(a, a + dx, 200001)
+        envelope = va + (vb - va) * (t - a) / dx + 0.5 * c * (t - a) * (a + dx - t)
+        assert bound == pytest.approx(envelope.max(), rel=1e-9, abs=1e-9)
+        assert bound <= max(va, vb) + c * dx * dx / 8.0 + 1e-15
 
 
 def test_the_bound_is_the_formula_and_its_curvature_serves_both_signs():
@@ -118,7 +141,7 @@ def test_the_sizing_in_one_compiled_call_is_the_pieces_called_one_by_one():
     """size_tether's fixed-length path (sizing.size_rigid: integrate, sample, iterate, summarise) against
     solve, dense_samples, rigid_sizing and summarize called from Python, as size_tether did before."""
     from tether_capture.core import summarize
-    from tether_capture.core.sizing import CANDIDATE_BAND, MAX_ITERATIONS, SIZING_TOLERANCE, rigid_sizing
+    from tether_capture.core.sizing import MAX_ITERATIONS, SIZING_TOLERANCE, rigid_sizing
     m = data.paper_system().material
     for planet, theta, rate in (("venus", 95, 0.16), ("neptune", 190, 0.21), ("uranus", 10, 0.0)):
         fb = data.paper_flyby(planet, math.radians(theta), math.radians(rate))
@@ -127,7 +150,7 @@ def test_the_sizing_in_one_compiled_call_is_the_pieces_called_one_by_one():
         fs, states = sol.dense_samples()
         area, iterations, converged, summarised, *summary = rigid_sizing(
             *_args(sol), fs, states, m.density, fb.system.length, m.safety_factor, m.strength, SIZING_TOLERANCE,
-            MAX_ITERATIONS, sol.f_end, EXTREMUM_XTOL, extrema.BOUND_SAFETY, CANDIDATE_BAND)
+            MAX_ITERATIONS, sol.f_end, EXTREMUM_XTOL, extrema.BOUND_SAFETY)
         mass = m.density * max(area, 0.0) * fb.system.length
         if not summarised:
             K.set_tether_mass(sol.p, mass)

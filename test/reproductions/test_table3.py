@@ -34,4 +34,6 @@ def test_sizing_iterations_and_tolerance():
     # A = F Tmax / sigma holds at the converged point (eq 30)
     ps = data.paper_system()
     assert r.area == pytest.approx(ps.material.safety_factor * r.tension_max / ps.material.strength, rel=1e-6)
-    assert 3 <= r.iterations <= 12
+    # global searches of Tmax: A = 0, then at the fixed point with the peak held (core/sizing.py), which
+    # the search at that mass confirms (or a moved peak asks for more)
+    assert 2 <= r.iterations <= 12

@@ -42,6 +42,7 @@ Q_PHI = Q_STATE + 2      # out-of-plane libration angle (rad)
 
 GOLDEN = 0.3819660112501051
 SQRT_EPS = 1.4901161193847656e-08
+VALUE_RTOL = 1e-15     # a refinement stops once the parabola promises less than this (relative) more
 
 
 @njit(cache=True, inline="always")
@@ -111,16 +112,32 @@ def build_samples(ts, ys, Fs, have, p, nf, nl, m):
 
 @njit(cache=True)
 def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
-    """Largest sign*q on [a, b] by Brent's method (scipy's fminbound): (value, f, spent)."""
-    n = ys.shape[1]
-    y = np.empty(n)
-    x = w = v = a + GOLDEN * (b - a)
+    """Largest sign*q on [a, b] by Brent's method (scipy's fminbound), started cold at the golden
+    point of [a, b]: (value, f, spent)."""
+    y = np.empty(ys.shape[1])
+    x = a + GOLDEN * (b - a)
     state_at(x, ts, ys, Fs, y)
-    spent = 0
     fx = -sign * call_quantity(qf, q, x, y, p, nf, nl)
-    fw = fv = fx
-    d = 0.0
-    e = 0.0
+    return _brent_from(qf, q, sign, a, b, x, fx, x, fx, x, fx, 0.0, 0.0, ts, ys, Fs, p, nf, nl, xtol, y)
+
+
+@njit(cache=True)
+def _bracketed_max(qf, q, sign, a, sa, x, sx, b, sb, ts, ys, Fs, have, p, nf, nl, xtol):
+    """Largest sign*q on [a, b] given three of its samples, sign*q = sa, sx, sb at a < x < b with sx
+    the largest: Brent's method started warm, its first step the vertex of the parabola through the
+    three, and stopped once the parabola promises less than VALUE_RTOL (relative) more: the value at a
+    maximum is second order in the abscissa's error. (value, f, spent)."""
+    y = np.empty(ys.shape[1])
+    return _brent_from(qf, q, sign, a, b, x, -sx, a, -sa, b, -sb, b - a, VALUE_RTOL, ts, ys, Fs, p, nf, nl,
+                       xtol, y)
+
+
+@njit(cache=True, inline="always")
+def _brent_from(qf, q, sign, a, b, x, fx, w, fw, v, fv, e, vrtol, ts, ys, Fs, p, nf, nl, xtol, y):
+    """Brent's minimisation of -sign*q on [a, b] (scipy's fminbound) from the best point x and the
+    two before it (w, v) with their values (-sign*q there), e the last two steps (0 at a cold start);
+    vrtol > 0 also stops once a parabolic step promises a decrease below vrtol |fx|."""
+    d = e
     for _ in range(200):
         xm = 0.5 * (a + b)
         tol1 = SQRT_EPS * abs(x) + xtol / 3.0
@@ -133,6 +150,7 @@ def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
             qq = (x - v) * (fx - fw)
             pp = (x - v) * qq - (x - w) * r
             qq = 2.0 * (qq - r)
+            curvature = qq / ((x - w) * (x - v) * (w - v)) if vrtol > 0.0 and qq != 0.0 else 0.0
             if qq > 0.0:
                 pp = -pp
             qq = abs(qq)
@@ -140,6 +158,8 @@ def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
             e = d
             if abs(pp) < abs(0.5 * qq * r) and pp > qq * (a - x) and pp < qq * (b - x):
                 d = pp / qq
+                if curvature > 0.0 and 0.5 * curvature * d * d <= vrtol * abs(fx):
+                    break
                 u = x + d
                 if (u - a) < tol2 or (b - u) < tol2:
                     d = tol1 if xm >= x else -tol1
@@ -168,7 +188,23 @@ def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
                 w, fw = u, fu
             elif fu <= fv or v == x or v == w:
                 v, fv = u, fu
-    return -fx, x, spent
+    return -fx, x, 0
+
+
+@njit(cache=True, inline="always")
+def _refine_sub_interval(qf, q, sign, j, xs, sv, done, ts, ys, Fs, have, p, nf, nl, xtol):
+    """The largest sign*q on sub-interval j (samples sv = sign*q at xs), marked done. When its higher
+    end k is a local maximum of the samples, the search brackets it by its neighbours and covers both
+    sub-intervals next to it (k-1 and k) in one warm-started refinement; else it runs on j alone."""
+    n = xs.shape[0]
+    k = j if sv[j] >= sv[j + 1] else j + 1
+    if 0 < k < n - 1 and sv[k] >= sv[k - 1] and sv[k] >= sv[k + 1]:
+        done[k - 1] = True
+        done[k] = True
+        return _bracketed_max(qf, q, sign, xs[k - 1], sv[k - 1], xs[k], sv[k], xs[k + 1], sv[k + 1], ts, ys, Fs,
+                              have, p, nf, nl, xtol)
+    done[j] = True
+    return _brent_max(qf, q, sign, xs[j], xs[j + 1], ts, ys, Fs, have, p, nf, nl, xtol)
 
 
 @njit(cache=True)
@@ -196,11 +232,20 @@ def curvature_window(xs, vs):
 
 @njit(cache=True)
 def bounds_from(xs, sv, window, safety):
-    """Upper bound of the sampled function sv on each sub-interval, given ``curvature_window``."""
+    """Upper bound of the sampled function sv on each sub-interval, given ``curvature_window``: with
+    |sv''| <= C = safety * window[j] on [a, b], sv lies below the chord plus C (t - a)(b - t) / 2 (their
+    difference is convex and zero at both ends), and the bound is that envelope's maximum: the higher
+    end when the chord's rise |sv(b) - sv(a)| is at least K = C (b - a)^2 / 2, else
+    (sv(a) + sv(b)) / 2 + K / 4 + rise^2 / (4 K) (at most max(sv(a), sv(b)) + K / 4, equal when level)."""
     bounds = np.empty(window.shape[0])
     for j in range(window.shape[0]):
         dx = xs[j + 1] - xs[j]
-        bounds[j] = max(sv[j], sv[j + 1]) + safety * window[j] * dx * dx / 8.0
+        k = 0.5 * safety * window[j] * dx * dx
+        rise = sv[j + 1] - sv[j]
+        if abs(rise) >= k:
+            bounds[j] = max(sv[j], sv[j + 1])
+        else:
+            bounds[j] = 0.5 * (sv[j] + sv[j + 1]) + 0.25 * k + rise * rise / (4.0 * k)
     return bounds
 
 
@@ -293,8 +338,7 @@ def search_bounded(qf, q, sign, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xto
         for j in range(lo, hi):
             if done[j] or not bounds[j] > best:
                 continue
-            done[j] = True
-            v, f, s = _brent_max(qf, q, sign, xs[j], xs[j + 1], ts, ys, Fs, have, p, nf, nl, xtol)
+            v, f, s = _refine_sub_interval(qf, q, sign, j, xs, sv, done, ts, ys, Fs, have, p, nf, nl, xtol)
             spent += s
             refined += 1
             if v > best:

@@ -9,14 +9,14 @@ With a fixed length the libration does not depend on the tether mass, so one
 trajectory serves every iteration; with a varying length it is re-integrated.
 
 T_max is always the global maximum over the dense output (core/extrema.py). On a
-fixed-length tether the first two iterations search every step (A = 0, then the
-first estimate of A, within a few per cent of the final one); the second keeps
-the sub-intervals whose bound comes within CANDIDATE_BAND of the peak, and the
-remaining iterations, whose mass changes are smaller still, refine only those.
-The converged area is then checked against the full search at the final mass
-(which the summary runs anyway): if A != F T_max / sigma there to the
-tolerance, the iteration goes on with full searches. The result is the plain
-iteration's fixed point, at a fraction of the cost.
+fixed-length tether the first search (A = 0) finds the peak; with its location held,
+eq (30) is a scalar equation in A, whose fixed point costs one evaluation of eq (29)
+a step (``_held_peak_area``). The global search at that area (the flyby summary's own,
+which the result needs anyway) then confirms A = F T_max / sigma to the tolerance, or
+gives the peak's new location to hold (another peak overtook it): usually two global
+searches where the plain iteration ran six. The result is the plain iteration's fixed
+point, to the same tolerance (benchmarks/check_extrema_accuracy.py compares both with an
+independent reference).
 """
 from __future__ import annotations
 
@@ -35,7 +35,8 @@ from .system import Material, diameter_from_area
 
 SIZING_TOLERANCE = 1e-7
 MAX_ITERATIONS = 100
-CANDIDATE_BAND = 2e-3   # relative: sub-intervals kept once the mass is near its final value
+HELD_PEAK_STEPS = 200
+HELD_PEAK_RTOL = 4e-16   # the held-peak fixed point: A changes by less than about 2 ulps
 
 
 @dataclass(frozen=True)
@@ -67,86 +68,82 @@ def _area_for(safety_factor, strength, tension):
 
 
 @njit(cache=True)
+def _held_peak_area(area, fpeak, ts, ys, Fs, p, density, length, safety_factor, strength):
+    """The fixed point of eq (30), A = F T(f, A) / sigma_ut, with eq (29) taken at f = fpeak whatever
+    the mass: the plain iteration from ``area``, on the peak's mass-free geometry read once, until A
+    changes by less than a few ulps (each step is one evaluation of eq 29)."""
+    y = np.empty(ys.shape[1])
+    dop853.state_at(fpeak, ts, ys, Fs, y)
+    R, cc, omega2 = K.libration_geometry(fpeak, y, p)
+    for _ in range(HELD_PEAK_STEPS):
+        K.set_tether_mass(p, density * area * length)
+        r1, _ = K.end_mass_distances(p, y[4])
+        new_area = _area_for(safety_factor, strength, K.tension_cm_from(R, r1, cc, omega2, p))
+        if new_area <= 0.0 or abs(new_area - area) <= HELD_PEAK_RTOL * new_area:
+            return new_area
+        area = new_area
+    return area
+
+
+@njit(cache=True)
 def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
-                 tolerance, max_iterations, fb_limit, xtol, safety, band):
+                 tolerance, max_iterations, fb_limit, xtol, safety):
     """The fixed-length iteration of ``size_tether`` on one trajectory, compiled end to end.
 
-    p is the solution's parameter vector (the tether mass goes into it). Returns (area,
-    iterations, converged, summary done, e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, spent).
+    p is the solution's parameter vector (the tether mass goes into it). Every iteration is a global
+    search of T_max up to fb_limit (core/extrema.py); between two, the area goes to the fixed point of
+    eq (30) with the last peak's location held (``_held_peak_area``), and the iteration ends when the
+    global search at that area confirms A = F T_max / sigma to ``tolerance``. At the final mass the
+    global search is the flyby summary's. Returns (area, iterations (global searches), converged,
+    summary done, e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, spent).
     """
     fa = ts[0]
     fb_end = ts[ts.shape[0] - 1]
     geometry = extrema.tension_geometry(fs, states, p)   # eq (29)'s mass-free part at every sample
-    area = 0.0
-    iterations = 0
-    converged = False
-    full = False
-    have_cands = False
-    lo = np.empty(0)
-    hi = np.empty(0)
-    spent = 0
-    summary = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
-    summarised = False
     tf = extrema.TENSION_AT_CM
     q = K.Q_TENSION_CM
-    while iterations < max_iterations:
-        iterations += 1
-        K.set_tether_mass(p, density * area * length)
-        if not full and iterations == 2:
-            xs, vs, sp = extrema.tension_samples(fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
-            window = extrema.curvature_window(xs, vs)
-            tmax, _, s2, _ = extrema.search_bounded(tf, q, 1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol,
-                                                    safety)
-            lo, hi = extrema.candidates_of(1.0, xs, vs, window, safety, band)
-            have_cands = True
-            spent += sp + s2
-        elif full or not have_cands:
-            xs, vs, sp = extrema.tension_samples(fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
-            tmax, _, s2, _ = extrema.search_of(tf, q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
-            spent += sp + s2
-        else:
-            tmax, _, sp = extrema.refine_of(tf, q, 1.0, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
-            spent += sp
-        new_area = _area_for(safety_factor, strength, tmax)
-        if new_area <= 0.0:
-            area = new_area
+    K.set_tether_mass(p, 0.0)
+    xs, vs, spent = extrema.tension_samples(fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
+    tmax, fmax, s2, _ = extrema.search_of(tf, q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    spent += s2
+    iterations = 1
+    converged = False
+    summary = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
+    summarised = False
+    area = _area_for(safety_factor, strength, tmax)
+    while area > 0.0 and iterations < max_iterations:
+        area = _held_peak_area(area, fmax, ts, ys, Fs, p, density, length, safety_factor, strength)
+        if area <= 0.0:
             break
-        change = abs(new_area - area) / new_area
-        area = new_area
-        if change >= tolerance:
-            continue
-        # converged: on the candidates alone, check with the full search at the final mass
+        iterations += 1
         K.set_tether_mass(p, density * area * length)
         xs, vs, sp = extrema.tension_samples(fa, fb_end, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
         summary = extrema.summary_given_tension(xs, vs, sp, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
         summarised = True
         spent += summary[7]
-        if full:
-            converged = True
-            break
         if fb_limit >= fb_end:
             t_check = summary[3]
+            fmax = summary[4]
         else:
             xs, vs, sp = extrema.tension_samples(fa, fb_limit, ts, ys, Fs, have, p, nf, nl, fs, states, geometry)
-            t_check, _, s2, _ = extrema.search_of(tf, q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+            t_check, fmax, s2, _ = extrema.search_of(tf, q, 1.0, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
             spent += sp + s2
         check = _area_for(safety_factor, strength, t_check)
         if check > 0.0 and abs(check - area) / check < tolerance:
             converged = True
             break
-        full = True      # the candidates missed the peak at this mass: go on with full searches
-        summarised = False
+        summarised = False   # the peak moved (or another overtook it): hold the new one
         area = check
     return (area, iterations, converged, summarised) + summary
 
 
 @njit(cache=True)
 def rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
-                         tolerance, max_iterations, fb_limit, xtol, safety, band):
+                         tolerance, max_iterations, fb_limit, xtol, safety):
     """``rigid_sizing`` and the flyby summary at the sized mass, whatever the iteration ended with:
     (area, iterations, converged, e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, spent)."""
     r = rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
-                     tolerance, max_iterations, fb_limit, xtol, safety, band)
+                     tolerance, max_iterations, fb_limit, xtol, safety)
     area = r[0]
     if r[3]:
         return (area, r[1], r[2]) + r[4:]
@@ -157,7 +154,7 @@ def rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, lengt
 
 @njit(cache=True)
 def size_rigid(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps, samples_per_step, density, length,
-               safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety, band):
+               safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety):
     """A fixed-length sizing end to end in one compiled call: the integration with dense output
     (``dop853.integrate_dense``), the dense samples (``extrema.build_samples``) and
     ``rigid_sizing_summary`` on them, T_max up to min(f_limit, the end).
@@ -171,13 +168,13 @@ def size_rigid(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps, samples_per_st
         return status, ts, ys, Fs, nfev, fs, states, (0.0, 0, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, spent)
     fb = min(f_limit, ts[ts.shape[0] - 1])
     r = rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
-                             tolerance, max_iterations, fb, xtol, safety, band)
+                             tolerance, max_iterations, fb, xtol, safety)
     return status, ts, ys, Fs, nfev, fs, states, r[:10] + (r[10] + spent,)
 
 
 @njit(cache=True, nogil=True)   # nogil: the search runs rows in threads (analysis/search.py)
 def size_rigid_row(fun, f0, f1, y0s, p0, nf, nl, rtol, atol, max_steps, samples_per_step, density, length,
-                   safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety, band, body):
+                   safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety, body):
     """``size_rigid`` for every initial state y0s[i] of one flyby (p0: its parameters with no tether
     mass), and the osculating elements of ``body`` at the minimum of e2 (kernels.orbital_elements
     order): what a search grid keeps of each sizing, without a Python round trip per point.
@@ -196,7 +193,7 @@ def size_rigid_row(fun, f0, f1, y0s, p0, nf, nl, rtol, atol, max_steps, samples_
         p = p0.copy()
         st, ts, ys, Fs, _, _, _, r = size_rigid(fun, f0, f1, y0s[i], p, nf, nl, rtol, atol, max_steps,
                                                 samples_per_step, density, length, safety_factor, strength,
-                                                tolerance, max_iterations, f_limit, xtol, safety, band)
+                                                tolerance, max_iterations, f_limit, xtol, safety)
         status[i] = st
         if st != dop853.STATUS_OK or ts.shape[0] < 2:
             continue
@@ -231,7 +228,7 @@ def size_row(flyby: Flyby, thetas, material: Material, rtol: float = DEFAULT_TOL
     status, out, iterations, converged, elements = size_rigid_row(
         K.rhs_for(p), sized.f_start, sized.f_end, y0s, p, nf, nl, float(rtol), float(atol), MAX_STEPS,
         extrema.SAMPLES_PER_STEP, material.density, length, material.safety_factor, material.strength,
-        SIZING_TOLERANCE, MAX_ITERATIONS, math.inf, EXTREMUM_XTOL, extrema.BOUND_SAFETY, CANDIDATE_BAND, body)
+        SIZING_TOLERANCE, MAX_ITERATIONS, math.inf, EXTREMUM_XTOL, extrema.BOUND_SAFETY, body)
     for i in np.flatnonzero(status != dop853.STATUS_OK):
         solve(sized.with_initial(replace(sized.initial, theta=float(thetas[i]))), "compiled", rtol, atol,
               params=p.copy())   # raises the integrator's own error
@@ -249,7 +246,7 @@ def _size_rigid(flyby: Flyby, p, material: Material, integrator: str, rtol, atol
     tuple). The compiled integrator does it all in one call (size_rigid); another integrator's
     solution goes through the same compiled iteration."""
     f_lim = math.inf if f_limit is None else float(f_limit)
-    args = (EXTREMUM_XTOL, extrema.BOUND_SAFETY, CANDIDATE_BAND)
+    args = (EXTREMUM_XTOL, extrema.BOUND_SAFETY)
     if integrator != "compiled":
         sol = solve(flyby, integrator, rtol, atol, params=p)
         fs, states = sol.dense_samples()
