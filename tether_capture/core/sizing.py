@@ -281,7 +281,8 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
     t0 = time.perf_counter()
     length = flyby.system.length
     area = 0.0
-    sized = flyby.with_system(flyby.system.with_tether_mass(0.0))
+    # the flyby with no tether mass (a dataclass copy only when it has one: the copies cost as much as a search)
+    sized = flyby if flyby.system.tether_mass == 0.0 else flyby.with_system(flyby.system.with_tether_mass(0.0))
     p = sized.params()
     sol = None
     iterations = 0
