@@ -12,12 +12,18 @@ The search here examines every step:
    ``SAMPLES_PER_STEP`` equal sub-intervals (once per solution; the states do
    not depend on which scalar is searched).
 2. ``global_extremum`` evaluates the scalar at every sample and bounds each
-   sub-interval from above: with |q''| <= C on [a, b], q <= max(q(a), q(b)) +
-   C (b - a)^2 / 8. C is taken as ``BOUND_SAFETY`` times the largest second
-   divided difference of the samples around the sub-interval.
+   sub-interval from above: with |q''| <= C on [a, b], q lies below the chord
+   plus C (t - a)(b - t) / 2, and the bound is that envelope's maximum (at most
+   max(q(a), q(b)) + C (b - a)^2 / 8; no more than the higher end on a steep
+   chord). C is taken as ``BOUND_SAFETY`` times the largest second divided
+   difference of the samples around the sub-interval.
 3. Every sub-interval whose bound can beat the best value found so far is
-   refined by Brent's method on the dense output to ``xtol`` (the sub-intervals
-   next to the best sample first, so that the rest are mostly pruned).
+   refined by Brent's method on the dense output (the sub-intervals next to the
+   best sample first, so that the rest are mostly pruned). Next to a local
+   maximum of the samples the refinement brackets it by its two neighbours and
+   starts warm (its first step the vertex of the parabola through the three),
+   stopping once the parabola promises less than ``VALUE_RTOL`` of the value
+   more, or at ``xtol``; elsewhere it runs cold on the sub-interval alone.
 
 The scalar ``q`` is one of the ``kernels.Q_*`` quantities, or ``Q_STATE + j``
 for component j of the state itself (``Q_THETA``: the in-plane libration).
