@@ -160,3 +160,24 @@ def test_the_sizing_in_one_compiled_call_is_the_pieces_called_one_by_one():
         assert (r.e2_min, r.f_at_e2_min, r.tension_max, r.f_at_tension_max, r.tension_min) == (
             summary[0], summary[1], summary[3], summary[4], summary[5])
         assert r.solution.ts.tobytes() == sol.ts.tobytes() and r.solution.Fs.tobytes() == sol.Fs.tobytes()
+
+
+def test_the_summary_sampled_in_one_pass_is_each_search_on_its_own():
+    """summarize (both scalars sampled in one pass, with the samples in the same call) against the
+    solution's own searches of min e2 and the extrema of eq (29), one by one through the general
+    dispatch, bit for bit."""
+    from tether_capture.core import summarize
+    for planet, theta, rate in (("venus", 95, 0.16), ("neptune", 190, 0.21), ("mars", 5, 0.40)):
+        fb = data.paper_flyby(planet, math.radians(theta), math.radians(rate))
+        fresh = solve(fb)
+        s = summarize(fresh)
+        sol = solve(fb)
+        assert (s.e2_min, s.f_at_e2_min) == sol.extremum(K.Q_PAYLOAD_ECC, -1.0)
+        assert (s.tension_max, s.f_at_tension_max) == sol.extremum(K.Q_TENSION_CM, 1.0)
+        assert (s.tension_min, s.f_at_tension_min) == sol.extremum(K.Q_TENSION_CM, -1.0)
+        again = summarize(sol)    # the samples already built: the searches alone
+        assert [getattr(again, k) for k in FIELDS] == [getattr(s, k) for k in FIELDS]
+
+
+FIELDS = ("e2_min", "f_at_e2_min", "e1_at_e2_min", "tension_max", "f_at_tension_max", "tension_min",
+          "f_at_tension_min")

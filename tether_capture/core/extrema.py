@@ -441,25 +441,59 @@ def flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
 
     Returns (e2, f_e2, e1, tmax, f_tmax, tmin, f_tmin, evaluations spent): the same searches
     as Solution.extremum / Solution.extrema, without a round trip through Python for each.
+    Both scalars are sampled in one pass (``_tension_and_eccentricity_samples``).
     """
-    xs, vs, s = samples_of(TENSION_AT_CM, Q_TENSION_CM, ts[0], ts[ts.shape[0] - 1], ts, ys, Fs, have, p, nf, nl,
-                           fs, states)
-    return summary_given_tension(xs, vs, s, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+    xs, vt, ve = _tension_and_eccentricity_samples(ts[0], ts[ts.shape[0] - 1], ts, ys, Fs, p, nf, nl, fs, states)
+    return summary_of_samples(xs, vt, ve, 0, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+
+
+@njit(cache=True)
+def sampled_summary(ts, ys, Fs, have, p, nf, nl, xtol, m, safety):
+    """``build_samples`` (m a step) and ``flyby_summary`` on them in one call: (fs, states, the summary)."""
+    fs, states, spent = build_samples(ts, ys, Fs, have, p, nf, nl, m)
+    r = flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+    return fs, states, r[:7] + (r[7] + spent,)
+
+
+@njit(cache=True)
+def _tension_and_eccentricity_samples(fa, fb, ts, ys, Fs, p, nf, nl, fs, states):
+    """``samples_of`` for eq (29) and for e2 on [fa, fb] in one pass over the samples (xs, eq 29, e2):
+    the same values as sampling each alone; what the two share of a state (the conic, the libration
+    angles' cosines) is then computed once."""
+    i0, m, xs, vt = _span_ends(TENSION_AT_CM, Q_TENSION_CM, fa, fb, ts, ys, Fs, p, nf, nl, fs)
+    ve = np.empty(m + 2)
+    y = np.empty(ys.shape[1])
+    state_at(fa, ts, ys, Fs, y)
+    ve[0] = call_quantity(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, fa, y, p, nf, nl)
+    state_at(fb, ts, ys, Fs, y)
+    ve[m + 1] = call_quantity(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, fb, y, p, nf, nl)
+    for i in range(m):
+        f = fs[i0 + i]
+        xs[i + 1] = f
+        vt[i + 1] = call_quantity(TENSION_AT_CM, Q_TENSION_CM, f, states[i0 + i], p, nf, nl)
+        ve[i + 1] = call_quantity(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, f, states[i0 + i], p, nf, nl)
+    return xs, vt, ve
 
 
 @njit(cache=True)
 def summary_given_tension(xs, vs, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``flyby_summary`` given eq (29)'s samples over the whole solution (xs, vs: sample_values')."""
-    fa = ts[0]
-    fb = ts[ts.shape[0] - 1]
-    e2, fe, s = extremum_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, -1.0, fa, fb, ts, ys, Fs, have, p, nf, nl,
-                            xtol, fs, states, safety)
+    _, ve, s = samples_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, ts[0], ts[ts.shape[0] - 1], ts, ys, Fs, have, p,
+                          nf, nl, fs, states)
+    return summary_of_samples(xs, vs, ve, spent + s, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+
+
+@njit(cache=True)
+def summary_of_samples(xs, vt, ve, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """``flyby_summary``'s searches given eq (29)'s samples vt and e2's ve at xs, the whole solution."""
+    e2, fe, s, _ = search_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, -1.0, xs, ve, ts, ys, Fs, have, p, nf, nl, xtol,
+                             safety)
     spent += s
-    window = curvature_window(xs, vs)
-    tmax, fmax, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, 1.0, xs, vs, window, ts, ys, Fs, have, p, nf,
+    window = curvature_window(xs, vt)
+    tmax, fmax, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, 1.0, xs, vt, window, ts, ys, Fs, have, p, nf,
                                       nl, xtol, safety)
     spent += s
-    tmin, fmin, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, -1.0, xs, vs, window, ts, ys, Fs, have, p, nf,
+    tmin, fmin, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, -1.0, xs, vt, window, ts, ys, Fs, have, p, nf,
                                       nl, xtol, safety)
     spent += s
     y = np.empty(ys.shape[1])

@@ -322,10 +322,16 @@ class FlybySummary:
 def summarize(sol: Solution) -> FlybySummary:
     """Min e2 (e1 there) and the extrema of eq (29): Solution.extremum's searches, in one compiled call."""
     t0 = time.perf_counter()
-    fs, states = sol.dense_samples()
-    e2, fe, e1, tmax, fmax, tmin, fmin, spent = extrema.flyby_summary(
-        sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, EXTREMUM_XTOL, fs, states,
-        extrema.BOUND_SAFETY)
+    if sol.samples is None:   # the samples and the searches in one compiled call
+        fs, states, (e2, fe, e1, tmax, fmax, tmin, fmin, spent) = extrema.sampled_summary(
+            sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, EXTREMUM_XTOL,
+            extrema.SAMPLES_PER_STEP, extrema.BOUND_SAFETY)
+        sol.samples = (fs, states)
+    else:
+        fs, states = sol.samples
+        e2, fe, e1, tmax, fmax, tmin, fmin, spent = extrema.flyby_summary(
+            sol.ts, sol.ys, sol.Fs, sol.have, sol.p, sol.node_f, sol.node_lambda, EXTREMUM_XTOL, fs, states,
+            extrema.BOUND_SAFETY)
     sol.dense_evaluations += int(spent)
     return FlybySummary(float(e2), float(fe), float(e1), float(tmax), float(fmax), float(tmin), float(fmin),
                         sol.rhs_evaluations, len(sol.ts) - 1, sol.wall_s + time.perf_counter() - t0)
