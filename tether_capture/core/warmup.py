@@ -24,10 +24,13 @@ def _venus_flyby():
 
 
 def warm_law() -> None:
-    """The length law's flyby (whole and span by span), its summary and the extremum searches."""
+    """The length law's flyby (whole and span by span), its summary and the extremum searches, and
+    the controlled-capture optimiser's closed loop (core.control.closed_loop, as evaluate calls it)."""
     from . import LengthControl, solve, summarize
+    from . import extrema as E
     from . import kernels as K
-    from .control import solve_between_nodes
+    from .control import closed_loop, solve_between_nodes
+    from .flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
 
     _, fb = _venus_flyby()
     law = fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
@@ -37,6 +40,9 @@ def warm_law() -> None:
     for q in (K.Q_PAYLOAD_ECC, K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_TENSION_CM, K.Q_LENGTH):
         sol.extrema(q, fb=0.0)
     sol.extremum_and_candidates(K.Q_TENSION_CM, 1.0, 2e-3)
+    nf, nl = law.nodes()
+    closed_loop(law.f_start, law.f_end, law.initial_state(), law.params(), nf, nl, DEFAULT_TOLERANCE,
+                DEFAULT_TOLERANCE, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
 
 
 def warm_sizing_and_stepper() -> None:
