@@ -420,16 +420,8 @@ def refine_of(qf, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
 
 
 @njit(cache=True)
-def sample_extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
-    """``global_extremum`` as a flyby summary asks for it: (value, f, evaluations spent)."""
-    xs, vs, spent = sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
-    v, f, s, _ = search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
-    return v, f, spent + s
-
-
-@njit(cache=True)
 def extremum_of(qf, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
-    """``sample_extremum`` with q evaluated by ``qf`` (``evaluator(q)``)."""
+    """``global_extremum`` with q evaluated by ``qf`` (``evaluator(q)``): (value, f, evaluations spent)."""
     xs, vs, spent = samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
     v, f, s, _ = search_of(qf, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
     return v, f, spent + s
