@@ -290,6 +290,10 @@ def test_the_standalone_dynamics_executable_starts_paused_and_loads_a_world(tmp_
         assert rig.state().step == 0                                           # stopped there
         assert rig.set_state(SimulationState.STATE_QUITTING).result == Result.RESULT_OK
         _, err = proc.communicate(timeout=30)
+    except BaseException:
+        proc.kill()
+        print("tether_dynamics' stderr:\n" + proc.communicate(timeout=30)[1][-3000:], file=sys.stderr)
+        raise
     finally:
         rig.executor_.shutdown()
         release.destroy_node()
@@ -298,3 +302,41 @@ def test_the_standalone_dynamics_executable_starts_paused_and_loads_a_world(tmp_
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err[-3000:]
+
+
+def test_the_rig_asks_a_query_again_but_sends_a_command_once():
+    """A lost answer (Fast DDS drops one whose reply reader it has not matched within 100 ms): the
+    rig asks a query again until it is answered, and sends a command only once (it would act twice).
+    No server: the first request of each is never answered, later ones at once."""
+    import rclpy
+    from rclpy.task import Future
+    from tether_capture.tools import sim_rig
+    from tether_capture.tools.sim_rig import RigError, SimRig
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    rig = SimRig(context, f"/lost_answers_{os.getpid()}", timeout_s=3.0 * sim_rig.QUERY_RETRY_S)
+    sent = {}
+
+    def first_lost(name):
+        def call_async(request):
+            sent[name] = sent.get(name, 0) + 1
+            fut = Future()
+            if sent[name] > 1:
+                fut.set_result(sim_rig.SERVICES[name].Response())
+            return fut
+        return call_async
+
+    try:
+        for name in sim_rig.SERVICES:
+            rig.clients_[name].call_async = first_lost(name)
+        assert "get_simulation_state" in sim_rig.QUERIES and "step_simulation" not in sim_rig.QUERIES
+        assert rig.sim_state() == SimulationState().state      # answered on the second asking
+        assert sent["get_simulation_state"] == 2
+        with pytest.raises(RigError, match="step_simulation"):
+            rig.step(1)
+        assert sent["step_simulation"] == 1                     # never sent again
+    finally:
+        rig.executor_.shutdown()
+        rig.destroy_node()
+        rclpy.shutdown(context=context)

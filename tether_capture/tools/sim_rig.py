@@ -41,6 +41,14 @@ SERVICES = {"step_simulation": StepSimulation, "reset_simulation": ResetSimulati
             "get_simulator_features": GetSimulatorFeatures, "load_world": LoadWorld}
 
 
+# Queries: asking again is harmless. Fast DDS's service waits only 100 ms for its reply writer to
+# match the client's reply reader and otherwise drops the answer (ros2/rmw_fastrtps#842), which a
+# busy machine's discovery can exceed, so a query unanswered after QUERY_RETRY_S is asked again.
+# A command (step, reset, set state, load) is sent once: sent twice it would act twice.
+QUERIES = frozenset({"get_simulator_features", "get_simulation_state"})
+QUERY_RETRY_S = 2.0
+
+
 class RigError(RuntimeError):
     pass
 
@@ -78,17 +86,32 @@ class SimRig(Node):
             self.executor_.spin_once(timeout_sec=0.02)
 
     def wait_for_services(self):
+        """Every service and the action discovered, then one answered query of each kind: the
+        server has then matched this rig's reply readers too (their discovery travels together),
+        so that the first command's answer is not lost."""
         for name, c in self.clients_.items():
             self.spin_until(c.service_is_ready, f"service {c.srv_name}")
         self.spin_until(self.action.server_is_ready, "the simulate_steps action server")
+        for name in sorted(QUERIES):
+            self.call(name)
 
     def call(self, name: str, **fields):
         req = SERVICES[name].Request()
         for k, v in fields.items():
             setattr(req, k, v)
-        fut = self.clients_[name].call_async(req)
-        self.spin_until(fut.done, f"the answer of {name}")
-        return fut.result()
+        client = self.clients_[name]
+        end = time.monotonic() + self.timeout_s
+        while True:
+            fut = client.call_async(req)
+            left = end - time.monotonic()
+            try:
+                self.spin_until(fut.done, f"the answer of {name}",
+                                timeout_s=min(QUERY_RETRY_S, left) if name in QUERIES else left)
+                return fut.result()
+            except RigError:
+                client.remove_pending_request(fut)
+                if name not in QUERIES or time.monotonic() >= end:
+                    raise
 
     def state(self, i: int = -1) -> TetherState:
         return deserialize_message(self.raw[i], TetherState)
