@@ -211,7 +211,7 @@ def test_the_closed_loops_call_free_evaluators_are_the_general_dispatch():
         assert xs.tobytes() == xs2.tobytes() and vs.tobytes() == vs2.tobytes()
         for i in range(0, len(fs), 37):
             assert fast(q, fs[i], states[i], *a[4:]) == E.value(q, fs[i], states[i], *a[4:])
-        vmax, vmin, _ = CC.max_and_min(fast, q, fa, fb, *a, EXTREMUM_XTOL, fs, states, E.BOUND_SAFETY)
+        vmax, vmin, _ = E.max_and_min(fast, q, fa, fb, *a, EXTREMUM_XTOL, fs, states, E.BOUND_SAFETY)
         assert (vmax, vmin) == (sol.extremum(q, 1.0, fb=fb)[0], sol.extremum(q, -1.0, fb=fb)[0])
 
 

@@ -45,9 +45,6 @@ def test_call_free_searches_are_the_general_dispatch(planet, theta_deg, rate):
             general = extrema.search_of(extrema.VALUE, q, sign, xs, vs, *a, EXTREMUM_XTOL, extrema.BOUND_SAFETY)
             assert extrema.search_samples(q, sign, xs, vs, *a, EXTREMUM_XTOL, extrema.BOUND_SAFETY) == general
             assert general[3] >= 1   # something was refined (the comparison covers Brent's evaluations)
-            lo, hi = extrema.candidate_intervals(sign, xs, vs, extrema.BOUND_SAFETY, 2e-3)
-            assert (extrema.refine_intervals(q, sign, lo, hi, *a, EXTREMUM_XTOL)
-                    == extrema.refine_of(extrema.VALUE, q, sign, lo, hi, *a, EXTREMUM_XTOL))
     assert extrema.evaluator(K.Q_REEL_RATE) is extrema.VALUE
 
 

@@ -186,18 +186,6 @@ LENGTH = CompiledFunction(length_value)
 
 
 @njit(cache=True)
-def max_and_min(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
-    """The global max and min of q on [fa, fb] (``qf`` evaluates it), from one set of samples and
-    one curvature window: (max, min, evaluations spent), what Solution.extrema gives."""
-    xs, vs, spent = E.samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
-    window = E.curvature_window(xs, vs)
-    vmax, _, s, _ = E.search_bounded(qf, q, 1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety)
-    spent += s
-    vmin, _, s, _ = E.search_bounded(qf, q, -1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety)
-    return vmax, vmin, spent + s
-
-
-@njit(cache=True)
 def loop_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """What one closed-loop simulation (MODE_LENGTH_LAW) is judged by, in one compiled call: the
     release at the global minimum of e2 over the flyby, and up to it the extrema of the reel rate,
@@ -211,16 +199,16 @@ def loop_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     e2, f_rel, spent = E.extremum_of(E.PAYLOAD_ECCENTRICITY, K.Q_PAYLOAD_ECC, -1.0, fa, f_end, ts, ys, Fs, have,
                                      p, nf, nl, xtol, fs, states, safety)
     fb = min(f_rel, f_end)
-    rmax, rmin, s = max_and_min(REEL_RATE, K.Q_REEL_RATE, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states,
-                                safety)
+    rmax, rmin, s = E.max_and_min(REEL_RATE, K.Q_REEL_RATE, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states,
+                                  safety)
     spent += s
-    tmax, tmin, s = max_and_min(LAW_TENSION, K.Q_CONTROL_TENSION, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs,
-                                states, safety)
+    tmax, tmin, s = E.max_and_min(LAW_TENSION, K.Q_CONTROL_TENSION, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs,
+                                  states, safety)
     spent += s
     tcm, _, s = E.extremum_of(E.TENSION_AT_CM, K.Q_TENSION_CM, 1.0, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs,
                               states, safety)
     spent += s
-    lmax, lmin, s = max_and_min(LENGTH, K.Q_LENGTH, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
+    lmax, lmin, s = E.max_and_min(LENGTH, K.Q_LENGTH, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
     spent += s
     y = np.empty(ys.shape[1])
     dop853.state_at(f_rel, ts, ys, Fs, y)

@@ -366,60 +366,6 @@ def global_extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, stat
 
 
 @njit(cache=True)
-def candidate_intervals(sign, xs, vs, safety, band):
-    """Sub-intervals whose bound reaches within ``band`` (relative) of the best sample of sign*q.
-
-    Returns (lo, hi) arrays: where the global maximum can move to when the scalar
-    changes a little (the sizing's tether mass), for ``refine_intervals``.
-    """
-    return candidates_of(sign, xs, vs, curvature_window(xs, vs), safety, band)
-
-
-@njit(cache=True)
-def candidates_of(sign, xs, vs, window, safety, band):
-    """``candidate_intervals`` given the samples' ``curvature_window``."""
-    sv = sign * vs
-    best = sv.max()
-    bounds = bounds_from(xs, sv, window, safety)
-    cut = best - band * abs(best)
-    count = 0
-    for j in range(bounds.shape[0]):
-        if bounds[j] >= cut:
-            count += 1
-    lo = np.empty(count)
-    hi = np.empty(count)
-    c = 0
-    for j in range(bounds.shape[0]):
-        if bounds[j] >= cut:
-            lo[c] = xs[j]
-            hi[c] = xs[j + 1]
-            c += 1
-    return lo, hi
-
-
-@njit(cache=True)
-def refine_intervals(q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
-    """The largest sign*q found by Brent's method on each [lo[j], hi[j]]: (value of q, f, spent).
-    ``refine_of(evaluator(q), ...)`` gives the same, faster for min e2 and eq (29)."""
-    return refine_of(VALUE, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol)
-
-
-@njit(cache=True)
-def refine_of(qf, q, sign, lo, hi, ts, ys, Fs, have, p, nf, nl, xtol):
-    """``refine_intervals`` with q evaluated by ``qf`` (``evaluator(q)``)."""
-    best = -np.inf
-    best_f = lo[0] if lo.shape[0] > 0 else 0.0
-    spent = 0
-    for j in range(lo.shape[0]):
-        v, f, s = _brent_max(qf, q, sign, lo[j], hi[j], ts, ys, Fs, have, p, nf, nl, xtol)
-        spent += s
-        if v > best:
-            best = v
-            best_f = f
-    return sign * best, best_f, spent
-
-
-@njit(cache=True)
 def extremum_of(qf, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``global_extremum`` with q evaluated by ``qf`` (``evaluator(q)``): (value, f, evaluations spent)."""
     xs, vs, spent = samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
@@ -476,17 +422,32 @@ def summary_given_tension(xs, vs, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, 
 
 
 @njit(cache=True)
+def max_and_min_of_samples(qf, q, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
+    """The global max and min of q (``qf`` evaluates it) given its samples vs at xs, with one
+    curvature window for both: (max, f, min, f, evaluations spent)."""
+    window = curvature_window(xs, vs)
+    vmax, fmax, s_max, _ = search_bounded(qf, q, 1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    vmin, fmin, s_min, _ = search_bounded(qf, q, -1.0, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    return vmax, fmax, vmin, fmin, s_max + s_min
+
+
+@njit(cache=True)
+def max_and_min(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
+    """The global max and min of q on [fa, fb], from one set of samples: (max, min, evaluations
+    spent), what Solution.extrema gives."""
+    xs, vs, spent = samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
+    vmax, _, vmin, _, s = max_and_min_of_samples(qf, q, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
+    return vmax, vmin, spent + s
+
+
+@njit(cache=True)
 def summary_of_samples(xs, vt, ve, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``flyby_summary``'s searches given eq (29)'s samples vt and e2's ve at xs, the whole solution."""
     e2, fe, s, _ = search_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, -1.0, xs, ve, ts, ys, Fs, have, p, nf, nl, xtol,
                              safety)
     spent += s
-    window = curvature_window(xs, vt)
-    tmax, fmax, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, 1.0, xs, vt, window, ts, ys, Fs, have, p, nf,
-                                      nl, xtol, safety)
-    spent += s
-    tmin, fmin, s, _ = search_bounded(TENSION_AT_CM, Q_TENSION_CM, -1.0, xs, vt, window, ts, ys, Fs, have, p, nf,
-                                      nl, xtol, safety)
+    tmax, fmax, tmin, fmin, s = max_and_min_of_samples(TENSION_AT_CM, Q_TENSION_CM, xs, vt, ts, ys, Fs, have, p,
+                                                      nf, nl, xtol, safety)
     spent += s
     y = np.empty(ys.shape[1])
     state_at(fe, ts, ys, Fs, y)

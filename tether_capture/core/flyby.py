@@ -247,23 +247,6 @@ class Solution:
         xs, vs = self._samples_of(q, fa, fb)
         return self._search(q, +1.0, xs, vs), self._search(q, -1.0, xs, vs)
 
-    def extremum_and_candidates(self, q: int, sign: float, band: float, fa: float | None = None,
-                                fb: float | None = None):
-        """extremum(), plus the sub-intervals where the global max of sign*q can be once q changes
-        by less than ``band`` (relative), for ``refine``: one pass over the samples."""
-        fa, fb = self._span(fa, fb)
-        xs, vs = self._samples_of(q, fa, fb)
-        return self._search(q, sign, xs, vs), extrema.candidate_intervals(float(sign), xs, vs,
-                                                                          extrema.BOUND_SAFETY, band)
-
-    def refine(self, q: int, sign: float, intervals):
-        """(value, f) of the best of sign*q over the sub-intervals of ``candidates``."""
-        lo, hi = intervals
-        v, f, spent = extrema.refine_of(extrema.evaluator(q), q, float(sign), lo, hi, self.ts, self.ys, self.Fs,
-                                        self.have, self.p, self.node_f, self.node_lambda, EXTREMUM_XTOL)
-        self.dense_evaluations += int(spent)
-        return float(v), float(f)
-
     def quantity(self, q: int, f: float, y=None) -> float:
         y = self.state_at(f) if y is None else y
         return float(extrema.value(q, f, y, self.p, self.node_f, self.node_lambda))

@@ -39,7 +39,6 @@ def warm_law() -> None:
     summarize(sol)
     for q in (K.Q_PAYLOAD_ECC, K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_TENSION_CM, K.Q_LENGTH):
         sol.extrema(q, fb=0.0)
-    sol.extremum_and_candidates(K.Q_TENSION_CM, 1.0, 2e-3)
     nf, nl = law.nodes()
     closed_loop(law.f_start, law.f_end, law.initial_state(), law.params(), nf, nl, DEFAULT_TOLERANCE,
                 DEFAULT_TOLERANCE, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
