@@ -99,7 +99,12 @@ class CompiledFunctionType(types.Opaque):
 
 @typeof_impl.register(CompiledFunction)
 def _typeof(val, c):
-    return CompiledFunctionType(val.name, val.digest)
+    # built once per wrapper: numba types every argument of every call, and building (interning)
+    # the type each time cost 2.5 us a call, 2 % of a flyby's integration
+    ty = val.__dict__.get("_numba_type")
+    if ty is None:
+        ty = val._numba_type = CompiledFunctionType(val.name, val.digest)
+    return ty
 
 
 register_model(CompiledFunctionType)(models.OpaqueModel)
