@@ -77,7 +77,15 @@ def tension_at_cm(q, f, y, p, nf, nl):
     return K.tension_cm(f, y, p)
 
 
-VALUE = CompiledFunction(value)
+@njit(cache=True)
+def value_called(q, f, y, p, nf, nl):
+    """``value``, for the general dispatch: called from the searches, not inlined into them. The
+    dispatch holds every quantity's code; inlined into each search and sampling loop it cost
+    about 45 s of compiling, called it is compiled once."""
+    return value(q, f, y, p, nf, nl)
+
+
+VALUE = CompiledFunction(value_called)
 PAYLOAD_ECCENTRICITY = CompiledFunction(payload_eccentricity)
 TENSION_AT_CM = CompiledFunction(tension_at_cm)
 
