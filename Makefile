@@ -9,15 +9,25 @@ STAMP := $(VENV)/.installed
 MSGS := msg_defs/tether_capture_msgs
 MSG_SOURCES := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.action) $(MSGS)/CMakeLists.txt $(MSGS)/package.xml $(MSGS)/pyproject.toml
 
+# What the compiled core needs is installed first, so that it compiles (about 3 min, on both
+# cores) while the rest installs, which mostly waits on the registry and the message build: that
+# saves about a minute and a half of a fresh set-up. The rest leaves these installed as they are
+# (nothing pins them lower).
+CORE_REQUIREMENTS := $(shell grep -iE '^(numpy|scipy|numba|pyyaml)[<>=~! ]' requirements.txt | sed 's/ *\#.*//')
+
 $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q --no-compile -r requirements.txt
-	$(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS)
-	$(PY) -m pip install -q --no-deps -e .
+	$(PY) -m pip install -q --no-compile $(foreach r,$(CORE_REQUIREMENTS),'$(r)')
+	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.core.warmup & warm=$$!; \
+	  $(PY) -m pip install -q --no-compile -r requirements.txt \
+	  && $(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS) \
+	  && $(PY) -m pip install -q --no-deps -e .; installed=$$?; \
+	  wait $$warm && exit $$installed
 	touch $(STAMP)
 
 # setup also builds the compiled core into numba's cache, so that the first run does not compile
+# (built while installing; again here only when the core's sources changed since)
 setup: $(STAMP)
 	$(PY) -m tether_capture.core.warmup
 
