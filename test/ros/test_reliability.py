@@ -96,10 +96,7 @@ def test_fuzzed_tension_commands_fault_cleanly(seed):
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_fuzzed_lengths_acks_and_releases_never_stop_the_run(seed):
-    # 200-s steps: a refused length for the current step leaves that step to the watchdog
-    # (command_timeout_s, 2 s), so the run's time is about 2 s per such step; 57 steps still see
-    # 170-odd fuzzed messages, some 80 lengths refused
-    scen = scenario("table3_venus", controller=True, step_s=200.0)
+    scen = scenario("table3_venus", controller=True, step_s=50.0)
     fz = []
     r = run_suite(scen, keep_states=True,
                   extra_nodes=[lambda ctx: fz.append(Fuzzer(ctx, ["length", "ack", "release"], seed)) or fz[0]])
