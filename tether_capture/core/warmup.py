@@ -1,8 +1,8 @@
 """Build the compiled core into numba's cache (``make setup`` runs this), so that the first
 demo run does not compile. ``python -m tether_capture.core.warmup``; prints what it built.
 
-The two halves (the length law's flyby, its searches, the closed loop and the controlled
-stepper; the rigid sizing, the summary's searches and the rigid stepper) compile in two
+The two halves (the length law's flyby, its searches and the closed loop; the rigid sizing,
+the summary's searches and the suite's stepper) compile in two
 processes at once when the machine has two cores: numba compiles on one core, and the cache's
 files are written atomically, so the halves can share the cache directory. Each half prints
 its time."""
@@ -39,11 +39,11 @@ def _warm_stepper(fb, controlled: bool) -> None:
 
 # The halves share the flyby summary's searches (min e2, eq 29). Each process compiles what it
 # calls unless the other has already cached it, so the length-law half does what is its own
-# first (about 100 s) and the shared searches last, by when the sizing half has cached them.
+# first (about 150 s) and the shared searches last, by when the sizing half has cached them.
 def warm_law() -> None:
-    """The length law's flyby (whole and span by span) and its general searches, the suite's
-    tension-controlled stepper, the controlled-capture optimiser's closed loop
-    (core.control.closed_loop, as evaluate calls it), then the flyby summary's searches."""
+    """The length law's flyby (whole and span by span) and its general searches, the
+    controlled-capture optimiser's closed loop (core.control.closed_loop, as evaluate calls it),
+    then the flyby summary's searches."""
     from . import LengthControl, solve, summarize
     from . import extrema as E
     from . import kernels as K
@@ -56,7 +56,6 @@ def warm_law() -> None:
     solve_between_nodes(law)
     for q in (K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_LENGTH):
         sol.extrema(q, fb=0.0)
-    _warm_stepper(fb, True)
     nf, nl = law.nodes()
     closed_loop(law.f_start, law.f_end, law.initial_state(), law.params(), nf, nl, DEFAULT_TOLERANCE,
                 DEFAULT_TOLERANCE, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
@@ -66,7 +65,8 @@ def warm_law() -> None:
 
 
 def warm_sizing_and_stepper() -> None:
-    """The rigid flyby's sizing (one and a Table 3 row), then the node suite's rigid stepper."""
+    """The rigid flyby's sizing (one and a Table 3 row), then the node suite's stepper, rigid and
+    tension-controlled."""
     from . import size_tether
     from .sizing import size_row
 
@@ -74,6 +74,7 @@ def warm_sizing_and_stepper() -> None:
     size_tether(fb, ps.material)
     size_row(fb, [0.0], ps.material)   # the Table 3 search's compiled row
     _warm_stepper(fb, False)
+    _warm_stepper(fb, True)
 
 
 def _timed(half) -> float:
