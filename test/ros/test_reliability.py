@@ -96,7 +96,11 @@ def test_fuzzed_tension_commands_fault_cleanly(seed):
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_fuzzed_lengths_acks_and_releases_never_stop_the_run(seed):
-    scen = scenario("table3_venus", controller=True, step_s=50.0)
+    # a fuzzed length seen for the current step makes the dynamics refuse that step's tension, and
+    # the watchdog integrates the step after command_timeout_s: 0.5 s, not the default 2 s, which
+    # made this test 23-32 s of waiting (15 such steps). A stale step holds the last tension for
+    # 50 s of flight, harmless; ten in a row would fault the run.
+    scen = scenario("table3_venus", controller=True, step_s=50.0, command_timeout_s=0.5)
     fz = []
     r = run_suite(scen, keep_states=True,
                   extra_nodes=[lambda ctx: fz.append(Fuzzer(ctx, ["length", "ack", "release"], seed)) or fz[0]])
