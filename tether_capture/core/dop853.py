@@ -19,9 +19,33 @@ import math
 import numpy as np
 from numba import njit
 
+
+
+def _scipy_tableau():
+    """scipy's DOP853 coefficients module (scipy.integrate._ivp.dop853_coefficients), read from
+    its file: imported by name it runs scipy.integrate's __init__, all of scipy.integrate, which
+    was 1.2 s of the start of every process that integrates (a node, a search, a test's
+    subprocess). The file imports only numpy. Imported by name when scipy.integrate is loaded
+    already or the file is not where scipy keeps it."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    name = "scipy.integrate._ivp.dop853_coefficients"
+    scipy_spec = importlib.util.find_spec("scipy")   # finds the package without importing it
+    path = (Path(scipy_spec.origin).parent / "integrate" / "_ivp" / "dop853_coefficients.py"
+            if scipy_spec is not None and scipy_spec.origin else None)
+    if "scipy.integrate" in sys.modules or path is None or not path.is_file():
+        return importlib.import_module(name)
+    spec = importlib.util.spec_from_file_location(f"{__name__}._scipy_dop853_coefficients", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 # The Butcher tableau is scipy's, taken at import so that the two paths cannot
 # drift apart.
-from scipy.integrate._ivp import dop853_coefficients as _coef
+_coef = _scipy_tableau()
 
 from .jitarg import call
 from .kernels import interval_index
