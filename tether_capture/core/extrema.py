@@ -62,9 +62,10 @@ def value(q, f, y, p, nf, nl):
 # The searches below evaluate their scalar through a CompiledFunction ``qf`` with value's
 # signature (core/jitarg.py): passed in, it is inlined into the search's loops. ``value``
 # dispatches on q to functions it does not inline, and a call in a branch makes numba keep
-# reference counts on every array at every evaluation (as kernels.rhs_rigid explains); the
-# quantities the flyby summary and the sizing search (min e2, eq 29) have call-free
-# evaluations: ``quantity`` with q fixed, every callee inlined. ``evaluator(q)`` picks one.
+# reference counts on every array at every evaluation (as kernels.rhs_rigid explains); so the
+# general dispatch (VALUE) is itself called, not inlined (``value_called``), and the quantities
+# the flyby summary and the sizing search (min e2, eq 29) have call-free evaluations:
+# ``quantity`` with q fixed, every callee inlined. ``evaluator(q)`` picks one.
 @njit(cache=True, inline="always")
 def payload_eccentricity(q, f, y, p, nf, nl):
     """``value(Q_PAYLOAD_ECC, ...)`` without the dispatch (the same operations)."""
