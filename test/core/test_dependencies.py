@@ -66,3 +66,23 @@ def test_setup_py_requires_the_runtime_python_packages():
     assert pip_names == required
     for name in OPTIONAL:
         assert KEYS[name][1] in text          # in extras_require
+
+
+def test_the_integrator_has_scipys_tableau_without_importing_scipy_integrate():
+    """core/dop853.py reads scipy's DOP853 coefficients from their file: the very numbers of the
+    module scipy itself imports, and a process that integrates does not load all of scipy.integrate
+    (1.2 s of every node's start when it did)."""
+    import subprocess
+
+    import numpy as np
+
+    code = "import sys, tether_capture.core.dop853, tether_capture.core.stepper; print('scipy.integrate' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "False"
+    from scipy.integrate._ivp import dop853_coefficients as scipy_tableau
+    from tether_capture.core import dop853
+
+    for name in ("A", "B", "C", "E3", "E5", "D"):
+        assert np.array_equal(getattr(dop853, name), getattr(scipy_tableau, name)), name
+    assert ((dop853.N_STAGES, dop853.N_STAGES_EXTENDED, dop853.INTERPOLATOR_POWER)
+            == (scipy_tableau.N_STAGES, scipy_tableau.N_STAGES_EXTENDED, scipy_tableau.INTERPOLATOR_POWER))
