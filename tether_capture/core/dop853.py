@@ -19,6 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .jitarg import call
+from .kernels import interval_index
 
 
 def _scipy_tableau():
@@ -46,9 +48,6 @@ def _scipy_tableau():
 # The Butcher tableau is scipy's, taken at import so that the two paths cannot
 # drift apart.
 _coef = _scipy_tableau()
-
-from .jitarg import call
-from .kernels import interval_index
 
 N_STAGES = _coef.N_STAGES                      # 12
 N_STAGES_EXTENDED = _coef.N_STAGES_EXTENDED    # 16
