@@ -40,6 +40,9 @@ class CompiledFunction:
         self.fn = fn
         self.name = f"{fn.py_func.__module__}:{fn.py_func.__qualname__}"
         self.digest = _source_digest(fn.py_func)
+        # its numba type, built once: numba types every argument of every call, and building
+        # (interning) the type each time cost 2.5 us a call, 2 % of a flyby's integration
+        self.numba_type = CompiledFunctionType(self.name, self.digest)
         _LIVE[self.name] = fn
 
     @property
@@ -99,12 +102,7 @@ class CompiledFunctionType(types.Opaque):
 
 @typeof_impl.register(CompiledFunction)
 def _typeof(val, c):
-    # built once per wrapper: numba types every argument of every call, and building (interning)
-    # the type each time cost 2.5 us a call, 2 % of a flyby's integration
-    ty = val.__dict__.get("_numba_type")
-    if ty is None:
-        ty = val._numba_type = CompiledFunctionType(val.name, val.digest)
-    return ty
+    return val.numba_type
 
 
 register_model(CompiledFunctionType)(models.OpaqueModel)
