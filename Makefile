@@ -27,7 +27,7 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	touch $(STAMP)
 
 # setup also builds the compiled core into numba's cache, so that the first run does not compile
-# (built while installing; again here only when the core's sources changed since)
+# (built while installing; here it then only loads, a few seconds, unless a core source changed)
 setup: $(STAMP)
 	$(PY) -m tether_capture.core.warmup
 
