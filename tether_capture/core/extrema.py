@@ -29,6 +29,13 @@ The scalar ``q`` is one of the ``kernels.Q_*`` quantities, or ``Q_STATE + j``
 for component j of the state itself (``Q_THETA``: the in-plane libration).
 Both integration paths feed the same search (scipy's interpolants share the
 coefficient layout of the compiled ones).
+
+Everything here is compiled with ``error_model="numpy"``, as the integrator is: a division
+by zero gives inf or nan instead of raising. Python's model checks every division, and
+each check is a branch to a raise. Across those branches numba keeps the reference count
+of every array view handed to an inlined evaluation (an atomic call each), at every
+sample. The arithmetic is the same, so the results are the same bits. A flyby's samples
+of e2 and eq (29) took 35 us with the checks and take 15 us without.
 """
 from __future__ import annotations
 
@@ -51,7 +58,7 @@ SQRT_EPS = 1.4901161193847656e-08
 VALUE_RTOL = 1e-15     # a refinement stops once the parabola promises less than this (relative) more
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def value(q, f, y, p, nf, nl):
     """The scalar q at (f, y): a kernels quantity or a state component."""
     if q >= Q_STATE:
@@ -66,19 +73,19 @@ def value(q, f, y, p, nf, nl):
 # general dispatch (VALUE) is itself called, not inlined (``value_called``), and the quantities
 # the flyby summary and the sizing search (min e2, eq 29) have call-free evaluations:
 # ``quantity`` with q fixed, every callee inlined. ``evaluator(q)`` picks one.
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def payload_eccentricity(q, f, y, p, nf, nl):
     """``value(Q_PAYLOAD_ECC, ...)`` without the dispatch (the same operations)."""
     return K.body_eccentricity(f, y, p, K.BODY_PAYLOAD)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def tension_at_cm(q, f, y, p, nf, nl):
     """``value(Q_TENSION_CM, ...)`` without the dispatch (the same operations)."""
     return K.tension_cm(f, y, p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def value_called(q, f, y, p, nf, nl):
     """``value``, for the general dispatch: called from the searches, not inlined into them. The
     dispatch holds every quantity's code; inlined into each search and sampling loop it cost
@@ -96,19 +103,31 @@ def evaluator(q: int) -> CompiledFunction:
     return {Q_PAYLOAD_ECC: PAYLOAD_ECCENTRICITY, Q_TENSION_CM: TENSION_AT_CM}.get(int(q), VALUE)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_samples(ts, ys, Fs, have, p, nf, nl, m):
     """States at m equal sub-intervals of every step: (fs, states, evaluations spent).
 
     fs[k*m + i] = ts[k] + i (ts[k+1] - ts[k]) / m; the step points themselves are
     taken as stored (no interpolation).
     """
+    count = (ts.shape[0] - 1) * m + 1
+    fs = np.empty(count)
+    states = np.empty((count, ys.shape[1]))
+    _fill_samples(ts, ys, Fs, m, fs, states)
+    return fs, states, 0
+
+
+# The loops over the samples and the refinements are compiled without numba's reference
+# counting (NRT), as the integrator's step loop is (dop853._steps): they allocate nothing, and
+# every array they touch belongs to their caller, which holds it for the whole call. With NRT,
+# numba counts each array handed to an inlined evaluation (a row of states, p, the dense
+# output) at every sample, in atomic calls: half of build_samples' time, for instance.
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _fill_samples(ts, ys, Fs, m, fs, states):
+    """``build_samples``' loop, into fs and states."""
     n_steps = ts.shape[0] - 1
     n = ys.shape[1]
     count = n_steps * m + 1
-    fs = np.empty(count)
-    states = np.empty((count, n))
-    spent = 0
     for k in range(n_steps):
         f0 = ts[k]
         h = ts[k + 1] - f0
@@ -122,32 +141,29 @@ def build_samples(ts, ys, Fs, have, p, nf, nl, m):
     fs[count - 1] = ts[n_steps]
     for j in range(n):
         states[count - 1, j] = ys[n_steps, j]
-    return fs, states, spent
 
 
-@njit(cache=True)
-def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _brent_max(qf, q, sign, a, b, ts, ys, Fs, have, p, nf, nl, xtol, y):
     """Largest sign*q on [a, b] by Brent's method (scipy's fminbound), started cold at the golden
-    point of [a, b]: (value, f, spent)."""
-    y = np.empty(ys.shape[1])
+    point of [a, b]: (value, f, spent). y: scratch for the state."""
     x = a + GOLDEN * (b - a)
     state_at(x, ts, ys, Fs, y)
     fx = -sign * call_quantity(qf, q, x, y, p, nf, nl)
     return _brent_from(qf, q, sign, a, b, x, fx, x, fx, x, fx, 0.0, 0.0, ts, ys, Fs, p, nf, nl, xtol, y)
 
 
-@njit(cache=True)
-def _bracketed_max(qf, q, sign, a, sa, x, sx, b, sb, ts, ys, Fs, have, p, nf, nl, xtol):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _bracketed_max(qf, q, sign, a, sa, x, sx, b, sb, ts, ys, Fs, have, p, nf, nl, xtol, y):
     """Largest sign*q on [a, b] given three of its samples, sign*q = sa, sx, sb at a < x < b with sx
     the largest: Brent's method started warm, its first step the vertex of the parabola through the
     three, and stopped once the parabola promises less than VALUE_RTOL (relative) more: the value at a
-    maximum is second order in the abscissa's error. (value, f, spent)."""
-    y = np.empty(ys.shape[1])
+    maximum is second order in the abscissa's error. (value, f, spent). y: scratch for the state."""
     return _brent_from(qf, q, sign, a, b, x, -sx, a, -sa, b, -sb, b - a, VALUE_RTOL, ts, ys, Fs, p, nf, nl,
                        xtol, y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _brent_from(qf, q, sign, a, b, x, fx, w, fw, v, fv, e, vrtol, ts, ys, Fs, p, nf, nl, xtol, y):
     """Brent's minimisation of -sign*q on [a, b] (scipy's fminbound) from the best point x and the
     two before it (w, v) with their values (-sign*q there), e the last two steps (0 at a cold start);
@@ -206,8 +222,8 @@ def _brent_from(qf, q, sign, a, b, x, fx, w, fw, v, fv, e, vrtol, ts, ys, Fs, p,
     return -fx, x, 0
 
 
-@njit(cache=True, inline="always")
-def _refine_sub_interval(qf, q, sign, j, xs, sv, done, ts, ys, Fs, have, p, nf, nl, xtol):
+@njit(cache=True, error_model="numpy", inline="always")
+def _refine_sub_interval(qf, q, sign, j, xs, sv, done, ts, ys, Fs, have, p, nf, nl, xtol, y):
     """The largest sign*q on sub-interval j (samples sv = sign*q at xs), marked done. When its higher
     end k is a local maximum of the samples, the search brackets it by its neighbours and covers both
     sub-intervals next to it (k-1 and k) in one warm-started refinement; else it runs on j alone."""
@@ -217,12 +233,12 @@ def _refine_sub_interval(qf, q, sign, j, xs, sv, done, ts, ys, Fs, have, p, nf, 
         done[k - 1] = True
         done[k] = True
         return _bracketed_max(qf, q, sign, xs[k - 1], sv[k - 1], xs[k], sv[k], xs[k + 1], sv[k + 1], ts, ys, Fs,
-                              have, p, nf, nl, xtol)
+                              have, p, nf, nl, xtol, y)
     done[j] = True
-    return _brent_max(qf, q, sign, xs[j], xs[j + 1], ts, ys, Fs, have, p, nf, nl, xtol)
+    return _brent_max(qf, q, sign, xs[j], xs[j + 1], ts, ys, Fs, have, p, nf, nl, xtol, y)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def curvature_window(xs, vs):
     """Per sub-interval [xs[j], xs[j+1]]: the largest |second divided difference| of the samples at
     the points j-1 .. j+2 (those with both neighbours), what bounds q'' there. The same for -vs
@@ -245,7 +261,7 @@ def curvature_window(xs, vs):
     return window
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bounds_from(xs, sv, window, safety):
     """Upper bound of the sampled function sv on each sub-interval, given ``curvature_window``: with
     |sv''| <= C = safety * window[j] on [a, b], sv lies below the chord plus C (t - a)(b - t) / 2 (their
@@ -264,13 +280,13 @@ def bounds_from(xs, sv, window, safety):
     return bounds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def interval_bounds(xs, vs, safety):
     """Upper bound of the sampled function on each sub-interval [xs[j], xs[j+1]]."""
     return bounds_from(xs, vs, curvature_window(xs, vs), safety)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
     """q at fa, at every sample strictly inside (fa, fb) and at fb: (xs, vs, evaluations spent)."""
     if q == Q_PAYLOAD_ECC:
@@ -280,18 +296,24 @@ def sample_values(q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
     return samples_of(VALUE, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states):
     """``sample_values`` with q evaluated by ``qf`` (``evaluator(q)``)."""
     i0, m, xs, vs = _span_ends(qf, q, fa, fb, ts, ys, Fs, p, nf, nl, fs)
+    _fill_values(qf, q, i0, m, p, nf, nl, fs, states, xs, vs)
+    return xs, vs, 0
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _fill_values(qf, q, i0, m, p, nf, nl, fs, states, xs, vs):
+    """``samples_of``' loop: q at the m samples from i0 into xs[1:], vs[1:]."""
     for i in range(m):
         f = fs[i0 + i]
         xs[i + 1] = f
         vs[i + 1] = call_quantity(qf, q, f, states[i0 + i], p, nf, nl)
-    return xs, vs, 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _span_ends(qf, q, fa, fb, ts, ys, Fs, p, nf, nl, fs):
     """The samples strictly inside (fa, fb) (the first index and how many) and (xs, vs) for them and
     the two ends, with q at the ends (on the dense output) filled in."""
@@ -310,7 +332,7 @@ def _span_ends(qf, q, fa, fb, ts, ys, Fs, p, nf, nl, fs):
     return i0, m, xs, vs
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
     """The global max of sign*q given its samples (xs, vs = q there): refine what can beat the best.
 
@@ -323,13 +345,13 @@ def search_samples(q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
     return search_of(VALUE, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def search_of(qf, q, sign, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
     """``search_samples`` with q evaluated by ``qf`` (``evaluator(q)``)."""
     return search_bounded(qf, q, sign, xs, vs, curvature_window(xs, vs), ts, ys, Fs, have, p, nf, nl, xtol, safety)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def search_bounded(qf, q, sign, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xtol, safety):
     """``search_of`` given the samples' ``curvature_window``."""
     n_pts = xs.shape[0]
@@ -344,6 +366,16 @@ def search_bounded(qf, q, sign, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xto
         return sign * best, best_f, 0, 0
     bounds = bounds_from(xs, sv, window, safety)
     done = np.zeros(n_pts - 1, np.bool_)
+    y = np.empty(ys.shape[1])
+    return _refine_candidates(qf, q, sign, xs, sv, bounds, done, k_best, best, best_f, ts, ys, Fs, have, p, nf,
+                              nl, xtol, y)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _refine_candidates(qf, q, sign, xs, sv, bounds, done, k_best, best, best_f, ts, ys, Fs, have, p, nf, nl, xtol,
+                       y):
+    """``search_bounded``'s refinements: (value of q, f, evaluations spent, refinements run)."""
+    n_pts = xs.shape[0]
     spent = 0
     refined = 0
     # the sub-intervals next to the best sample first, then every one that can beat the best
@@ -353,7 +385,7 @@ def search_bounded(qf, q, sign, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xto
         for j in range(lo, hi):
             if done[j] or not bounds[j] > best:
                 continue
-            v, f, s = _refine_sub_interval(qf, q, sign, j, xs, sv, done, ts, ys, Fs, have, p, nf, nl, xtol)
+            v, f, s = _refine_sub_interval(qf, q, sign, j, xs, sv, done, ts, ys, Fs, have, p, nf, nl, xtol, y)
             spent += s
             refined += 1
             if v > best:
@@ -362,7 +394,7 @@ def search_bounded(qf, q, sign, xs, vs, window, ts, ys, Fs, have, p, nf, nl, xto
     return sign * best, best_f, spent, refined
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def global_extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """Global max (sign = +1) or min (sign = -1) of q on [fa, fb] of the continuous solution.
 
@@ -374,7 +406,7 @@ def global_extremum(q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, stat
     return v, f, spent + s, refined
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def extremum_of(qf, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``global_extremum`` with q evaluated by ``qf`` (``evaluator(q)``): (value, f, evaluations spent)."""
     xs, vs, spent = samples_of(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states)
@@ -382,7 +414,7 @@ def extremum_of(qf, q, sign, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, stat
     return v, f, spent + s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """Min e2 (and e1 there), max and min of eq (29) over the whole solution, in one call.
 
@@ -394,7 +426,7 @@ def flyby_summary(ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     return summary_of_samples(xs, vt, ve, 0, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sampled_summary(ts, ys, Fs, have, p, nf, nl, xtol, m, safety):
     """``build_samples`` (m a step) and ``flyby_summary`` on them in one call: (fs, states, the summary)."""
     fs, states, spent = build_samples(ts, ys, Fs, have, p, nf, nl, m)
@@ -402,7 +434,7 @@ def sampled_summary(ts, ys, Fs, have, p, nf, nl, xtol, m, safety):
     return fs, states, r[:7] + (r[7] + spent,)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tension_and_eccentricity_samples(fa, fb, ts, ys, Fs, p, nf, nl, fs, states):
     """``samples_of`` for eq (29) and for e2 on [fa, fb] in one pass over the samples (xs, eq 29, e2):
     the same values as sampling each alone; what the two share of a state (the conic, the libration
@@ -414,15 +446,21 @@ def _tension_and_eccentricity_samples(fa, fb, ts, ys, Fs, p, nf, nl, fs, states)
     ve[0] = call_quantity(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, fa, y, p, nf, nl)
     state_at(fb, ts, ys, Fs, y)
     ve[m + 1] = call_quantity(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, fb, y, p, nf, nl)
+    _fill_tension_and_eccentricity(i0, m, p, nf, nl, fs, states, xs, vt, ve)
+    return xs, vt, ve
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _fill_tension_and_eccentricity(i0, m, p, nf, nl, fs, states, xs, vt, ve):
+    """``_tension_and_eccentricity_samples``' loop, into xs[1:], vt[1:], ve[1:]."""
     for i in range(m):
         f = fs[i0 + i]
         xs[i + 1] = f
         vt[i + 1] = call_quantity(TENSION_AT_CM, Q_TENSION_CM, f, states[i0 + i], p, nf, nl)
         ve[i + 1] = call_quantity(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, f, states[i0 + i], p, nf, nl)
-    return xs, vt, ve
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def summary_given_tension(xs, vs, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``flyby_summary`` given eq (29)'s samples over the whole solution (xs, vs: sample_values')."""
     _, ve, s = samples_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, ts[0], ts[ts.shape[0] - 1], ts, ys, Fs, have, p,
@@ -430,7 +468,7 @@ def summary_given_tension(xs, vs, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, 
     return summary_of_samples(xs, vs, ve, spent + s, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def max_and_min_of_samples(qf, q, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, safety):
     """The global max and min of q (``qf`` evaluates it) given its samples vs at xs, with one
     curvature window for both: (max, f, min, f, evaluations spent)."""
@@ -440,7 +478,7 @@ def max_and_min_of_samples(qf, q, xs, vs, ts, ys, Fs, have, p, nf, nl, xtol, saf
     return vmax, fmax, vmin, fmin, s_max + s_min
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def max_and_min(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """The global max and min of q on [fa, fb], from one set of samples: (max, min, evaluations
     spent), what Solution.extrema gives."""
@@ -449,7 +487,7 @@ def max_and_min(qf, q, fa, fb, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, sa
     return vmax, vmin, spent + s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def summary_of_samples(xs, vt, ve, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs, states, safety):
     """``flyby_summary``'s searches given eq (29)'s samples vt and e2's ve at xs, the whole solution."""
     e2, fe, s, _ = search_of(PAYLOAD_ECCENTRICITY, Q_PAYLOAD_ECC, -1.0, xs, ve, ts, ys, Fs, have, p, nf, nl, xtol,
@@ -465,28 +503,40 @@ def summary_of_samples(xs, vt, ve, spent, ts, ys, Fs, have, p, nf, nl, xtol, fs,
 
 
 # --- eq (29) on one trajectory at many tether masses (the sizing) ------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tension_geometry(fs, states, p):
     """Per sample: what eq (29) takes of the state whatever the tether mass (kernels.libration_geometry:
     R, cos(phi)cos(theta), squared rotation rate) and lambda, as rows of a (len(fs), 4) array."""
     g = np.empty((fs.shape[0], 4))
+    _fill_geometry(fs, states, p, g)
+    return g
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _fill_geometry(fs, states, p, g):
+    """``tension_geometry``'s loop, into g."""
     for i in range(fs.shape[0]):
         R, cc, omega2 = K.libration_geometry(fs[i], states[i], p)
         g[i, 0] = R
         g[i, 1] = cc
         g[i, 2] = omega2
         g[i, 3] = states[i, 4]
-    return g
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tension_samples(fa, fb, ts, ys, Fs, have, p, nf, nl, fs, states, geometry):
     """``sample_values(Q_TENSION_CM, ...)`` at the tether mass in p, the samples' mass-free part
     read from ``tension_geometry`` (the same operations on the same numbers, so the same bits)."""
     i0, m, xs, vs = _span_ends(TENSION_AT_CM, Q_TENSION_CM, fa, fb, ts, ys, Fs, p, nf, nl, fs)
+    _fill_tension_from_geometry(i0, m, p, fs, geometry, xs, vs)
+    return xs, vs, 0
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _fill_tension_from_geometry(i0, m, p, fs, geometry, xs, vs):
+    """``tension_samples``' loop, into xs[1:], vs[1:]."""
     for i in range(m):
         k = i0 + i
         xs[i + 1] = fs[k]
         r1, _ = K.end_mass_distances(p, geometry[k, 3])
         vs[i + 1] = K.tension_cm_from(geometry[k, 0], r1, geometry[k, 1], geometry[k, 2], p)
-    return xs, vs, 0

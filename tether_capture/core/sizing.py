@@ -61,13 +61,13 @@ class SizingResult:
         return meets_design_margin(self.e2_min) and self.tension_min > 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _area_for(safety_factor, strength, tension):
     """Eq (30), as Material.area_for writes it (the same operations, so the same bits)."""
     return safety_factor * tension / strength
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _held_peak_area(area, fpeak, ts, ys, Fs, p, density, length, safety_factor, strength):
     """The fixed point of eq (30), A = F T(f, A) / sigma_ut, with eq (29) taken at f = fpeak whatever
     the mass: the plain iteration from ``area``, on the peak's mass-free geometry read once, until A
@@ -85,7 +85,7 @@ def _held_peak_area(area, fpeak, ts, ys, Fs, p, density, length, safety_factor, 
     return area
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
                  tolerance, max_iterations, fb_limit, xtol, safety):
     """The fixed-length iteration of ``size_tether`` on one trajectory, compiled end to end.
@@ -137,7 +137,7 @@ def rigid_sizing(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safet
     return (area, iterations, converged, summarised) + summary
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, length, safety_factor, strength,
                          tolerance, max_iterations, fb_limit, xtol, safety):
     """``rigid_sizing`` and the flyby summary at the sized mass, whatever the iteration ended with:
@@ -152,7 +152,7 @@ def rigid_sizing_summary(ts, ys, Fs, have, p, nf, nl, fs, states, density, lengt
     return (area, r[1], r[2]) + summary[:7] + (r[11] + summary[7],)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def size_rigid(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps, samples_per_step, density, length,
                safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety):
     """A fixed-length sizing end to end in one compiled call: the integration with dense output
@@ -172,7 +172,7 @@ def size_rigid(fun, f0, f1, y0, p, nf, nl, rtol, atol, max_steps, samples_per_st
     return status, ts, ys, Fs, nfev, fs, states, r[:10] + (r[10] + spent,)
 
 
-@njit(cache=True, nogil=True)   # nogil: the search runs rows in threads (analysis/search.py)
+@njit(cache=True, error_model="numpy", nogil=True)   # nogil: the search runs rows in threads (analysis/search.py)
 def size_rigid_row(fun, f0, f1, y0s, p0, nf, nl, rtol, atol, max_steps, samples_per_step, density, length,
                    safety_factor, strength, tolerance, max_iterations, f_limit, xtol, safety, body):
     """``size_rigid`` for every initial state y0s[i] of one flyby (p0: its parameters with no tether
