@@ -77,6 +77,9 @@ BAD = [
     (["size", *VENUS, "--v-inf-km-s", "0"], "v_inf_km_s"),
     (["size", *VENUS, "--phi0-deg", "90"], "phi0_deg"),
     (["size", *VENUS, "--length-km", "7000"], "tether_length_m"),
+    # a spin no uniform tether of 100 km holds: at 5 deg/s, A (1 - (omega r1 / v_c)^2) < F m1 omega^2 r1 / sigma
+    # for every A (r1 growing with the mass, v_c = sqrt(2 sigma / (F rho))), so eq (30) diverges; the spin is named
+    (["size", "--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "5"], "theta_rate0_rad_s"),
     (["simulate", *VENUS, "--line-density-kg-km", "-1"], "line_density_kg_km"),
     (["simulate", *VENUS, "--samples", "1"], "samples"),
     (["size", *VENUS, "--integrator", "euler"], "--integrator"),

@@ -52,3 +52,22 @@ def test_control_validation():
 def test_phi_at_the_singularity():
     with pytest.raises(InputError, match="phi0_rad"):
         InitialConditions(phi=math.pi / 2)
+
+
+def test_a_spin_that_no_uniform_tether_holds_is_refused_by_the_sizing():
+    """Physics: a uniform tether's own spin load, rho A omega^2 r1^2 / 2, outgrows its strength sigma A / F
+    once omega r1 exceeds sqrt(2 sigma / (F rho)). r1 only grows with the tether mass (m1 > m2), so a spin
+    above that speed at r1 of a massless tether leaves eq (30) no fixed point: the sizing names the spin."""
+    from tether_capture import data
+    from tether_capture.core import size_tether
+
+    ps = data.paper_system()
+    m = ps.material
+    s = ps.system()
+    v_c = math.sqrt(2.0 * m.strength / (m.safety_factor * m.density))
+    r1_massless = s.length * s.payload_mass / (s.main_mass + s.payload_mass)
+    omega = 1.3 * v_c / r1_massless
+    with pytest.raises(InputError, match="theta_rate0_rad_s") as exc:
+        size_tether(data.paper_flyby("venus", math.radians(95), omega), m)
+    assert "\n" not in str(exc.value) and "diverges" in str(exc.value)
+    assert exc.value.value == pytest.approx(omega)

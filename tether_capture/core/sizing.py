@@ -318,6 +318,13 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
         summary = summarize(sol)
         converged = True
         break
+    if not math.isfinite(area):
+        # eq (30) has no fixed point: a uniform tether's own spin load, rho A omega^2 r1^2 / 2, grows
+        # with A as fast as its strength sigma A / F once omega r1 reaches sqrt(2 sigma / (F rho)), so A
+        # grows without bound (the iteration overflows); named by the spin, what a user would lower
+        raise errors.InputError("theta_rate0_rad_s", flyby.initial.theta_rate,
+                                "a spin a finite tether holds at this length: eq (30) diverges, the tether's own "
+                                "spin load outgrowing its strength")
     mass = material.density * max(area, 0.0) * length
     sized = sized.with_system(sized.system.with_tether_mass(mass))
     if summary is None:
