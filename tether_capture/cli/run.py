@@ -211,23 +211,41 @@ def _with_ros_param_overrides(scen, ros_args):
 
 
 class _Bar:
+    """The run's step bar. It appears at the first published state, so that its rate and ETA count the
+    stepping, not the nodes' start-up and discovery (drawn from the start, it printed 0 % twice and
+    ended at a quarter of the summary's step rate)."""
+
     def __init__(self, total):
-        from tqdm import tqdm
-        self.bar = tqdm(total=total, unit="step", file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
+        self.total = total
+        self.bar = None
         self.last = 0
+
+    def _open(self):
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=self.total, unit="step", file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
 
     def set_total(self, dynamics):
         """The step count the running dynamics node will take (ROS arguments may change it)."""
-        self.bar.total = dynamics.stepper.n_steps
-        self.bar.refresh()
+        self.total = dynamics.stepper.n_steps
+        if self.bar is not None:
+            self.bar.total = self.total
+            self.bar.refresh()
 
     def update_state(self, s):
-        if s.step - self.last >= 200 or s.finished:
+        if self.bar is None:
+            self._open()
+            self.last = s.step
+            self.bar.update(s.step)
+        elif s.step - self.last >= 200 or s.finished:
             self.bar.update(s.step - self.last)
             self.last = s.step
+        if s.finished:   # closed now: its time is the stepping's, not the nodes' shutdown as well
+            self.bar.close()
 
     def close(self):
-        self.bar.close()
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _progress_bar(scen, args):
