@@ -12,7 +12,7 @@ HELP = "Monte Carlo dispersions: capture probability and robust tether mass"
 
 def add_arguments(mo):
     mo.add_argument("dispersions", help="a dispersion file, e.g. config/montecarlo/venus_optimum_realistic.yaml")
-    mo.add_argument("--samples", type=int, default=None, help="override the file's sample count")
+    mo.add_argument("--samples", type=int, default=None, help="override the file's sample count (the main study's; a scale study keeps its scale_study.samples per factor)")
     mo.add_argument("--seed", type=int, default=None, help="override the file's seed")
     mog = mo.add_mutually_exclusive_group()
     mog.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
