@@ -124,10 +124,10 @@ def build_samples(ts, ys, Fs, have, p, nf, nl, m):
 # output) at every sample, in atomic calls: half of build_samples' time, for instance.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _fill_samples(ts, ys, Fs, m, fs, states):
-    """``build_samples``' loop, into fs and states."""
+    """``build_samples``' loop, into fs and states (n_steps * m + 1 rows, as it allocates them)."""
     n_steps = ts.shape[0] - 1
     n = ys.shape[1]
-    count = n_steps * m + 1
+    count = fs.shape[0]
     for k in range(n_steps):
         f0 = ts[k]
         h = ts[k + 1] - f0
