@@ -220,21 +220,15 @@ class _Bar:
         self.bar = None
         self.last = 0
 
-    def _open(self):
-        if self.bar is None:
-            from tqdm import tqdm
-            self.bar = tqdm(total=self.total, unit="step", file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
-
     def set_total(self, dynamics):
-        """The step count the running dynamics node will take (ROS arguments may change it)."""
+        """The step count the running dynamics node will take (ROS arguments may change it); called
+        before the first spin, so before the bar is drawn."""
         self.total = dynamics.stepper.n_steps
-        if self.bar is not None:
-            self.bar.total = self.total
-            self.bar.refresh()
 
     def update_state(self, s):
         if self.bar is None:
-            self._open()
+            from tqdm import tqdm
+            self.bar = tqdm(total=self.total, unit="step", file=sys.stderr, mininterval=0.5, dynamic_ncols=True)
             self.last = s.step
             self.bar.update(s.step)
         elif s.step - self.last >= 200 or s.finished:
