@@ -1,4 +1,4 @@
-"""One source of truth for each idea (issue 17): checked on the code itself, and by using it."""
+"""One source of truth for each idea: checked on the code itself, and by using it."""
 import ast
 import io
 import math
@@ -34,7 +34,7 @@ def test_the_design_margin_is_written_only_in_core_capture():
 
 
 def test_the_parameter_vector_layout_is_read_and_written_only_in_kernels():
-    """Issue 17: the P_* indices of kernels.py's parameter vector appear nowhere else in the
+    """The P_* indices of kernels.py's parameter vector appear nowhere else in the
     package; everyone goes through build_params, the setters and the named accessors."""
     kernels = PACKAGE / "core" / "kernels.py"
     layout = set(re.findall(r"^(P_[A-Z0-9_]+) = ", kernels.read_text(), re.M))

@@ -120,7 +120,7 @@ HEAVY = ("numpy", "numba", "scipy", "rclpy", "matplotlib", "tether_capture.core.
 
 @pytest.mark.parametrize("argv", [["--help"], ["arrival", "--json"]], ids=["help", "arrival"])
 def test_light_commands_start_without_the_heavy_modules(argv):
-    """Issue 15's start-up: --help and arrival load none of numpy, numba, scipy, rclpy (what they
+    """The start-up: --help and arrival load none of numpy, numba, scipy, rclpy (what they
     cost to import is the start-up time; benchmarks/bench_startup.py times it)."""
     probe = ("import contextlib, io, json, sys\n"
              "from tether_capture.cli import main\n"

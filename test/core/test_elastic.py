@@ -37,7 +37,7 @@ def test_massless_tether_dumbbell_and_chain_are_one_spring(venus, material):
 
 @pytest.mark.parametrize("tabulated", ["stretched", "unstretched"])
 def test_lumped_mass_agrees_with_the_dumbbell_and_converges_in_n(venus, material, tabulated):
-    """Issue 18's bar: min e2 within 1e-5 for a settled start, converging in N, in both readings of
+    """The bar: min e2 within 1e-5 for a settled start, converging in N, in both readings of
     the 100 km (the default "stretched": each model's own rest length settles to 100 km)."""
     el = Elasticity(100e9, tabulated=tabulated)
     d = simulate_elastic(venus, material, el, tether_mass=MT)
@@ -53,7 +53,7 @@ def test_lumped_mass_agrees_with_the_dumbbell_and_converges_in_n(venus, material
 
 
 def test_stretch_at_the_design_tension(venus, material):
-    # issue: the tether stretches about 2.7 % (2.6 km) at the design tension
+    # expected: the tether stretches about 2.7 % (2.6 km) at the design tension
     r = simulate_elastic(venus, material, Elasticity(100e9), tether_mass=MT)
     assert r.strain_max == pytest.approx(0.027, abs=0.001)
     assert (r.length_max - r.rest_length) / 1e3 == pytest.approx(2.6, abs=0.1)
@@ -62,7 +62,7 @@ def test_stretch_at_the_design_tension(venus, material):
 
 @pytest.mark.parametrize("young_gpa", [50, 100, 150])
 def test_margin_against_young_modulus(venus, material, young_gpa):
-    # issue: min e2 rises by about 4.6e-4 x (100 GPa / E) (tabulated length = the settled length)
+    # expected: min e2 rises by about 4.6e-4 x (100 GPa / E) (tabulated length = the settled length)
     rigid = size_tether(venus, material)
     r = simulate_elastic(venus, material, Elasticity(young_gpa * 1e9), tether_mass=rigid.tether_mass)
     assert r.e2_min - rigid.e2_min == pytest.approx(4.6e-4 * 100 / young_gpa, rel=0.1)
@@ -72,7 +72,7 @@ def test_slack_start_snaps_and_rings_up_to_the_break_load(venus, material):
     """A tether that starts slack (l = l0) takes its start tension T0 as a step load: it rings with
     amplitude T0 about the settled motion, decaying as exp(-zeta w t) (w the axial mode's), so the
     peak is about the settled peak plus T0 exp(-zeta w t_peak). At 100 GPa and zeta = 0.001 that
-    is about 1.53 kN, the break load sigma A: the issue's snap "above the break load" is marginal
+    is about 1.53 kN, the break load sigma A: a snap "above the break load" is marginal
     (the lumped chain, which resolves the snap's wave, peaks 3 % lower: docs/beyond_the_paper.md)."""
     from tether_capture.core import kernels as K
 
@@ -151,7 +151,7 @@ def test_node_suite_runs_the_elastic_tether():
 
 
 def test_settled_peak_tension_excess_is_the_quasi_static_axial_lag():
-    """Issue 18 expected the settled start's peak tension within 0.1 % of eq (29); it is about 1 %
+    """One might expect the settled start's peak tension within 0.1 % of eq (29); it is about 1 %
     above at 100 GPa. That is not ringing left from the start but the lag of a spring under a
     load that changes on a few hundred seconds: -T''/(w^2 T), from the rigid flyby's eq-29 curvature
     at its peak and the axial frequency alone (analysis/beyond.py, docs/beyond_the_paper.md)."""

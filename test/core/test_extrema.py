@@ -105,7 +105,7 @@ def test_scipy_reference_path_through_the_same_search():
         assert not check_case(c, "scipy")
 
 
-# --- the three cases of the issue ------------------------------------------------------
+# --- three cases a step-point search gets wrong -----------------------------------------
 def test_jupiter_peak_inside_a_step_is_found():
     # Jupiter 230 deg, 0.27 deg/s, 110 km: the step-point search reported 1949.5 N at f = +23.4 deg
     # (78.00 kg) while the trajectory peaks at about 1958.9 N at f = -13.4 deg (about 78.4 kg)

@@ -1,4 +1,4 @@
-"""The speed paths of issue 15 compute the same bits as the general ones they stand for.
+"""The speed paths compute the same bits as the general ones they stand for.
 
 - The extremum searches evaluate min e2 and eq (29) by call-free evaluations (extrema.evaluator):
   the samples, the searches and the refinements equal those of the general dispatch (extrema.VALUE).

@@ -11,11 +11,11 @@ from tether_capture.core import InputError, simulate, size_tether
 from tether_capture.core.exact_gravity import (gravity_model, invariants, simulate_exact, size_exact,
                                                solve_exact)
 
-# The issue's figures (an independent exact-gravity computation), Venus Table 3 optimum.
-ISSUE_E2_EXACT = 0.99388
-ISSUE_E2_PAPER = 0.99414
-ISSUE_TMAX_EXACT = 1027.5
-ISSUE_TMAX_PAPER = 1020.6
+# An independent exact-gravity computation's figures, Venus Table 3 optimum.
+INDEPENDENT_E2_EXACT = 0.99388
+INDEPENDENT_E2_PAPER = 0.99414
+INDEPENDENT_TMAX_EXACT = 1027.5
+INDEPENDENT_TMAX_PAPER = 1020.6
 
 
 @pytest.fixture(scope="module")
@@ -36,11 +36,11 @@ def test_second_order_vector_model_is_the_papers(venus):
 
 def test_exact_gravity_reproduces_the_issue_figures(venus):
     ex = simulate_exact(venus, "exact")
-    assert ex.e2_min == pytest.approx(ISSUE_E2_EXACT, abs=1e-5)
-    assert ex.tension_max == pytest.approx(ISSUE_TMAX_EXACT, rel=1e-3)
+    assert ex.e2_min == pytest.approx(INDEPENDENT_E2_EXACT, abs=1e-5)
+    assert ex.tension_max == pytest.approx(INDEPENDENT_TMAX_EXACT, rel=1e-3)
     _, paper = simulate(venus)
-    assert paper.e2_min == pytest.approx(ISSUE_E2_PAPER, abs=1e-5)
-    assert paper.tension_max == pytest.approx(ISSUE_TMAX_PAPER, rel=1e-3)
+    assert paper.e2_min == pytest.approx(INDEPENDENT_E2_PAPER, abs=1e-5)
+    assert paper.tension_max == pytest.approx(INDEPENDENT_TMAX_PAPER, rel=1e-3)
 
 
 def test_exact_sizing_needs_about_0_7_percent_more_tether(venus):
@@ -49,8 +49,8 @@ def test_exact_sizing_needs_about_0_7_percent_more_tether(venus):
     ex = size_exact(venus, material, "exact")
     assert ex.converged
     assert ex.tether_mass / paper.tether_mass - 1 == pytest.approx(0.007, abs=0.0005)
-    assert ex.e2_min == pytest.approx(ISSUE_E2_EXACT, abs=1e-5)
-    assert ex.tension_max == pytest.approx(ISSUE_TMAX_EXACT, rel=1e-3)
+    assert ex.e2_min == pytest.approx(INDEPENDENT_E2_EXACT, abs=1e-5)
+    assert ex.tension_max == pytest.approx(INDEPENDENT_TMAX_EXACT, rel=1e-3)
 
 
 def _differences(length_m):
@@ -111,7 +111,7 @@ def test_cli_gravity_flag(capsys):
     assert cli.main(base + ["--gravity", "exact"]) == 0
     obj = json.loads(capsys.readouterr().out)
     assert obj["gravity"] == "exact"
-    assert obj["e2_min"] == pytest.approx(ISSUE_E2_EXACT, abs=1e-5)
+    assert obj["e2_min"] == pytest.approx(INDEPENDENT_E2_EXACT, abs=1e-5)
     assert obj["apoapsis_hill"] > 2.0
     assert cli.main(base + ["--gravity", "fourth"]) == 2
 
@@ -231,8 +231,8 @@ def test_in_core_run_with_exact_gravity():
     r = run_in_core(scenario("table3_venus", gravity="exact"))
     assert r.captured
     # released at the sampled minimum (1-s steps): within 1e-6 of the continuous minimum
-    assert r.release.payload.eccentricity == pytest.approx(ISSUE_E2_EXACT, abs=1e-5)
-    assert r.release.tension_cm == pytest.approx(ISSUE_TMAX_EXACT, rel=2e-3)
+    assert r.release.payload.eccentricity == pytest.approx(INDEPENDENT_E2_EXACT, abs=1e-5)
+    assert r.release.tension_cm == pytest.approx(INDEPENDENT_TMAX_EXACT, rel=2e-3)
     with pytest.raises(InputError):
         run_in_core(scenario("table3_venus", gravity="exact", controller=True))
 
@@ -250,7 +250,7 @@ def test_suite_runs_the_exact_model_and_matches_the_in_core_run():
 
 
 @pytest.mark.parametrize("planet, theta_deg, rate, length_km", [
-    ("jupiter", 230, 0.27, 110.0),      # the peak inside a wide step of issue 11
+    ("jupiter", 230, 0.27, 110.0),      # a peak inside a wide step
     ("jupiter", 165, 0.333, 129.3),
 ])
 def test_exact_model_extrema_are_global(planet, theta_deg, rate, length_km):
@@ -268,7 +268,7 @@ def test_exact_model_extrema_are_global(planet, theta_deg, rate, length_km):
 def test_search_and_maps_take_the_exact_model(tmp_path):
     """--gravity exact reaches the search (and through it the contour / sweep / propellant maps)
     and the Fig. 12 sensitivity: one small grid around the Venus optimum. At 95 deg / 0.16 deg/s
-    the grid point is the issue's exact figure (min e2 0.99388, +0.7 % tether mass), the other
+    the grid point is the independent exact figure (min e2 0.99388, +0.7 % tether mass), the other
     points are sized by the exact model too, and the two models' chunks never mix."""
     from tether_capture.analysis import maps, search as S
 
@@ -279,8 +279,8 @@ def test_search_and_maps_take_the_exact_model(tmp_path):
     ex = S.run_search(exact, tmp_path / "exact", workers=1)["venus"]
     pa = S.run_search(paper, tmp_path / "paper", workers=1)["venus"]
     i = 1
-    assert ex["e2_min"][0, i] == pytest.approx(ISSUE_E2_EXACT, abs=1e-5)
-    assert pa["e2_min"][0, i] == pytest.approx(ISSUE_E2_PAPER, abs=1e-5)
+    assert ex["e2_min"][0, i] == pytest.approx(INDEPENDENT_E2_EXACT, abs=1e-5)
+    assert pa["e2_min"][0, i] == pytest.approx(INDEPENDENT_E2_PAPER, abs=1e-5)
     assert ex["tether_mass_kg"][0, i] / pa["tether_mass_kg"][0, i] == pytest.approx(1.007, abs=5e-4)
     # every point is the exact model's, not only the optimum
     assert np.all(ex["e2_min"] != pa["e2_min"])

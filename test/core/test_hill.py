@@ -13,8 +13,8 @@ from tether_capture.core import BODY_PAYLOAD, InputError, body_elements, size_te
 from tether_capture.core.capture import (STABLE_HILL_FRACTION, check_criterion, is_captured, is_stable)
 from tether_capture.core.hill import apoapsis_over_hill, apoapsis_radius, hill_radius
 
-# The issue's independent figures: the Table 3 payloads' apoapsis in Hill radii.
-ISSUE_APOAPSIS_HILL = {"venus": 2.17, "earth": 1.60, "mars": 1.13, "jupiter": 0.54, "saturn": 0.32,
+# Independent figures: the Table 3 payloads' apoapsis in Hill radii.
+INDEPENDENT_APOAPSIS_HILL = {"venus": 2.17, "earth": 1.60, "mars": 1.13, "jupiter": 0.54, "saturn": 0.32,
                        "uranus": 0.11, "neptune": 0.09}
 
 
@@ -55,7 +55,7 @@ def test_table3_payload_apoapsis_in_hill_radii(planet):
     el = body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
     assert el["apoapsis_m"] == pytest.approx(apoapsis_radius(el["periapsis_m"], el["e"]), rel=1e-9)
     q = apoapsis_over_hill(el["apoapsis_m"], data.hill_radius(planet))
-    assert q == pytest.approx(ISSUE_APOAPSIS_HILL[planet], abs=0.006)
+    assert q == pytest.approx(INDEPENDENT_APOAPSIS_HILL[planet], abs=0.006)
     # the inner planets' Table 3 "captures" are not stable ones
     assert is_captured("margin", r.e2_min)
     assert is_captured("stable", r.e2_min, q) == (q <= STABLE_HILL_FRACTION)

@@ -161,9 +161,9 @@ def test_zero_dispersions_controlled_give_the_in_core_run_exactly(controlled_stu
 
 
 def test_capture_rule_bound_margin_stable():
-    """--capture (issue 18's rule, core/capture.py) decides captured_fraction; bound, margin and
+    """--capture (the rule of core/capture.py) decides captured_fraction; bound, margin and
     stable fractions are reported beside it. At the Venus optimum the released payload's apoapsis
-    is 2.17 Hill radii (issue 18, from the payload's orbit at release): never a stable capture at
+    is 2.17 Hill radii (from the payload's orbit at release): never a stable capture at
     k = 0.5, always one once k is above the sample's own apoapsis ratio."""
     base = {"base": VENUS_POINT, "samples": 3, "scale_study": {"samples": 0}}
     plain = M.study_from_dict(base)

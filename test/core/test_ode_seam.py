@@ -90,7 +90,7 @@ def test_parameter_vector_only_through_kernels():
     assert (p[K.P_MODE], p[K.P_K1], p[K.P_K2], p[K.P_TENSION_HOLD]) == (K.MODE_LENGTH_LAW, 100.0, 10.0, 5.0)
 
 
-# --- the right-hand side passed in (issue 17's solver seam) ---------------------------------
+# --- the right-hand side passed in (the solver seam) --------------------------------------------
 @njit(cache=True)
 def _compiled_oscillator(t, y, a, b, c, dy):
     dy[0] = y[1]

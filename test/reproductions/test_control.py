@@ -124,7 +124,7 @@ def test_case2_capture(tmp_path, capsys, cap):
         # the paper's 58.5 kg at 0.371 kg/km: the length may not exceed 157.7 km
         assert res["length_max_m"] <= cap * 1e3 and res["within_length_cap"]
         assert res["tether_mass_line_density_kg"] == pytest.approx(58.5, abs=0.1)
-        # issue 15: "29-30 m/s is attainable", with the design margin on e2 kept
+        # 29-30 m/s is attainable with the design margin on e2 kept
         assert res["max_reel_rate_m_s"] <= 30.0
     else:
         assert res["max_reel_rate_m_s"] <= 20.0             # the paper: 135 m/s

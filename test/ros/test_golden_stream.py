@@ -1,4 +1,4 @@
-"""Golden stream: what a lockstep run publishes is unchanged byte for byte by speed work (issue 15).
+"""Golden stream: what a lockstep run publishes is unchanged byte for byte by speed work.
 
 The reference, test/ros/data/golden_stream.json, was recorded from the code before the lockstep
 speed work (commit named in the file) with ``python test/ros/test_golden_stream.py --record``; it

@@ -218,7 +218,7 @@ def test_meaningless_values_are_refused(tmp_path, capsys):
 @pytest.mark.parametrize("rate_deg_s,tether_mass,main_mass", [(1e250, 0.0, None), (0.16, 1e308, None),
                                                                (0.16, 0.0, 1e308)])
 def test_the_compiled_integrator_fails_cleanly_on_a_non_finite_start(rate_deg_s, tether_mass, main_mass):
-    """The NaN first step used to loop forever inside the compiled code (no signal could stop it).
+    """A NaN first step must not loop forever inside the compiled code (no signal could stop it).
     Reached past every boundary check (the core directly), it must end with IntegrationError."""
     import math
     from dataclasses import replace

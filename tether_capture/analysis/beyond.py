@@ -1,4 +1,4 @@
-"""Beyond the paper (issue 18): is the capture real?
+"""Beyond the paper: is the capture real?
 
 - ``stable_rows``: Table 3 beside the optimum under ``--capture stable`` (apoapsis at most
   k Hill radii), with apoapsis / Hill radius for both.

@@ -204,7 +204,7 @@ def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluatio
 
 
 def _evaluate_exact(case: ControlCase, x) -> Evaluation:
-    """evaluate() with exact point-mass gravity, the centre of mass free (issue 18)."""
+    """evaluate() with exact point-mass gravity, the centre of mass free."""
     from ..core.exact_gravity import controlled_summary
 
     try:

@@ -118,7 +118,7 @@ def contour_map(planet, length_km, out_dir, *, grid_kw=None, scheduler=None, wor
 # --- Fig. 12 -----------------------------------------------------------------------
 def min_eccentricity(planet, theta0_deg, rate_deg_s, tether_mass, length_m=None, gravity="second-order") -> float:
     fb = _flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass)
-    if gravity == "exact":   # issue 18: exact point-mass gravity, centre of mass free
+    if gravity == "exact":   # exact point-mass gravity, centre of mass free
         from ..core.exact_gravity import simulate_exact
         return simulate_exact(fb, "exact").e2_min
     return summarize(solve(fb)).e2_min
@@ -251,7 +251,7 @@ def release_orbit(planet, theta0_deg, rate_deg_s, phi0_deg, tether_mass, length_
     (core/exact_gravity.py); the reference plane is the same, the conic's at the start.
     """
     fb = _flyby(planet, theta0_deg, rate_deg_s, length_m, tether_mass, phi0_deg)
-    if gravity == "exact":   # issue 18
+    if gravity == "exact":   # exact point-mass gravity, centre of mass free
         from ..core.exact_gravity import simulate_exact
         r = simulate_exact(fb, "exact")
         el = r.solution.body_elements(r.t_at_e2_min / r.solution.units.time, BODY_PAYLOAD)
@@ -278,7 +278,7 @@ def element_histories(planet, history, tether_mass, gravity="second-order", samp
     """Fig. 14: inclination (deg, from h) and eccentricity of both end masses against the centre
     of mass's true anomaly, from (theta0, rate0, phi0, phi-rate0) in deg and deg/s."""
     fb = _flyby(planet, *history[:2], None, tether_mass, *history[2:])
-    if gravity == "exact":   # issue 18: sampled uniformly in time; the actual centre of mass's anomaly
+    if gravity == "exact":   # sampled uniformly in time; the actual centre of mass's anomaly
         from ..core.exact_gravity import solve_exact
         s = solve_exact(fb, None, "exact")
         ts = np.linspace(0.0, s.ts[-1], samples)

@@ -81,7 +81,7 @@ def evaluate_chunk(spec: dict, stop=None) -> dict:
         return {"key": spec["key"], "arrays": out}
     for i, th in enumerate(spec["thetas_deg"]):
         fb = data.paper_flyby(spec["planet"], math.radians(th), rate, system=system, arrival_conditions=arrival)
-        if exact:   # issue 18: exact point-mass gravity, centre of mass free (core/exact_gravity.py)
+        if exact:   # exact point-mass gravity, centre of mass free (core/exact_gravity.py)
             from ..core.exact_gravity import exact_sizing_row
             for k, v in exact_sizing_row(fb, material, spec.get("integrator", "compiled")).items():
                 out[k][i] = v

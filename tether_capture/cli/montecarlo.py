@@ -21,7 +21,7 @@ def add_arguments(mo):
     mo.add_argument("--fresh", action="store_true", help="discard finished chunks in --out")
     mo.add_argument("--no-progress", action="store_true")
     mo.add_argument("--json", action="store_true")
-    # default None: the dispersion file's rule (bound, as issue 14 defines captured_fraction)
+    # default None: the dispersion file's rule (bound, the default definition of captured_fraction)
     add_capture_args(mo, default=None,
                      help="the rule of captured_fraction: e2 < 1 (the file's default, bound), e2 < 0.995, "
                           "or bound with apoapsis <= k Hill radii (stable)")

@@ -323,7 +323,7 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
 # compiled without numba's reference counting (NRT): the loop allocates nothing and every array
 # it touches belongs to the caller, which holds it for the whole call. With NRT, numba keeps a
 # count on each array argument of each inlined helper (and of the inlined right-hand side) at
-# every stage (atomic adds: about a quarter of the integration's time, issue 15). A right-hand
+# every stage (atomic adds: about a quarter of the integration's time). A right-hand
 # side that allocated would fail to compile here ("NRT required") rather than leak.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl, rtol, atol, max_steps, dense,

@@ -12,7 +12,7 @@ with A = mt / (rho L) following the tether mass. Parameters (``Elasticity``):
 - ``young_pa`` E (default 100 GPa), ``damping_ratio`` zeta of the axial mode (default 0.001:
   a fibre's internal loss, small enough that a snap's ringing survives to periapsis);
 - ``tabulated``: what Table 1's 100 km means: "stretched" (default: the deployed, settled length
-  at the start is L, so l0 < L) or "unstretched" (l0 = L); the issue's figures (min e2 up by
+  at the start is L, so l0 < L) or "unstretched" (l0 = L); the expected figures (min e2 up by
   about 4.6e-4 x 100 GPa / E) are the stretched reading;
 - ``start``: "settled" (default: pre-stretched so that l'' = 0 with l' = 0 at f0) or "slack"
   (l = ``slack_ratio`` x l0 with no tension: the tether snaps taut).

@@ -2,9 +2,10 @@
 
 ``Flyby`` holds a conic, a tether system, initial conditions and a length-mode;
 ``solve`` integrates it with the compiled DOP853 (default) or with
-``scipy.integrate.solve_ivp`` (the reference path), both at rtol = atol = 1e-9
-unless told otherwise, and returns a ``Solution``: the accepted steps plus a
-continuous (dense) solution on which extrema are located.
+``scipy.integrate.DOP853`` stepping the right-hand side's Python source (the
+reference path; the names are those of integrators.INTEGRATORS), both at
+rtol = atol = 1e-9 unless told otherwise, and returns a ``Solution``: the
+accepted steps plus a continuous (dense) solution on which extrema are located.
 """
 from __future__ import annotations
 

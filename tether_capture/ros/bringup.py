@@ -186,7 +186,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
             peer.ready(nodes)
         t0 = time.perf_counter()
         while not done["flag"] and context.ok():
-            # many events per call (one per call costs a Python round trip each, issue 15)
+            # many events per call (one per call costs a Python round trip each)
             executor.spin_until_future_complete(finished, timeout_sec=0.05)
             if interrupt is not None and interrupt():
                 break

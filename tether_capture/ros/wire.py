@@ -1,4 +1,4 @@
-"""The lockstep hot path's messages as serialized bytes (issue 15).
+"""The lockstep hot path's messages as serialized bytes.
 
 Building a TetherState with rclpy's checked setters and serializing it costs more than the
 step itself; so does decoding it again in every in-process reader. Here the messages a step
