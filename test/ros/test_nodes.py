@@ -218,3 +218,41 @@ def test_bag_writer_node_records_what_was_published(ctx, tmp_path):
         ex.shutdown()
         rec.destroy_node()
         talker.destroy_node()
+
+
+def test_every_node_executable_has_help_and_refuses_a_bad_command_line_in_one_line(tmp_path):
+    """``--help`` on each console script: the usage, exit 0, nothing started. A params file that
+    is not there, a malformed remap and a stray argument: one line naming it, exit 2, no traceback."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bindir = Path(sys.executable).parent
+    names = ("tether_dynamics", "tether_controller", "length_profile", "release_monitor", "bag_recorder")
+    runs = {("help", n): [str(bindir / n), "--help"] for n in names}
+    runs[("missing params file", "tether_dynamics")] = [str(bindir / "tether_dynamics"), "--ros-args",
+                                                       "--params-file", str(tmp_path / "nowhere.yaml")]
+    runs[("bad remap", "release_monitor")] = [str(bindir / "release_monitor"), "--ros-args", "-r", "no_separator"]
+    runs[("stray argument", "tether_controller")] = [str(bindir / "tether_controller"), "--fast"]
+    procs = {k: subprocess.Popen(v, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for k, v in runs.items()}
+    out = {}
+    try:
+        for k, p in procs.items():
+            out[k] = (*p.communicate(timeout=120), p.returncode)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+    for n in names:
+        stdout, stderr, code = out[("help", n)]
+        assert code == 0, stderr[-2000:]
+        assert stdout.startswith(f"usage: {n} ") and "--ros-args" in stdout
+    assert "step_s" in out[("help", "tether_dynamics")][0]          # its parameters listed
+    for (what, n), word in ((("missing params file", "tether_dynamics"), "params_file"),
+                            (("bad remap", "release_monitor"), "--ros-args"),
+                            (("stray argument", "tether_controller"), "--fast")):
+        stdout, stderr, code = out[(what, n)]
+        assert code == 2, (what, stderr[-2000:])
+        lines = stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"{n}: error: ") and word in lines[0], (what, stderr[-2000:])
+        assert "Traceback" not in stderr

@@ -1,12 +1,16 @@
 """main() of every node executable: rclpy.init, the node, spin, shutdown.
 
-A bad parameter is one ERROR log line naming it and its allowed range, and exit
-status 2, before anything spins. SIGINT/SIGTERM end the spin (rclpy's handlers)
-and exit 0. ``until_finished``: the node ends by itself (tether_dynamics, at the end
-of the run) and its ``exit_status`` is the process's.
+``-h``/``--help`` (before ``--ros-args``) prints the usage, the node's description and its
+parameters, and exits 0. Anything else before ``--ros-args`` is a usage error. A params file
+that is not there, ROS arguments rcl refuses (a malformed remap, a params file it cannot
+parse) and a bad parameter are one line naming it and what is allowed, and exit status 2,
+before anything spins. SIGINT/SIGTERM end the spin (rclpy's handlers) and exit 0.
+``until_finished``: the node ends by itself (tether_dynamics, at the end of the run) and its
+``exit_status`` is the process's.
 """
 from __future__ import annotations
 
+import os
 import sys
 
 from . import environment  # noqa: F401  (before rclpy)
@@ -16,7 +20,82 @@ from rclpy.executors import ExternalShutdownException
 
 from ..core import InputError
 
+EXIT_OK = 0
 EXIT_BAD_PARAMETER = 2
+HELP_FLAGS = ("-h", "--help")
+
+
+def _role(make) -> str:
+    return getattr(sys.modules.get(make.__module__), "ROLE", "tether_capture")
+
+
+def usage(make) -> str:
+    """What ``--help`` prints: the usage line, the module's description and the node's parameters."""
+    role = _role(make)
+    doc = (sys.modules.get(make.__module__).__doc__ or "").strip()
+    lines = [f"usage: {role} [-h] [--ros-args [--params-file FILE] [-p NAME:=VALUE ...] [-r FROM:=TO ...]]",
+             "", doc, "",
+             "ROS arguments: --params-file FILE (a scenario file, config/scenarios/*.yaml), -p NAME:=VALUE,",
+             "-r __ns:=NS, -r __node:=NAME, -r TOPIC:=OTHER (docs/interfaces.md)."]
+    from ..scenario import ALL_SCHEMA, NODE_PARAMETERS
+    names = NODE_PARAMETERS.get(role)
+    if names:
+        lines += ["", "parameters:"]
+        lines += [f"  {name:28s} {ALL_SCHEMA[name][3]}" for name in names]
+    return "\n".join(lines)
+
+
+def check_command_line(args, role: str) -> None:
+    """Before rclpy.init: what precedes ``--ros-args`` (nothing but the program), and every
+    ``--params-file`` given (an existing file). Raises InputError."""
+    tokens = list(args)[1:]
+    own = tokens[:tokens.index("--ros-args")] if "--ros-args" in tokens else tokens
+    if own:
+        raise InputError("arguments", " ".join(own), f"none before --ros-args ({role} --help)")
+    in_ros_args = False
+    for i, tok in enumerate(tokens):
+        if tok == "--ros-args":
+            in_ros_args = True
+        elif tok == "--":
+            in_ros_args = False
+        elif in_ros_args and tok == "--params-file":
+            path = tokens[i + 1] if i + 1 < len(tokens) else ""
+            if not os.path.isfile(path):
+                raise InputError("params_file", path, "an existing ROS parameters YAML file")
+
+
+def _init_quietly(args) -> None:
+    """rclpy.init; ROS arguments rcl refuses are an InputError naming them and rcl's reason, and
+    rcl's own log lines about them (on stderr) are dropped, so that the error is one line."""
+    import tempfile
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            rclpy.init(args=args)
+            failure = None
+        except Exception as exc:   # noqa: BLE001 - rcl's argument errors (RCLError, RCLInvalidROSArgsError)
+            failure = exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        if failure is None:
+            held.seek(0)
+            text = held.read()
+            if text:
+                sys.stderr.flush()
+                os.write(2, text)              # what rcl said on a good start goes out as it was
+            return
+    reason = " ".join(str(failure).split()) or type(failure).__name__
+    reason = reason.split("failed to initialize rcl: ")[-1].split(". Error:")[0].split(", at /")[0]
+    ros = list(args)[list(args).index("--ros-args"):] if "--ros-args" in args else list(args)[1:]
+    raise InputError("--ros-args", " ".join(ros), f"arguments rcl accepts ({reason})") from None
+
+
+def _error_line(role: str, text: str) -> int:
+    from ..core.errors import shorten
+    print(shorten(f"{role}: error: {text}", 299), file=sys.stderr, flush=True)
+    return EXIT_BAD_PARAMETER
 
 
 def check_command_line_parameters(args) -> None:
@@ -50,14 +129,22 @@ def run_node(make, args=None, *, until_finished: bool = False, successor=None) -
     ``successor(node)``: when an ``until_finished`` node has finished, what builds the node that
     takes its place once it is gone (tether_dynamics after LoadWorld), or None to end."""
     args = sys.argv if args is None else args
-    rclpy.init(args=args)
+    role = _role(make)
+    own = args[1:args.index("--ros-args")] if "--ros-args" in args else args[1:]
+    if any(a in HELP_FLAGS for a in own):
+        print(usage(make))
+        return EXIT_OK
+    try:
+        check_command_line(args, role)
+        _init_quietly(args)
+    except InputError as exc:
+        return _error_line(role, str(exc))
     node = None
     try:
         try:
             check_command_line_parameters(args)
             node = make()
         except InputError as exc:
-            role = getattr(sys.modules.get(make.__module__), "ROLE", "tether_capture")
             rclpy.logging.get_logger(role).error(f"bad parameter: {exc}")
             return EXIT_BAD_PARAMETER
         from .bringup import events_executor
