@@ -58,6 +58,9 @@ def test_rig_reset_step_release_reset_gives_the_same_stream_and_bad_calls_change
     for f in (SimulatorFeatures.STEP_SIMULATION_ACTION, SimulatorFeatures.SIMULATION_RESET,
               SimulatorFeatures.SIMULATION_STATE_PAUSE, SimulatorFeatures.WORLD_LOADING):
         assert f in rig["features"]
+    # time and state reset together only: neither scope is offered alone (docs/interfaces.md)
+    assert SimulatorFeatures.SIMULATION_RESET_TIME not in rig["features"]
+    assert SimulatorFeatures.SIMULATION_RESET_STATE not in rig["features"]
     p1, p2 = rig["passes"]
     for p in (p1, p2):
         # step 100 from step 0, held there paused; then to the release in SimulateSteps goals
@@ -77,12 +80,17 @@ def test_rig_reset_step_release_reset_gives_the_same_stream_and_bad_calls_change
                      "step_simulation steps=1e9": Result.RESULT_OPERATION_FAILED,
                      "set_simulation_state state=42": Result.RESULT_OPERATION_FAILED,
                      "reset_simulation scope=SCOPE_SPAWNED": Result.RESULT_FEATURE_UNSUPPORTED,
+                     "reset_simulation scope=SCOPE_TIME": Result.RESULT_FEATURE_UNSUPPORTED,
+                     "reset_simulation scope=SCOPE_STATE": Result.RESULT_FEATURE_UNSUPPORTED,
                      "load_world while paused": Result.RESULT_INCORRECT_STATE,
                      "set_simulation_state PAUSED when paused": SetSimulationState.Response.ALREADY_IN_TARGET_STATE}
     assert "allowed [1, " in bad["codes"]["step_simulation steps=0"][1]
     # LoadWorld: only while stopped; bad resources are named; the new scenario comes up stopped
     load = rig["load"]
     assert load["state_after_stop"] == SimulationState.STATE_STOPPED
+    # STOPPED is "paused and reset" (simulation_interfaces): a step from it steps and leaves it PAUSED
+    assert load["step_from_stopped"][0] == Result.RESULT_OK, load["step_from_stopped"]
+    assert load["step_from_stopped"][2:] == [2, SimulationState.STATE_PAUSED]
     assert {k: v[0] for k, v in load["codes"].items()} == {
         "uri=missing": Result.RESULT_NOT_FOUND, "empty": LoadWorld.Response.NO_RESOURCE,
         "bad yaml": LoadWorld.Response.RESOURCE_PARSE_ERROR}
@@ -128,6 +136,8 @@ def test_rig_pause_in_free_run_holds_simulation_time():
     # held: not one state or /clock tick while paused, and sim time stood still
     assert out["after_hold"] == (n, step, n_clock, clock) and clock == step * 50 * 10**9
     assert out["state_while_paused"] == SimulationState.STATE_PAUSED
+    # stepping while playing: RESULT_OPERATION_FAILED, as StepSimulation.srv says (and Gazebo answers)
+    assert out["step_while_playing"][0] == Result.RESULT_OPERATION_FAILED and "PAUSED" in out["step_while_playing"][1]
     # played on from the next step: no step lost, none repeated, to the end of the flyby
     assert out["contiguous"] and out["resumed_at"] == step + 1
     assert out["steps_first_last"][1] == run["steps"]
@@ -340,3 +350,71 @@ def test_the_rig_asks_a_query_again_but_sends_a_command_once():
         rig.executor_.shutdown()
         rig.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def test_a_renamed_dynamics_node_is_one_node_answering_every_parameter_service(tmp_path):
+    """``-r __node:=dyn2`` on the tether_dynamics executable: one /dyn2 in the graph (the
+    simulation-control helper keeps a name of its own beside it), and every parameter service of
+    /dyn2, asked from this process, is the dynamics node's: its parameters, their values from the
+    params file, and a set of a read-only one refused by it. Its services moved with it."""
+    import rclpy
+    from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+    from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes, ListParameters,
+                                    SetParameters, SetParametersAtomically)
+    from rclpy.executors import SingleThreadedExecutor
+    from tether_capture.scenario import NODE_PARAMETERS
+
+    scen = scenario("table3_venus", step_s=200.0)
+    params = tmp_path / "venus.yaml"
+    params.write_text(yaml.safe_dump(scen.as_params_file()))
+    ns = f"/renamed_{os.getpid()}"
+    proc = subprocess.Popen([sys.executable, "-m", "tether_capture.ros.dynamics_node", "--ros-args",
+                             "--params-file", str(params), "-p", "start_paused:=true", "-p", "start_timeout_s:=60.0",
+                             "-r", f"__ns:={ns}", "-r", "__node:=dyn2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    node = Node("rename_check", namespace=ns, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def call(srv, name, request):
+        client = node.create_client(srv, f"{ns}/dyn2/{name}")
+        assert client.wait_for_service(timeout_sec=60.0), name
+        for _ in range(5):      # a first answer can be lost before the reply reader matched (docs/interfaces.md)
+            fut = client.call_async(request)
+            executor.spin_until_future_complete(fut, timeout_sec=5.0)
+            if fut.done():
+                return fut.result()
+        raise AssertionError(f"{name}: no answer")
+
+    try:
+        declared = set(NODE_PARAMETERS["tether_dynamics"])
+        listed = call(ListParameters, "list_parameters", ListParameters.Request())
+        assert declared <= set(listed.result.names)
+        got = call(GetParameters, "get_parameters", GetParameters.Request(names=["step_s", "planet"]))
+        assert [v.double_value for v in got.values[:1]] == [200.0] and got.values[1].string_value == "venus"
+        types = call(GetParameterTypes, "get_parameter_types", GetParameterTypes.Request(names=["step_s"]))
+        assert list(types.types) == [ParameterType.PARAMETER_DOUBLE]
+        described = call(DescribeParameters, "describe_parameters", DescribeParameters.Request(names=["step_s"]))
+        assert described.descriptors[0].read_only and described.descriptors[0].description
+        one = ParameterMsg(name="step_s", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=5.0))
+        refused = call(SetParameters, "set_parameters", SetParameters.Request(parameters=[one]))
+        assert not refused.results[0].successful and "read-only" in refused.results[0].reason
+        atomic = call(SetParametersAtomically, "set_parameters_atomically",
+                      SetParametersAtomically.Request(parameters=[one]))
+        assert not atomic.result.successful and "read-only" in atomic.result.reason
+        # one /dyn2 in the graph; the simulation-control endpoints under its name
+        names = node.get_node_names_and_namespaces()
+        assert [n for n in names if n == ("dyn2", ns)] == [("dyn2", ns)]
+        assert ("dyn2_sim_control", ns) in names and ("tether_dynamics", ns) not in names
+        services = dict(node.get_service_names_and_types())
+        assert f"{ns}/dyn2/step_simulation" in services
+        helper = [s for s in services if s.startswith(f"{ns}/dyn2_sim_control/")]
+        assert not [s for s in helper if "parameter" in s], helper            # no parameters of its own
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        proc.kill()
+        proc.communicate(timeout=30)

@@ -52,10 +52,39 @@ RECORDED_TYPES = {t.recorded_name: t.type for t in TOPICS}
 
 def message_class(topic: Topic):
     """The rclpy message class of ``topic`` (imports its package)."""
+    return type_class(topic.type)
+
+
+def type_class(msgtype: str):
+    """The rclpy message class of ``package/msg/Name`` (imports its package)."""
     import importlib
-    pkg, _, name = topic.type.split("/")
+    pkg, _, name = msgtype.split("/")
     from . import environment  # noqa: F401  (before the message packages: a venv install finds them)
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def profile_from_recorded(mapping: dict):
+    """An rclpy QoSProfile from a bag's recorded offered profile (rosbag2's mapping, bag/metadata.py)."""
+    from . import environment  # noqa: F401
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+
+    def dur(d):
+        ns = int(d.get("sec", 0)) * 1_000_000_000 + int(d.get("nsec", 0))
+        return Duration(nanoseconds=0 if ns >= 2**63 - 1 else ns)     # infinite: unset, as on the wire
+
+    def policy(enum, key, default):
+        # what discovery does not carry (history, depth: "unknown", 0) or a value not known: the suite's
+        name = str(mapping.get(key, default)).upper()
+        return enum[name] if name in enum.__members__ and name not in ("UNKNOWN", "SYSTEM_DEFAULT") else enum[default]
+    depth = int(mapping.get("depth", 0) or 0)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth if depth > 0 else _profiles()["STREAM"].depth,
+                      reliability=policy(ReliabilityPolicy, "reliability", "RELIABLE"),
+                      durability=policy(DurabilityPolicy, "durability", "VOLATILE"),
+                      deadline=dur(mapping.get("deadline", {})), lifespan=dur(mapping.get("lifespan", {})),
+                      liveliness=policy(LivelinessPolicy, "liveliness", "AUTOMATIC"),
+                      liveliness_lease_duration=dur(mapping.get("liveliness_lease_duration", {})),
+                      avoid_ros_namespace_conventions=bool(mapping.get("avoid_ros_namespace_conventions", False)))
 
 
 def profile(name: str):
@@ -86,13 +115,18 @@ def _profiles() -> dict:
                              durability=DurabilityPolicy.VOLATILE),
             # Free run's timing account: about 1 Hz; rclpy's default profile (keep last 10).
             DIAGNOSTICS=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                                   durability=DurabilityPolicy.VOLATILE))
+                                   durability=DurabilityPolicy.VOLATILE),
+            # Simulation control's wake-up (ros/sim_control.py): one message takes up every queued
+            # request; kept for a late match (a call right after the start, before the helper's
+            # publisher and the node's subscription have matched, is not lost).
+            WAKE=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
     return _PROFILES
 
 
 def __getattr__(name):
-    """qos.STREAM, qos.LATCHED, qos.LATCHED_READER, qos.CLOCK, qos.DIAGNOSTICS: built at first use."""
-    if name in ("STREAM", "LATCHED", "LATCHED_READER", "CLOCK", "DIAGNOSTICS"):
+    """qos.STREAM, qos.LATCHED, qos.LATCHED_READER, qos.CLOCK, qos.DIAGNOSTICS, qos.WAKE: built at first use."""
+    if name in ("STREAM", "LATCHED", "LATCHED_READER", "CLOCK", "DIAGNOSTICS", "WAKE"):
         return _profiles()[name]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 

@@ -8,11 +8,14 @@ tether_capture_msgs, same names and fields), under the dynamics node's name:
 
 How it is built. rclpy's EventsExecutor, which runs the suite, calls a service callback once
 and sends what it returns: it cannot wait for steps that need other nodes' answers (coroutine
-callbacks and guard conditions are not supported by it). So the endpoints live on a small
-helper node spun by its own MultiThreadedExecutor in a thread; a call there becomes a request
-in a queue, which the dynamics node takes up in its own thread (a 10 ms timer), and the caller's
-thread waits for the answer. Everything that changes the run happens in the dynamics node's
-thread. The dynamics node asks this class at a few points (``may_advance``, ``may_tick``,
+callbacks and guard conditions are not supported by it, and a timer reset from another thread
+blocks while it spins). So the endpoints live on a small helper node spun by its own
+MultiThreadedExecutor in a thread; a call there becomes a request in a queue and a message on
+the dynamics node's hidden ``<node>/_sim_control_wake`` topic, whose callback takes the request
+up in the dynamics node's thread at once (no polling), while the caller's thread waits for the
+answer. Everything that changes the run happens in the dynamics node's thread. The helper node
+takes no command-line arguments (``use_global_arguments=False``) and serves no parameters: a
+``-r __node:=NAME`` renames the dynamics node alone, the helper is ``NAME_sim_control`` beside it. The dynamics node asks this class at a few points (``may_advance``, ``may_tick``,
 ``holding``, ``published``, ``holds_at_end``); with no control and no free run it has none.
 
 ``FreeRunMeter`` is the free run's schedule and its account: step n after an anchor (the start,
@@ -34,6 +37,7 @@ from pathlib import Path
 
 from . import environment  # noqa: F401  (before rclpy)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from std_msgs.msg import Empty
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
@@ -50,17 +54,20 @@ STOPPED, PLAYING, PAUSED, QUITTING = (SimulationState.STATE_STOPPED, SimulationS
                                       SimulationState.STATE_PAUSED, SimulationState.STATE_QUITTING)
 START_STATES = {"playing": PLAYING, "paused": PAUSED, "stopped": STOPPED}
 STATE_NAMES = {STOPPED: "STOPPED", PLAYING: "PLAYING", PAUSED: "PAUSED", QUITTING: "QUITTING"}
-FEATURES = (SimulatorFeatures.SIMULATION_RESET, SimulatorFeatures.SIMULATION_RESET_TIME,
-            SimulatorFeatures.SIMULATION_RESET_STATE, SimulatorFeatures.SIMULATION_STATE_GETTING,
+# SIMULATION_RESET_TIME and _STATE are not offered: time and state reset together (RESET_SCOPES)
+FEATURES = (SimulatorFeatures.SIMULATION_RESET, SimulatorFeatures.SIMULATION_STATE_GETTING,
             SimulatorFeatures.SIMULATION_STATE_SETTING, SimulatorFeatures.SIMULATION_STATE_PAUSE,
             SimulatorFeatures.STEP_SIMULATION_SINGLE, SimulatorFeatures.STEP_SIMULATION_MULTIPLE,
             SimulatorFeatures.STEP_SIMULATION_ACTION, SimulatorFeatures.WORLD_LOADING,
             SimulatorFeatures.WORLD_RESOURCE_STRING)
-# ResetSimulation: time and state go back together; there is nothing spawned to remove
+# ResetSimulation: time and state go back together (the flyby's state is defined at its time:
+# a state of step k at the time of step 0, or the reverse, is no state of this scenario); there
+# is nothing spawned to remove
 RESET_SCOPES = (ResetSimulation.Request.SCOPE_DEFAULT, ResetSimulation.Request.SCOPE_ALL,
                 ResetSimulation.Request.SCOPE_TIME | ResetSimulation.Request.SCOPE_STATE)
 
-POLL_S = 0.01            # how often the dynamics node takes up requests
+WAKE_TOPIC = "_sim_control_wake"   # under the dynamics node's name; hidden (a leading underscore)
+WAKE_NOW_NS = 1000       # a deferred request check runs after the executor's current callback
 DIAGNOSTICS_S = 1.0      # free run: /diagnostics period (wall time)
 FINISH_GRACE_S = 0.3     # QUITTING, LoadWorld: time for the response to leave before the run ends
 LATE_FRACTION = 0.1      # a step is late when it starts more than this part of a period after it was due
@@ -230,18 +237,27 @@ class SimControl:
             self.diag_pub = node.create_publisher(DiagnosticArray, qos.TOPIC_DIAGNOSTICS, qos.DIAGNOSTICS)
             self._diag_timer = node.create_timer(DIAGNOSTICS_S, self.publish_diagnostics)
         self._helper = self._executor = self._thread = None
+        self._later = None
         if serve:
-            node.create_timer(POLL_S, self._take_requests)
-            self._serve()
+            wake = node.get_fully_qualified_name() + "/" + WAKE_TOPIC
+            node.create_subscription(Empty, wake, lambda _msg: self._take_requests(), qos.WAKE)
+            # what waits for a time (a reset's command timeout, QUITTING's grace), armed by the
+            # dynamics node's own thread only (a timer reset from another thread blocks while it spins)
+            self._later = node.create_timer(1.0, self._take_requests)
+            self._later.cancel()
+            self._serve(wake)
 
     # --- the endpoints (helper node, its own thread) -----------------------------------------
-    def _serve(self):
+    def _serve(self, wake: str):
         node = self.node
         base = node.get_fully_qualified_name()
+        # named after the (renamed) dynamics node; the command line's remaps are not for it
         self._helper = Node(node.get_name() + "_sim_control", namespace=node.get_namespace() or "/",
-                            context=node.context)
+                            context=node.context, use_global_arguments=False, start_parameter_services=False)
         group = ReentrantCallbackGroup()
         h = self._helper
+        self._wake_pub = h.create_publisher(Empty, wake, qos.WAKE)
+        self._wake_msg = Empty()
         for srv, name, cb in ((StepSimulation, "step_simulation", self._srv_step),
                               (ResetSimulation, "reset_simulation", self._srv_reset),
                               (GetSimulationState, "get_simulation_state", self._srv_get_state),
@@ -270,10 +286,15 @@ class SimControl:
             return cb(req, resp)
         return call
 
+    def _put(self, req: _Request):
+        """Queue a request for the dynamics node's thread and wake it."""
+        self._requests.put(req)
+        self._wake_pub.publish(self._wake_msg)
+
     def _ask(self, kind, arg=None, progress=None) -> _Request:
         """Hand a request to the dynamics node's thread and wait for its answer."""
         req = _Request(kind, arg, progress=progress)
-        self._requests.put(req)
+        self._put(req)
         while not req.done.wait(0.2):
             if self._closed:
                 req.finish(Result.RESULT_OPERATION_FAILED, "the simulation is shutting down")
@@ -366,7 +387,7 @@ class SimControl:
         steps = int(goal.request.steps)
         progress = queue.Queue()
         req = _Request("step", steps, progress=progress)
-        self._requests.put(req)
+        self._put(req)
         fb = SimulateSteps.Feedback()
         cancelled = False
         last = None
@@ -374,7 +395,7 @@ class SimControl:
             finished = req.done.is_set()     # read first: the last step's count is queued before it
             if goal.is_cancel_requested and not cancelled:
                 cancelled = True
-                self._requests.put(_Request("cancel", req))
+                self._put(_Request("cancel", req))
             if self._closed and not finished:
                 req.finish(Result.RESULT_OPERATION_FAILED, "the simulation is shutting down")
             done = last
@@ -402,6 +423,9 @@ class SimControl:
 
     # --- the dynamics node's thread ------------------------------------------------------------
     def _take_requests(self):
+        """The queued requests, and what waits (a reset, the end after QUITTING or LoadWorld); run
+        on a wake message and when ``_later`` fires, in the dynamics node's thread."""
+        self._later.cancel()
         while True:
             try:
                 req = self._requests.get_nowait()
@@ -413,12 +437,27 @@ class SimControl:
         if self.finish_at is not None and time.monotonic() >= self.finish_at:
             self.finish_at = None
             self.node._finish()          # QUITTING; or LoadWorld: the bringup rebuilds the suite
+        waits = [t for t in (self.finish_at,
+                             self.reset_since + self.node.scen["command_timeout_s"] if self.pending_reset else None)
+                 if t is not None]
+        if waits:
+            self._check_at(min(waits))
+
+    def _check_at(self, when: float | None = None):
+        """Take up requests again at monotonic time ``when`` (None: right after the current callback)."""
+        if self._later is None:
+            return
+        delay_ns = WAKE_NOW_NS if when is None else max(WAKE_NOW_NS, int((when - time.monotonic()) * 1e9))
+        self._later.timer_period_ns = delay_ns
+        self._later.reset()
 
     def _do_step(self, req: _Request):
         n, node = req.arg, self.node
-        if self.state not in (PAUSED,):
-            return req.finish(Result.RESULT_INCORRECT_STATE, f"steps: the simulation is "
-                              f"{STATE_NAMES.get(self.state)}; stepping needs PAUSED (SetSimulationState)")
+        if self.state not in (PAUSED, STOPPED):
+            # simulation_interfaces' StepSimulation.srv and SimulateSteps.action (and Gazebo):
+            # RESULT_OPERATION_FAILED when not paused
+            return req.finish(Result.RESULT_OPERATION_FAILED, f"steps: the simulation is "
+                              f"{STATE_NAMES.get(self.state)}; stepping needs PAUSED or STOPPED (SetSimulationState)")
         if self.stepping is not None or self.pending_reset is not None:
             return req.finish(Result.RESULT_INCORRECT_STATE, "a StepSimulation, SimulateSteps or reset is "
                               "in progress")
@@ -430,6 +469,8 @@ class SimControl:
             return req.finish(Result.RESULT_OPERATION_FAILED, f"steps = {n}: allowed [1, {left}] "
                               f"(step {node.stepper.k} of {node.stepper.n_steps})")
         req.target = node.stepper.k + n
+        if self.state == STOPPED:      # STOPPED is paused and reset (SimulationState.msg): stepping leaves it PAUSED
+            self._set(PAUSED)
         self.stepping = req
         self.budget = n
         self._resume()
@@ -541,6 +582,7 @@ class SimControl:
         """Lockstep, step k fully answered: may step k+1 be integrated now?"""
         if self.pending_reset is not None:
             self.held_step = self.node.stepper.k
+            self._check_at()               # the reset goes ahead after this callback
             return False
         if self.state == PLAYING:
             return True

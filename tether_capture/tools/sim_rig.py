@@ -220,8 +220,9 @@ def bad_calls(rig: SimRig) -> dict:
     codes["step_simulation steps=1e9"] = (r.result, r.error_message)
     r = rig.set_state(42)
     codes["set_simulation_state state=42"] = (r.result, r.error_message)
-    r = rig.reset(ResetSimulation.Request.SCOPE_SPAWNED)
-    codes["reset_simulation scope=SCOPE_SPAWNED"] = (r.result, r.error_message)
+    for scope in ("SCOPE_SPAWNED", "SCOPE_TIME", "SCOPE_STATE"):
+        r = rig.reset(getattr(ResetSimulation.Request, scope))
+        codes[f"reset_simulation scope={scope}"] = (r.result, r.error_message)
     r = rig.load(uri="/nonexistent/scenario.yaml").result
     codes["load_world while paused"] = (r.result, r.error_message)
     r = rig.set_state(SimulationState.STATE_PAUSED)
@@ -238,6 +239,13 @@ def load_script(rig: SimRig, world: str) -> dict:
     _expect(r.result == Result.RESULT_OK, f"stop: {r.error_message}")
     rig.spin_until(lambda: rig.state().step == 0, "step 0 after STOPPED")
     out["state_after_stop"] = rig.sim_state()
+    # STOPPED is paused and reset: stepping from it steps, and leaves it PAUSED
+    r = rig.step(2)
+    rig.wait_for_step(2)
+    out["step_from_stopped"] = (r.result, r.error_message, rig.state().step, rig.sim_state())
+    r = rig.set_state(SimulationState.STATE_STOPPED)
+    _expect(r.result == Result.RESULT_OK, f"stop: {r.error_message}")
+    rig.spin_until(lambda: rig.state().step == 0, "step 0 after STOPPED again")
     for what, kw in (("uri=missing", {"uri": "/nonexistent/scenario.yaml"}), ("empty", {}),
                      ("bad yaml", {"text": "/**: {ros__parameters: {planet: pluto}}"})):
         r = rig.load(**kw).result
@@ -264,6 +272,8 @@ def pause_script(rig: SimRig, pause_at: int = 20, hold_s: float = 0.5) -> dict:
     r = rig.set_state(SimulationState.STATE_PLAYING)
     _expect(r.result == Result.RESULT_OK, f"play: {r.error_message}")
     rig.wait_for_step(pause_at)
+    r = rig.step(1)                       # not paused: refused
+    step_while_playing = (r.result, r.error_message)
     r = rig.set_state(SimulationState.STATE_PAUSED)
     _expect(r.result == Result.RESULT_OK, f"pause: {r.error_message}")
     rig.spin_for(0.2)                     # the last step before the pause arrives
@@ -277,7 +287,7 @@ def pause_script(rig: SimRig, pause_at: int = 20, hold_s: float = 0.5) -> dict:
     steps = [deserialize_message(x, TetherState).step for x in rig.raw]
     out = {"held": held, "after_hold": after, "state_while_paused": state_paused,
            "steps_first_last": (steps[0], steps[-1]), "contiguous": steps == list(range(steps[0], steps[-1] + 1)),
-           "resumed_at": steps[held[0]] if len(steps) > held[0] else None}
+           "resumed_at": steps[held[0]] if len(steps) > held[0] else None, "step_while_playing": step_while_playing}
     out["state_at_end"] = rig.sim_state()
     out["quit"] = rig.set_state(SimulationState.STATE_QUITTING).result
     return out
