@@ -95,6 +95,37 @@ def read_bag(path, keep_topics=KEEP_TOPICS) -> BagContents:
         reader_cm.close()
 
 
+def raw_messages(path, topics=None):
+    """A bag's messages as recorded, for playing them back: ({topic: (type, [offered QoS mappings])},
+    [(timestamp_ns, topic, CDR bytes), ...] in the bag's order). ``topics``: only these (None: all)."""
+    from rosbags.highlevel import AnyReader
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError("bag", str(path), "an existing rosbag2 directory or file")
+    check_bag_files(path)
+    check_sqlite3_crcs(path)
+    try:
+        reader = AnyReader([path])
+        reader.open()
+    except Exception as exc:  # rosbags raises its own error types for unreadable bags
+        raise InputError("bag", str(path), f"a readable rosbag2 bag ({type(exc).__name__}: {exc})") from None
+    try:
+        check_types(path, [(c.topic, c.msgtype) for c in reader.connections])
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        missing = sorted(set(topics or ()) - {c.topic for c in conns})
+        if missing:
+            raise InputError("topics", " ".join(missing), "topics the bag has: "
+                             + " ".join(sorted({c.topic for c in reader.connections})))
+        info = {}
+        for c in conns:
+            info.setdefault(c.topic, (c.msgtype, [_qos_mapping(q) for q in getattr(c.ext, "offered_qos_profiles", [])]))
+        messages = [(ts, conn.topic, bytes(raw)) for conn, ts, raw in reader.messages(connections=conns)] if conns else []
+        return info, messages
+    finally:
+        reader.close()
+
+
 def check_bag_files(path: Path):
     """A bag is a directory or a regular file: never read a FIFO or a device (it would block or
     never end)."""

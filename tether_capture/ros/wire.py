@@ -84,6 +84,11 @@ def clock_bytes(sim_time: float) -> bytes:
     return _CLOCK.pack(_ENCAPSULATION, *stamp_parts(sim_time))
 
 
+def clock_bytes_ns(ns: int) -> bytes:
+    """A /clock tick at exactly ``ns`` nanoseconds (a bag's time stamp)."""
+    return _CLOCK.pack(_ENCAPSULATION, ns // 1_000_000_000, ns % 1_000_000_000)
+
+
 def length_bytes(sec: int, nanosec: int, step: int, length: float) -> bytes:
     return _LENGTH.pack(_ENCAPSULATION, sec, nanosec, _FRAME, step, length)
 
