@@ -65,18 +65,11 @@ class Collector:
 
 def read_bag(path, keep_topics=KEEP_TOPICS) -> BagContents:
     """Everything in a suite bag, decoded with the definitions the bag itself carries."""
-    from rosbags.highlevel import AnyReader
-
     from .recovery import recover
 
-    path = Path(path)
-    if not path.exists():
-        raise InputError("bag", str(path), "an existing rosbag2 directory or file")
-    check_bag_files(path)
-    check_sqlite3_crcs(path)
+    path = checked_bag_path(path)
     try:
-        reader_cm = AnyReader([path])
-        reader_cm.open()
+        reader_cm = _open_reader(path)
     except Exception as exc:  # rosbags raises its own error types for unreadable bags
         if "checksum" in str(exc).lower():
             raise InputError("bag", str(path), "a bag whose chunks match their CRC (this one is damaged)") from None
@@ -95,19 +88,30 @@ def read_bag(path, keep_topics=KEEP_TOPICS) -> BagContents:
         reader_cm.close()
 
 
-def raw_messages(path, topics=None):
-    """A bag's messages as recorded, for playing them back: ({topic: (type, [offered QoS mappings])},
-    [(timestamp_ns, topic, CDR bytes), ...] in the bag's order). ``topics``: only these (None: all)."""
-    from rosbags.highlevel import AnyReader
-
+def checked_bag_path(path) -> Path:
+    """``path`` as a Path, once it is an existing bag of regular files whose sqlite3 rows match their CRCs."""
     path = Path(path)
     if not path.exists():
         raise InputError("bag", str(path), "an existing rosbag2 directory or file")
     check_bag_files(path)
     check_sqlite3_crcs(path)
+    return path
+
+
+def _open_reader(path: Path):
+    """rosbags' AnyReader on ``path``, opened (rosbags' own errors for an unreadable bag)."""
+    from rosbags.highlevel import AnyReader
+    reader = AnyReader([path])
+    reader.open()
+    return reader
+
+
+def raw_messages(path, topics=None):
+    """A bag's messages as recorded, for playing them back: ({topic: (type, [offered QoS mappings])},
+    [(timestamp_ns, topic, CDR bytes), ...] in the bag's order). ``topics``: only these (None: all)."""
+    path = checked_bag_path(path)
     try:
-        reader = AnyReader([path])
-        reader.open()
+        reader = _open_reader(path)
     except Exception as exc:  # rosbags raises its own error types for unreadable bags
         raise InputError("bag", str(path), f"a readable rosbag2 bag ({type(exc).__name__}: {exc})") from None
     try:
