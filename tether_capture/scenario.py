@@ -19,7 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from . import data
-from .core import Flyby, InputError, LengthControl, TetherSystem
+# Flyby and LengthControl (the integrator's modules, numba) are imported where they are used, so
+# that a node needing only the schema and its checks (the release monitor) starts without them
+from .core import InputError, TetherSystem
 from .core.release import POLICIES
 from .core.capture import DESIGN_MARGIN_ECCENTRICITY
 
@@ -199,6 +201,7 @@ class Scenario:
 
     def continuous_control(self, flyby: Flyby | None = None) -> LengthControl:
         """The in-core closed loop of the same scenario (eq 43, continuous in time)."""
+        from .core import LengthControl
         fb = self.flyby() if flyby is None else flyby
         nf, nl = self.length_profile(fb)
         return LengthControl(1, self.values["k1"], self.values["k2"], tuple(nf.tolist()), tuple(nl.tolist()))

@@ -1,12 +1,14 @@
 """Core states <-> messages. No physics here: only unit-free copying."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from tether_capture_msgs.msg import OrbitalElements, TetherState
 
-from ..core.stepper import BodyState, StepState
+if TYPE_CHECKING:   # annotations only: the stepper's module loads numba, which a release monitor does not need
+    from ..core.stepper import BodyState, StepState
 
 FRAME_ID = "planet_inertial"
 
