@@ -33,3 +33,19 @@ def best_of(fn, repeat: int, number: int = 1, clock=time.perf_counter) -> float:
             fn()
         times.append((clock() - t0) / number)
     return min(times)
+
+
+def ros_environment(domain_id: int) -> "Path":
+    """For a benchmark that starts ROS: the repository on sys.path (its root and test/, for the
+    suite's helpers), a log directory of its own and ``domain_id`` unless the caller set them.
+    Returns the repository's root."""
+    import sys
+    import tempfile
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    for p in (root / "test", root):
+        if str(p) not in sys.path:
+            sys.path.insert(0, str(p))
+    os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="bench_roslog_"))
+    os.environ.setdefault("ROS_DOMAIN_ID", str(int(domain_id)))
+    return root
