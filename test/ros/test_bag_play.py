@@ -39,29 +39,40 @@ print(json.dumps({t: [(w, d.rstrip(b"\0").hex()) for w, d in v] for t, v in got.
 """
 
 
-def test_bag_play_publishes_every_recorded_message_in_order_at_the_recorded_pace(tmp_path, capsys):
-    from tether_capture import cli
-    from tether_capture.bag.reader import raw_messages
+@pytest.fixture(scope="module")
+def venus_bag(tmp_path_factory):
+    return cli_recorded_bag(tmp_path_factory.mktemp("play") / "venus")
 
-    bag = cli_recorded_bag(tmp_path / "venus")
-    info, messages = raw_messages(bag, PLAYED)
-    expected = {t: sum(1 for m in messages if m[1] == t) for t in PLAYED}
-    assert expected["/tether_state"] > 50 and expected["/release_event"] == 1   # a whole flyby, one cut
+
+def play_to_listener(capsys, bag, topics, expected, *extra):
+    """``bag play`` here, a listener in its own process: (the player's JSON, what the listener got)."""
+    from tether_capture import cli
     listener = subprocess.Popen([sys.executable, "-c", LISTENER, json.dumps(expected)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert listener.stdout.readline().strip() == "ready"
         capsys.readouterr()
-        code = cli.main(["bag", "play", str(bag), "--rate", str(RATE), "--topics", *PLAYED,
-                         "--wait-subscribers", "1", "--wait-s", "120", "--json"])
+        code = cli.main(["bag", "play", str(bag), "--rate", str(RATE), "--topics", *topics,
+                         "--wait-subscribers", "1", "--wait-s", "120", "--json", *extra])
         played = json.loads(capsys.readouterr().out)
-        out, err = listener.communicate(timeout=150)
+        out, _ = listener.communicate(timeout=150)
     finally:
         if listener.poll() is None:
             listener.kill()
     assert code == 0 and played["subscribers_matched"], played
+    return played, json.loads(out.strip().splitlines()[-1])
+
+
+def test_bag_play_publishes_every_recorded_message_in_order_at_the_recorded_pace(venus_bag, capsys):
+    from tether_capture import cli
+    from tether_capture.bag.reader import raw_messages
+
+    bag = venus_bag
+    info, messages = raw_messages(bag, PLAYED)
+    expected = {t: sum(1 for m in messages if m[1] == t) for t in PLAYED}
+    assert expected["/tether_state"] > 50 and expected["/release_event"] == 1   # a whole flyby, one cut
+    played, got = play_to_listener(capsys, bag, PLAYED, expected)
     assert played["counts"] == expected and played["loops"] == 1
-    got = json.loads(out.strip().splitlines()[-1])
     for topic in PLAYED:
         recorded = [(ts, data.rstrip(b"\0").hex()) for ts, t, data in messages if t == topic]
         arrived = got[topic]
@@ -88,3 +99,20 @@ def test_bag_play_refuses_bad_options_in_one_line(tmp_path, capsys, argv, word):
     assert cli.main(["bag", "play", str(tmp_path / "any_bag"), *argv]) == 2   # checked before the bag is read
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("tether-capture: error: " + word) and "allowed" in err[0], err
+
+
+def test_bag_play_clock_ticks_at_each_recorded_time(venus_bag, capsys):
+    """--clock: the player's /clock, one tick at each played message's recorded time, before it,
+    instead of the recorded /clock."""
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+    from tether_capture.bag.reader import raw_messages
+
+    _, messages = raw_messages(venus_bag, ["/tether_state"])
+    stamps = [ts for ts, _, _ in messages]
+    played, got = play_to_listener(capsys, venus_bag, ["/tether_state", "/clock"],
+                                   {"/tether_state": len(stamps), "/clock": len(set(stamps))}, "--clock")
+    assert played["counts"] == {"/tether_state": len(stamps)}          # the recorded /clock is not played
+    # a Clock is 12 bytes of CDR (header, sec, nanosec): the zeros the listener stripped put back
+    ticks = [deserialize_message((bytes.fromhex(d) + bytes(12))[:12], Clock).clock for _, d in got["/clock"]]
+    assert [t.sec * 10**9 + t.nanosec for t in ticks] == sorted(set(stamps))

@@ -23,6 +23,7 @@ CLOCK_TOPIC = "/clock"
 MAX_RATE = 1e9
 MAX_WAIT_S = 3600.0
 SLEEP_SLICE_S = 0.1          # the longest sleep between two checks of a stop
+FLUSH_S = 10.0               # at the end: the longest wait for the subscribers' acknowledgements
 
 
 @dataclass
@@ -99,4 +100,14 @@ class BagPlayer(Node):
             if not loop:
                 break
         out.wall_s = time.monotonic() - t_start
+        self.flush()
         return out
+
+    def flush(self, timeout_s: float = FLUSH_S):
+        """Until every reliable subscriber has acknowledged what was published (at most ``timeout_s``):
+        a publisher destroyed at once would drop the last messages still in flight."""
+        from rclpy.duration import Duration
+        pubs = list(self.pubs.values()) + ([self.clock_pub] if self.clock_pub is not None else [])
+        end = time.monotonic() + timeout_s
+        for p in pubs:
+            p.wait_for_all_acked(Duration(nanoseconds=int(max(0.0, end - time.monotonic()) * 1e9)))
