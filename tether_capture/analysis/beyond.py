@@ -264,7 +264,7 @@ def elastic_section(rep, quick: bool = False, work: Path | None = None) -> dict:
               "spring's quasi-static "
               "lag −T̈/(ω²T) (T̈/T of the rigid flyby's eq-29 tension at its peak, "
               f"{lag['load_curvature_per_s2']:.3g} s⁻², a {lag['load_time_scale_s']:.0f}-s time scale; ω the axial "
-              "mode's), proportional to 1/E: the issue's 0.1 % holds only above about 1000 GPa "
+              "mode's), proportional to 1/E: 0.1 % of eq (29) holds only above about 1000 GPa "
               "(docs/beyond_the_paper.md).")
         res["axial_lag"] = lag
         rep.fig(axial_lag_figure(lag, Path(work) / "elastic"), "Elastic tether — the settled start's excess over "
@@ -325,7 +325,7 @@ def axial_lag_figure(res: dict, out_dir) -> str:
     ee = np.geomspace(e.min(), e.max(), 50)
     scale = res["rows"][0]["predicted"] * res["rows"][0]["young_gpa"]
     ax.loglog(ee, 100 * scale / ee, "-", lw=1.0, label="quasi-static lag −T''/(ω² T) (rigid flyby's T'', axial ω)")
-    ax.axhline(0.1, color="r", ls="--", lw=0.8, label="0.1 % (the issue's bar)")
+    ax.axhline(0.1, color="r", ls="--", lw=0.8, label="0.1 % of eq (29)")
     ax.set_xlabel("Young's modulus E [GPa]")
     ax.set_ylabel("excess over eq (29) [%]")
     ax.set_title(f"{res['planet'].capitalize()} Table 3 tether, settled start: the excess is the axial lag, ∝ 1/E",
