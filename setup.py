@@ -28,7 +28,7 @@ setup(
     # the runtime Python dependencies (package.xml lists them and the ROS ones for rosdep/colcon)
     install_requires=["numpy", "scipy", "numba", "pyyaml", "matplotlib", "tqdm", "rosbags>=0.11",
                       "mcap>=1.6"],
-    extras_require={"test": ["pytest", "hypothesis", "websockets"], "distributed": ["dask[distributed]"],
+    extras_require={"test": ["pytest", "hypothesis", "websockets", "mkdocs>=1.6", "mkdocs-material>=9.5"], "distributed": ["dask[distributed]"],
                     "foxglove": ["foxglove-sdk>=0.30,<0.31"]},    # run --foxglove (the live view)
     zip_safe=False,
     maintainer="tether_capture developers",
