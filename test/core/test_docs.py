@@ -46,7 +46,7 @@ def _example_lines():
             for line in body.replace("\\\n", " ").splitlines():
                 line = line.split(" #", 1)[0].strip()
                 if line and not line.startswith("#"):
-                    yield pytest.param(line, id=f"{path.relative_to(ROOT)}: {line[:60]}")
+                    yield pytest.param(line, body, id=f"{path.relative_to(ROOT)}: {line[:60]}")
 
 
 def _node_executables():
@@ -107,12 +107,15 @@ def test_the_readme_links_reach_files_and_headings():
 
 
 # --- the examples -----------------------------------------------------------------------------
-@pytest.mark.parametrize("line", list(_example_lines()))
-def test_an_example_command_is_what_the_code_takes(line):
+@pytest.mark.parametrize("line, block", list(_example_lines()))
+def test_an_example_command_is_what_the_code_takes(line, block):
     words = shlex.split(line.rstrip("&").strip())
     program, args = words[0], words[1:]
     if program == "kill":
         assert args == ["%1"], line                   # the shell's own: stops the job started with &
+        return
+    if program == "mkdir":
+        assert args[0] == "-p" and all(not Path(a).is_absolute() for a in args[1:]), line
         return
     if program == "make":
         assert args and set(args) <= _make_targets(), line
@@ -134,6 +137,9 @@ def test_an_example_command_is_what_the_code_takes(line):
         except UsageError as exc:
             pytest.fail(f"{line}: {exc}")
         assert not ros_args or parsed.command == "run"
+        if getattr(parsed, "record", None):           # a bag goes into a directory that exists
+            parent = Path(parsed.record).parent
+            assert parent == Path(".") or f"mkdir -p {parent}" in block, line
         if parsed.command == "arrival":               # cheap (no numpy): run it
             with contextlib.redirect_stdout(io.StringIO()) as out:
                 assert cli.main(own) == 0
