@@ -57,6 +57,7 @@ def arguments(parser: argparse.ArgumentParser):
         metavar = ""
         if a.option_strings and takes_value:
             metavar = a.metavar or (("{" + ",".join(map(str, a.choices)) + "}") if a.choices else a.dest.upper())
+            metavar = {"?": f"[{metavar}]", "*": f"[{metavar} ...]", "+": f"{metavar} [...]"}.get(a.nargs, metavar)
         help_ = a.help or ""
         if "%" in help_:
             help_ = help_ % dict(vars(a), prog=parser.prog)
@@ -85,7 +86,7 @@ def _section(path, parser, help_) -> list[str]:
             default = "(required)" if r["required"] and r["names"][0].startswith("-") else (
                 "" if r["default"] is None else f"`{r['default']}`")
             what = _escape(r["help"])
-            if r["choices"] and not r["metavar"].startswith("{"):
+            if r["choices"] and "{" not in r["metavar"]:
                 what += (" " if what else "") + "One of " + ", ".join(f"`{c}`" for c in r["choices"]) + "."
             out.append(f"| {arg} | {default} | {what} |")
         out.append("")
