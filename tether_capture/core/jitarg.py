@@ -8,9 +8,9 @@ found in the cache again (measured, numba 0.68: recompiled in every process), an
 compiled caller that passes it cannot be cached at all ("dynamic globals").
 
 ``CompiledFunction(fn)`` wraps the jitted ``fn`` in a numba type named after the function
-(module and qualified name) and a hash of the file defining it: the same in every process
-until that file changes (what ``fn`` calls in other files is covered, for the core, by the
-cache directory keyed by every core source: core/_numba_cache.py), so the specialised integrator is
+(module and qualified name) and the key of the module defining it (its syntax tree and those
+of the package modules it imports: core/_numba_cache.py): the same in every process until
+that module or one it depends on changes in more than comments, so the specialised integrator is
 cached like any other, and a compiled caller holding one as a global stays cacheable (the
 value carries no data: what is called is fixed by the type). In compiled code
 ``call(fun, t, y, a, b, c, out)`` calls it; numba inlines the function where it is ``inline="always"``,
@@ -23,6 +23,7 @@ import importlib
 import inspect
 import types as pytypes
 import warnings
+from pathlib import Path
 
 from numba import types
 from numba.core.dispatcher import Dispatcher
@@ -61,12 +62,17 @@ _LIVE: dict = {}
 
 
 def _source_digest(py_func) -> str:
-    """A hash of the file defining the function: part of its type, so that an integrator cached
-    for it is not reused once that file changes (numba checks only the integrator's own file)."""
+    """The key of the module defining the function (core/_numba_cache.py): part of its type, so
+    that an integrator cached for it is not reused once that module, or one it imports, changes
+    (numba checks only the integrator's own module). Outside the package: a hash of its file."""
+    from . import _numba_cache
+
     try:
         path = inspect.getsourcefile(py_func)
+        if path and _numba_cache._module_name(Path(path)) is not None:
+            return _numba_cache.module_key(path)
         data = open(path, "rb").read() if path else py_func.__code__.co_code
-    except (OSError, TypeError):
+    except (OSError, TypeError, SyntaxError):
         data = py_func.__code__.co_code
     return hashlib.sha256(data).hexdigest()[:16]
 
