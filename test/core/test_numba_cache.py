@@ -51,21 +51,16 @@ def _edit(path: Path, old: str, new: str) -> None:
     path.write_text(text.replace(old, new, 1))
 
 
-def test_a_module_key_follows_the_modules_it_imports_not_comments(tmp_path):
+def test_a_module_key_follows_the_modules_it_imports_not_comments(tmp_path, monkeypatch):
     pkg = _copy_package(tmp_path)
     core = pkg / "core"
+    monkeypatch.setattr(_numba_cache, "PACKAGE_DIR", pkg)
+    monkeypatch.setattr(_numba_cache, "_ROOT", [])   # parsed every time (no keys kept on disk)
 
     def keys():
-        _numba_cache._PARSED.clear()
-        _numba_cache._KEYS.clear()
-        old = _numba_cache.PACKAGE_DIR
-        _numba_cache.PACKAGE_DIR = pkg
-        try:
-            return {f.name: _numba_cache.module_key(f) for f in core.glob("*.py")}
-        finally:
-            _numba_cache.PACKAGE_DIR = old
-            _numba_cache._PARSED.clear()
-            _numba_cache._KEYS.clear()
+        monkeypatch.setattr(_numba_cache, "_PARSED", {})
+        monkeypatch.setattr(_numba_cache, "_KEYS", {})
+        return {f.name: _numba_cache.module_key(f) for f in core.glob("*.py")}
 
     before = keys()
     _edit(core / "kernels.py", "import math", "# a comment\n\n\nimport math  # and another")

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import json
 import os
 import shutil
 import sys
@@ -105,40 +106,69 @@ _PARSED: dict = {}   # file -> (text key, imported package modules)
 
 
 def _parse(path: Path):
+    """(text key, the package files it imports) of a module's file. Parsing costs about 7 ms a
+    module, so the pair is kept in the cache root beside numba's files, under the file's date
+    (in ns) and size (numba's own stamp is the date in seconds and the size)."""
     path = path.resolve()
     if path not in _PARSED:
-        tree = ast.parse(path.read_bytes(), filename=str(path))
-        name = _module_name(path)
-        is_package = path.name == "__init__.py"
-        package = name if is_package else name.rpartition(".")[0]
-        imported = set()
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                imported.update(a.name for a in node.names)
-            elif isinstance(node, ast.ImportFrom):
-                if node.level:
-                    base = package.split(".")[:len(package.split(".")) - node.level + 1]
-                    target = ".".join(base + ([node.module] if node.module else []))
-                else:
-                    target = node.module or ""
-                for a in node.names:
-                    sub = f"{target}.{a.name}"
-                    imported.add(sub if _module_file(sub) is not None else target)
-        deps = set()
-        for mod in imported:
-            f = _module_file(mod)
-            if f is None:
-                continue
-            if f.name == "__init__.py" and mod != name:
-                # a name from a package's __init__ (which may load any of its modules lazily):
-                # the whole package
-                deps.update(p.resolve() for p in f.parent.glob("*.py"))
-            else:
-                deps.add(f.resolve())
-        _strip_docstrings(tree)
-        text_key = hashlib.sha256(ast.dump(tree).encode()).hexdigest()
-        _PARSED[path] = (text_key, deps - {path})
+        st = path.stat()
+        stamp = [st.st_mtime_ns, st.st_size]
+        memo = Path(cache_root()) / "keys" / f"{hashlib.sha1(str(path).encode()).hexdigest()}.json" \
+            if cache_root() else None
+        try:
+            saved = json.loads(memo.read_text())
+            if saved["stamp"] != stamp or saved["file"] != str(path):
+                raise ValueError("another version")
+            text, files, packages = saved["text"], set(map(Path, saved["files"])), set(map(Path, saved["packages"]))
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            text, files, packages = _parse_source(path)
+            if memo is not None:
+                try:
+                    memo.parent.mkdir(exist_ok=True)
+                    fd, tmp = tempfile.mkstemp(dir=memo.parent, suffix=".tmp")
+                    with os.fdopen(fd, "w") as fh:
+                        json.dump({"file": str(path), "stamp": stamp, "text": text,
+                                   "files": sorted(map(str, files)), "packages": sorted(map(str, packages))}, fh)
+                    os.replace(tmp, memo)
+                except OSError:
+                    pass
+        for d in packages:   # the package's modules as they are now
+            files.update(f.resolve() for f in d.glob("*.py"))
+        _PARSED[path] = (text, files - {path})
     return _PARSED[path]
+
+
+def _parse_source(path: Path):
+    """(text key, package files it imports, package directories it imports names from)."""
+    tree = ast.parse(path.read_bytes(), filename=str(path))
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    imported = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            imported.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            for a in node.names:
+                sub = f"{target}.{a.name}"
+                imported.add(sub if _module_file(sub) is not None else target)
+    files, packages = set(), set()
+    for mod in imported:
+        f = _module_file(mod)
+        if f is None:
+            continue
+        if f.name == "__init__.py" and mod != name:
+            # a name from a package's __init__ (which may load any of its modules lazily):
+            # the whole package
+            packages.add(f.parent.resolve())
+        else:
+            files.add(f.resolve())
+    _strip_docstrings(tree)
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest(), files, packages
 
 
 _KEYS: dict = {}
