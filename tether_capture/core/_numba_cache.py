@@ -10,7 +10,8 @@ instead by what it means and by what it depends on:
   comments, no line numbers, no layout: ``ast.dump``);
 - its *key* is a hash of the text keys of itself and of every package module it imports,
   directly or through others (``import``/``from`` statements anywhere in it, in functions
-  too; a name taken from a package's ``__init__`` counts as the whole package);
+  too; a name taken from a package's ``__init__`` counts as the whole package; this module,
+  which compiles nothing, does not count);
 - numba is given a locator (``ModuleLocator``, through numba's ``NUMBA_CACHE_LOCATOR_CLASSES``)
   that files a function of the package under ``<root>/<module>-<key>/``, stamped with the key
   and named without its line number.
@@ -26,18 +27,15 @@ for the first time removes that module's others that no process has used for KEE
 beyond the KEEP most recently used ones (a use touches its directory; two checkouts with the
 same sources share their directories).
 
-This module imports no numba (a light command starts fast): numba reads the locator's name
-when it is first imported.
+This module imports no numba, nor anything a light command would not load (it starts fast):
+numba reads the locator's name when it is first imported.
 """
 from __future__ import annotations
 
-import ast
 import hashlib
-import json
 import os
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -93,7 +91,9 @@ def _module_file(name: str) -> Path | None:
     return None
 
 
-def _strip_docstrings(tree: ast.AST) -> None:
+def _strip_docstrings(tree) -> None:
+    import ast
+
     for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
             body = node.body
@@ -106,9 +106,12 @@ _PARSED: dict = {}   # file -> (text key, imported package modules)
 
 
 def _parse(path: Path):
-    """(text key, the package files it imports) of a module's file. Parsing costs about 7 ms a
-    module, so the pair is kept in the cache root beside numba's files, under the file's date
+    """(text key, the package files it imports) of a module's file. Parsing costs about 12 ms of
+    CPU a module, so the pair is kept in the cache root beside numba's files, under the file's date
     (in ns) and size (numba's own stamp is the date in seconds and the size)."""
+    import json
+    import tempfile
+
     path = path.resolve()
     if path not in _PARSED:
         st = path.stat()
@@ -134,12 +137,15 @@ def _parse(path: Path):
                     pass
         for d in packages:   # the package's modules as they are now
             files.update(f.resolve() for f in d.glob("*.py"))
-        _PARSED[path] = (text, files - {path})
+        # this module places the compiled code and compiles nothing: an edit to it keeps the cache
+        _PARSED[path] = (text, {f for f in files if f != path and _module_name(f) != __name__})
     return _PARSED[path]
 
 
 def _parse_source(path: Path):
     """(text key, package files it imports, package directories it imports names from)."""
+    import ast
+
     tree = ast.parse(path.read_bytes(), filename=str(path))
     name = _module_name(path)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
@@ -201,6 +207,8 @@ class ModuleLocator:
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno   # numba's warnings read it
         self._key = key
+        self._name = name
+        self._ready = False
         self._cache_path = os.path.join(cache_root(), f"{name}-{key}")
 
     @classmethod
@@ -217,18 +225,27 @@ class ModuleLocator:
         return self
 
     def ensure_cache_path(self):
-        fresh = not os.path.isdir(self._cache_path)
-        os.makedirs(self._cache_path, exist_ok=True)
-        tempfile.TemporaryFile(dir=self._cache_path).close()   # writable (as numba's own check)
-        os.utime(self._cache_path)    # used now (what prune() goes by)
-        if fresh:
-            path = Path(self._cache_path)
-            prune(path.parent, path, pattern=path.name.rpartition("-")[0] + "-*")
+        """The directory made and writable (numba's own check), and touched as used, once a
+        process; numba calls this again before it saves a function it has compiled, when the
+        process says (once) that it is compiling."""
+        if self._ready:
             if not _TOLD:
-                _TOLD.append(path.name)
-                # nothing compiled for this module's version yet: its first calls compile
-                print(f"tether_capture: compiling {path.name.rpartition('-')[0]} (and any other "
-                      "module new to the cache) on first use; `make setup` does it ahead...", file=sys.stderr)
+                _TOLD.append(self._name)
+                print(f"tether_capture: compiling {self._name} (and whatever else this command uses that "
+                      "is not in the cache for this version; `make setup` builds it all ahead)...", file=sys.stderr)
+            return
+        if self._cache_path not in _READY:
+            import tempfile
+
+            fresh = not os.path.isdir(self._cache_path)
+            os.makedirs(self._cache_path, exist_ok=True)
+            tempfile.TemporaryFile(dir=self._cache_path).close()
+            os.utime(self._cache_path)    # used now (what prune() goes by)
+            if fresh:
+                path = Path(self._cache_path)
+                prune(path.parent, path, pattern=f"{self._name}-*")
+            _READY.add(self._cache_path)
+        self._ready = True
 
     def get_cache_path(self):
         return self._cache_path
@@ -242,7 +259,8 @@ class ModuleLocator:
 
 # --- the root, and numba told of the locator -----------------------------------------------
 _ROOT: list = []
-_TOLD: list = []   # the first module of this process found new to the cache
+_TOLD: list = []    # the module of the first function this process compiled
+_READY: set = set()  # the directories this process has made sure of
 
 
 def cache_root() -> str | None:
