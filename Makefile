@@ -9,30 +9,33 @@ STAMP := $(VENV)/.installed
 MSGS := msg_defs/tether_capture_msgs
 MSG_SOURCES := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.action) $(MSGS)/CMakeLists.txt $(MSGS)/package.xml $(MSGS)/pyproject.toml
 
-# What the compiled core needs is installed first, so that it compiles (about 3 min, on both
-# cores) while the rest installs, which mostly waits on the registry and the message build: that
-# saves about a minute and a half of a fresh set-up. The rest leaves these installed as they are
-# (nothing pins them lower).
+# What the compiled core needs is installed first, so that the demo's paths compile while the
+# rest installs, which mostly waits on the registry and the message build. The rest leaves these
+# installed as they are (nothing pins them lower).
 CORE_REQUIREMENTS := $(shell grep -iE '^(numpy|scipy|numba|pyyaml)[<>=~! ]' requirements.txt | sed 's/ *\#.*//')
 
 $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q --no-compile $(foreach r,$(CORE_REQUIREMENTS),'$(r)')
-	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.core.warmup & warm=$$!; \
+	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.core.warmup --demo & warm=$$!; \
 	  $(PY) -m pip install -q --no-compile -r requirements.txt \
 	  && $(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS) \
 	  && $(PY) -m pip install -q --no-deps -e .; installed=$$?; \
 	  wait $$warm && exit $$installed
 	touch $(STAMP)
 
-# setup also builds the compiled core into numba's cache, so that the first run does not compile
-# (built while installing; here it then only loads, a few seconds, unless a core source changed)
+# setup also builds every compiled path into numba's cache (core/warmup.py), so that no command
+# and no test compiles what it uses; the cache is kept per module, so after an edit only the
+# modules that depend on the edited one compile again (none after a comment), and the rest loads
+# in a few seconds.
 setup: $(STAMP)
 	$(PY) -m tether_capture.core.warmup
 
-# The main job: a capture scenario (the Venus optimum of Table 3) through the node suite.
-demo: setup
+# The main job: a capture scenario (the Venus optimum of Table 3) through the node suite. It
+# compiles only its own paths first (the optional models wait for `make setup` or their first use).
+demo: $(STAMP)
+	$(PY) -m tether_capture.core.warmup --demo
 	$(VENV)/bin/tether-capture run config/scenarios/table3_venus.yaml
 
 # The default set (CI runs this too). The long reproductions marked slow (about 15 min more on

@@ -1,13 +1,20 @@
-"""Build the compiled core into numba's cache (``make setup`` runs this), so that the first
-demo run does not compile. ``python -m tether_capture.core.warmup``; prints what it built.
+"""Build the compiled code into numba's cache ahead of its first use, path by path.
 
-The two halves (the length law's flyby, its searches and the closed loop; the rigid sizing,
-the summary's searches and the suite's stepper) compile in two
-processes at once when the machine has two cores: numba compiles on one core, and the cache's
-files are written atomically, so the halves can share the cache directory. Each half prints
-its time."""
+``python -m tether_capture.core.warmup [--demo | --only NAME ...]``; prints what it built.
+
+``PATHS`` lists each compiled path of the package (a model, a search, a loop) with the calls
+that compile it; the one list that ``make`` and ``benchmarks/bench_setup.py`` (the compile
+time of each path on its own) go by. The paths of ``make demo`` come first and are all that
+``--demo`` builds, so that a fresh clone's first result does not wait for the optional models;
+``make setup`` builds them all (what the commands and the tests use), so that nothing compiles
+at test time that it compiled.
+
+With two cores the paths go in two lanes, one process each (numba compiles on one core, and the
+cache's files are written atomically, so they can share the cache directory).
+"""
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import sys
@@ -24,6 +31,12 @@ def _venus_flyby():
     return ps, fb
 
 
+def _length_law(fb):
+    from . import LengthControl
+
+    return fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
+
+
 def _warm_stepper(fb, controlled: bool) -> None:
     """The node suite's stepper, a few steps (tension-controlled: with the tension law)."""
     from .control import TensionLaw
@@ -37,75 +50,171 @@ def _warm_stepper(fb, controlled: bool) -> None:
         s = st.advance(cmd)
 
 
-# The halves share the flyby summary's searches (min e2, eq 29). Each process compiles what it
-# calls unless the other has already cached it, so the length-law half does what is its own
-# first (about 150 s) and the shared searches last, by when the sizing half has cached them.
-def warm_law() -> None:
-    """The length law's flyby (whole and span by span) and its general searches, the
-    controlled-capture optimiser's closed loop (core.control.closed_loop, as evaluate calls it),
-    then the flyby summary's searches."""
-    from . import LengthControl, solve, summarize
-    from . import extrema as E
-    from . import kernels as K
-    from .control import closed_loop, solve_between_nodes
-    from .flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
+# --- the paths ---------------------------------------------------------------------------------
+def demo_scenario():
+    """The demo's scenario (Table 3, Venus) without ROS: the node suite's rigid stepper, its
+    release and the capture check of its summary, step for step as the nodes run them."""
+    from .. import data
+    from ..incore import run_in_core
+    from ..scenario import load_scenario
 
-    _, fb = _venus_flyby()
-    law = fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
-    sol = solve(law)
-    solve_between_nodes(law)
-    for q in (K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_LENGTH):
-        sol.extrema(q, fb=0.0)
-    nf, nl = law.nodes()
-    closed_loop(law.f_start, law.f_end, law.initial_state(), law.params(), nf, nl, DEFAULT_TOLERANCE,
-                DEFAULT_TOLERANCE, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
+    run_in_core(load_scenario(data.config_dir() / "scenarios" / "table3_venus.yaml"))
+
+
+def stepper_held_tension():
+    """The node suite's stepper with the tension commanded (the controller's runs)."""
+    _warm_stepper(_venus_flyby()[1], True)
+
+
+def flyby_summary():
+    """One rigid flyby and its summary's searches (min e2, eq 29)."""
+    from . import solve, summarize
+    from . import kernels as K
+
+    sol = solve(_venus_flyby()[1])
     summarize(sol)
     for q in (K.Q_PAYLOAD_ECC, K.Q_TENSION_CM):
         sol.extrema(q, fb=0.0)
 
 
-def warm_sizing_and_stepper() -> None:
-    """The rigid flyby's sizing (one and a Table 3 row), then the node suite's stepper, rigid and
-    tension-controlled."""
+def sizing():
+    """The rigid sizing (eqs 30-31), one and a Table 3 row."""
     from . import size_tether
     from .sizing import size_row
 
     ps, fb = _venus_flyby()
     size_tether(fb, ps.material)
-    size_row(fb, [0.0], ps.material)   # the Table 3 search's compiled row
-    _warm_stepper(fb, False)
-    _warm_stepper(fb, True)
+    size_row(fb, [0.0], ps.material)
 
 
-def _timed(half) -> float:
+def length_law():
+    """The length law's flyby (whole and span by span) and its general searches."""
+    from . import solve, summarize
+    from . import kernels as K
+    from .control import solve_between_nodes
+
+    law = _length_law(_venus_flyby()[1])
+    sol = solve(law)
+    solve_between_nodes(law)
+    for q in (K.Q_REEL_RATE, K.Q_CONTROL_TENSION, K.Q_LENGTH, K.Q_PAYLOAD_ECC, K.Q_TENSION_CM):
+        sol.extrema(q, fb=0.0)
+    summarize(sol)
+
+
+def closed_loop():
+    """The controlled-capture optimiser's closed loop (core.control.closed_loop, as evaluate
+    calls it)."""
+    from . import extrema as E
+    from .control import closed_loop as loop
+    from .flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
+
+    law = _length_law(_venus_flyby()[1])
+    nf, nl = law.nodes()
+    loop(law.f_start, law.f_end, law.initial_state(), law.params(), nf, nl, DEFAULT_TOLERANCE,
+         DEFAULT_TOLERANCE, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
+
+
+def exact_gravity():
+    """The exact-gravity flyby and its summary."""
+    from .exact_gravity import simulate_exact
+
+    simulate_exact(_venus_flyby()[1])
+
+
+def elastic():
+    """The elastic tether's flyby and its summary."""
+    from .elastic import simulate_elastic
+
+    ps, fb = _venus_flyby()
+    simulate_elastic(fb, ps.material)
+
+
+def lumped():
+    """The lumped-mass chain's right-hand side (a chain of two segments)."""
+    from .lumped import simulate_lumped
+
+    ps, fb = _venus_flyby()
+    simulate_lumped(fb, ps.material, segments=2)
+
+
+def _montecarlo_sample(name: str):
+    from .. import data
+    from ..analysis import montecarlo as M
+
+    M.evaluate_sample(M.load_study(data.config_dir() / "montecarlo" / name), 0)
+
+
+def montecarlo_rigid():
+    """A Monte Carlo sample of the rigid tether (the sizing and summary, compiled end to end)."""
+    _montecarlo_sample("venus_optimum_realistic.yaml")
+
+
+def montecarlo_controlled():
+    """A Monte Carlo sample of the controlled capture (its compiled loop)."""
+    _montecarlo_sample("table4_case1_controlled.yaml")
+
+
+DEMO = "demo"     # compiled before the demo runs (make demo)
+SETUP = "setup"   # compiled by make setup, after the demo's
+# name: (function, group, lane). Paths that share compiled functions (the rigid right-hand
+# side's integrator and searches; the length law's) share a lane, so that two processes do not
+# compile the same function at once; the lanes are of about the same length (bench_setup.py).
+PATHS = {
+    "demo-scenario": (demo_scenario, DEMO, 0),
+    "flyby-summary": (flyby_summary, SETUP, 0),
+    "sizing": (sizing, SETUP, 0),
+    "stepper-held-tension": (stepper_held_tension, SETUP, 0),
+    "montecarlo-rigid": (montecarlo_rigid, SETUP, 0),
+    "lumped": (lumped, SETUP, 0),
+    "length-law": (length_law, SETUP, 1),
+    "closed-loop": (closed_loop, SETUP, 1),
+    "montecarlo-controlled": (montecarlo_controlled, SETUP, 1),
+    "elastic": (elastic, SETUP, 1),
+    "exact-gravity": (exact_gravity, SETUP, 1),
+}
+
+
+def _timed(names) -> float:
+    """Build the paths one after the other in this process, printing each one's time."""
     t0 = time.perf_counter()
-    half()
-    wall = time.perf_counter() - t0
-    print(f"  {half.__name__}: {wall:.1f} s", file=sys.stderr)
-    return wall
+    for name in names:
+        t = time.perf_counter()
+        c = time.process_time()
+        PATHS[name][0]()
+        print(f"  {name}: {time.perf_counter() - t:.1f} s ({time.process_time() - c:.1f} s CPU)", file=sys.stderr)
+    return time.perf_counter() - t0
 
 
-def warm() -> float:
+def warm(names) -> float:
+    """Build ``names``, each lane in its order: the lanes in two processes at once when the
+    machine has two cores and both lanes have paths to build."""
     t0 = time.perf_counter()
-    if (os.cpu_count() or 1) < 2:
-        _timed(warm_sizing_and_stepper)
-        _timed(warm_law)
+    lanes = [[n for n in names if PATHS[n][2] == lane] for lane in (0, 1)]
+    if (os.cpu_count() or 1) < 2 or not all(lanes):
+        _timed(lanes[0] + lanes[1])
         return time.perf_counter() - t0
     import multiprocessing
 
     # spawn: the child starts from a clean interpreter (no numba state forked mid-compile)
     with multiprocessing.get_context("spawn").Pool(1) as pool:
-        other = pool.apply_async(_timed, (warm_sizing_and_stepper,))
-        _timed(warm_law)
+        other = pool.apply_async(_timed, (lanes[1],))
+        _timed(lanes[0])
         other.get()
     return time.perf_counter() - t0
 
 
-def main():
+def main(argv=None):
     from . import _numba_cache
 
-    wall = warm()
-    print(f"compiled core ready in {_numba_cache.CACHE_DIR} ({wall:.1f} s)", file=sys.stderr)
+    ap = argparse.ArgumentParser(prog="python -m tether_capture.core.warmup", description=__doc__.splitlines()[0])
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument("--demo", action="store_true", help="only the paths of `make demo`")
+    which.add_argument("--only", nargs="+", choices=list(PATHS), metavar="PATH",
+                       help=f"these paths only (of: {', '.join(PATHS)})")
+    args = ap.parse_args(argv)
+    names = args.only or [n for n, (_, group, _) in PATHS.items() if group == DEMO or not args.demo]
+    wall = warm(names)
+    print(f"compiled code ready in {_numba_cache.CACHE_DIR} ({wall:.1f} s)", file=sys.stderr)
 
 
 if __name__ == "__main__":
