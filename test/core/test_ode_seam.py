@@ -164,7 +164,7 @@ def test_the_right_hand_side_is_chosen_by_the_length_mode():
 def test_a_passed_in_function_has_a_type_the_cache_finds_again():
     """numba's cache index holds pickled argument types and finds a compiled integrator again only
     if the type read back equals the live one: so it must not hold the process's dispatcher
-    object (which a new process does not have), only the function's name and its file's hash."""
+    object (which a new process does not have), only the function's name and its module's key."""
     ty = typeof(K.RHS_RIGID)
     back = pickle.loads(pickle.dumps(ty))
     assert back == ty and hash(back) == hash(ty)
