@@ -62,11 +62,13 @@ def _load() -> str:
 
 
 class _Watch(threading.Thread):
-    """First and last time a process whose command line holds ``needle`` was seen."""
+    """First and last time a pip process working in ``cwd`` with ``needle`` in its command line
+    was seen."""
 
-    def __init__(self, needle: str):
+    def __init__(self, needle: str, cwd: Path):
         super().__init__(daemon=True)
         self.needle = needle.encode()
+        self.cwd = str(cwd)
         self.first = self.last = None
         self.stop = False
 
@@ -81,7 +83,11 @@ class _Watch(threading.Thread):
                         cmd = fh.read()
                 except OSError:
                     continue
-                if self.needle in cmd and b"pip" in cmd:
+                try:
+                    here = os.readlink(f"/proc/{d}/cwd")
+                except OSError:
+                    continue
+                if self.needle in cmd and b"pip" in cmd and here == self.cwd:
                     self.first = self.first or now
                     self.last = now
                     break
@@ -91,7 +97,7 @@ class _Watch(threading.Thread):
 def make_demo(clone: Path, env: dict, watch_messages: bool = False) -> dict:
     """`make demo` in ``clone``: wall to the summary and to the end, CPU of all it ran, and the
     time each recipe line (and the warm-up's report) appeared."""
-    watch = _Watch(str(clone / "msg_defs")) if watch_messages else None
+    watch = _Watch("msg_defs/tether_capture_msgs", clone) if watch_messages else None
     if watch:
         watch.start()
     marks = []
@@ -146,11 +152,12 @@ def fresh(keep: bool) -> Path:
     warm_line = next(((t, m) for t, m in res["marks"] if "compiled code ready" in m), None)
     run_line = _mark(res, r"tether-capture run ")
     msg = res.get("messages")
-    msg_s = (msg[1] - msg[0]) if msg else float("nan")
+    msg_s = (msg[1] - msg[0]) if msg else 0.0   # not seen: counted in the install
     compile_s = float(re.search(r"\(([\d.]+) s\)", warm_line[1]).group(1)) if warm_line else float("nan")
     print(f"  make demo to its summary: {res['summary']:.1f} s wall, {res['cpu']:.1f} s CPU "
           f"(all processes; to the end {res['end']:.1f} s); target {TARGETS['fresh']:.0f} s idle, 300 s busy")
-    print(f"    install   {touched - msg_s:6.1f} s (venv, pip; the core's four packages first: {combined:.1f} s)")
+    print(f"    install   {touched - msg_s:6.1f} s (venv, pip; the core's four packages first: {combined:.1f} s; "
+          f"all installed at {touched:.1f} s)")
     print(f"    messages  {msg_s:6.1f} s (pip on msg_defs, seen {msg[0]:.1f}-{msg[1]:.1f} s)" if msg
           else "    messages  (not seen)")
     print(f"    compile   {compile_s:6.1f} s (the demo's paths, beside the install from {combined:.1f} s; "
