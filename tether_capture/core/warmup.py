@@ -158,7 +158,10 @@ DEMO = "demo"     # compiled before the demo runs (make demo)
 SETUP = "setup"   # compiled by make setup, after the demo's
 # name: (function, group, lane). Paths that share compiled functions (the rigid right-hand
 # side's integrator and searches; the length law's) share a lane, so that two processes do not
-# compile the same function at once; the lanes are of about the same length (bench_setup.py).
+# compile the same function at once. The lanes are of about the same length: with an empty cache
+# (CPU s, load 12-18) demo 52, flyby summary 110, sizing 57, held tension 48, Monte Carlo rigid 3,
+# lumped 3, Monte Carlo controlled 31 (its loop's parts shared with the closed loop, which the
+# other lane has built by then); length law 163, closed loop 103, elastic 42, exact gravity 2.
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
@@ -166,9 +169,9 @@ PATHS = {
     "stepper-held-tension": (stepper_held_tension, SETUP, 0),
     "montecarlo-rigid": (montecarlo_rigid, SETUP, 0),
     "lumped": (lumped, SETUP, 0),
+    "montecarlo-controlled": (montecarlo_controlled, SETUP, 0),   # after the closed loop, in the other lane
     "length-law": (length_law, SETUP, 1),
     "closed-loop": (closed_loop, SETUP, 1),
-    "montecarlo-controlled": (montecarlo_controlled, SETUP, 1),
     "elastic": (elastic, SETUP, 1),
     "exact-gravity": (exact_gravity, SETUP, 1),
 }
