@@ -160,8 +160,9 @@ SETUP = "setup"   # compiled by make setup, after the demo's
 # side's integrator and searches; the length law's) share a lane, so that two processes do not
 # compile the same function at once. The lanes are of about the same length: with an empty cache
 # (CPU s, load 12-18) demo 52, flyby summary 110, sizing 57, held tension 48, Monte Carlo rigid 3,
-# lumped 3, Monte Carlo controlled 31 (its loop's parts shared with the closed loop, which the
-# other lane has built by then); length law 163, closed loop 103, elastic 42, exact gravity 2.
+# lumped 3, Monte Carlo controlled 31 (measured after the closed loop: in the first lane it comes
+# when the other lane has built the closed loop); length law 163, closed loop 103, elastic 42,
+# exact gravity 2.
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
@@ -169,7 +170,7 @@ PATHS = {
     "stepper-held-tension": (stepper_held_tension, SETUP, 0),
     "montecarlo-rigid": (montecarlo_rigid, SETUP, 0),
     "lumped": (lumped, SETUP, 0),
-    "montecarlo-controlled": (montecarlo_controlled, SETUP, 0),   # after the closed loop, in the other lane
+    "montecarlo-controlled": (montecarlo_controlled, SETUP, 0),
     "length-law": (length_law, SETUP, 1),
     "closed-loop": (closed_loop, SETUP, 1),
     "elastic": (elastic, SETUP, 1),
