@@ -101,6 +101,18 @@ def length_law():
     summarize(sol)
 
 
+def length_law_tables():
+    """The length law's solution tabulated (analysis.trajectory) and its profile read in Python
+    (scenario.commanded_length_ratio): kernels' functions called one by one from Python."""
+    from . import solve
+    from ..analysis.trajectory import trajectory_columns
+    from ..scenario import commanded_length_ratio
+
+    law = _length_law(_venus_flyby()[1])
+    trajectory_columns(solve(law), samples=3)
+    commanded_length_ratio(law.nodes(), law.f_start)
+
+
 def closed_loop():
     """The controlled-capture optimiser's closed loop (core.control.closed_loop, as evaluate
     calls it)."""
@@ -172,6 +184,7 @@ PATHS = {
     "lumped": (lumped, SETUP, 0),
     "montecarlo-controlled": (montecarlo_controlled, SETUP, 0),
     "length-law": (length_law, SETUP, 1),
+    "length-law-tables": (length_law_tables, SETUP, 1),
     "closed-loop": (closed_loop, SETUP, 1),
     "elastic": (elastic, SETUP, 1),
     "exact-gravity": (exact_gravity, SETUP, 1),
