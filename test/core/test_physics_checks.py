@@ -141,3 +141,26 @@ def test_fixed_length_control_tension_matches_end_tension():
         tc = K.control_tension(f, y, sol.p, sol.node_f, sol.node_lambda)
         assert tc == pytest.approx(t1, rel=1e-3)
         assert K.tension_cm(f, y, sol.p) > t1  # eq (29) peaks at the centre of mass
+
+
+def test_the_released_bodies_dot_product_is_the_same_on_every_machine():
+    """conic.dot3 (the released bodies' vector algebra) is the fused accumulation
+    fma(a2, b2, fma(a1, b1, a0 b0)), each step rounded once, computed here exactly with fractions:
+    not whatever BLAS kernel numpy's ``@`` reaches on this CPU (with or without fused adds)."""
+    from fractions import Fraction
+
+    import numpy as np
+
+    from tether_capture.core.conic import dot3
+
+    def fma(x, y, z):
+        return float(Fraction(x) * Fraction(y) + Fraction(z))   # correctly rounded
+
+    rng = np.random.default_rng(26)
+    differs_from_plain = 0
+    for _ in range(500):
+        a, b = rng.normal(size=3) * 1e6, rng.normal(size=3) * 1e4
+        exact = fma(a[2], b[2], fma(a[1], b[1], float(a[0] * b[0])))
+        assert dot3(a, b) == exact
+        differs_from_plain += exact != (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2]
+    assert differs_from_plain > 50        # the two roundings are distinguishable: the check can fail

@@ -10,12 +10,36 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from . import errors
 from .kernels import conic_anomaly_rate, conic_radial_rate, conic_radius
 
 TWO_PI = 2.0 * math.pi
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """a * b + c rounded once (LLVM's llvm.fma: the CPU's fused multiply-add, or libm's fma where
+    there is none; correctly rounded either way)."""
+    def codegen(context, builder, signature, args):
+        d = ir.DoubleType()
+        return builder.call(builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d])), args)
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+@njit(cache=True)
+def dot3(a, b):
+    """The dot product of two 3-vectors, accumulated in a fixed order with fused multiply-adds.
+
+    Not numpy's ``@`` (nor ``np.linalg.norm``, which calls the same): numpy hands it to BLAS, and
+    OpenBLAS picks its kernel by the CPU at load, some accumulating with fused multiply-adds and
+    some without, so the released bodies of a lockstep run differed in their last bits from one
+    machine to another (the golden stream, every state after the cut). The reference stream was
+    recorded with the fused accumulation, which this is on every machine."""
+    return _fma(a[2], b[2], _fma(a[1], b[1], a[0] * b[0]))
 
 
 @njit(cache=True)
@@ -165,18 +189,18 @@ class KeplerBody:
         v0 = np.asarray(velocity, dtype=float)
         self.mu = float(mu)
         h = np.cross(r0, v0)
-        hn = float(np.linalg.norm(h))
+        hn = math.sqrt(dot3(h, h))
         if not hn > 0.0:
             raise errors.InputError("angular_momentum", hn, "> 0 (a body not on a radial line)")
-        rn = float(np.linalg.norm(r0))
-        e_vec = ((v0 @ v0 - self.mu / rn) * r0 - (r0 @ v0) * v0) / self.mu
-        self.eccentricity = float(np.linalg.norm(e_vec))
+        rn = math.sqrt(dot3(r0, r0))
+        e_vec = ((dot3(v0, v0) - self.mu / rn) * r0 - dot3(r0, v0) * v0) / self.mu
+        self.eccentricity = math.sqrt(dot3(e_vec, e_vec))
         self.slr = hn * hn / self.mu
         w = h / hn
         p_hat = e_vec / self.eccentricity if self.eccentricity > 1e-12 else r0 / rn
         self._p = p_hat
         self._q = np.cross(w, p_hat)
-        nu0 = math.atan2(float(r0 @ self._q), float(r0 @ self._p))
+        nu0 = math.atan2(dot3(r0, self._q), dot3(r0, self._p))
         self._t0 = time_from_periapsis(nu0, self.eccentricity, self.mu, self.slr)
 
     def state_after(self, dt: float):
