@@ -152,3 +152,115 @@ def test_the_integrator_choices_are_the_cores():
     from tether_capture.cli._common import INTEGRATORS
     from tether_capture.core.flyby import INTEGRATORS as CORE
     assert INTEGRATORS == CORE
+
+
+# --- every numeric option of every command, generated from the parsers and OPTION_RANGES ---------------------
+
+def _numeric_options():
+    """(words, option string, dest, type) of every numeric option of every command."""
+    for words, parser in cli.leaf_commands():
+        for a in parser._actions:
+            if a.option_strings and a.type in (float, int):
+                yield words, a.option_strings[0], a.dest, a.type
+
+
+def _outside(rng, kind):
+    """Values just outside a declared range (the bound itself where it is open), and NaN for floats."""
+    import math
+    shown, lo, hi, lo_open, hi_open = rng
+    values = []
+    for bound, is_open, away in ((lo, lo_open, -math.inf), (hi, hi_open, math.inf)):
+        if not math.isfinite(bound):
+            continue
+        if kind is int:
+            values.append(int(bound) if is_open else int(math.floor(bound)) - 1 if away < 0 else int(bound) + 1)
+        else:
+            values.append(bound if is_open else math.nextafter(bound, away))
+    if kind is float:
+        values.append(math.nan)
+    return values
+
+
+def _bad_value_cases():
+    from tether_capture.cli._common import option_range
+    cases = []
+    for words, opt, dest, kind in _numeric_options():
+        rng = option_range(words, dest)
+        if rng is None:
+            cases.append(pytest.param(words, opt, None, None, id=f"{' '.join(words)} {opt} has no declared range"))
+            continue
+        for v in _outside(rng, kind):
+            cases.append(pytest.param(words, opt, repr(v) if kind is float else str(v), rng[0],
+                                      id=f"{' '.join(words)} {opt}={v!r}"))
+    return cases
+
+
+BAD_VALUE_CASES = _bad_value_cases()
+
+
+def test_the_generated_cases_cover_every_numeric_option():
+    """The table below is read from the parsers: every numeric option of every command is in it
+    (with at least one value outside its range), so a flag added later is covered the day it is."""
+    covered = {(c.values[0], c.values[1]) for c in BAD_VALUE_CASES}
+    assert covered == {(w, o) for w, o, _, _ in _numeric_options()}
+    assert len({o for _, o in covered}) > 35 and len(BAD_VALUE_CASES) > 150
+
+
+@pytest.mark.parametrize("words,opt,value,name", BAD_VALUE_CASES)
+def test_every_numeric_option_refuses_a_value_outside_its_declared_range(capsys, words, opt, value, name):
+    """Exit 2, one line naming the parameter and its range, one JSON object with --json; refused as
+    the option is read, before the command starts (a progress bar, a directory): nothing else of the
+    command line is needed, so none is given."""
+    assert name is not None, f"{' '.join(words)} {opt}: no range declared in cli/_common.py's OPTION_RANGES"
+    code = cli.main([*words, f"{opt}={value}", "--json"])
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, (code, err[-400:])
+    assert name.split(" ")[0] in lines[0] and "allowed" in lines[0], lines[0]
+    assert json.loads(out)["exit_status"] == 2 and len(out.strip().splitlines()) == 1
+
+
+# the cases a red-team pass found running until killed, or failing late: each is refused at once
+WHY = [
+    (["threebody", "--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "0.16", "--orientations", "999999999"],
+     "orientations"),
+    (["threebody", "--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "0.16", "--orbits", "1000",
+      "--orientations", "100"], "orbits x orientations"),
+    (["elastic", *VENUS, "--segments", "2000"], "segments"),
+    (["elastic", *VENUS, "--segments", "100000000"], "segments"),
+    (["elastic", *VENUS, "--young-gpa", "1e6"], "young_gpa"),
+    (["elastic", *VENUS, "--young-gpa", "1e300"], "young_gpa"),
+    (["elastic", *VENUS, "--tether-mass-kg", "1e300"], "tether_mass_kg"),
+    (["sweep-length", "--planet", "venus", "--theta-step-deg", "0"], "theta_step_deg"),
+    (["sweep-length", "--planet", "venus", "--theta-step-deg", "nan"], "theta_step_deg"),
+    (["map", "contour", "--theta-step-deg", "0"], "theta_step_deg"),
+    (["map", "propellant", "--theta-step-deg", "-0"], "theta_step_deg"),
+]
+
+
+@pytest.mark.parametrize("argv,name", WHY, ids=[" ".join(a[:1] + a[-2:]) for a, _ in WHY])
+def test_costly_or_late_failing_values_are_refused_first(capsys, argv, name):
+    """With the progress bar on (no --no-progress): the value is refused before it is drawn."""
+    code, out, err = run(capsys, *argv, "--json")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and name in lines[0] and "Traceback" not in err, err[-300:]
+    assert json.loads(out)["exit_status"] == 2
+
+
+def test_a_threebody_orbit_count_beyond_the_product_guard_is_refused_in_the_analysis_too():
+    from tether_capture.analysis.beyond import threebody_check
+    from tether_capture.core import InputError
+    with pytest.raises(InputError, match="orbits x orientations"):
+        threebody_check("venus", 95.0, 0.16, orbits=500.0, orientations=300)
+
+
+@pytest.mark.parametrize("given", [".", "dir/"])
+def test_simulate_out_naming_a_directory_writes_inside_it(capsys, tmp_path, monkeypatch, given):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "dir").mkdir()
+    code, out, err = run(capsys, "simulate", *VENUS, "--out", given, "--no-plot", "--samples", "11", "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    where = tmp_path / given.rstrip("/")
+    assert Path(obj["trajectory_file"]).resolve() == (where / "simulate_venus.csv").resolve()
+    assert not (tmp_path / "dir.csv").exists()

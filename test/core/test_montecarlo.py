@@ -358,6 +358,14 @@ BAD = [
     ("base: {planet: venus, theta0_deg: 95}\nreliability: 1.5\n", "reliability"),
     ("base: {planet: venus, theta0_deg: 95\n", "dispersion_file"),
     ("base: {planet: venus, theta0_deg: 95}\nsamplez: 3\n", "samplez"),
+    # a Table 3 point's numbers in the scenario file's ranges, not only finite
+    ("base: {planet: venus, theta0_deg: 1.0e300}\n", "base.theta0_deg"),
+    ("base: {planet: venus, theta0_deg: 95, theta_rate0_deg_s: 50}\n", "base.theta_rate0_deg_s"),
+    ("base: {planet: venus, theta0_deg: 95, tether_mass_kg: 1.0e300}\n", "base.tether_mass_kg"),
+    # the cost of the whole study: 3,000 factors of 2,000 samples each (6e6 flybies per dispersion)
+    ("base: {planet: venus, theta0_deg: 95}\nsamples: 2000\ndispersions: {theta0_deg: {sigma: 1}, "
+     "theta_rate0_deg_s: {sigma: 0.01}}\nscale_study: {samples: 2000, factors: ["
+     + ", ".join(str(0.001 * (i + 1)) for i in range(3000)) + "]}\n", "scale_study"),
 ]
 
 
@@ -385,3 +393,17 @@ def test_shipped_examples_load():
     for path in sorted(CONFIG.glob("*.yaml")):
         study = M.load_study(path)
         assert study.samples >= 1000 and study.dispersions, path
+
+
+def test_a_stopped_sampling_keeps_the_json_promise(tmp_path, capsys, monkeypatch):
+    """SIGINT while sampling (the analysis raises SearchInterrupted between chunks): exit 130 and,
+    with --json, one JSON object saying so (it printed nothing on stdout)."""
+    def stopped(*_a, **_k):
+        raise SearchInterrupted("stopped after 3 of 12 chunks")
+    monkeypatch.setattr(M, "run", stopped)
+    rc = cli.main(["montecarlo", str(CONFIG / "venus_theta0_uniform.yaml"), "--out", str(tmp_path), "--json"])
+    cap = capsys.readouterr()
+    assert rc == 130
+    lines = cap.out.strip().splitlines()
+    assert len(lines) == 1 and json.loads(lines[0])["interrupted"] is True and json.loads(lines[0])["exit_status"] == 130
+    assert len(cap.err.strip().splitlines()) == 1 and "resume" in cap.err

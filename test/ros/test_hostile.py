@@ -50,17 +50,6 @@ def _base(tmp, bag):
     }
 
 
-def _commands(parser, prefix=()):
-    """(command words, parser) for every leaf command of the command line."""
-    import argparse
-    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-    if not subs:
-        yield prefix, parser
-        return
-    for name, p in subs[0].choices.items():
-        yield from _commands(p, prefix + (name,))
-
-
 def _numeric_options(parser):
     for a in parser._actions:
         if a.option_strings and a.type in (float, int):
@@ -108,7 +97,7 @@ def alarm():
 def test_every_numeric_option_refuses_hostile_values(tmp_path, capsys, small_bag, alarm):
     base = _base(tmp_path, small_bag)
     tried = 0
-    for words, parser in _commands(cli.build_parser()):
+    for words, parser in cli.leaf_commands():
         argv0 = list(words) + base.get(words, [])
         for opt, kind in _numeric_options(parser):
             for value in HOSTILE_NUMBERS + (["999999999999999999", "-999999999999999999"] if kind is int else []):

@@ -22,6 +22,12 @@ from ..outputs import ensure_writable_dir, save_figure, write_json
 from . import search as S
 
 DEFAULT_ORIENTATIONS = 12
+# The cost guards: each orientation propagates the payload for ``orbits`` periods, so the work is
+# their product (the default 10 orbits x 12 orientations is 120 orbits); a 1-degree turn of the
+# apse line (360) is the finest that means anything here.
+MAX_ORIENTATIONS = 360
+MAX_ORBITS = 1000.0
+MAX_ORBITS_IN_ALL = 10_000
 
 
 def _plt():
@@ -57,8 +63,10 @@ def threebody_check(planet: str, theta0_deg: float, rate_deg_s: float, orbits: f
     spaced rotations of the flyby plane (prograde, in the planet's orbital plane); the first is the
     Hohmann-arrival orientation."""
     from ..core import errors
-    errors.positive("orbits", orbits)
+    errors.in_range("orbits", orbits, 0.0, MAX_ORBITS, low_open=True)
     n_orient = errors.integer_at_least("orientations", orientations, 1)
+    errors.cost("orientations", orientations, n_orient, MAX_ORIENTATIONS, "orientations")
+    errors.cost("orbits x orientations", (orbits, n_orient), orbits * n_orient, MAX_ORBITS_IN_ALL, "orbits in all")
     sizing, el = released_payload(planet, theta0_deg, rate_deg_s)
     helio = data.heliocentric(planet)
     mu = data.arrival(planet).mu

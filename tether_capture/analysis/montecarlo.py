@@ -247,17 +247,16 @@ def _resolve_base(raw, source_dir: Path) -> dict:
         if "planet" not in raw or "theta0_deg" not in raw:
             raise InputError("base", raw, "planet and theta0_deg (a Table 3 point) or scenario: FILE")
         arr = data.arrival(raw["planet"])
-        length = errors.positive("base.length_km", raw.get("length_km", ps.length / 1e3)) * 1e3
+        length = _base_value("length_km", raw.get("length_km", ps.length / 1e3), "tether_length_m", 1e3)
         base = {"kind": "rigid", "planet": str(raw["planet"]).strip().lower(),
                 "mu": arr.mu, "v_inf_m_s": arr.v_infinity, "periapsis_m": arr.periapsis_radius,
                 "m1": ps.main_mass, "m2": ps.payload_mass, "length_m": length,
-                "theta0": math.radians(errors.finite("base.theta0_deg", raw["theta0_deg"])),
-                "theta_rate0": math.radians(errors.finite("base.theta_rate0_deg_s", raw.get("theta_rate0_deg_s", 0.0))),
-                "phi0": math.radians(errors.in_range("base.phi0_deg", raw.get("phi0_deg", 0.0), -90.0, 90.0,
-                                                     low_open=True, high_open=True)),
-                "phi_rate0": math.radians(errors.finite("base.phi_rate0_deg_s", raw.get("phi_rate0_deg_s", 0.0))),
+                "theta0": math.radians(_base_value("theta0_deg", raw["theta0_deg"])),
+                "theta_rate0": math.radians(_base_value("theta_rate0_deg_s", raw.get("theta_rate0_deg_s", 0.0))),
+                "phi0": math.radians(_base_value("phi0_deg", raw.get("phi0_deg", 0.0))),
+                "phi_rate0": math.radians(_base_value("phi_rate0_deg_s", raw.get("phi_rate0_deg_s", 0.0))),
                 "margin_rad": ps.asymptote_margin_rad, "rtol": 1e-9, "atol": 1e-9,
-                "design_mass_kg": errors.positive("base.tether_mass_kg", raw["tether_mass_kg"])
+                "design_mass_kg": _base_value("tether_mass_kg", errors.positive("base.tether_mass_kg", raw["tether_mass_kg"]))
                 if "tether_mass_kg" in raw else None}
     base.update(strength_pa=mat.strength, density_kg_m3=mat.density, safety_factor=mat.safety_factor)
     # the nominal eq-30 mass: the base case sized (rigid length: the whole flyby)
@@ -269,6 +268,18 @@ def _resolve_base(raw, source_dir: Path) -> dict:
             raise InputError("base.tether_mass_kg", 0.0, "> 0 for a controlled scenario (the flown tether)")
         base["design_mass_kg"] = nominal.tether_mass
     return base
+
+
+def _base_value(name, value, schema_name=None, scale=1.0):
+    """A Table 3 point's ``base.<name>`` in the range the scenario file gives that parameter
+    (scenario.SCHEMA, ``schema_name``; ``scale`` from the point's unit to the parameter's), in the
+    parameter's unit."""
+    from ..scenario import check_value
+    try:
+        return check_value(schema_name or name, value * scale if isinstance(value, float) or (
+            isinstance(value, int) and not isinstance(value, bool)) else value)
+    except InputError as exc:
+        raise InputError(f"base.{name}", value, exc.allowed) from None
 
 
 def study_from_dict(raw, source: str = "<dict>", source_dir: Path | None = None) -> Study:
@@ -314,6 +325,7 @@ def study_from_dict(raw, source: str = "<dict>", source_dir: Path | None = None)
     capture = check_criterion(raw.get("capture", "bound"))
     k = errors.in_range("hill_fraction", raw.get("hill_fraction", STABLE_HILL_FRACTION), 0.0, 10.0, low_open=True)
     study = Study(base, dispersions, samples, seed, rel, chunk, factors, scale_samples, source, capture, k)
+    check_cost(study)
     if study.controlled:
         # the nominal eq-30 mass of a controlled case: the undispersed closed loop's
         nominal = evaluate_sample(replace(study, dispersions={}), 0)
@@ -631,6 +643,18 @@ def variants(study: Study) -> list:
                 if fct != 1.0:
                     out.append((f"{name}@{fct:g}", {name: fct}, n))
     return out
+
+
+def check_cost(study: Study) -> None:
+    """Every flyby the study draws, the main study's and each scale-study variant's (dispersions x
+    factors x samples), at most MAX_SAMPLES in all: refused before any is drawn, naming the count
+    that makes it."""
+    main = study.samples
+    total = sum(n for _, _, n in variants(study))
+    if total > main:
+        errors.cost("scale_study", f"{len(study.scale_factors)} factors x {study.scale_samples} samples",
+                    total, MAX_SAMPLES, "samples in all")
+    errors.cost("samples", main, main, MAX_SAMPLES, "samples")
 
 
 def chunk_specs(study: Study) -> list:

@@ -46,6 +46,19 @@ def build_parser():
     return ap
 
 
+def leaf_commands(parser=None, words=()):
+    """(command words, parser) of every command of the command line (``map contour`` is
+    ("map", "contour")), read from the parser itself: what the tests generate their cases from."""
+    import argparse
+    parser = build_parser() if parser is None else parser
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield words, parser
+        return
+    for name, p in subs[0].choices.items():
+        yield from leaf_commands(p, words + (name,))
+
+
 def _split_ros_args(argv):
     """(the command's own arguments, everything from the first --ros-args on)."""
     if "--ros-args" in argv:

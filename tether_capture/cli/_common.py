@@ -66,10 +66,113 @@ class Parser(argparse.ArgumentParser):
         if action.type in (float, int):
             from ..core.errors import short_repr
             try:
-                return strict_number(arg_string, action.type)
+                value = strict_number(arg_string, action.type)
             except ValueError as exc:
                 raise argparse.ArgumentError(action, f"invalid value {short_repr(arg_string)}: allowed {exc}") from None
+            # in its declared range, checked here: before the command runs at all (no progress
+            # bar, directory or file comes first), whatever else the command line lacks
+            check_option_range(tuple(self.prog.split()[1:]), action.dest, action.type, value)
+            return value
         return super()._get_value(action, arg_string)
+
+
+# The declared range of every numeric option of the command line, checked as the option is parsed
+# (``Parser``), before the command does anything: no progress bar, directory or file comes first.
+# Keyed by the option's dest, or (command words..., dest) where one command gives it another range.
+# An entry is either the option's own range,
+#   (parameter shown, low, high, low_open, high_open),
+# or where a file's parameter holds the range already, a reference to it (in the option's unit:
+# the option's value times ``scale`` is the parameter's),
+#   ("scenario", parameter, scale, shown) (scenario.py's SCHEMA) or ("case", ...) (a control case
+#   file's, analysis/control.py's CASE_SCHEMA); or a count whose ceiling is a module's cost guard,
+#   ("limit", module, constant, low, shown[, low_open]): [low, module.constant] ((low, ...] if low_open).
+# A numeric option without an entry is a test failure (test_hostile.py generates its cases here).
+_KM = 1e3
+OPTION_RANGES = {
+    "atol": ("scenario", "atol", 1.0, "atol"),
+    "rtol": ("scenario", "rtol", 1.0, "rtol"),
+    ("replay", "atol"): ("atol", 0.0, 1.0, False, False),
+    ("replay", "rtol"): ("rtol", 0.0, 1.0, False, False),
+    "damping_ratio": ("scenario", "damping_ratio", 1.0, "damping_ratio"),
+    "density_kg_m3": ("tether_density_kg_m3", 0.0, 1e5, True, False),
+    "diameter_mm": ("diameter_mm", 0.0, 1e4, False, False),
+    "domain_id": ("domain_id", 0, 232, False, False),
+    "foxglove": ("foxglove", 0, 65535, False, False),
+    "hill_fraction": ("case", "hill_fraction", 1.0, "hill_fraction"),
+    "length_cap_km": ("case", "length_cap_m", _KM, "length_cap_km"),
+    "length_km": ("scenario", "tether_length_m", _KM, "length_km"),
+    "line_density_kg_km": ("line_density_kg_km", 0.0, 1e6, False, False),
+    "main_mass_kg": ("scenario", "main_spacecraft_mass_kg", 1.0, "main_mass_kg"),
+    "payload_mass_kg": ("scenario", "payload_mass_kg", 1.0, "payload_mass_kg"),
+    "max_evaluations": ("max_evaluations", 1, 1e7, False, False),
+    "mu_m3_s2": ("mu_m3_s2", 0.0, 1e21, True, False),
+    "orbits": ("limit", "analysis.beyond", "MAX_ORBITS", 0.0, "orbits", True),
+    "orientations": ("limit", "analysis.beyond", "MAX_ORIENTATIONS", 1, "orientations"),
+    "periapsis_km": ("periapsis_km", 0.0, 1e10, True, False),   # and above the planet's surface
+    "phi0_deg": ("scenario", "phi0_deg", 1.0, "phi0_deg"),
+    "phi_rate0_deg_s": ("scenario", "phi_rate0_deg_s", 1.0, "phi_rate0_deg_s"),
+    "phi_max_deg": ("phi_max_deg", 0.0, 89.0, False, False),
+    "phi_step_deg": ("phi_step_deg", 0.0, 90.0, True, False),
+    "rate0_deg_s": ("scenario", "theta_rate0_deg_s", 1.0, "rate0_deg_s"),
+    "rate_max_deg_s": ("rate_max_deg_s", -10.0, 10.0, False, False),
+    ("map", "contour", "rate_max_deg_s"): ("rate_max_deg_s", 0.0, 10.0, False, False),
+    "rate_min_deg_s": ("rate_min_deg_s", -10.0, 10.0, False, False),
+    "rate_step_deg_s": ("rate_step_deg_s", 0.0, 10.0, True, False),
+    "real_time_factor": ("scenario", "real_time_factor", 1.0, "real_time_factor"),
+    "safety_factor": ("safety_factor", 1.0, 100.0, False, False),
+    ("simulate", "samples"): ("samples", 2, 1e7, False, False),
+    ("montecarlo", "samples"): ("limit", "analysis.montecarlo", "MAX_SAMPLES", 1, "samples"),
+    ("montecarlo", "seed"): ("seed", 0, 10**18 - 1, False, False),
+    ("optimize-control", "seed"): ("case", "seed", 1, "seed"),
+    "segments": ("limit", "core.lumped", "MAX_SEGMENTS", 0, "segments"),
+    "step_s": ("scenario", "step_s", 1.0, "step_s"),
+    "strength_pa": ("tether_strength_pa", 0.0, 1e13, True, False),
+    "tether_mass_kg": ("scenario", "tether_mass_kg", 1.0, "tether_mass_kg"),
+    ("elastic", "tether_mass_kg"): ("tether_mass_kg", 0.0, 1e12, True, False),
+    "theta0_deg": ("scenario", "theta0_deg", 1.0, "theta0_deg"),
+    "theta_step_deg": ("theta_step_deg", 0.0, 360.0, True, False),
+    ("map", "inclination", "theta_step_deg"): ("theta_step_deg", 0.0, 180.0, True, False),
+    "v_inf_km_s": ("v_inf_km_s (a flyby needs a hyperbolic arrival)", 0.0, 1e3, True, False),
+    "workers": ("limit", "analysis.search", "MAX_WORKERS", 1, "workers"),
+    "young_gpa": ("scenario", "young_modulus_pa", 1e9, "young_gpa"),
+}
+
+
+def option_range(words, dest):
+    """(parameter shown, low, high, low_open, high_open) of option ``dest`` of the command ``words``
+    (a tuple of command words), in the option's unit; None when none is declared."""
+    entry = None
+    for n in range(len(words), -1, -1):
+        entry = OPTION_RANGES.get(tuple(words[:n]) + (dest,) if n else dest)
+        if entry is not None:
+            break
+    if entry is None or entry[0] not in ("scenario", "case", "limit"):
+        return entry
+    if entry[0] == "limit":
+        import importlib
+        _, module, constant, low, shown, *low_open = entry
+        return (shown, low, getattr(importlib.import_module("tether_capture." + module), constant),
+                bool(low_open and low_open[0]), False)
+    source, name, scale, shown = entry
+    if source == "scenario":
+        from ..scenario import ALL_SCHEMA as schema
+    else:
+        from ..analysis.control import CASE_SCHEMA as schema
+    _, lo, hi, lo_open, hi_open = schema[name][2]
+    return (shown, lo / scale, hi / scale, lo_open, hi_open)
+
+
+def check_option_range(words, dest, kind, value) -> None:
+    """The value of option ``dest`` of the command ``words`` in its declared range (InputError naming
+    the parameter); an option without one is passed (test_hostile.py fails on it)."""
+    rng = option_range(words, dest)
+    if rng is None:
+        return
+    from ..core import errors
+    shown, lo, hi, lo_open, hi_open = rng
+    if kind is int:
+        errors.integer_at_least(shown, value, int(math.ceil(lo)))
+    errors.in_range(shown, value, lo, hi, low_open=lo_open, high_open=hi_open)
 
 
 def json_safe(obj):
@@ -137,9 +240,7 @@ class StopOnSignal:
 
 
 def set_domain_id(domain_id):
-    """ROS_DOMAIN_ID for this command's suite runs (0..232), set before anything starts rclpy."""
-    from ..core import errors
-    errors.in_range("domain_id", domain_id, 0, 232)
+    """ROS_DOMAIN_ID for this command's suite runs (in range: OPTION_RANGES), set before anything starts rclpy."""
     os.environ["ROS_DOMAIN_ID"] = str(int(domain_id))
 
 
@@ -152,9 +253,10 @@ def add_capture_args(ap, default="margin",
 
 
 def checked_hill_fraction(value: float) -> float:
-    """--hill-fraction, validated: (0, 10] Hill radii."""
+    """--hill-fraction, in its range (OPTION_RANGES: a control case file's, (0, 10] Hill radii)."""
     from ..core import errors
-    return errors.in_range("hill_fraction", value, 0.0, 10.0, low_open=True)
+    shown, lo, hi, lo_open, hi_open = option_range((), "hill_fraction")
+    return errors.in_range(shown, value, lo, hi, low_open=lo_open, high_open=hi_open)
 
 
 def capture_rule(args):
@@ -262,44 +364,32 @@ def add_gravity_arg(ap):
 
 
 def flyby_from_args(args):
-    """The Flyby that --planet/--theta0-deg/... describe (Table 1 for the rest)."""
+    """The Flyby that --planet/--theta0-deg/... describe (Table 1 for the rest). Every number is in
+    its OPTION_RANGES range already (check_option_ranges); the periapsis is also above the planet."""
     from dataclasses import replace
 
     from .. import data
     from ..core import Arrival, Material, errors
 
-    from ..scenario import MAX_MASS_KG
-
     ps = data.paper_system()
     arrival = data.arrival(args.planet)
-    errors.in_range("rtol", args.rtol, 1e-14, 1e-2)
-    errors.in_range("atol", args.atol, 1e-16, 1e-2)
     if args.v_inf_km_s is not None or args.periapsis_km is not None or args.mu_m3_s2 is not None:
         arrival = Arrival(
-            arrival.mu if args.mu_m3_s2 is None else errors.in_range("mu_m3_s2", args.mu_m3_s2, 0.0, 1e21,
-                                                                     low_open=True),
-            arrival.v_infinity if args.v_inf_km_s is None else errors.in_range(
-                "v_inf_km_s (a flyby needs a hyperbolic arrival)", args.v_inf_km_s, 0.0, 1e3, low_open=True) * 1e3,
+            arrival.mu if args.mu_m3_s2 is None else args.mu_m3_s2,
+            arrival.v_infinity if args.v_inf_km_s is None else args.v_inf_km_s * 1e3,
             arrival.periapsis_radius if args.periapsis_km is None else errors.in_range(
                 "periapsis_km", args.periapsis_km, data.planet_radius(args.planet) / 1e3, 1e10,
                 low_open=True) * 1e3)
     material = Material(
-        ps.material.strength if args.strength_pa is None else errors.in_range(
-            "tether_strength_pa", args.strength_pa, 0.0, 1e13, low_open=True),
-        ps.material.density if args.density_kg_m3 is None else errors.in_range(
-            "tether_density_kg_m3", args.density_kg_m3, 0.0, 1e5, low_open=True),
-        ps.material.safety_factor if args.safety_factor is None else errors.in_range(
-            "safety_factor", args.safety_factor, 1.0, 100.0))
+        ps.material.strength if args.strength_pa is None else args.strength_pa,
+        ps.material.density if args.density_kg_m3 is None else args.density_kg_m3,
+        ps.material.safety_factor if args.safety_factor is None else args.safety_factor)
     ps = replace(ps, material=material,
-                 main_mass=ps.main_mass if args.main_mass_kg is None else errors.in_range(
-                     "main_mass_kg", args.main_mass_kg, 0.0, MAX_MASS_KG, low_open=True),
-                 payload_mass=ps.payload_mass if args.payload_mass_kg is None else errors.in_range(
-                     "payload_mass_kg", args.payload_mass_kg, 0.0, MAX_MASS_KG, low_open=True))
-    length = ps.length if args.length_km is None else errors.positive("length_km", args.length_km) * 1e3
-    ic = (math.radians(errors.in_range("theta0_deg", args.theta0_deg, -360.0, 360.0)),
-          math.radians(errors.in_range("rate0_deg_s", args.rate0_deg_s, -10.0, 10.0)),
-          math.radians(errors.in_range("phi0_deg", args.phi0_deg, -90.0, 90.0, low_open=True, high_open=True)),
-          math.radians(errors.in_range("phi_rate0_deg_s", args.phi_rate0_deg_s, -10.0, 10.0)))
+                 main_mass=ps.main_mass if args.main_mass_kg is None else args.main_mass_kg,
+                 payload_mass=ps.payload_mass if args.payload_mass_kg is None else args.payload_mass_kg)
+    length = ps.length if args.length_km is None else args.length_km * 1e3
+    ic = (math.radians(args.theta0_deg), math.radians(args.rate0_deg_s), math.radians(args.phi0_deg),
+          math.radians(args.phi_rate0_deg_s))
     return data.paper_flyby(args.planet, *ic, system=ps.system(length), arrival_conditions=arrival), ps, arrival
 
 

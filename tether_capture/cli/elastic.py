@@ -11,12 +11,13 @@ HELP = "an elastic tether: eq (15) with T = EA (l/l0 - 1), and a lumped-mass che
 
 def add_arguments(el):
     add_flyby_args(el)
-    el.add_argument("--young-gpa", type=float, default=100.0, help="Young's modulus E (default 100 GPa)")
+    el.add_argument("--young-gpa", type=float, default=100.0, help="Young's modulus E, at most 1e4 GPa (default 100 GPa)")
     el.add_argument("--damping-ratio", type=float, default=1e-3, help="axial damping ratio (default 0.001)")
     el.add_argument("--tabulated", choices=("stretched", "unstretched"), default="stretched",
                     help="the tether length is the settled length at the start (default) or the rest length")
     el.add_argument("--start", choices=("settled", "slack"), default="settled")
-    el.add_argument("--segments", type=int, default=0, help="also run the lumped-mass chain with N >= 1 segments (default 0: no chain)")
+    el.add_argument("--segments", type=int, default=0,
+                    help="also run the lumped-mass chain with N segments, 1..64 (default 0: no chain)")
     el.add_argument("--tether-mass-kg", type=float, default=None,
                     help="tether mass (default: sized for the elastic tether, eqs 30-31)")
 
@@ -29,11 +30,11 @@ def main(args):
     if args.gravity != "second-order":     # the elastic model is eq (15)'s second-order gravity only
         raise errors.InputError("gravity", args.gravity, "second-order (the elastic tether has no exact-gravity model)")
     flyby, ps, _ = flyby_from_args(args)
-    el = Elasticity(errors.positive("young_gpa", args.young_gpa) * 1e9, args.damping_ratio, args.tabulated, args.start)
+    el = Elasticity(args.young_gpa * 1e9, args.damping_ratio, args.tabulated, args.start)
     if args.tether_mass_kg is None:
         r = size_elastic(flyby, ps.material, el, args.rtol, args.atol)
     else:
-        r = simulate_elastic(flyby, ps.material, el, errors.positive("tether_mass_kg", args.tether_mass_kg),
+        r = simulate_elastic(flyby, ps.material, el, args.tether_mass_kg,
                              args.rtol, args.atol)
     from ..core import BODY_PAYLOAD, body_elements
     hill = hill_fields(args.planet, body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)["apoapsis_m"])
@@ -53,7 +54,7 @@ def main(args):
             f"axial inertia; spring {r.spring_tension_max:.1f} N, the tether's mean), break load "
             f"{r.break_load:.1f} N\n  {hill_text(hill)}")
     if args.segments:
-        c = simulate_lumped(flyby, ps.material, el, errors.integer_at_least("segments", args.segments, 1),
+        c = simulate_lumped(flyby, ps.material, el, args.segments,
                             tether_mass=r.tether_mass)
         out["lumped"] = {"segments": c.segments, "e2_min": c.e2_min, "tension_max_n": c.tension_max,
                          "e2_difference": c.e2_min - r.e2_min}

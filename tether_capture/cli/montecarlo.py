@@ -1,10 +1,10 @@
 """``tether-capture montecarlo``: Monte Carlo dispersions: capture probability and robust tether mass."""
 from __future__ import annotations
 
-import sys
+import signal
 from pathlib import Path
 
-from ._common import EXIT_OK, emit, StopOnSignal, add_capture_args, checked_hill_fraction
+from ._common import EXIT_OK, emit, fail, StopOnSignal, add_capture_args, checked_hill_fraction
 
 NAME = "montecarlo"
 HELP = "Monte Carlo dispersions: capture probability and robust tether mass"
@@ -31,16 +31,13 @@ def main(args):
 
     from ..analysis import montecarlo as M
     from ..analysis.search import SearchInterrupted
-    from ..core import errors
 
     study = M.load_study(args.dispersions)
     if args.samples is not None:
-        study = replace(study, samples=errors.integer_at_least("samples", args.samples, 1))
-        errors.cost("samples", args.samples, args.samples, M.MAX_SAMPLES, "samples")
+        study = replace(study, samples=args.samples)     # in range (cli/_common.py's OPTION_RANGES)
+        M.check_cost(study)
     if args.seed is not None:
-        study = replace(study, seed=errors.integer_at_least("seed", args.seed, 0))
-    if args.workers is not None:
-        errors.integer_at_least("workers", args.workers, 1)
+        study = replace(study, seed=args.seed)
     if args.capture is not None:
         study = replace(study, capture=args.capture)
     if args.hill_fraction is not None:
@@ -52,8 +49,8 @@ def main(args):
         res = M.run(study, out, scheduler=args.scheduler, workers=args.workers, progress=bar, interrupt=stop,
                     fresh=args.fresh)
     except SearchInterrupted as exc:
-        print(f"tether-capture: montecarlo stopped: {exc}; run the same command again to resume", file=sys.stderr)
-        return 128 + (stop.signum or 2)
+        return fail(f"tether-capture: montecarlo stopped: {exc}; run the same command again to resume",
+                    128 + (stop.signum or signal.SIGINT), args.json, interrupted=True)
     finally:
         stop.restore()
         if bar:

@@ -15,7 +15,8 @@ def add_arguments(s):
     g = s.add_mutually_exclusive_group()
     g.add_argument("--line-density-kg-km", type=float, default=None, help="tether mass per length (default 0)")
     g.add_argument("--diameter-mm", type=float, default=None, help="tether diameter, Table 1 material")
-    s.add_argument("--out", default=None, help="output prefix (default: out/simulate_<planet>)")
+    s.add_argument("--out", default=None, help="output prefix (default: out/simulate_<planet>); a directory "
+                   "(an existing one, or a path ending in /) gets simulate_<planet>.* inside it")
     s.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format")
     s.add_argument("--samples", type=int, default=1001, help="trajectory samples, uniform in true anomaly")
     s.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
@@ -23,22 +24,20 @@ def add_arguments(s):
 
 def main(args):
     from ..analysis.trajectory import flyby_figure, trajectory_columns
-    from ..core import BODY_PAYLOAD, body_elements, errors, simulate
+    from ..core import BODY_PAYLOAD, body_elements, simulate
     from ..core.system import area_from_diameter
     from ..outputs import ensure_writable_dir, save_figure, write_json, write_table
 
     flyby, ps, _ = flyby_from_args(args)
     if args.diameter_mm is not None:
-        d = errors.in_range("diameter_mm", args.diameter_mm, 0.0, 1e4) * 1e-3
+        d = args.diameter_mm * 1e-3
         mt = ps.material.density * area_from_diameter(d) * flyby.system.length
     else:
-        lin = 0.0 if args.line_density_kg_km is None else errors.in_range(
-            "line_density_kg_km", args.line_density_kg_km, 0.0, 1e6)
+        lin = 0.0 if args.line_density_kg_km is None else args.line_density_kg_km
         mt = lin * flyby.system.length / 1e3
     flyby = flyby.with_system(flyby.system.with_tether_mass(mt))
-    samples = errors.integer_at_least("samples", args.samples, 2)
-    errors.cost("samples", samples, samples, 1e7, "samples")
-    out = Path(args.out) if args.out else Path("out") / f"simulate_{args.planet.lower()}"
+    samples = args.samples            # in range (cli/_common.py's OPTION_RANGES)
+    out = _out_prefix(args.out, f"simulate_{args.planet.lower()}")
     ensure_writable_dir(out.parent if out.parent != Path("") else Path("."), "out")
     if args.gravity == "exact":
         return _simulate_exact(args, flyby, mt, samples, out)
@@ -77,6 +76,18 @@ def main(args):
             + (f", {result['figure_file']}" if "figure_file" in result else ""))
     emit(args, result, text)
     return EXIT_OK
+
+
+def _out_prefix(text, name: str) -> Path:
+    """The prefix of the outputs' names: ``text`` itself, or ``name`` inside it when it names a
+    directory (an existing one, ``.``, or a path ending in a separator), out/``name`` by default."""
+    import os
+    if text is None:
+        return Path("out") / name
+    out = Path(text)
+    if out.is_dir() or text.endswith((os.sep, "/")) or out.name in ("", ".", ".."):
+        return out / name
+    return out
 
 
 def _simulate_exact(args, flyby, mt, samples, out):

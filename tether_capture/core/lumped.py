@@ -31,6 +31,11 @@ from .exact_gravity import dense_extremum
 from .flyby import Flyby
 from .system import Material
 
+# The cost guard on the chain: its stiff axial modes set the step (a segment N times shorter rings
+# N times faster) and every step moves N + 1 masses, so the work grows as N^2: 8 segments take
+# about 16 s, 64 about 64 times that; 2000 would take days.
+MAX_SEGMENTS = 64
+
 LUMPED_TOLERANCE = 1e-10
 
 # parameters
@@ -157,6 +162,7 @@ def simulate_lumped(flyby: Flyby, material: Material, elasticity: Elasticity = E
     from scipy.integrate import solve_ivp
 
     n = errors.integer_at_least("segments", segments, 1)
+    errors.cost("segments", segments, n, MAX_SEGMENTS, "segments")
     t0 = time.perf_counter()
     fb, p = elastic_flyby(flyby, material, elasticity, tether_mass)
     m1, m2, mt = K.masses(p)
