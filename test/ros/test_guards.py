@@ -73,6 +73,51 @@ def test_spoofed_inputs_do_not_change_the_result(controlled):
         assert nodes["length_profile"].clock_guard.rejected >= sp[0].sent - 1
 
 
+class FutureTicker(Node):
+    """In the run's own context (its namespace, so its /clock reaches the length profile): twice,
+    ticks from the future, one 100000 s into the flyby and one five steps ahead."""
+
+    def __init__(self, context, step_s):
+        super().__init__("future_ticker", context=context)
+        self.clock = self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK)
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self.on_state, qos.STREAM)
+        self.step_s, self.sent = step_s, 0
+
+    def tick(self, t):
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = int(t), int(round((t - int(t)) * 1e9))
+        self.clock.publish(c)
+        self.sent += 1
+
+    def on_state(self, m):
+        if m.step in (4, 9) and not m.finished:
+            self.tick(100000.0)
+            self.tick((m.step + 5) * self.step_s)
+
+
+def test_a_tick_from_the_future_changes_nothing_and_is_counted():
+    scen = scenario("table3_venus", controller=True, step_s=50.0)
+    clean = run_suite(scen)
+    ft = []
+    r = run_suite(scen, extra_nodes=[lambda ctx: ft.append(FutureTicker(ctx, 50.0)) or ft[0]])
+    assert ft[0].sent == 4
+    assert r.fault == FAULT_NONE and r.stale_commands == 0 and r.steps == clean.steps
+    assert r.release.step == clean.release.step
+    assert r.release.payload.eccentricity == clean.release.payload.eccentricity
+    assert r.extra["nodes"]["length_profile"].clock_guard.rejected == 4
+
+
+def test_the_clock_guard_follows_one_time_line():
+    """Unit: a jump ahead is refused unless the next tick continues it (ticks a busy reader lost)."""
+    from tether_capture.ros.guards import ClockGuard
+    g = ClockGuard(step_s=10.0, end_s=1000.0)
+    assert [g.accept_stamp(s, 0) for s in (0, 10, 20)] == [True] * 3
+    assert not g.accept_stamp(100000, 0) and not g.accept_stamp(70, 0)     # the future: refused
+    assert g.accept_stamp(30, 0) and not g.accept_stamp(20, 0)            # the time line goes on
+    assert not g.accept_stamp(60, 0) and g.accept_stamp(70, 0)            # 40, 50 lost: resumed at 70
+    assert g.accept_stamp(0, 0) and g.rejected == 4                       # a reset
+
+
 def test_a_run_is_isolated_by_a_namespace_of_its_own():
     scen = scenario("table3_venus", step_s=200.0)
     a = run_suite(scen)

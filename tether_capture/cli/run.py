@@ -24,7 +24,8 @@ def add_arguments(r):
     r.add_argument("--length-from", default=None, metavar="BAG",
                    help="open loop: play a recorded bag's length_command stream instead of the profile")
     r.add_argument("--namespace", default=None, metavar="NS",
-                   help="run the nodes in namespace NS (their relative topics with it): -r __ns:=NS")
+                   help="run the nodes in namespace NS, their relative topics and the clock with it: "
+                        "-r __ns:=NS -r /clock:=NS/clock")
     r.add_argument("--foxglove", type=int, nargs="?", const=8765, default=None, metavar="PORT",
                    help="live view: serve every topic and markers to the Foxglove app on ws://127.0.0.1:PORT "
                         "(default 8765; needs foxglove-sdk)")
@@ -62,11 +63,11 @@ def main(args):
         scen = scen.with_values(step_s=args.step_s)
         ros_args += ["-p", f"step_s:={float(args.step_s)!r}"]
     if args.namespace is not None:
-        ros_args += ["-r", f"__ns:={_namespace_arg(args.namespace)}"]
+        # the suite's own clock with it: a namespaced run follows its own time line, not another's
+        ns = _namespace_arg(args.namespace)
+        ros_args += ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
     ros_args += [a for a in getattr(args, "ros_args", []) if a != "--ros-args"]
     scen = _with_ros_param_overrides(scen, ros_args)   # what the bag embeds, the bar counts
-    if args.domain_id is not None:
-        errors.in_range("domain_id", args.domain_id, 0, 232)
     from .. import bag as bagmod
     from ..scenario import make_stepper
 
@@ -110,11 +111,22 @@ def main(args):
         extra += _live_view(scen, args, lambda: bool(stop()), bridges)
     stop = StopOnSignal()
     bar = _progress_bar(scen, args)
+
+    where = {}
+
+    def on_ready(dynamics):
+        where.update(namespace=dynamics.get_namespace(), clock_topic=dynamics.clock_pub.topic_name,
+                     simulation_control=dynamics.get_fully_qualified_name())
+        if not args.json:       # with --json the object says it (stderr stays for one error line)
+            print(f"tether-capture: run in namespace {where['namespace']}, clock {where['clock_topic']}, "
+                  f"simulation control {where['simulation_control']}/*", file=sys.stderr, flush=True)
+        if bar:
+            bar.set_total(dynamics)
     try:
         result = run_suite(scen, params_file=args.scenario, ros_args=ros_args, builtin_controller=builtin,
                            domain_id=args.domain_id, progress=bar.update_state if bar else None,
                            extra_nodes=extra, length_node=length_node, interrupt=stop,
-                           on_ready=bar.set_total if bar else None, sim_control=True,
+                           on_ready=on_ready, sim_control=True,
                            start_state="paused" if args.paused else "playing")
     finally:
         stop.restore()
@@ -122,6 +134,7 @@ def main(args):
             bar.close()
     out = summary_dict(result)
     out["scenario"] = str(args.scenario)
+    out.update(where)
     if out["release"] is not None:
         out["release"]["payload"].update(hill_fields(scen["planet"], out["release"]["payload"]["apoapsis_m"]))
     if args.record:
@@ -168,7 +181,6 @@ def _live_view(scen, args, stop, bridges):
 
     if args.foxglove is None:
         raise errors.InputError("foxglove_wait", True, "used with --foxglove [PORT]")
-    errors.in_range("foxglove", args.foxglove, 0, 65535)
     foxglove_bridge.require_foxglove()
 
     def ready(bridge):

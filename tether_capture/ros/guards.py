@@ -13,7 +13,9 @@
   States given to the release monitor and the controller must be the bytes the dynamics
   node published last (they then take its state object and decode nothing), so a spoofed
   TetherState is dropped (and counted) too.
-- /clock: a tick with a negative time, or older than the last one, is ignored and counted.
+- /clock: a tick with a negative time, or older than the last one, is ignored and counted; a
+  node that knows the flyby's time line also refuses (and counts) a tick beyond the flyby's end
+  or more than one step after the last (ClockGuard).
 - A second tension source where the topic is the only link (an outside controller,
   ``--no-controller``, or a bag played back): ``SourcePin`` reads each command's publisher GID
   and pins the one source the dynamics node found at the start (or the first to send one);
@@ -54,20 +56,39 @@ def context_args(namespace: str | None) -> list | None:
 
 class ClockGuard:
     """Accepts /clock ticks that are finite, not negative and not older than the last one, or
-    back at zero (the start of the flyby again: a ResetSimulation)."""
+    back at zero (the start of the flyby again: a ResetSimulation).
 
-    def __init__(self):
+    With the suite's time line (``step_s``, ``end_s``: a node that knows the flyby) a tick must
+    also lie within the flyby and at most one step after the last one accepted: a tick from the
+    future (100000 s into a 3-hour flyby, or a few steps ahead) is rejected and counted, and does
+    not make the suite's own next tick look old. Ticks lost by a busy reader (a jump of more than
+    a step) are taken up again once a second tick continues the jump by one step, which one
+    stray tick never does."""
+
+    SLACK_NS = 1000      # stamps are rounded to the nanosecond: consecutive ticks a step apart +- 1 us
+
+    def __init__(self, step_s: float | None = None, end_s: float | None = None):
         self.last_ns = -1
         self.rejected = 0
+        self.step_ns = None if step_s is None else int(round(step_s * 1e9))
+        self.end_ns = None if end_s is None else int(round(end_s * 1e9))
+        self._ahead = None           # the last tick rejected as a jump ahead
 
     def accept(self, clock_msg) -> bool:
         return self.accept_stamp(clock_msg.clock.sec, clock_msg.clock.nanosec)
 
     def accept_stamp(self, sec: int, nanosec: int) -> bool:
         t = sec * 1_000_000_000 + nanosec
-        if sec < 0 or (t < self.last_ns and t != 0):
+        if sec < 0 or (t < self.last_ns and t != 0) or (self.end_ns is not None and t > self.end_ns + self.SLACK_NS):
             self.rejected += 1
             return False
+        if self.step_ns is not None and self.last_ns >= 0 and t > self.last_ns + self.step_ns + self.SLACK_NS:
+            resumed = self._ahead is not None and abs(t - self._ahead - self.step_ns) <= self.SLACK_NS
+            self._ahead = t
+            if not resumed:
+                self.rejected += 1
+                return False
+        self._ahead = None
         self.last_ns = t
         return True
 

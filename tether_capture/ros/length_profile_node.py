@@ -33,7 +33,8 @@ class LengthProfileNode(Node):
         self.nominal_length = self.scen["tether_length_m"]
         self.published_commands = 0
         self.pub = recordable(self, self.create_publisher(LengthCommand, qos.TOPIC_LENGTH, qos.STREAM))
-        self.clock_guard = guards.ClockGuard()
+        # the suite's time line: a tick off it (the future included) is refused and counted
+        self.clock_guard = guards.ClockGuard(self.timeline.step_s, self.timeline.duration)
         # raw both ways (ros/wire.py): a tick's stamp is read, and the command written, by one struct call
         self.create_subscription(Clock, qos.TOPIC_CLOCK, self._on_clock, qos.CLOCK, raw=True)
 
