@@ -86,7 +86,7 @@ class Parser(argparse.ArgumentParser):
 #   ("scenario", parameter, scale, shown) (scenario.py's SCHEMA) or ("case", ...) (a control case
 #   file's, analysis/control.py's CASE_SCHEMA); or a count whose ceiling is a module's cost guard,
 #   ("limit", module, constant, low, shown[, low_open]): [low, module.constant] ((low, ...] if low_open).
-# A numeric option without an entry is a test failure (test_hostile.py generates its cases here).
+# A numeric option without an entry is a test failure (test_cli.py generates its cases here).
 _KM = 1e3
 OPTION_RANGES = {
     "atol": ("scenario", "atol", 1.0, "atol"),
@@ -164,7 +164,7 @@ def option_range(words, dest):
 
 def check_option_range(words, dest, kind, value) -> None:
     """The value of option ``dest`` of the command ``words`` in its declared range (InputError naming
-    the parameter); an option without one is passed (test_hostile.py fails on it)."""
+    the parameter); an option without one is passed (test_cli.py fails on it)."""
     rng = option_range(words, dest)
     if rng is None:
         return
