@@ -196,14 +196,18 @@ def paper_flyby(planet: str, theta0: float = 0.0, theta_rate0: float = 0.0, phi0
     Angles in rad and rates in rad/s (the in-plane rate relative to the local vertical, as Table 3
     tabulates it); SI otherwise. Unset parts come from the paper: Table 1's system (``length`` and
     ``tether_mass`` change it, or ``system`` replaces it), Table 2's arrival (``arrival_conditions``
-    replaces it), config/system.yaml's asymptote margin (``margin_rad``). ``control``: a
+    replaces it), config/system.yaml's asymptote margin (``margin_rad``). An arrival and tether that
+    cannot be a flyby at ``planet`` are refused (core.capture.check_flyby). ``control``: a
     LengthControl, or a function of the uncontrolled flyby returning one.
     """
     from .core import Flyby, InitialConditions
+    from .core.capture import check_flyby
 
     ps = paper_system()
-    fb = Flyby.hyperbolic(arrival(planet) if arrival_conditions is None else arrival_conditions,
-                          ps.system(length, tether_mass) if system is None else system,
+    arr = arrival(planet) if arrival_conditions is None else arrival_conditions
+    sys_ = ps.system(length, tether_mass) if system is None else system
+    check_flyby(heliocentric(planet), arr.mu, arr.v_infinity, arr.periapsis_radius, sys_.length)
+    fb = Flyby.hyperbolic(arr, sys_,
                           InitialConditions(theta0, theta_rate0, phi0, phi_rate0),
                           ps.asymptote_margin_rad if margin_rad is None else margin_rad)
     if control is None:
@@ -262,14 +266,16 @@ def _heliocentric_table() -> dict:
     g = sun.get("gravitational_constant_m3_kg_s2", 6.6743e-11)
     table = {}
     for name, row in raw["planets"].items():
-        for key in ("semi_major_axis_m", "mass_kg", "radius_m"):
+        for key in ("semi_major_axis_m", "mass_kg", "radius_m", "atmosphere_margin_m"):
             if key not in row:
                 raise InputError(f"{name}.{key}", None, "present in config/planets.yaml")
         table[name] = Heliocentric(errors.positive(f"{name}.semi_major_axis_m", row["semi_major_axis_m"]),
                                    errors.positive(f"{name}.mass_kg", row["mass_kg"]),
                                    errors.positive("sun.mass_kg", sun["mass_kg"]),
                                    errors.positive(f"{name}.radius_m", row["radius_m"]),
-                                   errors.positive("sun.gravitational_constant_m3_kg_s2", g))
+                                   errors.positive("sun.gravitational_constant_m3_kg_s2", g),
+                                   errors.non_negative(f"{name}.atmosphere_margin_m",
+                                                       row["atmosphere_margin_m"]))
     return table
 
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 from .core.stepper import StepState
 from .scenario import Scenario, commanded_length_ratio, make_release_monitor, make_stepper, make_tension_law
-from .core.capture import run_captured
+from .data import heliocentric
 
 
 @dataclass
@@ -22,6 +22,7 @@ class RunResult:
     final: StepState
     fault: int
     states: list = field(default_factory=list, repr=False)
+    verdict: str = ""   # core.capture's reason: "captured", "not captured: ...", "invalid: ..."
 
 
 def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
@@ -44,5 +45,5 @@ def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
         state = stepper.advance(tension)
         if keep_states:
             states.append(state)
-    captured = run_captured(None if release is None else release.payload.eccentricity, scen["capture_eccentricity"])
-    return RunResult(captured, stepper.k, time.perf_counter() - t0, release, state, stepper.fault, states)
+    v = stepper.verdict(scen["capture_eccentricity"], heliocentric(scen["planet"]), release)
+    return RunResult(v.captured, stepper.k, time.perf_counter() - t0, release, state, stepper.fault, states, v.reason)

@@ -76,7 +76,11 @@ BAD = [
     (["size", *VENUS, "--density-kg-m3", "0"], "tether_density_kg_m3"),
     (["size", *VENUS, "--v-inf-km-s", "0"], "v_inf_km_s"),
     (["size", *VENUS, "--phi0-deg", "90"], "phi0_deg"),
-    (["size", *VENUS, "--length-km", "7000"], "tether_length_m"),
+    (["size", *VENUS, "--length-km", "7000"], "length_km"),
+    (["size", *VENUS, "--length-km", "400"], "length_km"),    # Venus: periapsis altitude 498 km less 150 km
+    (["size", *VENUS, "--periapsis-km", "1e10"], "periapsis_km"),   # outside the Hill sphere
+    (["size", *VENUS, "--periapsis-km", "6100"], "periapsis_km"),   # in the atmosphere margin
+    (["size", *VENUS, "--v-inf-km-s", "1e-6"], "v_inf_km_s"),
     # a spin no uniform tether of 100 km holds: at 5 deg/s, A (1 - (omega r1 / v_c)^2) < F m1 omega^2 r1 / sigma
     # for every A (r1 growing with the mass, v_c = sqrt(2 sigma / (F rho))), so eq (30) diverges; the spin is named
     (["size", "--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "5"], "theta_rate0_rad_s"),

@@ -201,3 +201,25 @@ def test_optimize_control_case_takes_the_capture_rule():
                              case.source)
     ev = C.evaluate(venus, [1.0] * case["nodes"])
     assert ev.apoapsis_hill <= STABLE_HILL_FRACTION and ev.captured
+
+
+def test_stable_is_not_surviving_and_the_survives_rule_says_why():
+    # the stable Venus design: apoapsis inside half the Hill radius, yet the Sun's tide lowers the
+    # periapsis of so eccentric an orbit (e2 = 0.974) below the surface + margin within the first
+    # orbit in the Hohmann orientation and the opposite one
+    from tether_capture.core.capture import judge
+    from tether_capture.core.threebody import survival_of
+
+    c = beyond.threebody_check("venus", 240, 0.20, orbits=2, orientations=2)
+    assert c["stable"] and not c["survives"]
+    assert all(r["stable"] and not r["survives"] and r["outcome"] == "impacted" for r in c["runs"])
+    assert c["clearance_radius_km"] == pytest.approx((6051.8 + 150.0), abs=1e-6)
+    s = survival_of(c["_propagations"], 2)
+    v = judge("survives", c["e2_min"], None, survival=s)
+    assert not v.captured and v.reason == ("not captured: in 2 orbits escapes in 0 and hits the planet "
+                                           "(surface + margin) in 2 of 2 orientations")
+    assert judge("stable", c["e2_min"], None, c["apoapsis_hill"]).captured
+    with pytest.raises(InputError, match="capture"):
+        from tether_capture.analysis import montecarlo as M
+        M.study_from_dict({"base": {"planet": "venus", "theta0_deg": 95.0}, "capture": "survives",
+                           "dispersions": {"theta0_deg": {"dist": "uniform", "range": [0.0, 360.0]}}})

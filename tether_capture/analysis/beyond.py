@@ -16,8 +16,8 @@ import numpy as np
 
 from .. import data
 from ..core import BODY_PAYLOAD, body_elements, size_tether
-from ..core.capture import STABLE_HILL_FRACTION
-from ..core.threebody import DEFAULT_ORBITS, flyby_plane_rotation, propagate, rotate_z
+from ..core.capture import STABLE_HILL_FRACTION, is_stable
+from ..core.threebody import DEFAULT_ORBITS, flyby_plane_rotation, orientations_check, survival_of
 from ..outputs import ensure_writable_dir, save_figure, write_json
 from . import search as S
 
@@ -51,34 +51,66 @@ def hohmann_rotation(planet: str) -> float:
     return flyby_plane_rotation(data.arrival(planet).eccentricity, inner)
 
 
-def threebody_check(planet: str, theta0_deg: float, rate_deg_s: float, orbits: float = DEFAULT_ORBITS,
-                    orientations: int = DEFAULT_ORIENTATIONS) -> dict:
-    """Propagate the released payload for ``orbits`` two-body periods in ``orientations`` evenly
-    spaced rotations of the flyby plane (prograde, in the planet's orbital plane); the first is the
-    Hohmann-arrival orientation."""
+def survival_runs(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,
+                  orientations: int = DEFAULT_ORIENTATIONS) -> list:
+    """core.threebody.orientations_check of a released payload (body_elements' dict) at ``planet``,
+    the first orientation the Hohmann arrival's."""
     from ..core import errors
     errors.positive("orbits", orbits)
-    n_orient = errors.integer_at_least("orientations", orientations, 1)
-    sizing, el = released_payload(planet, theta0_deg, rate_deg_s)
+    return orientations_check(payload["position_m"], payload["velocity_m_s"], data.arrival(planet).mu,
+                              data.heliocentric(planet), hohmann_rotation(planet), orbits, orientations)
+
+
+def survival_for(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,
+                 orientations: int = DEFAULT_ORIENTATIONS):
+    """core.capture.Survival of a released payload (the survives rule's evidence)."""
+    return survival_of(survival_runs(planet, payload, orbits, orientations), orbits)
+
+
+def survives_at(planet: str, theta0_deg: float, rate_deg_s: float, length_m: float | None = None,
+                orbits: float = DEFAULT_ORBITS, orientations: int = DEFAULT_ORIENTATIONS):
+    """Whether the payload sized and released at (theta0, rate) survives ``orbits`` in every one of
+    ``orientations``: (survives, orientations propagated); stops at the first that escapes or hits
+    the planet, the search's test of a candidate."""
+    sizing, el = released_payload(planet, theta0_deg, rate_deg_s, length_m)
+    psi0 = hohmann_rotation(planet)
     helio = data.heliocentric(planet)
     mu = data.arrival(planet).mu
-    psi0 = hohmann_rotation(planet)
-    runs = []
-    for k in range(n_orient):
-        extra = 2.0 * math.pi * k / n_orient
-        psi = psi0 + extra
-        pr = propagate(rotate_z(el["position_m"], psi), rotate_z(el["velocity_m_s"], psi), mu, helio, orbits=orbits)
-        runs.append((math.degrees(extra), pr))
-    outcomes = [pr.outcome for _, pr in runs]
+    for n in range(orientations):
+        (_, pr), = orientations_check(el["position_m"], el["velocity_m_s"], mu, helio,
+                                      psi0 + 2.0 * math.pi * n / orientations, orbits, 1)
+        if not pr.stays_bound:
+            return False, n + 1
+    return True, orientations
+
+
+def threebody_check(planet: str, theta0_deg: float, rate_deg_s: float, orbits: float = DEFAULT_ORBITS,
+                    orientations: int = DEFAULT_ORIENTATIONS, k: float = STABLE_HILL_FRACTION) -> dict:
+    """Propagate the released payload for ``orbits`` two-body periods in ``orientations`` evenly
+    spaced rotations of the flyby plane (prograde, in the planet's orbital plane); the first is the
+    Hohmann-arrival orientation. Each orientation says whether the payload is ``stable`` (the rule:
+    apoapsis at release within k r_H, the same for all) and whether it ``survives`` (bound for the
+    whole span: neither escaped nor below surface + margin)."""
+    from ..core import errors
+    errors.integer_at_least("orientations", orientations, 1)
+    sizing, el = released_payload(planet, theta0_deg, rate_deg_s)
+    helio = data.heliocentric(planet)
+    runs = survival_runs(planet, el, orbits, orientations)
+    survival = survival_of(runs, orbits)
+    q = el["apoapsis_m"] / helio.hill_radius if math.isfinite(el["apoapsis_m"]) else math.inf
+    stable = is_stable(sizing.e2_min, q, k)
     return {"planet": planet, "theta0_deg": theta0_deg, "rate0_deg_s": rate_deg_s,
             "tether_mass_kg": sizing.tether_mass, "e2_min": sizing.e2_min,
-            "apoapsis_hill": el["apoapsis_m"] / helio.hill_radius if math.isfinite(el["apoapsis_m"]) else None,
-            "orbits": orbits, "orientations": n_orient,
-            "escaped": outcomes.count("escaped"), "impacted": outcomes.count("impacted"),
-            "bound": outcomes.count("bound"),
+            "apoapsis_hill": q if math.isfinite(q) else None,
+            "orbits": orbits, "orientations": survival.orientations,
+            "escaped": survival.escaped, "impacted": survival.impacted,
+            "bound": survival.orientations - survival.escaped - survival.impacted,
+            "stable": stable, "survives": survival.survives, "hill_fraction": k,
+            "clearance_radius_km": helio.clearance_radius / 1e3,
             "max_distance_hill": max(pr.max_distance for _, pr in runs) / helio.hill_radius,
             "jacobi_drift_max": max(pr.jacobi_drift for _, pr in runs),
-            "runs": [dict(pr.as_dict(), rotation_from_hohmann_deg=d) for d, pr in runs],
+            "runs": [dict(pr.as_dict(), rotation_from_hohmann_deg=d, stable=stable, survives=pr.stays_bound)
+                     for d, pr in runs],
             "_propagations": runs}
 
 

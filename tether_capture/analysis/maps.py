@@ -83,8 +83,8 @@ def contour_map(planet, length_km, out_dir, *, grid_kw=None, scheduler=None, wor
     tables = S.run_search(grid, out / "search", scheduler=scheduler, workers=workers, progress=progress,
                           interrupt=interrupt)[planet]
     S.write_grid(out, grid, {planet: tables})
-    opt = S.optimum(grid, tables)
-    feas = S.feasible(tables)
+    opt = S.optimum(grid, tables, planet=planet)
+    feas = S.feasible(tables, planet=planet, length_m=grid.length_m)
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 5.5))
     TH, R = np.meshgrid(grid.thetas_deg, grid.rates_deg_s)

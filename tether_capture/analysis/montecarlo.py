@@ -46,9 +46,10 @@ from .. import data
 from ..core import (Arrival, Flyby, InitialConditions, InputError, IntegrationError, Material, TetherSystem,
                     errors, size_tether, summarize)
 from ..core import dop853, kernels as K
-from ..core.flyby import body_elements
+from ..core.flyby import body_elements, elements_of, run_validity, validity
 from ..core.capture import (BOUND_ECCENTRICITY, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
-                            check_criterion, is_bound, is_captured, meets_design_margin)
+                            check_criterion, check_flyby, is_bound, is_captured, meets_design_margin,
+                            violation)
 from ..core.conic import true_anomaly_at
 from ..core.hill import apoapsis_over_hill
 
@@ -84,9 +85,17 @@ FAIL_INVALID = 1        # a dispersed value outside the model's range (e.g. |phi
 FAIL_INTEGRATION = 2    # the integrator could not reach the end
 FAIL_SLACK = 3          # controlled: the delivered tension reached <= 0 before the release
 FAIL_NO_RELEASE = 4     # controlled: the release monitor never fired
+FAIL_SPHERE = 5         # the flyby starts outside the sphere of influence (core.capture.violation)
+FAIL_CLEARANCE = 6      # the tether can reach below the surface plus the atmosphere margin
+FAIL_IMPACT = 7         # the released payload's orbit has its periapsis below that
 REASONS = {FAIL_INVALID: "dispersed value outside the model's range", FAIL_INTEGRATION: "integration failed",
-           FAIL_SLACK: "slack tether before the release (delivered tension <= 0)",
-           FAIL_NO_RELEASE: "no release (the monitor's e2 never met the release policy)"}
+           FAIL_SLACK: "slack tether before the release (tension < 0)",
+           FAIL_NO_RELEASE: "no release (the monitor's e2 never met the release policy)",
+           FAIL_SPHERE: "the flyby starts outside the sphere of influence",
+           FAIL_CLEARANCE: "the tether reaches below surface + atmosphere margin",
+           FAIL_IMPACT: "the payload's orbit impacts (periapsis below surface + margin)"}
+# core.capture.VALIDITY_CONDITIONS -> the outcome of a sample whose run violates it
+INVALID_OUTCOMES = {"sphere": FAIL_SPHERE, "clearance": FAIL_CLEARANCE, "slack": FAIL_SLACK, "impact": FAIL_IMPACT}
 
 FIELDS = ("sample", "outcome", "e2_release", "e2_min", "f_release_deg", "tension_max_n", "tension_min_n",
           "required_mass_kg", "length_max_m", "apoapsis_m") + tuple(f"x_{k}" for k in PARAMETERS)
@@ -260,6 +269,9 @@ def _resolve_base(raw, source_dir: Path) -> dict:
                 "design_mass_kg": errors.positive("base.tether_mass_kg", raw["tether_mass_kg"])
                 if "tether_mass_kg" in raw else None}
     base.update(strength_pa=mat.strength, density_kg_m3=mat.density, safety_factor=mat.safety_factor)
+    # the base must be a flyby (a dispersed sample that is not one is judged, not refused: _outcome)
+    check_flyby(data.heliocentric(base["planet"]), base["mu"], base["v_inf_m_s"], base["periapsis_m"],
+                base["length_m"], ("base.periapsis_radius_m", "base.v_inf_m_s", "base.tether_length_m"))
     # the nominal eq-30 mass: the base case sized (rigid length: the whole flyby)
     nominal = size_tether(base_flyby(base), _material(base, mat.strength),
                           rtol=base["rtol"], atol=base["atol"]) if base["kind"] == "rigid" else None
@@ -312,6 +324,8 @@ def study_from_dict(raw, source: str = "<dict>", source_dir: Path | None = None)
     scale_samples = errors.integer_at_least(
         "scale_study.samples", ss.get("samples", 100 if base["kind"] == "controlled" else 500), 0)
     capture = check_criterion(raw.get("capture", "bound"))
+    if capture == "survives":   # a three-body propagation a sample is not worth (minutes each)
+        raise InputError("capture", capture, "bound, margin or stable for a Monte Carlo")
     k = errors.in_range("hill_fraction", raw.get("hill_fraction", STABLE_HILL_FRACTION), 0.0, 10.0, low_open=True)
     study = Study(base, dispersions, samples, seed, rel, chunk, factors, scale_samples, source, capture, k)
     if study.controlled:
@@ -414,8 +428,15 @@ def _rigid_sample(study: Study, fb: Flyby, material: Material, release_dt: float
         f_rel = min(max(c.true_anomaly_at(c.time_from_periapsis(f_min) + release_dt), sol.f_start), sol.f_end)
         e2_rel = sol.quantity(K.Q_PAYLOAD_ECC, f_rel)
     apo = body_elements(sol, f_rel, K.BODY_PAYLOAD)["apoapsis_m"]
-    row.update(outcome=OK, e2_release=e2_rel, e2_min=e2, f_release_deg=math.degrees(f_rel), tension_max_n=tmax,
-               tension_min_n=tmin, required_mass_kg=r.tether_mass, length_max_m=fb.system.length, apoapsis_m=apo)
+    row.update(outcome=_outcome(validity(sol, f_rel, data.heliocentric(base["planet"]), tmin)), e2_release=e2_rel,
+               e2_min=e2, f_release_deg=math.degrees(f_rel), tension_max_n=tmax, tension_min_n=tmin,
+               required_mass_kg=r.tether_mass, length_max_m=fb.system.length, apoapsis_m=apo)
+
+
+def _outcome(v) -> int:
+    """OK, or the outcome of the first condition core.capture.violation finds ``v`` violates."""
+    bad = violation(v)
+    return OK if bad is None else INVALID_OUTCOMES[bad[0]]
 
 
 # --- the sampled closed loop (controlled cases) ----------------------------------------------------
@@ -606,7 +627,10 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
         if fault == 2:
             row["required_mass_kg"] = math.nan
         return
-    row.update(outcome=OK, e2_release=float(e2[k_rel]), f_release_deg=math.degrees(fs[k_rel]),
+    # the closed loop faults (FAIL_SLACK) where the delivered tension reaches <= 0: a released sample had none
+    per = elements_of(fs[k_rel], ys[k_rel], p_hold, K.BODY_PAYLOAD)["periapsis_m"]
+    v = run_validity(fb, float(fs[k_rel]), data.heliocentric(base["planet"]), 0.0, per, row["length_max_m"])
+    row.update(outcome=_outcome(v), e2_release=float(e2[k_rel]), f_release_deg=math.degrees(fs[k_rel]),
                apoapsis_m=float(_apoapsis_at(fs[k_rel], ys[k_rel], p_hold)))
 
 

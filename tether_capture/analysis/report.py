@@ -280,7 +280,8 @@ def write_report(out_dir, quick: bool = False, progress=print) -> dict:
         r = summ[planet]
         j = int(np.argmin(abs(grid.rates_deg_s - rate)))
         i = int(np.argmin(abs(grid.thetas_deg - th)))
-        at_paper = float(tables[planet]["tether_mass_kg"][j, i]) if S.feasible(tables[planet])[j, i] else math.inf
+        at_paper = float(tables[planet]["tether_mass_kg"][j, i]) if S.feasible(
+            tables[planet], planet=planet, length_m=grid.length_m)[j, i] else math.inf
         rel = at_paper / r["tether_mass_kg"] - 1.0
         # the symmetric partner 180° away at the optimum's rate (Saturn 25/205, Uranus 225/45)
         jo = int(np.argmin(abs(grid.rates_deg_s - r["rate0_deg_s"])))

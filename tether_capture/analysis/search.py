@@ -26,7 +26,7 @@ import numpy as np
 
 from ..core import InputError, errors
 from ..core.capture import (DEFAULT_CAPTURE_CRITERION, STABLE_HILL_FRACTION, check_criterion,
-                            is_captured)
+                            is_captured, judge)
 
 FIELDS = ("tether_mass_kg", "diameter_mm", "e2_min", "f_at_e2_min_deg", "tension_max_n", "tension_min_n",
           "iterations", "converged", "apoapsis_m")
@@ -458,9 +458,11 @@ def assemble(grid: Grid, results: dict) -> dict:
 
 
 def feasible(tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION, hill_radius: float | None = None,
-             k: float = STABLE_HILL_FRACTION) -> np.ndarray:
+             k: float = STABLE_HILL_FRACTION, planet: str | None = None, length_m: float | None = None) -> np.ndarray:
     """Eq (38)'s constraints with the chosen capture rule (core/capture.py; default min e2 < 0.995)
-    and min T > 0 (the strength one is the sizing)."""
+    and min T > 0 (the strength one is the sizing); with ``planet`` (and the grid's ``length_m``),
+    core.capture.judge's whole verdict at every point (the payload's orbit clear of the planet too:
+    the grid's flyby itself was checked at the boundary, make_grid)."""
     capture = check_criterion(capture)
     if capture == "stable":
         if hill_radius is None:
@@ -468,36 +470,87 @@ def feasible(tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION, hill_radius
         ratio = tables["apoapsis_m"] / hill_radius
     else:
         ratio = np.full_like(tables["e2_min"], math.inf)
-    rule = np.frompyfunc(lambda e, q: is_captured(capture, float(e), float(q), k), 2, 1)
-    return rule(tables["e2_min"], ratio).astype(bool) & (tables["tension_min_n"] > 0.0)
+    if planet is None:
+        rule = np.frompyfunc(lambda e, q: is_captured(capture, float(e), float(q), k), 2, 1)
+        return rule(tables["e2_min"], ratio).astype(bool) & (tables["tension_min_n"] > 0.0)
+    from .. import data
+    from ..core.flyby import run_validity
+    from ..core.hill import periapsis_radius
+
+    helio = data.heliocentric(planet)
+    fb = data.paper_flyby(planet, length=length_m)
+
+    def point(e, q, tmin, apo, f_deg):
+        e, apo = float(e), float(apo)
+        v = run_validity(fb, math.radians(float(f_deg)), helio, float(tmin), periapsis_radius(apo, e))
+        return judge(capture, e, v, float(q), k).captured and float(tmin) > 0.0
+
+    rule = np.frompyfunc(point, 5, 1)
+    return rule(tables["e2_min"], ratio, tables["tension_min_n"], tables["apoapsis_m"],
+                tables["f_at_e2_min_deg"]).astype(bool)
+
+
+# --capture survives: the grid's stable, valid points (a payload that survives cannot escape, and
+# the Hill criterion is what decides escape: docs/beyond_the_paper.md) are tried lightest first, each
+# propagated in the three-body problem (analysis.beyond.survives_at) until one survives, at most this
+# many (the lightest bound points sit at e2 -> 1 and all escape)
+SURVIVAL_PREFILTER = "stable"
+MAX_SURVIVAL_CANDIDATES = 60
 
 
 def optimum(grid: Grid, tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION,
-            hill_radius: float | None = None, k: float = STABLE_HILL_FRACTION):
-    """(rate index, theta index) of the least tether mass among feasible points, or None."""
-    mass = np.where(feasible(tables, capture, hill_radius, k), tables["tether_mass_kg"], np.inf)
+            hill_radius: float | None = None, k: float = STABLE_HILL_FRACTION, planet: str | None = None,
+            survival_orbits: float | None = None, tried: list | None = None):
+    """(rate index, theta index) of the least tether mass among feasible points, or None. Under
+    ``survives`` the feasible points are the stable ones, tried lightest first by propagation
+    (``tried`` collects (theta0, rate, mass, survives, orientations propagated))."""
+    rule = SURVIVAL_PREFILTER if capture == "survives" else capture
+    mass = np.where(feasible(tables, rule, hill_radius, k, planet, grid.length_m), tables["tether_mass_kg"],
+                    np.inf)
     if not np.isfinite(mass).any():
         return None
-    j, i = np.unravel_index(int(np.argmin(mass)), mass.shape)
-    return int(j), int(i)
+    if capture != "survives":
+        j, i = np.unravel_index(int(np.argmin(mass)), mass.shape)
+        return int(j), int(i)
+    if planet is None:
+        raise InputError("planet", None, "given for --capture survives")
+    from .beyond import survives_at
+    from ..core.threebody import DEFAULT_ORBITS
+
+    orbits = DEFAULT_ORBITS if survival_orbits is None else survival_orbits
+    for flat in np.argsort(mass, axis=None, kind="stable")[:MAX_SURVIVAL_CANDIDATES]:
+        j, i = np.unravel_index(int(flat), mass.shape)
+        if not np.isfinite(mass[j, i]):
+            break
+        th, rate = float(grid.thetas_deg[i]), float(grid.rates_deg_s[j])
+        ok, n = survives_at(planet, th, rate, grid.length_m, orbits)
+        if tried is not None:
+            tried.append((th, rate, float(mass[j, i]), ok, n))
+        if ok:
+            return int(j), int(i)
+    return None
 
 
 def summary(grid: Grid, planet_tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION,
-            k: float = STABLE_HILL_FRACTION) -> list:
+            k: float = STABLE_HILL_FRACTION, survival_orbits: float | None = None) -> list:
     from .. import data
 
     ps = data.paper_system()
     rows = []
+    rule = SURVIVAL_PREFILTER if capture == "survives" else capture   # survives: its candidates
     for planet, tables in planet_tables.items():
         hill = data.hill_radius(planet)
-        opt = optimum(grid, tables, capture, hill, k)
+        tried = []
+        opt = optimum(grid, tables, capture, hill, k, planet, survival_orbits, tried)
         arr = data.arrival(planet)
         m_prop = arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)
         if opt is None:
             rows.append({"planet": planet, "theta0_deg": None, "rate0_deg_s": None, "diameter_mm": None,
                          "tether_mass_kg": None, "mass_saving_pct": None, "m_prop_kg": m_prop,
-                         "feasible_points": 0, "capture": capture, "hill_radius_m": hill,
-                         "apoapsis_hill": None, "length_km": grid.length_m / 1e3})
+                         "feasible_points": int(feasible(tables, rule, hill, k, planet, grid.length_m).sum()),
+                         "capture": capture, "hill_radius_m": hill,
+                         "apoapsis_hill": None, "length_km": grid.length_m / 1e3,
+                         **_survival_fields(capture, tried, survival_orbits)})
             continue
         j, i = opt
         mt = float(tables["tether_mass_kg"][j, i])
@@ -505,10 +558,21 @@ def summary(grid: Grid, planet_tables: dict, capture: str = DEFAULT_CAPTURE_CRIT
                      "rate0_deg_s": float(grid.rates_deg_s[j]), "diameter_mm": float(tables["diameter_mm"][j, i]),
                      "tether_mass_kg": mt, "mass_saving_pct": 100.0 * (m_prop - mt) / m_prop,
                      "e2_min": float(tables["e2_min"][j, i]), "m_prop_kg": m_prop,
-                     "feasible_points": int(feasible(tables, capture, hill, k).sum()),
+                     "feasible_points": int(feasible(tables, rule, hill, k, planet, grid.length_m).sum()),
                      "length_km": grid.length_m / 1e3, "capture": capture, "hill_radius_m": hill,
-                     "apoapsis_hill": apoapsis_hill_json(float(tables["apoapsis_m"][j, i]), hill)})
+                     "apoapsis_hill": apoapsis_hill_json(float(tables["apoapsis_m"][j, i]), hill),
+                     **_survival_fields(capture, tried, survival_orbits)})
     return rows
+
+
+def _survival_fields(capture: str, tried: list, orbits) -> dict:
+    """What --capture survives tried, lightest first: each candidate and whether it survived."""
+    if capture != "survives":
+        return {}
+    from ..core.threebody import DEFAULT_ORBITS
+    return {"survival_orbits": DEFAULT_ORBITS if orbits is None else orbits,
+            "survival_candidates": [{"theta0_deg": th, "rate0_deg_s": r, "tether_mass_kg": m, "survives": ok,
+                                     "orientations_propagated": n} for th, r, m, ok, n in tried]}
 
 
 def write_grid(out_dir: Path, grid: Grid, planet_tables: dict) -> Path:
@@ -528,7 +592,11 @@ def table_text(rows: list) -> str:
              f"{'saving %':>8s} {'m_prop kg':>9s} {'apo/R_H':>8s}"]
     for r in rows:
         if r["tether_mass_kg"] is None:
-            lines.append(f"{r['planet']:8s}  no feasible point on this grid (capture rule: {r.get('capture', 'margin')})")
+            tried = r.get("survival_candidates")
+            extra = (f", the {len(tried)} lightest of {r['feasible_points']} stable points propagated"
+                     if tried is not None else "")
+            lines.append(f"{r['planet']:8s}  no feasible point on this grid (capture rule: {r.get('capture', 'margin')}"
+                         f"{extra})")
             continue
         lines.append(f"{r['planet']:8s} {r['length_km']:5.0f} {r['theta0_deg']:7.0f} {r['rate0_deg_s']:9.2f} "
                      f"{r['diameter_mm']:7.4f} {r['tether_mass_kg']:7.1f} {r['mass_saving_pct']:8.1f} "

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 
 from ..core import InputError
-from ..core.capture import DESIGN_MARGIN_ECCENTRICITY, run_captured
+from ..core.capture import DESIGN_MARGIN_ECCENTRICITY, run_verdict
 from ..core.stepper import elements_summary
 from .reader import read_bag
 from .scenario import scenario_of
@@ -42,13 +42,33 @@ def info(path) -> dict:
                           "reason": r.reason, "payload": elements_summary(r.payload),
                           "main": elements_summary(r.main_spacecraft)}
     if c.states:
-        try:
-            threshold = scenario_of(c)["capture_eccentricity"]
-        except InputError:
-            threshold = DESIGN_MARGIN_ECCENTRICITY
-        out["captured"] = run_captured(None if c.release is None else c.release.payload.eccentricity, threshold,
-                                       c.states[-1].fault)
+        v = bag_verdict(c)
+        out["captured"], out["verdict"] = v.captured, v.reason
     return out
+
+
+def bag_verdict(c):
+    """core.capture.run_verdict of a recorded run: with its scenario (the threshold, the flyby, the
+    planet) the recorded run's validity up to the cut (the longest recorded length, the payload's
+    periapsis; a slack tether faulted the run); without it the margin rule alone."""
+    from ..core.flyby import run_validity
+    from ..core.stepper import FAULT_DESCRIPTIONS, FAULT_SLACK_TETHER
+    from ..data import heliocentric
+
+    fault = c.states[-1].fault
+    ecc = None if c.release is None else c.release.payload.eccentricity
+    threshold, validity = DESIGN_MARGIN_ECCENTRICITY, None
+    try:
+        scen = scenario_of(c)
+        threshold = scen["capture_eccentricity"]
+        if c.release is not None:
+            longest = max(float(m.length) for m in c.states if m.step <= c.release.step)
+            validity = run_validity(scen.flyby(), c.release.true_anomaly, heliocentric(scen["planet"]), 0.0,
+                                    c.release.payload.periapsis_radius, longest)
+    except InputError:
+        pass
+    return run_verdict(ecc, threshold, fault, validity, FAULT_DESCRIPTIONS.get(fault, "a fault"),
+                       fault == FAULT_SLACK_TETHER)
 
 
 def export_csv(path, out_dir) -> list:

@@ -144,11 +144,18 @@ def set_domain_id(domain_id):
 
 
 def add_capture_args(ap, default="margin",
-                     help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), or bound with apoapsis <= k Hill radii"):
-    """--capture bound|margin|stable and the stable rule's k (core/capture.py)."""
-    ap.add_argument("--capture", choices=("bound", "margin", "stable"), default=default, help=help)
+                     help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), bound with apoapsis <= k Hill "
+                          "radii, or bound and surviving the Sun's tide (three-body propagation)",
+                     rules=("bound", "margin", "stable", "survives")):
+    """--capture bound|margin|stable|survives, the stable rule's k and the survives rule's orbits
+    (core/capture.py)."""
+    ap.add_argument("--capture", choices=rules, default=default, help=help)
     ap.add_argument("--hill-fraction", type=float, default=None,
                     help="k of --capture stable (default 0.5, prograde stability, Hamilton & Burns 1991)")
+    if "survives" in rules:
+        ap.add_argument("--survival-orbits", type=float, default=None,
+                        help="orbits of the released payload --capture survives propagates in the Sun-planet "
+                             "three-body problem, over 12 apse-line orientations (default 10)")
 
 
 def checked_hill_fraction(value: float) -> float:
@@ -181,11 +188,31 @@ def hill_text(h: dict) -> str:
             f"(r_H {h['hill_radius_m'] / 1e9:.3f} million km)")
 
 
-def verdict(args, e2, hill: dict, tension_ok=True) -> bool:
-    from ..core.capture import is_captured
+def survival_orbits(args) -> float:
+    """--survival-orbits, validated: (0, 1000] orbits."""
+    from ..core import errors
+    from ..core.threebody import DEFAULT_ORBITS
+    n = getattr(args, "survival_orbits", None)
+    return DEFAULT_ORBITS if n is None else errors.in_range("survival_orbits", n, 0.0, 1000.0, low_open=True)
+
+
+def verdict(args, e2, hill: dict, validity=None, payload: dict | None = None):
+    """core.capture.judge's Verdict of a run (``validity``: core.capture.Validity) under --capture;
+    ``payload``: the released payload's elements (body_elements), which --capture survives propagates
+    (only when the run is valid and the orbit bound: nothing else can survive)."""
+    from ..core.capture import is_bound, judge, violation
     crit, k = capture_rule(args)
     q = math.inf if hill["apoapsis_hill"] is None else hill["apoapsis_hill"]
-    return bool(is_captured(crit, e2, q, k) and tension_ok)
+    survival = None
+    if crit == "survives" and payload is not None and is_bound(e2) and (validity is None or violation(validity) is None):
+        from ..analysis.beyond import survival_for
+        survival = survival_for(args.planet.lower(), payload, survival_orbits(args))
+    return judge(crit, e2, validity, q, k, survival=survival)
+
+
+def verdict_status(v) -> int:
+    """The exit status of a run's Verdict: EXIT_FAILED when the run left the model's validity."""
+    return EXIT_OK if v.valid else EXIT_FAILED
 
 
 def orbit_lines(release: dict, indent: str) -> list:
@@ -267,7 +294,7 @@ def flyby_from_args(args):
 
     from .. import data
     from ..core import Arrival, Material, errors
-
+    from ..core.capture import check_flyby
     from ..scenario import MAX_MASS_KG
 
     ps = data.paper_system()
@@ -280,9 +307,8 @@ def flyby_from_args(args):
                                                                      low_open=True),
             arrival.v_infinity if args.v_inf_km_s is None else errors.in_range(
                 "v_inf_km_s (a flyby needs a hyperbolic arrival)", args.v_inf_km_s, 0.0, 1e3, low_open=True) * 1e3,
-            arrival.periapsis_radius if args.periapsis_km is None else errors.in_range(
-                "periapsis_km", args.periapsis_km, data.planet_radius(args.planet) / 1e3, 1e10,
-                low_open=True) * 1e3)
+            arrival.periapsis_radius if args.periapsis_km is None else errors.positive(
+                "periapsis_km", args.periapsis_km) * 1e3)
     material = Material(
         ps.material.strength if args.strength_pa is None else errors.in_range(
             "tether_strength_pa", args.strength_pa, 0.0, 1e13, low_open=True),
@@ -296,6 +322,8 @@ def flyby_from_args(args):
                  payload_mass=ps.payload_mass if args.payload_mass_kg is None else errors.in_range(
                      "payload_mass_kg", args.payload_mass_kg, 0.0, MAX_MASS_KG, low_open=True))
     length = ps.length if args.length_km is None else errors.positive("length_km", args.length_km) * 1e3
+    check_flyby(data.heliocentric(args.planet), arrival.mu, arrival.v_infinity, arrival.periapsis_radius, length,
+                ("periapsis_km", "v_inf_km_s", "length_km"), 1e3)
     ic = (math.radians(errors.in_range("theta0_deg", args.theta0_deg, -360.0, 360.0)),
           math.radians(errors.in_range("rate0_deg_s", args.rate0_deg_s, -10.0, 10.0)),
           math.radians(errors.in_range("phi0_deg", args.phi0_deg, -90.0, 90.0, low_open=True, high_open=True)),

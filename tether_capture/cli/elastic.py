@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ._common import EXIT_OK, emit, hill_fields, hill_text, verdict, add_flyby_args, flyby_from_args
+from ._common import emit, hill_fields, hill_text, verdict, verdict_status, add_flyby_args, flyby_from_args
 
 NAME = "elastic"
 HELP = "an elastic tether: eq (15) with T = EA (l/l0 - 1), and a lumped-mass check"
@@ -35,20 +35,24 @@ def main(args):
     else:
         r = simulate_elastic(flyby, ps.material, el, errors.positive("tether_mass_kg", args.tether_mass_kg),
                              args.rtol, args.atol)
+    from .. import data
     from ..core import BODY_PAYLOAD, body_elements
-    hill = hill_fields(args.planet, body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)["apoapsis_m"])
+    from ..core.flyby import validity
+    payload = body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
+    hill = hill_fields(args.planet, payload["apoapsis_m"])
+    v = verdict(args, r.e2_min, hill, validity(r.solution, r.f_at_e2_min, data.heliocentric(args.planet)), payload)
     out = {"planet": args.planet.lower(), "young_gpa": args.young_gpa, "damping_ratio": args.damping_ratio,
            "tabulated": args.tabulated, "start": args.start, "tether_mass_kg": r.tether_mass,
            "diameter_mm": r.diameter * 1e3, "sized": args.tether_mass_kg is None, "e2_min": r.e2_min,
            "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_eq29_max_n": r.tension_max,
            "tension_cm_max_n": r.tension_cm_max, "spring_tension_max_n": r.spring_tension_max, "break_load_n": r.break_load,
            "rest_length_m": r.rest_length, "start_length_m": r.length_start, "length_max_m": r.length_max,
-           "strain_max": r.strain_max, "captured": verdict(args, r.e2_min, hill), "capture": args.capture, **hill}
+           "strain_max": r.strain_max, **v.as_dict(), "capture": args.capture, **hill}
     text = (f"{args.planet.capitalize()} elastic tether, E = {args.young_gpa:g} GPa, {args.start} start, "
             f"tabulated length {args.tabulated}: mt = {r.tether_mass:.2f} kg\n"
             f"  rest length {r.rest_length / 1e3:.3f} km, start {r.length_start / 1e3:.3f} km, longest "
             f"{r.length_max / 1e3:.3f} km (strain {r.strain_max * 100:.2f} %)\n"
-            f"  min e2 = {r.e2_min:.6f} ({'captured' if out['captured'] else 'NOT captured'}: --capture {args.capture}); "
+            f"  min e2 = {r.e2_min:.6f} ({v.reason}: --capture {args.capture}); "
             f"peak tension {r.tension_cm_max:.1f} N at the centre of mass (eq 29 {r.tension_max:.1f} N without the "
             f"axial inertia; spring {r.spring_tension_max:.1f} N, the tether's mean), break load "
             f"{r.break_load:.1f} N\n  {hill_text(hill)}")
@@ -60,4 +64,4 @@ def main(args):
         text += (f"\n  lumped-mass chain, {c.segments} segments: min e2 = {c.e2_min:.6f} "
                  f"({c.e2_min - r.e2_min:+.2e}), peak tension {c.tension_max:.1f} N")
     emit(args, out, text)
-    return EXIT_OK
+    return verdict_status(v)

@@ -24,7 +24,8 @@ def add_arguments(mo):
     # default None: the dispersion file's rule (bound, as issue 14 defines captured_fraction)
     add_capture_args(mo, default=None,
                      help="the rule of captured_fraction: e2 < 1 (the file's default, bound), e2 < 0.995, "
-                          "or bound with apoapsis <= k Hill radii (stable)")
+                          "or bound with apoapsis <= k Hill radii (stable)",
+                     rules=("bound", "margin", "stable"))
 
 def main(args):
     from dataclasses import replace

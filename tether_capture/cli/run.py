@@ -156,7 +156,7 @@ def main(args):
         lines.append(f"  FAULT: {result.fault_name}")
     if out.get("free_run"):
         lines.append("  " + free_run_text(out["free_run"]))
-    lines.append("  CAPTURED" if result.captured else "  NOT captured")
+    lines.append("  CAPTURED" if result.captured else f"  NOT captured ({result.verdict})")
     emit(args, out, "\n".join(lines))
     return EXIT_OK if result.captured else EXIT_FAILED
 

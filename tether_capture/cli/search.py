@@ -5,7 +5,8 @@ import signal
 import time
 from pathlib import Path
 
-from ._common import EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, capture_rule, INTEGRATORS
+from ._common import (EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, capture_rule,
+                      survival_orbits, INTEGRATORS)
 
 NAME = "search"
 HELP = "Table 3: exhaustive search for the minimum tether mass"
@@ -55,7 +56,7 @@ def main(args):
             bar.close()
     wall = time.perf_counter() - t0
     crit, k = capture_rule(args)
-    rows = S.summary(grid, tables, crit, k)
+    rows = S.summary(grid, tables, crit, k, survival_orbits(args))
     grid_file = S.write_grid(out_dir, grid, tables)
     result = {"results": rows, "points": grid.points, "wall_s": wall, "grid_file": str(grid_file),
               "out_dir": str(out_dir), "capture": crit, "hill_fraction": k, "gravity": grid.gravity}

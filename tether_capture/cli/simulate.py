@@ -4,7 +4,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ._common import EXIT_OK, emit, hill_fields, hill_text, verdict, add_flyby_args, flyby_from_args, exact_dict
+from ._common import (emit, hill_fields, hill_text, verdict, verdict_status, add_flyby_args, flyby_from_args,
+                      exact_dict)
 
 NAME = "simulate"
 HELP = "one flyby at fixed length; trajectory, summary, figure"
@@ -23,7 +24,9 @@ def add_arguments(s):
 
 def main(args):
     from ..analysis.trajectory import flyby_figure, trajectory_columns
+    from .. import data
     from ..core import BODY_PAYLOAD, body_elements, errors, simulate
+    from ..core.flyby import validity
     from ..core.system import area_from_diameter
     from ..outputs import ensure_writable_dir, save_figure, write_json, write_table
 
@@ -44,10 +47,12 @@ def main(args):
         return _simulate_exact(args, flyby, mt, samples, out)
     sol, summ = simulate(flyby, args.integrator, args.rtol, args.atol)
     traj = write_table(out.with_suffix("." + args.format), trajectory_columns(sol, samples))
-    hill = hill_fields(args.planet, body_elements(sol, summ.f_at_e2_min, BODY_PAYLOAD)["apoapsis_m"])
-    captured = verdict(args, summ.e2_min, hill)
+    payload = body_elements(sol, summ.f_at_e2_min, BODY_PAYLOAD)
+    hill = hill_fields(args.planet, payload["apoapsis_m"])
+    v = verdict(args, summ.e2_min, hill, validity(sol, summ.f_at_e2_min, data.heliocentric(args.planet),
+                                                  summ.tension_min), payload)
     result = {
-        "planet": args.planet.lower(), "integrator": args.integrator, "captured": captured,
+        "planet": args.planet.lower(), "integrator": args.integrator, **v.as_dict(),
         "capture": args.capture, **hill,
         "e2_min": summ.e2_min, "f_at_e2_min_deg": math.degrees(summ.f_at_e2_min),
         "e1_at_e2_min": summ.e1_at_e2_min,
@@ -67,7 +72,7 @@ def main(args):
     text = (f"{args.planet.capitalize()} flyby, f = {result['f_start_deg']:.2f}° .. {result['f_end_deg']:.2f}°, "
             f"tether {mt:.2f} kg, {args.integrator} integrator\n"
             f"  payload min e2 = {summ.e2_min:.6f} at f = {result['f_at_e2_min_deg']:.3f}°  "
-            f"({'captured' if captured else 'not captured'}: --capture {args.capture})\n"
+            f"({v.reason}: --capture {args.capture})\n"
             f"  {hill_text(hill)}\n"
             f"  main spacecraft e1 there = {summ.e1_at_e2_min:.6f}\n"
             f"  tension eq (29): max {summ.tension_max:.1f} N at f = {result['f_at_tension_max_deg']:.2f}°, "
@@ -76,26 +81,31 @@ def main(args):
             f"  wrote {result['trajectory_file']}, {result['summary_file']}"
             + (f", {result['figure_file']}" if "figure_file" in result else ""))
     emit(args, result, text)
-    return EXIT_OK
+    return verdict_status(v)
 
 
 def _simulate_exact(args, flyby, mt, samples, out):
+    from .. import data
     from ..core.exact_gravity import simulate_exact
+    from ..core.flyby import run_validity
     from ..outputs import write_json, write_table
 
     r = simulate_exact(flyby, "exact", args.integrator, min(args.rtol, 1e-12), min(args.atol, 1e-12))
     s = r.solution
     traj = write_table(out.with_suffix("." + args.format), s.columns(samples))
-    hill = hill_fields(args.planet, s.body_elements(r.t_at_e2_min / s.units.time)["apoapsis_m"])
+    payload = s.body_elements(r.t_at_e2_min / s.units.time)
+    hill = hill_fields(args.planet, payload["apoapsis_m"])
+    v = verdict(args, r.e2_min, hill, run_validity(flyby, r.f_at_e2_min, data.heliocentric(args.planet),
+                                                   r.tension_min, payload["periapsis_m"]), payload)
     result = dict(exact_dict(r), planet=args.planet.lower(), integrator=args.integrator,
-                  captured=verdict(args, r.e2_min, hill), capture=args.capture, trajectory_file=str(traj),
+                  **v.as_dict(), capture=args.capture, trajectory_file=str(traj),
                   summary_file=str(out.with_suffix(".json")), **hill)
     write_json(out.with_suffix(".json"), result)
     text = (f"{args.planet.capitalize()} flyby, exact gravity (centre of mass free), tether {mt:.2f} kg\n"
             f"  payload min e2 = {r.e2_min:.6f} at f = {result['f_at_e2_min_deg']:.3f}° "
-            f"({'captured' if result['captured'] else 'not captured'}: --capture {args.capture})\n"
+            f"({v.reason}: --capture {args.capture})\n"
             f"  {hill_text(hill)}\n"
             f"  tension at the centre of mass: max {r.tension_max:.1f} N, min {r.tension_min:.1f} N\n"
             f"  wrote {result['trajectory_file']}, {result['summary_file']} (no figure for this model)")
     emit(args, result, text)
-    return EXIT_OK
+    return verdict_status(v)

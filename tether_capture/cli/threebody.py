@@ -30,6 +30,12 @@ def main(args):
             f"{res['e2_min']:.5f}, apoapsis {apo}; over {res['orbits']:g} orbits in {res['orientations']} "
             f"orientations: escaped {res['escaped']}, hit the planet {res['impacted']}, bound {res['bound']} "
             f"(farthest {res['max_distance_hill']:.2f} r_H, Jacobi drift {res['jacobi_drift_max']:.1e})\n"
-            f"  wrote {res['figure']}, {res['summary_file']}")
+            f"  stable (apoapsis <= {res['hill_fraction']:g} r_H): {'yes' if res['stable'] else 'no'}; survives "
+            f"(no escape, nothing below {res['clearance_radius_km']:,.0f} km): "
+            f"{'yes' if res['survives'] else 'no'}\n"
+            + "".join(f"  +{r['rotation_from_hohmann_deg']:5.1f} deg: {r['outcome']:8s} after "
+                      f"{r['orbits_completed']:.2f} orbits; stable {'yes' if r['stable'] else 'no'}, survives "
+                      f"{'yes' if r['survives'] else 'no'}\n" for r in res["runs"])
+            + f"  wrote {res['figure']}, {res['summary_file']}")
     emit(args, res, text)
     return EXIT_OK

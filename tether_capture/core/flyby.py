@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import dop853, errors, extrema, kernels as K, ode
-from .capture import DESIGN_MARGIN_ECCENTRICITY, meets_design_margin
+from .capture import DESIGN_MARGIN_ECCENTRICITY, Validity, first_negative, meets_design_margin
 from .arrival import Arrival
 from .conic import Conic
 from ..integrators import INTEGRATORS
@@ -347,3 +347,39 @@ def point_elements(pos, vel, mu) -> dict:
             "periapsis_m": float(el[3]), "apoapsis_m": float(el[4]),
             "energy_j_kg": float(el[5]), "periapsis_latitude_rad": float(el[6]),
             "position_m": [float(v) for v in pos], "velocity_m_s": [float(v) for v in vel]}
+
+
+def validity(sol: Solution, f_release: float, helio, tension_min: float | None = None) -> Validity:
+    """What ``sol`` did from its start to the release at ``f_release`` (rad), for core.capture.judge:
+    the tension is eq (29) for a rigid tether, the delivered (control) tension otherwise; ``helio``
+    the planet's core.hill.Heliocentric. ``tension_min``: a minimum the caller already has over
+    the span (the summary's); the span up to the release is searched only when it is negative."""
+    fb = sol.flyby
+    f_rel = min(max(float(f_release), sol.f_start), sol.f_end)
+    rigid = fb.control.mode == K.MODE_RIGID
+    longest = None if rigid else sol.extremum(K.Q_LENGTH, +1.0, None, f_rel)[0]
+    q = K.Q_TENSION_CM if rigid else K.Q_CONTROL_TENSION
+    f_slack = None
+    if tension_min is None or tension_min < 0.0:
+        tension_min, f_min = sol.extremum(q, -1.0, None, f_rel)
+        if tension_min < 0.0:
+            xs, vs = sol._samples_of(q, sol.f_start, f_rel)
+            f_slack = first_negative(xs, vs)
+            if f_slack is None:   # the minimum lies between two non-negative samples
+                f_slack = f_min
+    per = body_elements(sol, f_rel, K.BODY_PAYLOAD)["periapsis_m"]
+    return run_validity(fb, f_rel, helio, tension_min, per, longest, f_slack)
+
+
+def run_validity(fb: Flyby, f_release: float, helio, tension_min: float, payload_periapsis: float,
+                 longest: float | None = None, f_slack: float | None = None) -> Validity:
+    """core.capture.Validity of a run of ``fb`` released at ``f_release`` (rad) given what its model
+    measured: the centre of mass on the flyby's conic (its lowest radius up to the release), the
+    longest deployed length (default: the initial length, a fixed-length tether)."""
+    c = fb.conic
+    f0 = fb.f_start
+    lowest = c.periapsis_radius if f0 <= 0.0 <= f_release else min(c.radius(f0), c.radius(f_release))
+    if longest is None:
+        longest = fb.system.length * fb.initial.length_ratio
+    return Validity(float(c.radius(f0)), helio.sphere_of_influence, float(lowest), float(longest),
+                    helio.clearance_radius, float(tension_min), f_slack, float(payload_periapsis))

@@ -37,6 +37,13 @@ def apoapsis_radius(periapsis: float, eccentricity: float) -> float:
     return periapsis * (1.0 + eccentricity) / (1.0 - eccentricity)
 
 
+def periapsis_radius(apoapsis: float, eccentricity: float) -> float:
+    """r_p = r_a (1 - e) / (1 + e), apoapsis_radius inverted; nan when there is no apoapsis."""
+    if not (math.isfinite(apoapsis) and math.isfinite(eccentricity) and eccentricity < 1.0):
+        return math.nan
+    return apoapsis * (1.0 - eccentricity) / (1.0 + eccentricity)
+
+
 @dataclass(frozen=True)
 class Heliocentric:
     """A planet's heliocentric orbit (circular in the three-body check) and masses."""
@@ -46,10 +53,22 @@ class Heliocentric:
     sun_mass: float          # kg
     planet_radius: float     # m (mean radius)
     gravitational_constant: float = 6.6743e-11
+    atmosphere_margin: float = 0.0   # m above planet_radius that nothing may go below (core/capture.py)
 
     @property
     def hill_radius(self) -> float:
         return hill_radius(self.semi_major_axis, self.planet_mass, self.sun_mass)
+
+    @property
+    def sphere_of_influence(self) -> float:
+        """Laplace's sphere of influence a_p (m_p / M_sun)^(2/5), m: inside it the planet's two-body
+        hyperbola, perturbed by the Sun, is the better description of the motion (patched conics)."""
+        return self.semi_major_axis * (self.planet_mass / self.sun_mass) ** 0.4
+
+    @property
+    def clearance_radius(self) -> float:
+        """The lowest radius anything may reach: the surface plus the atmosphere margin, m."""
+        return self.planet_radius + self.atmosphere_margin
 
     @property
     def sun_mu(self) -> float:

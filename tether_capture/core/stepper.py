@@ -142,6 +142,7 @@ class FlybyStepper:
         self._release_time = 0.0
         self._snap = np.empty(K.N_SNAPSHOT)
         self._frozen = None
+        self.longest_length = flyby.system.length * flyby.initial.length_ratio   # m, up to the release
         # before any command, the tension that holds the length
         self.applied_tension = float(K.length_acceleration_free(self.f, self.y, self.p)
                                      * K.tension_scale(self.f, self.p))
@@ -238,6 +239,7 @@ class FlybyStepper:
         self.k = k_next
         if not self.released:
             K.snapshot(self.f, self.y, self.p, self.nf, self.nl, self._snap)
+            self.longest_length = max(self.longest_length, float(self._snap[K.S_LENGTH]))
             held = self.applied_tension if self.tension_controlled else self._snap[K.S_CONTROL_TENSION]
             if held <= 0.0 or self._snap[K.S_TENSION_CM] <= 0.0:
                 self.fault = FAULT_SLACK_TETHER
@@ -251,6 +253,22 @@ class FlybyStepper:
 
     def stop(self, fault: int):
         self.fault = fault
+
+    def verdict(self, threshold: float, helio, release: StepState | None = None):
+        """core.capture.run_verdict of the run so far: released or not (``release``: the state at the
+        cut, as release() returned it), its fault, and once released its validity up to the cut: the
+        longest length flown, the payload's periapsis; a tension that reached 0 faulted the run
+        (advance), so none below it remains to report."""
+        from .capture import run_verdict
+        from .flyby import run_validity
+
+        validity = ecc = None
+        if release is not None:
+            ecc = release.payload.eccentricity
+            validity = run_validity(self.flyby, release.true_anomaly, helio, 0.0,
+                                    release.payload.periapsis_radius, self.longest_length)
+        return run_verdict(ecc, threshold, self.fault, validity, FAULT_DESCRIPTIONS.get(self.fault, "a fault"),
+                           self.fault == FAULT_SLACK_TETHER)
 
     def release(self) -> StepState:
         """Cut the tether at the current step: from now on two Keplerian bodies.

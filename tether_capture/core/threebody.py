@@ -17,7 +17,8 @@ payload's periapsis radius and time in sqrt(r_p^3 / mu_p); the integrator is sci
 DOP853 at rtol = atol = 1e-12 with a compiled right-hand side.
 
 Outcomes: "escaped" (the payload passes ESCAPE_HILL_RADII Hill radii), "impacted" (below
-the planet's radius), or "bound" for the whole span.
+the planet's radius plus its atmosphere margin, core.hill.Heliocentric.clearance_radius), or
+"bound" for the whole span.
 """
 from __future__ import annotations
 
@@ -180,7 +181,7 @@ def propagate(position, velocity, planet_mu: float, helio: Heliocentric, orbits:
     y0 = np.concatenate([pos / rp, inertial_to_rotating_velocity(pos, vel, n) / V])
     rh = helio.hill_radius
     r_escape = escape_hill_radii * rh / rp
-    r_impact = helio.planet_radius / rp
+    r_impact = helio.clearance_radius / rp
 
     def fun(t, y):
         return crtbp_rhs(t, y, q)
@@ -231,3 +232,25 @@ def rotate_z(vec, angle):
     c, s = math.cos(angle), math.sin(angle)
     v = np.asarray(vec, float)
     return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
+
+
+def orientations_check(position, velocity, planet_mu: float, helio: Heliocentric, first_rotation: float,
+                       orbits: float = DEFAULT_ORBITS, orientations: int = 12) -> list:
+    """``propagate`` the released payload in ``orientations`` evenly spaced rotations of its apse
+    line about z, the first by ``first_rotation`` (rad): [(rotation from the first, deg; Propagation)]."""
+    n = errors.integer_at_least("orientations", orientations, 1)
+    runs = []
+    for k in range(n):
+        extra = 2.0 * math.pi * k / n
+        psi = first_rotation + extra
+        runs.append((math.degrees(extra), propagate(rotate_z(position, psi), rotate_z(velocity, psi), planet_mu,
+                                                    helio, orbits=orbits)))
+    return runs
+
+
+def survival_of(runs: list, orbits: float):
+    """core.capture.Survival of orientations_check's runs."""
+    from .capture import Survival
+
+    outcomes = [pr.outcome for _, pr in runs]
+    return Survival(len(runs), float(orbits), outcomes.count("escaped"), outcomes.count("impacted"))

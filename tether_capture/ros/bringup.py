@@ -25,7 +25,7 @@ from .controller_node import ControllerNode
 from .dynamics_node import START_SETTLE_S, DynamicsNode
 from .length_profile_node import LengthProfileNode
 from .release_node import ReleaseNode
-from ..core.capture import run_captured
+from ..data import heliocentric
 
 
 def events_executor(context):
@@ -55,6 +55,7 @@ class SuiteResult:
     stale_commands: int = 0
     states: list = field(default_factory=list, repr=False)
     extra: dict = field(default_factory=dict, repr=False)
+    verdict: str = ""   # core.capture's reason: "captured", "not captured: ...", "invalid: ..."
 
     @property
     def fault_name(self) -> str:
@@ -195,11 +196,10 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         st = dynamics.stepper
         final = dynamics.last_state
         rel = dynamics.release_state
-        captured = run_captured(None if rel is None else rel.payload.eccentricity,
-                                release.scen["capture_eccentricity"], st.fault)
+        verdict = st.verdict(release.scen["capture_eccentricity"], heliocentric(release.scen["planet"]), rel)
         control = dynamics.control
         loaded = control.loaded if control is not None else None
-        result = SuiteResult(captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
+        result = SuiteResult(verdict.captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
                            dynamics.saturated_steps, st.rejected_commands,
                            st.stale_commands, states, {"nodes": {n.get_name(): n for n in nodes},
                                                        "dynamics": dynamics, "release_monitor": release,
@@ -208,7 +208,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                                                        "free_run": control.meter.summary()
                                                        if control is not None and control.meter else None,
                                                        "simulation_control": control.summary()
-                                                       if sim_control and control is not None else None})
+                                                       if sim_control and control is not None else None},
+                             verdict.reason)
     finally:
         for peer in peers:
             peer.finish(nodes)
@@ -260,7 +261,7 @@ def _drain(executor, quiet_s: float = 0.05, limit_s: float = 2.0):
 
 def summary_dict(result: SuiteResult) -> dict:
     rel = result.release
-    out = {"captured": result.captured, "steps": result.steps, "wall_s": result.wall_s,
+    out = {"captured": result.captured, "verdict": result.verdict, "steps": result.steps, "wall_s": result.wall_s,
            "steps_per_s": result.steps / result.wall_s if result.wall_s > 0 else None,
            "fault": result.fault, "fault_name": result.fault_name,
            "stale_commands": result.stale_commands, "rejected_commands": result.rejected_commands,
