@@ -196,7 +196,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         st = dynamics.stepper
         final = dynamics.last_state
         rel = dynamics.release_state
-        verdict = st.verdict(release.scen["capture_eccentricity"], heliocentric(release.scen["planet"]), rel)
+        verdict = st.verdict(release.scen["capture_eccentricity"], heliocentric(dynamics.scen["planet"]), rel)
         control = dynamics.control
         loaded = control.loaded if control is not None else None
         result = SuiteResult(verdict.captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
