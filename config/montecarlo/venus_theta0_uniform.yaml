@@ -9,8 +9,8 @@ base:
 dispersions:
   theta0_deg: {dist: uniform, range: [0.0, 360.0]}
 samples: 10000
-# A 95 % interval misses the true value for about 1 seed in 20: with this model seed 1 draws
-# 3.1 sigma too few samples inside the window and seed 2026 2.4 sigma too few (outside the
-# interval); seed 7 draws 0.1 sigma too few (inside). test_montecarlo runs this file.
+# A 95 % interval misses the true value for about 1 seed in 20 (seeds 1 and 2026 do; 7 does
+# not): test_montecarlo runs this file for the per-sample verdicts and checks the interval's
+# coverage over 400 seeds, not on this one.
 seed: 7
 scale_study: {samples: 0}

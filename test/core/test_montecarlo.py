@@ -91,13 +91,39 @@ def test_theta0_uniform_capture_fraction_is_fig12a_window_over_360(theta0_run):
     assert len(edges) == 2 and abs(edges[0][0] - 50.0) < 1.0 and abs(edges[1][0] - 108.0) < 1.0
     margin_width, margin_edges = windows[DESIGN_MARGIN_ECCENTRICITY]
     assert len(margin_edges) == 2 and abs(margin_edges[0][0] - 56.5) < 1.0 and abs(margin_edges[1][0] - 97.0) < 1.0
-    lo, hi = stats["captured_ci95"]
     assert stats["interval_method"] == "wilson"
-    assert lo <= bound_width / 360.0 <= hi, (bound_width / 360.0, lo, hi)
-    lo, hi = stats["design_margin_ci95"]
-    assert lo <= margin_width / 360.0 <= hi, (margin_width / 360.0, lo, hi)
     assert 0.0 < margin_width < bound_width
-    assert stats["samples"] == 10000 and not stats["failures"]
+    assert stats["samples"] == 10000
+    # every sample's verdict is the scan's: captured exactly when its theta0 lies in the window
+    # (a sample within 1e-6 deg of an edge may fall either way)
+    theta = res.table["x_theta0_deg"]
+    inside = (theta > edges[0][0]) & (theta < edges[1][0])
+    near = np.minimum(abs(theta - edges[0][0]), abs(theta - edges[1][0])) < 1e-6
+    captured = M.rule_mask(study, res.table)
+    assert np.array_equal(captured[~near], inside[~near])
+    # the samples the verdict refuses are outside the window (a slack tether), never inside it
+    assert not np.any(inside & (res.table["outcome"] != M.OK))
+
+
+def test_theta0_interval_covers_the_window_in_95_percent_of_seeds(theta0_run):
+    """The interval as a statistic: over 400 seeds of 200 samples each, the Wilson 95 % interval
+    of the captured fraction contains the true window fraction in about 95 % of them. A sample's
+    verdict is its theta0's place in the window (the test above shows it on 10,000 samples), so
+    each seed's count is its draws inside the window: the sampler and the interval, not one seed."""
+    study, _, _ = theta0_run
+    windows = _windows_by_scan(study.base["design_mass_kg"])
+    (a, _), (b, _) = windows[BOUND_ECCENTRICITY][1]
+    truth = (b - a) / 360.0
+    seeds, n = 400, 200
+    covered = 0
+    for seed in range(1, seeds + 1):
+        s = replace(study, seed=seed)
+        k = sum(a < M.draw(s, i)["theta0_deg"] < b for i in range(n))
+        lo, hi = M.wilson_interval(int(k), n)
+        covered += lo <= truth <= hi
+    # binomial: sd sqrt(0.95 * 0.05 / 400) = 1.1 %; 3 sd, plus 1.2 % for the Wilson interval's own
+    # exact coverage near p = 0.16 at n = 200 (94.6 to 96.1 % as p moves by 0.005: k is discrete)
+    assert abs(covered / seeds - 0.95) <= 3 * math.sqrt(0.95 * 0.05 / seeds) + 0.012, covered
 
 
 def test_interval_shrinks_as_one_over_sqrt_n(theta0_run, tmp_path):
