@@ -110,7 +110,9 @@ def test_optimiser_is_reproducible():
 @pytest.mark.parametrize("cap", [None, 157.7])
 def test_case2_capture(tmp_path, capsys, cap):
     case = tmp_path / "table4_case2.yaml"    # only the evaluation budget decides (see case1_result)
-    case.write_text((CASES / "table4_case2.yaml").read_text().replace("time_limit_s: 300.0", "time_limit_s: 36000.0"))
+    # the paper's problem (T > 0, no reel-power limit): the floor and cap of the defaults are another one
+    case.write_text((CASES / "table4_case2.yaml").read_text().replace("time_limit_s: 300.0", "time_limit_s: 36000.0")
+                    + "tension_floor_n: 0.1\nreel_power_cap_w: 0.0\n")
     argv = ["optimize-control", str(case), "--out", str(tmp_path / "result"), "--json", "--no-progress"]
     if cap:
         argv += ["--length-cap-km", str(cap)]

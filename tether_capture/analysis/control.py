@@ -29,14 +29,30 @@ from ..core import extrema as E, kernels as K
 from ..core.control import closed_loop, loop_summary, solve_between_nodes
 from ..core.dop853 import STATUS_OK, state_at
 from ..core.flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
-from ..core.hill import apoapsis_over_hill
+from ..core.flyby import run_validity
+from ..core.hill import apoapsis_over_hill, periapsis_radius
 from ..core.system import diameter_from_area
 from ..core.capture import (BOUND_ECCENTRICITY, CAPTURE_CRITERIA, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
-                            is_captured)
+                            judge)
 
 OPTIMIZERS = ("dual_annealing", "differential_evolution", "polish")
 
 _INF = math.inf
+# The paper's T > 0 (eq 42) becomes T >= tension_floor_n up to the release (default 2 N): the passive,
+# uncontrolled tether of Table 4 case 2 starts at 2.28 N of gravity-gradient tension, and a controller
+# may not slacken the tether below what gravity alone keeps it at (a rigid model of a tether at 0.1 N,
+# 20 times slacker than passive, is the model of a slack tether). The same value is the slack
+# threshold a profile's time below is reported against (reel_report). The paper's own reading (T > 0,
+# held at 0.1 N) is tension_floor_n: 0.1 with reel_power_cap_w: 0: what benchmarks/check_capped_case2.py
+# and the reproductions of Table 4's numbers run.
+TENSION_FLOOR_N = 2.0
+# The reel power cap holds T_max x J <= reel_power_cap_w (default 5 kW), a bound on the peak T |dl/dt|
+# (each factor is a maximum up to the release), kept as the optimiser's constraint because both factors
+# are what one simulation returns; the profile's true peak power is reported beside it (reel_report).
+# 5 kW is a quarter of what the solar arrays of an 8-tonne spacecraft give (20 kW class) for the hour of
+# the pass; the reel energy reported says how much battery that takes.
+REEL_POWER_CAP_W = 5000.0
+
 # name: (type, default (None = required), check, description): scenario.py's schema mechanism
 CASE_SCHEMA = {
     "planet": (str, None, ("choice", data.planet_names()), "target planet (Table 2)"),
@@ -52,12 +68,16 @@ CASE_SCHEMA = {
                              "capture threshold on e2 (the margin rule)"),
     "design_margin": (float, 2e-4, ("range", 0.0, 0.1, False, False), "e2 aimed below the threshold by this"),
     "length_cap_m": (float, 0.0, ("range", 0.0, _INF, False, True), "cap on the length up to release (0: none)"),
+    "tension_floor_n": (float, TENSION_FLOOR_N, ("range", 0.0, 1e5, True, False),
+                        "least control tension up to release, and the slack threshold reported"),
+    "reel_power_cap_w": (float, REEL_POWER_CAP_W, ("range", 0.0, 1e9, False, False),
+                         "cap on the reel power bound T_max x J up to release (0: none)"),
     "optimizer": (str, "dual_annealing", ("choice", OPTIMIZERS), "the optimiser"),
     "seed": (int, 1, ("range", 0, 2**32 - 1, False, False), "the optimiser's seed"),
     "max_evaluations": (int, 20000, ("range", 1, _INF, False, True), "simulation budget"),
     "time_limit_s": (float, 300.0, ("range", 0.0, _INF, True, True), "wall-time budget"),
     "target_reel_rate_m_s": (float, 0.0, ("range", 0.0, _INF, False, True), "stop at this J (0: none)"),
-    "capture": (str, "margin", ("choice", CAPTURE_CRITERIA),
+    "capture": (str, "margin", ("choice", tuple(c for c in CAPTURE_CRITERIA if c != "survives")),
                 "core/capture.py: bound, margin (e2 < capture_eccentricity), stable"),
     "hill_fraction": (float, STABLE_HILL_FRACTION, ("range", 0.0, 10.0, True, False),
                       "k of the stable rule: apoapsis <= k Hill radii"),
@@ -119,9 +139,12 @@ class Evaluation:
     length_max: float                # m
     ok: bool = True                  # the integration reached the end
     apoapsis_hill: float = math.inf  # payload apoapsis at release / Hill radius (inf: unbound)
+    verdict: str = "not captured: not simulated to the end"   # core.capture.judge's reason
+    physically_valid: bool = False
 
     def as_dict(self, case: ControlCase | None = None) -> dict:
-        return {"captured": self.captured, "max_reel_rate_m_s": self.max_reel_rate,
+        return {"captured": self.captured, "verdict": self.verdict, "physically_valid": self.physically_valid,
+                "max_reel_rate_m_s": self.max_reel_rate,
                 "e2_at_release": self.e2_at_release,
                 "release_true_anomaly_deg": math.degrees(self.release_true_anomaly),
                 "length_min_m": self.length_min, "length_max_m": self.length_max,
@@ -140,6 +163,7 @@ class _Loop:
     p: np.ndarray
     node_f: np.ndarray
     hill_radius: float
+    flyby: Flyby
 
 
 # id(case) -> (case, _Loop): the case is held, so its id is not reused while cached; a case is not
@@ -155,7 +179,7 @@ def _loop_of(case: ControlCase) -> _Loop:
     fb = case.flyby()
     nf, _ = fb.nodes()
     loop = _Loop(fb.f_start, fb.f_end, fb.initial_state(), fb.params(), nf,
-                 errors.positive("hill_radius_m", data.hill_radius(case["planet"])))
+                 errors.positive("hill_radius_m", data.hill_radius(case["planet"])), fb)
     if len(_LOOPS) >= 16:
         _LOOPS.clear()
     _LOOPS[id(case)] = (case, loop)
@@ -170,9 +194,18 @@ def _not_ok(x) -> Evaluation:
 def _judged(case: ControlCase, x, e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo, hill) -> Evaluation:
     """The Evaluation of a simulation given loop_summary's values."""
     q = apoapsis_over_hill(float(apo), hill)
-    captured = is_captured(case["capture"], e2, q, case["hill_fraction"], case["capture_eccentricity"]) and tmin > 0.0
-    return Evaluation(x, captured, float(e2), float(f_rel), max(abs(rmax), abs(rmin)), float(tmin), float(tmax),
-                      float(tcm), float(lmin), float(lmax), apoapsis_hill=q)
+    v = _verdict(case, _loop_of(case).flyby, e2, f_rel, tmin, lmax, apo, q)
+    return Evaluation(x, v.captured, float(e2), float(f_rel), max(abs(rmax), abs(rmin)), float(tmin), float(tmax),
+                      float(tcm), float(lmin), float(lmax), apoapsis_hill=q, verdict=v.reason,
+                      physically_valid=v.valid)
+
+
+def _verdict(case: ControlCase, fb: Flyby, e2, f_rel, tmin, lmax, apo, q):
+    """core.capture.judge on what a closed loop measured up to the release (the control tension's
+    minimum, the longest length, the payload's orbit from its e2 and apoapsis)."""
+    validity = run_validity(fb, float(f_rel), data.heliocentric(case["planet"]), float(tmin),
+                            periapsis_radius(float(apo), float(e2)), float(lmax))
+    return judge(case["capture"], float(e2), validity, q, case["hill_fraction"], case["capture_eccentricity"])
 
 
 def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluation:
@@ -213,17 +246,28 @@ def _evaluate_exact(case: ControlCase, x) -> Evaluation:
         return _not_ok(x)
     q = apoapsis_over_hill(r["payload"]["apoapsis_m"], data.hill_radius(case["planet"]))
     tmin = r["control_tension_min"]
-    captured = is_captured(case["capture"], r["e2_min"], q, case["hill_fraction"], case["capture_eccentricity"]) \
-        and tmin > 0.0
-    return Evaluation(x, captured, r["e2_min"], r["f_release"], max(abs(r["reel_rate_max"]), abs(r["reel_rate_min"])),
+    apo = r["payload"]["apoapsis_m"]
+    v = _verdict(case, case.flyby(x), r["e2_min"], r["f_release"], tmin, r["length_max"],
+                 math.inf if apo is None else apo, q)
+    return Evaluation(x, v.captured, r["e2_min"], r["f_release"], max(abs(r["reel_rate_max"]), abs(r["reel_rate_min"])),
                       tmin, r["control_tension_max"], r["tension_cm_max"], r["length_min"], r["length_max"],
-                      apoapsis_hill=q)
+                      apoapsis_hill=q, verdict=v.reason, physically_valid=v.valid)
 
 
 def _eccentricity_target(case: ControlCase) -> float:
     """The e2 the optimiser aims below: the margin threshold, or 1 for bound/stable, less the design margin."""
     limit = case["capture_eccentricity"] if case["capture"] == "margin" else BOUND_ECCENTRICITY
     return limit - case["design_margin"]
+
+
+def power_bound(ev: Evaluation) -> float:
+    """T_max x J up to the release (W): at least the peak reel power T |dl/dt| there."""
+    return ev.tension_max * ev.max_reel_rate
+
+
+def within_power_cap(case: ControlCase, ev: Evaluation) -> bool:
+    cap = case["reel_power_cap_w"]
+    return cap <= 0.0 or power_bound(ev) <= cap * (1.0 + 1e-9)
 
 
 def within_length_cap(case: ControlCase, ev: Evaluation) -> bool:
@@ -243,21 +287,18 @@ def penalised(case: ControlCase, ev: Evaluation) -> float:
         pen += 10.0 * excess + 50.0
     if ev.e2_at_release > target:
         pen += 1e4 * (ev.e2_at_release - target) + 50.0
-    if ev.tension_min <= 0.0:
-        pen += 1.0 * (1.0 - ev.tension_min) + 50.0
+    floor = case["tension_floor_n"]
+    if ev.tension_min < floor:
+        pen += 1.0 * (floor - ev.tension_min) + 50.0
+    pcap = case["reel_power_cap_w"]
+    if pcap > 0.0 and power_bound(ev) > pcap:
+        pen += 1e-2 * (power_bound(ev) - pcap) + 50.0
     cap = case["length_cap_m"]
     if cap > 0.0 and ev.length_max > cap:
         pen += 1e-2 * (ev.length_max - cap) + 50.0
     return ev.max_reel_rate + pen
 
 
-# The paper's T > 0 (eq 42) as the polish holds it: the control tension up to the release stays at least
-# TENSION_FLOOR_N. Where it binds (capped case 2) it binds only at the flyby's first instant, where the
-# gravity-gradient tension is 2.28 N and the first node sets how fast the tether starts reeling out:
-# 1 N cost 0.10 m/s there (30.02 against 29.92 at 1 mN), 0.1 N costs 0.01 (29.93). The scenario the
-# optimiser writes clamps the suite's controller below it (scenario_for), so the suite plays the law
-# unclamped; its default clamp, 1 N, held the first 1,024 s of that profile at 1 N.
-TENSION_FLOOR_N = 0.1
 # and the length this far below a length cap (l <= cap): costs 0.2 mm/s on capped case 2; without it the
 # polished profile broke the cap by 4 cm (the maxima move between the polish's rows)
 LENGTH_CAP_CLEARANCE_M = 0.1
@@ -307,7 +348,8 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
 
     def good(ev):
         return (ev is not None and ev.captured and ev.e2_at_release <= _eccentricity_target(case)
-                and within_length_cap(case, ev))
+                and within_length_cap(case, ev) and within_power_cap(case, ev)
+                and ev.tension_min >= case["tension_floor_n"])
 
     def counted(x) -> Evaluation:
         """One simulation, counted against the budget; the best one is kept."""
@@ -460,7 +502,8 @@ def slsqp_polish(case: ControlCase, x0, counted, rounds: int = 3, grid: int = 24
         I = np.hstack([-R, np.ones((len(fs), 1))])
         J = np.hstack([R, np.ones((len(fs), 1))])
         e2f = lambda z: target - ev(z[:-1]).e2_at_release              # noqa: E731
-        tf = lambda z: ev(z[:-1]).tension_min - TENSION_FLOOR_N          # noqa: E731
+        floor = case["tension_floor_n"]
+        tf = lambda z: ev(z[:-1]).tension_min - floor                    # noqa: E731
         cons = [
             {"type": "ineq", "fun": lambda z: z[-1] - R @ (z[:-1] - 1.0), "jac": lambda z: I},
             {"type": "ineq", "fun": lambda z: z[-1] + R @ (z[:-1] - 1.0), "jac": lambda z: J},
@@ -469,6 +512,13 @@ def slsqp_polish(case: ControlCase, x0, counted, rounds: int = 3, grid: int = 24
             {"type": "ineq", "fun": tf,
              "jac": lambda z: np.append(fd_grad(lambda xx: ev(xx).tension_min, z[:-1]), 0.0)},
         ]
+        pcap = case["reel_power_cap_w"]
+        if pcap > 0.0 and e0.ok and power_bound(e0) > 0.5 * pcap:
+            # T_max(x) t <= cap, t the epigraph's J; held only near the cap (its gradient costs a
+            # simulation per node each iteration, and far from the cap it is inactive)
+            cons.append({"type": "ineq", "fun": lambda z: pcap - ev(z[:-1]).tension_max * z[-1],
+                         "jac": lambda z: np.append(-z[-1] * fd_grad(lambda xx: ev(xx).tension_max, z[:-1]),
+                                                    -ev(z[:-1]).tension_max)})
         if case["capture"] == "stable":
             k_hill = case["hill_fraction"]
             hf = lambda xx: k_hill - min(ev(xx).apoapsis_hill, 10.0)     # noqa: E731
@@ -507,7 +557,8 @@ def scenario_for(case: ControlCase, ev: Evaluation, step_s: float = 1.0) -> dict
     v = case.values
     # the controller's lower clamp below the tension the profile needs (the polish's floor, or the least
     # tension of a profile that ended a little under it): the suite plays the law unclamped
-    clamp = 0.5 * (min(TENSION_FLOOR_N, ev.tension_min) if ev.tension_min > 0.0 else TENSION_FLOOR_N)
+    floor = v["tension_floor_n"]
+    clamp = 0.5 * (min(floor, ev.tension_min) if ev.tension_min > 0.0 else floor)
     params = {"planet": v["planet"], "tether_length_m": v["tether_length_m"],
               "tether_mass_kg": v["tether_line_density_kg_m"] * v["tether_length_m"],
               "theta0_deg": v["theta0_deg"], "theta_rate0_deg_s": v["theta_rate0_deg_s"], "step_s": step_s,
@@ -532,6 +583,37 @@ def uncontrolled_scan(planet, length_m, line_density, rate_deg_s=0.0, step_deg=1
 
 
 PAPER_REEL_RATE_M_S = {"table4_case1": 100.0, "table4_case2": 135.0}
+
+
+def reel_report(case: ControlCase, ev: Evaluation) -> dict:
+    """What the optimised profile asks of the deployer up to the release (core.control.reel_account,
+    the slack threshold the case's tension floor) and what the fixed tether mass leaves out: the
+    dynamics fly the nominal mass (line density x L) whatever the length, so the profile is flown
+    again with the mass of the longest length reached (line density x l_max); the changes in J and
+    e2 bound the simplification's effect (the true mass lies between the two)."""
+    from ..core.control import reel_account
+
+    out = {"tension_floor_n": case["tension_floor_n"], "reel_power_cap_w": case["reel_power_cap_w"] or None,
+           "reel_power_bound_w": power_bound(ev), "within_power_cap": within_power_cap(case, ev),
+           "within_tension_floor": ev.tension_min >= case["tension_floor_n"]}
+    if not ev.ok:
+        return out
+    sol = solve_between_nodes(case.flyby(ev.node_values))
+    a = reel_account(sol, ev.release_true_anomaly, case["tension_floor_n"])
+    out.update({"tension_min_n": a.tension_min, "time_below_floor_s": a.time_below_s,
+                "reel_power_peak_w": a.power_peak_w, "reel_energy_j": a.energy_j,
+                "reel_energy_in_j": a.energy_in_j})
+    L = case["tether_length_m"]
+    if ev.length_max > L:
+        heavy = case_from_dict(dict(case.values, tether_line_density_kg_m=case["tether_line_density_kg_m"]
+                                    * ev.length_max / L), case.source)
+        h = evaluate(heavy, ev.node_values)
+        out["fixed_mass"] = {"flown_mass_kg": case["tether_line_density_kg_m"] * L,
+                             "mass_at_longest_kg": case["tether_line_density_kg_m"] * ev.length_max,
+                             "e2_change": h.e2_at_release - ev.e2_at_release,
+                             "reel_rate_change_m_s": h.max_reel_rate - ev.max_reel_rate,
+                             "captured_with_it": h.captured}
+    return out
 
 
 def histories(case: ControlCase, node_values, samples: int = 1201) -> dict:

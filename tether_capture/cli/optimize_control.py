@@ -19,6 +19,10 @@ def add_arguments(oc):
     oc.add_argument("--max-evaluations", type=int, default=None,
                     help="budget of simulations (default: the case file's max_evaluations)")
     oc.add_argument("--length-cap-km", type=float, default=None, help="cap on the tether length up to release")
+    oc.add_argument("--tension-floor-n", type=float, default=None,
+                    help="least control tension up to release, the slack threshold (default: the case file's, 2 N)")
+    oc.add_argument("--reel-power-cap-w", type=float, default=None,
+                    help="cap on T_max x J up to release in W, 0 for none (default: the case file's, 5000 W)")
     oc.add_argument("--out", default=None, help="output directory (default out/control_<case>)")
     oc.add_argument("--no-progress", action="store_true")
     oc.add_argument("--json", action="store_true")
@@ -48,6 +52,10 @@ def main(args):
         changes["max_evaluations"] = args.max_evaluations
     if args.length_cap_km is not None:
         changes["length_cap_m"] = errors.positive("length_cap_km", args.length_cap_km) * 1e3
+    if args.tension_floor_n is not None:
+        changes["tension_floor_n"] = args.tension_floor_n
+    if args.reel_power_cap_w is not None:
+        changes["reel_power_cap_w"] = args.reel_power_cap_w
     if args.capture is not None:
         changes["capture"] = args.capture
     if args.hill_fraction is not None:
@@ -88,7 +96,9 @@ def main(args):
                          + yaml.safe_dump(C.scenario_for(case, ev), sort_keys=False))
     # figures take seconds: an interrupted run leaves its numbers and stops
     figures = C.control_figures(case, ev, out, tag) if stop.signum is None else []
+    reel = C.reel_report(case, ev)
     result = ev.as_dict()
+    result["reel"] = reel
     result.update({"tether_mass_kg": sized["tether_mass_kg"], "diameter_mm": sized["diameter_mm"],
                    "tether_mass_line_density_kg": sized["line_density_mass_kg"], "m_prop_kg": m_prop,
                    "tether_mass_pct_of_propellant": 100.0 * sized["tether_mass_kg"] / m_prop,
@@ -100,13 +110,15 @@ def main(args):
                    "scenario_file": str(scen_path), "figures": figures,
                    "interrupted": stop.signum is not None})
     write_json(out / f"{tag}_result.json", result)
-    text = (f"{name}: {'CAPTURED' if ev.captured else 'not captured'} with max |dl/dt| = {ev.max_reel_rate:.3f} m/s "
+    text = (f"{name}: {ev.verdict.upper() if ev.captured else ev.verdict}, max |dl/dt| = {ev.max_reel_rate:.3f} m/s "
             f"up to release (paper: {result['paper_max_reel_rate_m_s'] or 'n/a'} m/s)"
-            f"{'' if result['within_length_cap'] else ', BREAKING the length cap'}; "
+            f"{'' if result['within_length_cap'] else ', BREAKING the length cap'}"
+            f"{'' if reel['within_tension_floor'] else ', BELOW the tension floor'}; "
             f"without control min e2 = {uncontrolled.e2_at_release:.5f}\n"
             f"  release at f = {result['release_true_anomaly_deg']:.2f} deg with e2 = {ev.e2_at_release:.6f}; "
             f"length {ev.length_min / 1e3:.2f} .. {ev.length_max / 1e3:.2f} km; "
             f"control tension {ev.tension_min:.1f} .. {ev.tension_max:.1f} N\n"
+            f"  {reel_text(reel)}\n"
             f"  tether sized for this manoeuvre: {sized['tether_mass_kg']:.1f} kg "
             f"({result['tether_mass_pct_of_propellant']:.0f} % of {m_prop:.1f} kg of propellant); "
             f"{res.evaluations} simulations in {res.wall_s:.1f} s\n"
@@ -117,4 +129,20 @@ def main(args):
     emit(args, result, text)
     if stop.signum is not None:
         return 128 + stop.signum
-    return EXIT_OK if ev.captured and result["within_length_cap"] else EXIT_FAILED
+    return EXIT_OK if ev.captured and result["within_length_cap"] and reel["within_power_cap"] \
+        and reel["within_tension_floor"] else EXIT_FAILED
+
+
+def reel_text(r: dict) -> str:
+    """The reel account's line: slack time, power, energy (and the fixed-mass bound when reeled out)."""
+    if "reel_power_peak_w" not in r:
+        return "reel account: not simulated to the end"
+    cap = "none" if r["reel_power_cap_w"] is None else f"{r['reel_power_cap_w'] / 1e3:g} kW"
+    text = (f"reel: {r['time_below_floor_s']:.0f} s below {r['tension_floor_n']:g} N, peak power "
+            f"{r['reel_power_peak_w'] / 1e3:.2f} kW (bound T_max J {r['reel_power_bound_w'] / 1e3:.2f} kW, cap {cap}), "
+            f"energy {r['reel_energy_j'] / 3.6e6:.3f} kWh ({r['reel_energy_in_j'] / 3.6e6 + 0.0:.3f} kWh reeling in)")
+    fm = r.get("fixed_mass")
+    if fm:
+        text += (f"; with the tether's mass at its longest ({fm['mass_at_longest_kg']:.1f} kg, not "
+                 f"{fm['flown_mass_kg']:.1f}): e2 {fm['e2_change']:+.1e}, J {fm['reel_rate_change_m_s']:+.3f} m/s")
+    return text

@@ -247,3 +247,38 @@ def closed_loop(f0, f1, y0, p, nf, nl, rtol, atol, max_steps, xtol, safety):
     e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo, s = loop_summary(ts, ys, Fs, have, p, nf, nl, xtol,
                                                                              fs, states, safety)
     return status, f1, steps, nfev, spent + s, e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, lmin, apo
+
+
+# --- what reeling asks of the deployer ---------------------------------------------------------
+@dataclass(frozen=True)
+class ReelAccount:
+    """A flown length profile up to the release, as the deployer sees it (SI)."""
+
+    tension_min: float        # N, the delivered tension's least value
+    slack_threshold: float    # N
+    time_below_s: float       # s spent with the tension below slack_threshold
+    power_peak_w: float       # W, max |T dl/dt| (a motor reeling in, a brake paying out)
+    energy_j: float           # J, the integral of |T dl/dt| over time
+    energy_in_j: float        # J, of it reeling in (T dl/dt < 0: the motor's work)
+
+
+def reel_account(sol, f_release: float, slack_threshold: float) -> ReelAccount:
+    """ReelAccount of ``sol`` (a reeled tether's Solution) from its start to ``f_release`` (rad), on
+    its dense samples (extrema.SAMPLES_PER_STEP a step), times from the conic (Kepler's equation):
+    the trapezoid rule for the energy, the samples' intervals for the time below the threshold."""
+    fb = sol.flyby
+    fa = sol.f_start
+    fr = min(max(float(f_release), fa), sol.f_end)
+    fs, tension = sol._samples_of(K.Q_CONTROL_TENSION, fa, fr)
+    _, rate = sol._samples_of(K.Q_REEL_RATE, fa, fr)
+    fs, tension, rate = np.asarray(fs), np.asarray(tension), np.asarray(rate)
+    c = fb.conic
+    t = np.array([c.time_from_periapsis(float(f)) for f in fs])
+    power = tension * rate
+    dt = np.diff(t)
+    mid_below = 0.5 * ((tension[:-1] < slack_threshold).astype(float) + (tension[1:] < slack_threshold))
+    absp = np.abs(power)
+    inward = np.minimum(power, 0.0)
+    return ReelAccount(float(np.min(tension)), float(slack_threshold), float(np.sum(mid_below * dt)),
+                       float(np.max(absp)), float(np.sum(0.5 * (absp[:-1] + absp[1:]) * dt)),
+                       float(-np.sum(0.5 * (inward[:-1] + inward[1:]) * dt)))
