@@ -490,12 +490,16 @@ def feasible(tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION, hill_radius
                 tables["f_at_e2_min_deg"]).astype(bool)
 
 
-# --capture survives: the grid's stable, valid points (a payload that survives cannot escape, and
-# the Hill criterion is what decides escape: docs/beyond_the_paper.md) are tried lightest first, each
-# propagated in the three-body problem (analysis.beyond.survives_at) until one survives, at most this
-# many (the lightest bound points sit at e2 -> 1 and all escape)
+# --capture survives: the grid's stable, valid points are the candidates (a payload that survives
+# cannot escape, and the Hill criterion is what decides escape: docs/beyond_the_paper.md). The Sun's
+# tide, which drives the periapsis of the eccentric ones into the planet, grows with the apoapsis, so
+# the search first bisects the candidates ordered by apoapsis / r_H for the largest that survives
+# (each test a three-body propagation, analysis.beyond.survives_at), then tries those at or below
+# that apoapsis lightest first, at most MAX_SURVIVAL_CANDIDATES. The result is propagated and
+# survives; that none lighter does rests on survival falling with the apoapsis (the lightest
+# stable points, e2 -> 1, all fail).
 SURVIVAL_PREFILTER = "stable"
-MAX_SURVIVAL_CANDIDATES = 60
+MAX_SURVIVAL_CANDIDATES = 40
 
 
 def optimum(grid: Grid, tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION,
@@ -503,7 +507,8 @@ def optimum(grid: Grid, tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION,
             survival_orbits: float | None = None, tried: list | None = None):
     """(rate index, theta index) of the least tether mass among feasible points, or None. Under
     ``survives`` the feasible points are the stable ones, tried lightest first by propagation
-    (``tried`` collects (theta0, rate, mass, survives, orientations propagated))."""
+    (``tried`` collects (theta0, rate, mass, survives, orientations propagated); see
+    MAX_SURVIVAL_CANDIDATES)."""
     rule = SURVIVAL_PREFILTER if capture == "survives" else capture
     mass = np.where(feasible(tables, rule, hill_radius, k, planet, grid.length_m), tables["tether_mass_kg"],
                     np.inf)
@@ -518,15 +523,35 @@ def optimum(grid: Grid, tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION,
     from ..core.threebody import DEFAULT_ORBITS
 
     orbits = DEFAULT_ORBITS if survival_orbits is None else survival_orbits
-    for flat in np.argsort(mass, axis=None, kind="stable")[:MAX_SURVIVAL_CANDIDATES]:
-        j, i = np.unravel_index(int(flat), mass.shape)
-        if not np.isfinite(mass[j, i]):
-            break
-        th, rate = float(grid.thetas_deg[i]), float(grid.rates_deg_s[j])
-        ok, n = survives_at(planet, th, rate, grid.length_m, orbits)
-        if tried is not None:
+    tried = [] if tried is None else tried
+    seen = {}
+
+    def test(flat):
+        if flat not in seen:
+            j, i = np.unravel_index(int(flat), mass.shape)
+            th, rate = float(grid.thetas_deg[i]), float(grid.rates_deg_s[j])
+            ok, n = survives_at(planet, th, rate, grid.length_m, orbits)
+            seen[flat] = ok
             tried.append((th, rate, float(mass[j, i]), ok, n))
-        if ok:
+        return seen[flat]
+
+    ok_mask = np.isfinite(mass)
+    apo = np.where(ok_mask, tables["apoapsis_m"], np.inf)
+    by_apo = [int(f) for f in np.argsort(apo, axis=None, kind="stable") if ok_mask.flat[int(f)]]
+    if not test(by_apo[0]):
+        return None   # not even the least eccentric stable point survives
+    lo, hi = 0, len(by_apo) - 1          # by_apo[lo] survives; find the last that does
+    if test(by_apo[hi]):
+        lo = hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if test(by_apo[mid]) else (lo, mid)
+    limit = apo.flat[by_apo[lo]]
+    light = [int(f) for f in np.argsort(np.where(apo <= limit, mass, np.inf), axis=None, kind="stable")
+             if apo.flat[int(f)] <= limit][:MAX_SURVIVAL_CANDIDATES]
+    for flat in light:
+        if test(flat):
+            j, i = np.unravel_index(flat, mass.shape)
             return int(j), int(i)
     return None
 
@@ -593,7 +618,7 @@ def table_text(rows: list) -> str:
     for r in rows:
         if r["tether_mass_kg"] is None:
             tried = r.get("survival_candidates")
-            extra = (f", the {len(tried)} lightest of {r['feasible_points']} stable points propagated"
+            extra = (f", {len(tried)} of {r['feasible_points']} stable points propagated"
                      if tried is not None else "")
             lines.append(f"{r['planet']:8s}  no feasible point on this grid (capture rule: {r.get('capture', 'margin')}"
                          f"{extra})")
