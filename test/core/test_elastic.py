@@ -203,3 +203,15 @@ def test_a_tether_strained_in_place_settles_as_the_chain(venus, material):
     mass, mstar, _, phi2, _, phi4 = K.mass_parameters(m1, m2, MT)
     assert phi4 * m1 * (m2 + MT) / mass / mstar == pytest.approx(phi2, rel=1e-12)
     assert phi2 - 1.0 == pytest.approx(0.006, abs=5e-4)
+
+
+def test_snap_start_design_load_is_the_undamped_peak():
+    # a step load on an undamped spring overshoots the most; damping only lowers the peak, and the
+    # fibre's damping is not known to a factor of ten, so the design load is the undamped peak
+    from tether_capture.analysis.beyond import snap_rows
+
+    r = snap_rows(damping_ratios=(0.0, 0.01), segments=0)
+    undamped, damped = r["rows"]
+    assert undamped["dumbbell_peak_n"] > damped["dumbbell_peak_n"]
+    assert r["design_load_n"] == undamped["dumbbell_peak_n"]
+    assert r["holds"] == (r["design_load_n"] < r["break_load_n"])

@@ -259,6 +259,37 @@ def elastic_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: fl
             "segments": segments, "rows": rows}
 
 
+SNAP_DAMPING_RATIOS = (0.0, 0.001, 0.002, 0.005, 0.01)
+
+
+def snap_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: float = 0.16, young_gpa: float = 100.0,
+              damping_ratios=SNAP_DAMPING_RATIOS, tabulated: str = "unstretched", segments: int = 20) -> dict:
+    """The slack-start snap's peak tension against the damping ratio, the dumbbell's and the lumped
+    chain's, for the Table 3 tether (the rigid sizing's mass). The damping of a fibre tether is not
+    known to a factor of ten, so the design load is the undamped peak (the larger of the two models'),
+    and the break-load verdict is taken from it."""
+    from ..core.elastic import Elasticity, simulate_elastic
+    from ..core.lumped import simulate_lumped
+
+    ps = data.paper_system()
+    fb = data.paper_flyby(planet, math.radians(theta0_deg), math.radians(rate_deg_s))
+    rigid = size_tether(fb, ps.material)
+    rows = []
+    for z in damping_ratios:
+        el = Elasticity(young_gpa * 1e9, z, tabulated, "slack")
+        r = simulate_elastic(fb, ps.material, el, tether_mass=rigid.tether_mass)
+        row = {"damping_ratio": z, "dumbbell_peak_n": r.tension_cm_max, "break_load_n": r.break_load}
+        if segments:
+            row["chain_peak_n"] = simulate_lumped(fb, ps.material, el, segments, tether_mass=rigid.tether_mass).tension_max
+        rows.append(row)
+    undamped = [r for r in rows if r["damping_ratio"] == 0.0]
+    design = max(undamped[0]["dumbbell_peak_n"], undamped[0].get("chain_peak_n", 0.0)) if undamped else None
+    brk = rows[0]["break_load_n"]
+    return {"planet": planet, "young_gpa": young_gpa, "tabulated": tabulated, "segments": segments,
+            "tether_mass_kg": rigid.tether_mass, "rows": rows, "design_load_n": design, "break_load_n": brk,
+            "holds": design is not None and design < brk}
+
+
 def elastic_section(rep, quick: bool = False, work: Path | None = None) -> dict:
     """The report's elastic-tether section: the margin against E and the snap-start overshoot;
     with ``work`` also the settled start's excess over eq (29) against the quasi-static lag."""
