@@ -16,8 +16,8 @@ import numpy as np
 
 from .. import data
 from ..core import BODY_PAYLOAD, body_elements, size_tether
-from ..core.capture import STABLE_HILL_FRACTION
-from ..core.threebody import DEFAULT_ORBITS, flyby_plane_rotation, propagate, rotate_z
+from ..core.capture import STABLE_HILL_FRACTION, is_stable
+from ..core.threebody import DEFAULT_ORBITS, flyby_plane_rotation, orientations_check, survival_of
 from ..outputs import ensure_writable_dir, save_figure, write_json
 from . import search as S
 
@@ -57,36 +57,75 @@ def hohmann_rotation(planet: str) -> float:
     return flyby_plane_rotation(data.arrival(planet).eccentricity, inner)
 
 
-def threebody_check(planet: str, theta0_deg: float, rate_deg_s: float, orbits: float = DEFAULT_ORBITS,
-                    orientations: int = DEFAULT_ORIENTATIONS) -> dict:
-    """Propagate the released payload for ``orbits`` two-body periods in ``orientations`` evenly
-    spaced rotations of the flyby plane (prograde, in the planet's orbital plane); the first is the
-    Hohmann-arrival orientation."""
+def _checked_counts(orbits: float, orientations: int) -> int:
+    """The cost guards on a propagation's counts, before any work; the orientations as an int."""
     from ..core import errors
     errors.in_range("orbits", orbits, 0.0, MAX_ORBITS, low_open=True)
     n_orient = errors.integer_at_least("orientations", orientations, 1)
     errors.cost("orientations", orientations, n_orient, MAX_ORIENTATIONS, "orientations")
     errors.cost("orbits x orientations", (orbits, n_orient), orbits * n_orient, MAX_ORBITS_IN_ALL, "orbits in all")
-    sizing, el = released_payload(planet, theta0_deg, rate_deg_s)
+    return n_orient
+
+
+def survival_runs(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,
+                  orientations: int = DEFAULT_ORIENTATIONS) -> list:
+    """core.threebody.orientations_check of a released payload (body_elements' dict) at ``planet``,
+    the first orientation the Hohmann arrival's."""
+    n_orient = _checked_counts(orbits, orientations)
+    return orientations_check(payload["position_m"], payload["velocity_m_s"], data.arrival(planet).mu,
+                              data.heliocentric(planet), hohmann_rotation(planet), orbits, n_orient)
+
+
+def survival_for(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,
+                 orientations: int = DEFAULT_ORIENTATIONS):
+    """core.capture.Survival of a released payload (the survives rule's evidence)."""
+    return survival_of(survival_runs(planet, payload, orbits, orientations), orbits)
+
+
+def survives_at(planet: str, theta0_deg: float, rate_deg_s: float, length_m: float | None = None,
+                orbits: float = DEFAULT_ORBITS, orientations: int = DEFAULT_ORIENTATIONS):
+    """Whether the payload sized and released at (theta0, rate) survives ``orbits`` in every one of
+    ``orientations``: (survives, orientations propagated); stops at the first that escapes or hits
+    the planet, the search's test of a candidate."""
+    orientations = _checked_counts(orbits, orientations)
+    sizing, el = released_payload(planet, theta0_deg, rate_deg_s, length_m)
+    psi0 = hohmann_rotation(planet)
     helio = data.heliocentric(planet)
     mu = data.arrival(planet).mu
-    psi0 = hohmann_rotation(planet)
-    runs = []
-    for k in range(n_orient):
-        extra = 2.0 * math.pi * k / n_orient
-        psi = psi0 + extra
-        pr = propagate(rotate_z(el["position_m"], psi), rotate_z(el["velocity_m_s"], psi), mu, helio, orbits=orbits)
-        runs.append((math.degrees(extra), pr))
-    outcomes = [pr.outcome for _, pr in runs]
+    for n in range(orientations):
+        (_, pr), = orientations_check(el["position_m"], el["velocity_m_s"], mu, helio,
+                                      psi0 + 2.0 * math.pi * n / orientations, orbits, 1)
+        if not pr.stays_bound:
+            return False, n + 1
+    return True, orientations
+
+
+def threebody_check(planet: str, theta0_deg: float, rate_deg_s: float, orbits: float = DEFAULT_ORBITS,
+                    orientations: int = DEFAULT_ORIENTATIONS, k: float = STABLE_HILL_FRACTION) -> dict:
+    """Propagate the released payload for ``orbits`` two-body periods in ``orientations`` evenly
+    spaced rotations of the flyby plane (prograde, in the planet's orbital plane); the first is the
+    Hohmann-arrival orientation. Each orientation says whether the payload is ``stable`` (the rule:
+    apoapsis at release within k r_H, the same for all) and whether it ``survives`` (bound for the
+    whole span: neither escaped nor below surface + margin)."""
+    _checked_counts(orbits, orientations)   # before the sizing
+    sizing, el = released_payload(planet, theta0_deg, rate_deg_s)
+    helio = data.heliocentric(planet)
+    runs = survival_runs(planet, el, orbits, orientations)
+    survival = survival_of(runs, orbits)
+    q = el["apoapsis_m"] / helio.hill_radius if math.isfinite(el["apoapsis_m"]) else math.inf
+    stable = is_stable(sizing.e2_min, q, k)
     return {"planet": planet, "theta0_deg": theta0_deg, "rate0_deg_s": rate_deg_s,
             "tether_mass_kg": sizing.tether_mass, "e2_min": sizing.e2_min,
-            "apoapsis_hill": el["apoapsis_m"] / helio.hill_radius if math.isfinite(el["apoapsis_m"]) else None,
-            "orbits": orbits, "orientations": n_orient,
-            "escaped": outcomes.count("escaped"), "impacted": outcomes.count("impacted"),
-            "bound": outcomes.count("bound"),
+            "apoapsis_hill": q if math.isfinite(q) else None,
+            "orbits": orbits, "orientations": survival.orientations,
+            "escaped": survival.escaped, "impacted": survival.impacted,
+            "bound": survival.orientations - survival.escaped - survival.impacted,
+            "stable": stable, "survives": survival.survives, "hill_fraction": k,
+            "clearance_radius_km": helio.clearance_radius / 1e3,
             "max_distance_hill": max(pr.max_distance for _, pr in runs) / helio.hill_radius,
             "jacobi_drift_max": max(pr.jacobi_drift for _, pr in runs),
-            "runs": [dict(pr.as_dict(), rotation_from_hohmann_deg=d) for d, pr in runs],
+            "runs": [dict(pr.as_dict(), rotation_from_hohmann_deg=d, stable=stable, survives=pr.stays_bound)
+                     for d, pr in runs],
             "_propagations": runs}
 
 
@@ -233,6 +272,37 @@ def elastic_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: fl
     return {"planet": planet, "rigid_e2_min": rigid.e2_min, "rigid_tension_max_n": rigid.tension_max,
             "tether_mass_kg": rigid.tether_mass, "margin_rigid": DESIGN_MARGIN_ECCENTRICITY - rigid.e2_min,
             "segments": segments, "rows": rows}
+
+
+SNAP_DAMPING_RATIOS = (0.0, 0.001, 0.002, 0.005, 0.01)
+
+
+def snap_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: float = 0.16, young_gpa: float = 100.0,
+              damping_ratios=SNAP_DAMPING_RATIOS, tabulated: str = "unstretched", segments: int = 20) -> dict:
+    """The slack-start snap's peak tension against the damping ratio, the dumbbell's and the lumped
+    chain's, for the Table 3 tether (the rigid sizing's mass). The damping of a fibre tether is not
+    known to a factor of ten, so the design load is the undamped peak (the larger of the two models'),
+    and the break-load verdict is taken from it."""
+    from ..core.elastic import Elasticity, simulate_elastic
+    from ..core.lumped import simulate_lumped
+
+    ps = data.paper_system()
+    fb = data.paper_flyby(planet, math.radians(theta0_deg), math.radians(rate_deg_s))
+    rigid = size_tether(fb, ps.material)
+    rows = []
+    for z in damping_ratios:
+        el = Elasticity(young_gpa * 1e9, z, tabulated, "slack")
+        r = simulate_elastic(fb, ps.material, el, tether_mass=rigid.tether_mass)
+        row = {"damping_ratio": z, "dumbbell_peak_n": r.tension_cm_max, "break_load_n": r.break_load}
+        if segments:
+            row["chain_peak_n"] = simulate_lumped(fb, ps.material, el, segments, tether_mass=rigid.tether_mass).tension_max
+        rows.append(row)
+    undamped = [r for r in rows if r["damping_ratio"] == 0.0]
+    design = max(undamped[0]["dumbbell_peak_n"], undamped[0].get("chain_peak_n", 0.0)) if undamped else None
+    brk = rows[0]["break_load_n"]
+    return {"planet": planet, "young_gpa": young_gpa, "tabulated": tabulated, "segments": segments,
+            "tether_mass_kg": rigid.tether_mass, "rows": rows, "design_load_n": design, "break_load_n": brk,
+            "holds": design is not None and design < brk}
 
 
 def elastic_section(rep, quick: bool = False, work: Path | None = None) -> dict:

@@ -245,11 +245,18 @@ def set_domain_id(domain_id):
 
 
 def add_capture_args(ap, default="margin",
-                     help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), or bound with apoapsis <= k Hill radii"):
-    """--capture bound|margin|stable and the stable rule's k (core/capture.py)."""
-    ap.add_argument("--capture", choices=("bound", "margin", "stable"), default=default, help=help)
+                     help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), bound with apoapsis <= k Hill "
+                          "radii, or bound and surviving the Sun's tide (three-body propagation)",
+                     rules=("bound", "margin", "stable", "survives")):
+    """--capture bound|margin|stable|survives, the stable rule's k and the survives rule's orbits
+    (core/capture.py)."""
+    ap.add_argument("--capture", choices=rules, default=default, help=help)
     ap.add_argument("--hill-fraction", type=float, default=None,
                     help="k of --capture stable (default 0.5, prograde stability, Hamilton & Burns 1991)")
+    if "survives" in rules:
+        ap.add_argument("--survival-orbits", type=float, default=None,
+                        help="orbits of the released payload --capture survives propagates in the Sun-planet "
+                             "three-body problem, over 12 apse-line orientations (default 10)")
 
 
 def checked_hill_fraction(value: float) -> float:
@@ -283,11 +290,31 @@ def hill_text(h: dict) -> str:
             f"(r_H {h['hill_radius_m'] / 1e9:.3f} million km)")
 
 
-def verdict(args, e2, hill: dict, tension_ok=True) -> bool:
-    from ..core.capture import is_captured
+def survival_orbits(args) -> float:
+    """--survival-orbits, validated: (0, 1000] orbits."""
+    from ..core import errors
+    from ..core.threebody import DEFAULT_ORBITS
+    n = getattr(args, "survival_orbits", None)
+    return DEFAULT_ORBITS if n is None else errors.in_range("survival_orbits", n, 0.0, 1000.0, low_open=True)
+
+
+def verdict(args, e2, hill: dict, validity=None, payload: dict | None = None):
+    """core.capture.judge's Verdict of a run (``validity``: core.capture.Validity) under --capture;
+    ``payload``: the released payload's elements (body_elements), which --capture survives propagates
+    (only when the run is valid and the orbit bound: nothing else can survive)."""
+    from ..core.capture import is_bound, judge, violation
     crit, k = capture_rule(args)
     q = math.inf if hill["apoapsis_hill"] is None else hill["apoapsis_hill"]
-    return bool(is_captured(crit, e2, q, k) and tension_ok)
+    survival = None
+    if crit == "survives" and payload is not None and is_bound(e2) and (validity is None or violation(validity) is None):
+        from ..analysis.beyond import survival_for
+        survival = survival_for(args.planet.lower(), payload, survival_orbits(args))
+    return judge(crit, e2, validity, q, k, survival=survival)
+
+
+def verdict_status(v) -> int:
+    """The exit status of a run's Verdict: EXIT_FAILED when the run left the model's validity."""
+    return EXIT_OK if v.valid else EXIT_FAILED
 
 
 def orbit_lines(release: dict, indent: str) -> list:
@@ -365,11 +392,13 @@ def add_gravity_arg(ap):
 
 def flyby_from_args(args):
     """The Flyby that --planet/--theta0-deg/... describe (Table 1 for the rest). Every number is in
-    its OPTION_RANGES range already (check_option_ranges); the periapsis is also above the planet."""
+    its OPTION_RANGES range already (check_option_ranges); the periapsis is also above the planet, and
+    the arrival a flyby (core.capture.check_flyby)."""
     from dataclasses import replace
 
     from .. import data
     from ..core import Arrival, Material, errors
+    from ..core.capture import check_flyby
 
     ps = data.paper_system()
     arrival = data.arrival(args.planet)
@@ -388,6 +417,8 @@ def flyby_from_args(args):
                  main_mass=ps.main_mass if args.main_mass_kg is None else args.main_mass_kg,
                  payload_mass=ps.payload_mass if args.payload_mass_kg is None else args.payload_mass_kg)
     length = ps.length if args.length_km is None else args.length_km * 1e3
+    check_flyby(data.heliocentric(args.planet), arrival.mu, arrival.v_infinity, arrival.periapsis_radius, length,
+                ("periapsis_km", "v_inf_km_s", "length_km"), 1e3)
     ic = (math.radians(args.theta0_deg), math.radians(args.rate0_deg_s), math.radians(args.phi0_deg),
           math.radians(args.phi_rate0_deg_s))
     return data.paper_flyby(args.planet, *ic, system=ps.system(length), arrival_conditions=arrival), ps, arrival
