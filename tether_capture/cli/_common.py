@@ -126,6 +126,12 @@ OPTION_RANGES = {
     ("optimize-control", "seed"): ("case", "seed", 1, "seed"),
     "segments": ("limit", "core.lumped", "MAX_SEGMENTS", 0, "segments"),
     "step_s": ("scenario", "step_s", 1.0, "step_s"),
+    "survival_orbits": ("limit", "analysis.beyond", "MAX_ORBITS", 0.0, "survival_orbits", True),
+    ("optimize-control", "tension_floor_n"): ("case", "tension_floor_n", 1.0, "tension_floor_n"),
+    ("optimize-control", "reel_power_cap_w"): ("case", "reel_power_cap_w", 1.0, "reel_power_cap_w"),
+    ("bag", "play", "rate"): ("limit", "ros.bag_player", "MAX_RATE", 0.0, "rate", True),
+    ("bag", "play", "wait_subscribers"): ("wait_subscribers", 0, 1000, False, False),
+    ("bag", "play", "wait_s"): ("limit", "ros.bag_player", "MAX_WAIT_S", 0.0, "wait_s"),
     "strength_pa": ("tether_strength_pa", 0.0, 1e13, True, False),
     "tether_mass_kg": ("scenario", "tether_mass_kg", 1.0, "tether_mass_kg"),
     ("elastic", "tether_mass_kg"): ("tether_mass_kg", 0.0, 1e12, True, False),
@@ -291,11 +297,10 @@ def hill_text(h: dict) -> str:
 
 
 def survival_orbits(args) -> float:
-    """--survival-orbits, validated: (0, 1000] orbits."""
-    from ..core import errors
+    """--survival-orbits (in its OPTION_RANGES range already), or the three-body default."""
     from ..core.threebody import DEFAULT_ORBITS
     n = getattr(args, "survival_orbits", None)
-    return DEFAULT_ORBITS if n is None else errors.in_range("survival_orbits", n, 0.0, 1000.0, low_open=True)
+    return DEFAULT_ORBITS if n is None else n
 
 
 def verdict(args, e2, hill: dict, validity=None, payload: dict | None = None):

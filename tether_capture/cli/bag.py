@@ -45,9 +45,6 @@ def add_arguments(b):
 def _play(args):
     from ._common import set_domain_id
     from ..bag.reader import raw_messages
-    from ..ros.bag_player import check_options
-
-    check_options(args.rate, args.wait_subscribers, args.wait_s)
     if args.domain_id is not None:
         set_domain_id(args.domain_id)
     info, messages = raw_messages(args.bag, args.topics)

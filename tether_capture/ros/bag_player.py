@@ -17,10 +17,9 @@ from . import environment  # noqa: F401  (before rclpy)
 from rclpy.node import Node
 
 from . import qos, wire
-from ..core import errors
 
 CLOCK_TOPIC = "/clock"
-MAX_RATE = 1e9
+MAX_RATE = 1e9               # the ceilings of bag play --rate and --wait-s (cli/_common.OPTION_RANGES)
 MAX_WAIT_S = 3600.0
 SLEEP_SLICE_S = 0.1          # the longest sleep between two checks of a stop
 FLUSH_S = 10.0               # at the end: the longest wait for the subscribers' acknowledgements
@@ -34,13 +33,6 @@ class PlayResult:
     wall_s: float = 0.0
     max_late_s: float = 0.0                             # the most a message left after its time
     stopped: bool = False
-
-
-def check_options(rate: float, wait_subscribers: int, wait_s: float):
-    """The numeric flags' ranges (``bag play --rate``, ``--wait-subscribers``, ``--wait-s``)."""
-    errors.in_range("rate", rate, 0.0, MAX_RATE, low_open=True)
-    errors.in_range("wait_subscribers", wait_subscribers, 0, 1000)
-    errors.in_range("wait_s", wait_s, 0.0, MAX_WAIT_S)
 
 
 class BagPlayer(Node):
