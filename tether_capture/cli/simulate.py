@@ -26,7 +26,7 @@ def add_arguments(s):
 def main(args):
     from ..analysis.trajectory import flyby_figure, trajectory_columns
     from .. import data
-    from ..core import BODY_PAYLOAD, body_elements, errors, simulate
+    from ..core import BODY_PAYLOAD, body_elements, simulate
     from ..core.flyby import validity
     from ..core.system import area_from_diameter
     from ..outputs import ensure_writable_dir, save_figure, write_json, write_table

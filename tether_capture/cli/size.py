@@ -49,7 +49,7 @@ def sizing_dict(r) -> dict:
     return {"diameter_mm": r.diameter * 1e3, "tether_mass_kg": r.tether_mass, "e2_min": r.e2_min,
             "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_max_n": r.tension_max,
             "f_at_tension_max_deg": math.degrees(r.f_at_tension_max), "tension_min_n": r.tension_min,
-            "iterations": r.iterations, "converged": r.converged, "captured": r.captured,
+            "iterations": r.iterations, "converged": r.converged,
             "rhs_evaluations": r.rhs_evaluations, "wall_s": r.wall_s}
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import dop853, errors, extrema, kernels as K, ode
-from .capture import DESIGN_MARGIN_ECCENTRICITY, Validity, first_negative, meets_design_margin
+from .capture import DESIGN_MARGIN_ECCENTRICITY, Validity, first_negative
 from .arrival import Arrival
 from .conic import Conic
 from ..integrators import INTEGRATORS
@@ -297,10 +297,6 @@ class FlybySummary:
     rhs_evaluations: int
     steps: int
     wall_s: float
-
-    @property
-    def captured(self) -> bool:
-        return meets_design_margin(self.e2_min)
 
 
 def summarize(sol: Solution) -> FlybySummary:

@@ -28,7 +28,6 @@ import numpy as np
 from numba import njit
 
 from . import dop853, errors, extrema, kernels as K
-from .capture import meets_design_margin
 from .flyby import (EXTREMUM_XTOL, DEFAULT_TOLERANCE, MAX_STEPS, Flyby, FlybySummary, IntegrationError, Solution,
                     solve, solve_args, summarize)
 from .system import Material, diameter_from_area
@@ -55,10 +54,6 @@ class SizingResult:
     wall_s: float
     flyby: Flyby             # the flyby with the sized tether mass
     solution: Solution
-
-    @property
-    def captured(self) -> bool:
-        return meets_design_margin(self.e2_min) and self.tension_min > 0.0
 
 
 @njit(cache=True, error_model="numpy")
