@@ -60,6 +60,9 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_search.py
 	$(PY) benchmarks/bench_control.py
 	$(PY) benchmarks/bench_montecarlo.py
+	$(PY) benchmarks/bench_stepping.py
+	$(PY) benchmarks/bench_cross_process.py
+	$(PY) benchmarks/bench_setup.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
