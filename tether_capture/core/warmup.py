@@ -127,10 +127,17 @@ def closed_loop():
 
 
 def exact_gravity():
-    """The exact-gravity flyby and its summary."""
-    from .exact_gravity import simulate_exact
+    """The exact-gravity flyby, its summary and its invariants; the reeled tether under the length
+    law with exact and with second-order gravity (exact_gravity.controlled_summary)."""
+    from .exact_gravity import controlled_summary, invariants, simulate_exact, solve_exact
 
-    simulate_exact(_venus_flyby()[1])
+    fb = _venus_flyby()[1]
+    simulate_exact(fb)
+    s = solve_exact(fb, gravity="exact")
+    invariants(s.state(0.0), s.q, s.glx, s.glw)
+    law = _length_law(fb)
+    for gravity in ("exact", "second-order"):
+        controlled_summary(law, gravity)
 
 
 def elastic():
