@@ -73,6 +73,18 @@ def test_a_module_key_follows_the_modules_it_imports_not_comments(tmp_path, monk
     # dop853, extrema, ...); errors.py, hill.py and threebody.py import nothing of kernels
     assert {"kernels.py", "dop853.py", "extrema.py", "flyby.py", "conic.py"} <= changed
     assert not changed & {"errors.py", "hill.py", "threebody.py", "jitarg.py", "msgdefs.py"}
+    # a module that takes names from the core package depends on what core/__init__.py loads
+    # for them, not on the core's other modules (the warm-up)
+    montecarlo = pkg / "analysis" / "montecarlo.py"
+    before = _numba_cache.module_key(montecarlo)
+    _edit(core / "warmup.py", "import time\n", "import time\nWARMED = True\n")
+    monkeypatch.setattr(_numba_cache, "_PARSED", {})
+    monkeypatch.setattr(_numba_cache, "_KEYS", {})
+    assert _numba_cache.module_key(montecarlo) == before
+    _edit(core / "system.py", "from . import errors\n", "from . import errors\nWARMED = True\n")
+    monkeypatch.setattr(_numba_cache, "_PARSED", {})
+    monkeypatch.setattr(_numba_cache, "_KEYS", {})
+    assert _numba_cache.module_key(montecarlo) != before
 
 
 _PROBE = textwrap.dedent("""

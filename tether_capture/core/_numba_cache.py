@@ -10,8 +10,9 @@ instead by what it means and by what it depends on:
   comments, no line numbers, no layout: ``ast.dump``);
 - its *key* is a hash of the text keys of itself and of every package module it imports,
   directly or through others (``import``/``from`` statements anywhere in it, in functions
-  too; a name taken from a package's ``__init__`` counts as the whole package; this module,
-  which compiles nothing, does not count);
+  too; a name taken from a package counts as its ``__init__``, which depends on the modules
+  it names in strings, as core/__init__.py's table of lazily loaded names; this module, which
+  compiles nothing, does not count);
 - numba is given a locator (``ModuleLocator``, through numba's ``NUMBA_CACHE_LOCATOR_CLASSES``)
   that files a function of the package under ``<root>/<module>-<key>/``, stamped with the key
   and named without its line number.
@@ -43,6 +44,7 @@ KEEP = 4                     # versions kept whatever their age
 KEEP_UNUSED_S = 3600.0       # older unused versions than this go (beyond KEEP)
 
 PACKAGE = "tether_capture"
+KEY_RULES = 2                # the version of the rules below, in the keys kept on disk
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 LOCATOR = f"{__name__}.ModuleLocator"
 NUMBA_LOCATORS = "UserProvidedCacheLocator,InTreeCacheLocator,UserWideCacheLocator,IPythonCacheLocator,ZipCacheLocator"
@@ -120,30 +122,28 @@ def _parse(path: Path):
             if cache_root() else None
         try:
             saved = json.loads(memo.read_text())
-            if saved["stamp"] != stamp or saved["file"] != str(path):
+            if saved["stamp"] != stamp or saved["file"] != str(path) or saved["rules"] != KEY_RULES:
                 raise ValueError("another version")
-            text, files, packages = saved["text"], set(map(Path, saved["files"])), set(map(Path, saved["packages"]))
+            text, files = saved["text"], set(map(Path, saved["files"]))
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
-            text, files, packages = _parse_source(path)
+            text, files = _parse_source(path)
             if memo is not None:
                 try:
                     memo.parent.mkdir(exist_ok=True)
                     fd, tmp = tempfile.mkstemp(dir=memo.parent, suffix=".tmp")
                     with os.fdopen(fd, "w") as fh:
-                        json.dump({"file": str(path), "stamp": stamp, "text": text,
-                                   "files": sorted(map(str, files)), "packages": sorted(map(str, packages))}, fh)
+                        json.dump({"file": str(path), "stamp": stamp, "rules": KEY_RULES, "text": text,
+                                   "files": sorted(map(str, files))}, fh)
                     os.replace(tmp, memo)
                 except OSError:
                     pass
-        for d in packages:   # the package's modules as they are now
-            files.update(f.resolve() for f in d.glob("*.py"))
         # this module places the compiled code and compiles nothing: an edit to it keeps the cache
         _PARSED[path] = (text, {f for f in files if f != path and _module_name(f) != __name__})
     return _PARSED[path]
 
 
 def _parse_source(path: Path):
-    """(text key, package files it imports, package directories it imports names from)."""
+    """(text key, the package files it imports)."""
     import ast
 
     tree = ast.parse(path.read_bytes(), filename=str(path))
@@ -162,19 +162,13 @@ def _parse_source(path: Path):
             for a in node.names:
                 sub = f"{target}.{a.name}"
                 imported.add(sub if _module_file(sub) is not None else target)
-    files, packages = set(), set()
-    for mod in imported:
-        f = _module_file(mod)
-        if f is None:
-            continue
-        if f.name == "__init__.py" and mod != name:
-            # a name from a package's __init__ (which may load any of its modules lazily):
-            # the whole package
-            packages.add(f.parent.resolve())
-        else:
-            files.add(f.resolve())
+        elif path.name == "__init__.py" and isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                and node.value.isidentifier() and _module_file(f"{name}.{node.value}") is not None:
+            # a package's __init__ may load its modules by name (core/__init__.py's lazy table)
+            imported.add(f"{name}.{node.value}")
+    files = {f.resolve() for f in map(_module_file, imported) if f is not None}
     _strip_docstrings(tree)
-    return hashlib.sha256(ast.dump(tree).encode()).hexdigest(), files, packages
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest(), files
 
 
 _KEYS: dict = {}
