@@ -181,7 +181,8 @@ SETUP = "setup"   # compiled by make setup, after the demo's
 # (CPU s, load 12-18) demo 52, flyby summary 110, sizing 57, held tension 48, Monte Carlo rigid 3,
 # lumped 3, Monte Carlo controlled 31 (measured after the closed loop: in the first lane it comes
 # when the other lane has built the closed loop); length law 163, closed loop 103, elastic 42,
-# exact gravity 2.
+# exact gravity 2 (without the reeled tether and the length law's tables, measured since only
+# against a cache that had them).
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
