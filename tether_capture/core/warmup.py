@@ -127,10 +127,17 @@ def closed_loop():
 
 
 def exact_gravity():
-    """The exact-gravity flyby and its summary."""
-    from .exact_gravity import simulate_exact
+    """The exact-gravity flyby, its summary and its invariants; the reeled tether under the length
+    law with exact and with second-order gravity (exact_gravity.controlled_summary)."""
+    from .exact_gravity import controlled_summary, invariants, simulate_exact, solve_exact
 
-    simulate_exact(_venus_flyby()[1])
+    fb = _venus_flyby()[1]
+    simulate_exact(fb)
+    s = solve_exact(fb, gravity="exact")
+    invariants(s.state(0.0), s.q, s.glx, s.glw)
+    law = _length_law(fb)
+    for gravity in ("exact", "second-order"):
+        controlled_summary(law, gravity)
 
 
 def elastic():
@@ -174,7 +181,8 @@ SETUP = "setup"   # compiled by make setup, after the demo's
 # (CPU s, load 12-18) demo 52, flyby summary 110, sizing 57, held tension 48, Monte Carlo rigid 3,
 # lumped 3, Monte Carlo controlled 31 (measured after the closed loop: in the first lane it comes
 # when the other lane has built the closed loop); length law 163, closed loop 103, elastic 42,
-# exact gravity 2.
+# exact gravity 2 (without the reeled tether and the length law's tables, measured since only
+# against a cache that had them).
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
