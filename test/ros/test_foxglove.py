@@ -22,6 +22,19 @@ def _free_port():
         return s.getsockname()[1]
 
 
+def _connect(port):
+    """A WebSocket connection to the bridge (the `websockets` package), once the server listens."""
+    from websockets.sync.client import connect
+    t_end = time.monotonic() + 60
+    while True:
+        try:
+            return connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=5)
+        except OSError:
+            if time.monotonic() > t_end:
+                raise
+            time.sleep(0.05)
+
+
 class Client(threading.Thread):
     """A Foxglove WebSocket protocol client (the `websockets` package, nothing of the suite's):
     subscribes to every advertised channel and keeps (channel, log time, payload) of each message
@@ -33,18 +46,8 @@ class Client(threading.Thread):
         self.subprotocol = None
 
     def run(self):
-        from websockets.sync.client import connect
         try:
-            t_end = time.monotonic() + 60
-            while True:
-                try:
-                    ws = connect(f"ws://127.0.0.1:{self.port}", subprotocols=["foxglove.sdk.v1"], open_timeout=5)
-                    break
-                except OSError:
-                    if time.monotonic() > t_end:
-                        raise
-                    time.sleep(0.05)
-            with ws:
+            with _connect(self.port) as ws:
                 self.subprotocol = ws.subprotocol
                 self._receive(ws)
         except Exception as exc:   # noqa: BLE001 - reported by the test
@@ -170,3 +173,140 @@ def test_run_foxglove_flag(capsys):
         assert cli.main(["run", venus, "--step-s", "200", "--no-progress"] + argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and expect in err[0] and len(err[0]) < 300
+
+
+class ControlClient(threading.Thread):
+    """A Foxglove WebSocket client of the parameters and services capabilities (JSON getParameters
+    and setParameters, binary service calls encoded from the advertised schemas alone): reads the
+    controller's k1, sets it, steps the paused suite one step and ends the run (STATE_QUITTING),
+    keeping every state and tension command it received and every answer."""
+
+    def __init__(self, port, controller, new_k1):
+        super().__init__(daemon=True)
+        self.port, self.controller, self.new_k1 = port, controller, new_k1
+        self.error, self.capabilities, self.services, self.answers = None, None, {}, {}
+        self.states, self.commands = {}, {}
+
+    def run(self):
+        try:
+            with _connect(self.port) as ws:
+                self._script(ws)
+        except Exception as exc:   # noqa: BLE001 - reported by the test
+            self.error = exc
+
+    def _script(self, ws):
+        from mcap.records import Schema
+        from mcap_ros2._dynamic import serialize_dynamic
+        from mcap_ros2.decoder import DecoderFactory
+        self.ws, self.factory, self.subs, self.call_id = ws, DecoderFactory(), {}, 0
+        self._until(lambda: self.capabilities is not None and self.services and self.subs)
+        self._until(lambda: 0 in self.states and 0 in self.commands)     # paused after step 0, answered
+        k1 = self.controller + ".k1"
+        self.answers["before"] = self._parameters({"op": "getParameters", "parameterNames": [k1], "id": "before"})
+        self.answers["set"] = self._parameters({"op": "setParameters", "id": "set", "parameters": [
+            {"name": k1, "value": self.new_k1, "type": "float64"}]})
+        self.answers["step"] = self._call("step_simulation", {"steps": 1}, serialize_dynamic)
+        self._until(lambda: 1 in self.states and 1 in self.commands)
+        # the controller's own check refuses k1 < 0: it reads back what it holds
+        self.answers["refused"] = self._parameters({"op": "setParameters", "id": "refused", "parameters": [
+            {"name": k1, "value": -1.0, "type": "float64"}]})
+        self.answers["all"] = self._parameters({"op": "getParameters", "parameterNames": [], "id": "all"})
+        self.answers["quit"] = self._call("set_simulation_state", {"state": {"state": 3}}, serialize_dynamic)
+        self.Schema = Schema
+
+    def _parameters(self, request):
+        self.ws.send(json.dumps(request))
+        got = {}
+        self._until(lambda: got, lambda obj: obj.get("op") == "parameterValues" and obj.get("id") == request["id"]
+                    and got.update(obj))
+        return {p["name"]: p["value"] for p in got["parameters"]}
+
+    def _call(self, short, fields, serialize_dynamic):
+        from mcap.records import Schema
+        service = next(s for s in self.services.values() if s["name"].endswith("/" + short))
+        req = service["request"]
+        payload = serialize_dynamic(req["schemaName"], req["schema"])[req["schemaName"]](fields)
+        self.call_id += 1
+        enc = req["encoding"].encode()
+        self.ws.send(struct.pack("<BIII", 0x02, service["id"], self.call_id, len(enc)) + enc + payload)
+        answer = {}
+        self._until(lambda: answer, binary=lambda sid, cid, data: cid == self.call_id and answer.update(data=data))
+        res = service["response"]
+        decode = self.factory.decoder_for(res["encoding"], Schema(id=1, name=res["schemaName"],
+                                                                  encoding=res["schemaEncoding"],
+                                                                  data=res["schema"].encode()))
+        return decode(answer["data"])
+
+    def _until(self, done, on_json=None, binary=None):
+        from mcap.records import Schema
+        while not done():
+            msg = self.ws.recv(timeout=120)
+            if isinstance(msg, str):
+                obj = json.loads(msg)
+                op = obj.get("op")
+                if op == "serverInfo":
+                    self.capabilities = obj["capabilities"]
+                elif op == "advertiseServices":
+                    self.services.update({s["id"]: s for s in obj["services"]})
+                elif op == "serviceCallFailure":
+                    raise AssertionError(obj)
+                elif op == "advertise":
+                    new = []
+                    for ch in obj["channels"]:
+                        if ch["topic"] in ("/tether_state", "/tension_command"):
+                            sub = len(self.subs) + 1
+                            self.subs[sub] = (ch["topic"], self.factory.decoder_for(ch["encoding"], Schema(
+                                id=ch["id"], name=ch["schemaName"], encoding=ch["schemaEncoding"],
+                                data=ch["schema"].encode())))
+                            new.append({"id": sub, "channelId": ch["id"]})
+                    # /tether_state last: its subscription starts the run
+                    new.sort(key=lambda n: self.subs[n["id"]][0] == "/tether_state")
+                    self.ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+                elif on_json is not None:
+                    on_json(obj)
+            elif msg[0] == 0x01:          # message data
+                sub, _log_time = struct.unpack_from("<IQ", msg, 1)
+                topic, decode = self.subs[sub]
+                m = decode(bytes(msg[13:]))
+                (self.states if topic == "/tether_state" else self.commands)[m.step] = m
+            elif msg[0] == 0x03 and binary is not None:   # service call response
+                sid, cid, n = struct.unpack_from("<III", msg, 1)
+                binary(sid, cid, bytes(msg[13 + n:]))
+
+
+def test_a_client_sets_the_controller_gain_and_steps_the_suite_through_the_bridge():
+    # 100-s steps: by step 1 the length is far enough from its command for k1 to tell
+    scen = scenario("table4_case1", step_s=100.0)
+    port = _free_port()
+    new_k1 = 1.0e5        # the scenario's k1 is 100 (Table 4)
+    client = ControlClient(port, "/fox_control/tether_controller", new_k1)
+    client.start()
+    nodes = live_view_nodes(scen, port, wait_for_client=True, linger_s=300.0)
+    result = run_suite(scen, extra_nodes=nodes, sim_control=True, start_state="paused",
+                       ros_args=["-r", "__ns:=/fox_control"])
+    client.join(300)
+    assert client.error is None, repr(client.error)
+    assert {"parameters", "services", "time"} <= set(client.capabilities)
+    names = {s["name"] for s in client.services.values()}
+    assert "/fox_control/tether_dynamics/step_simulation" in names
+    assert all(s["type"].startswith("tether_capture_msgs/srv/") for s in client.services.values())
+    k1 = "/fox_control/tether_controller.k1"
+    assert client.answers["before"] == {k1: 100.0}
+    assert client.answers["set"] == {k1: new_k1}
+    assert client.answers["step"].result.result == 1          # Result.RESULT_OK
+    assert client.answers["refused"] == {k1: new_k1}           # k1 >= 0: refused, unchanged
+    assert client.answers["all"][k1] == new_k1 and client.answers["all"]["/fox_control/tether_controller.k2"] == 10.0
+    assert client.answers["quit"].result.result == 1
+    # the step advanced: step 1 came, then (QUITTING) the last state, nothing further
+    assert sorted(client.states)[:2] == [0, 1] and result.steps == 1
+    # step 0 was answered with the old gain, step 1 with the new one: eq (43) from the state's fields
+    c0, c1 = client.commands[0], client.commands[1]
+    assert (c0.k1, c1.k1) == (100.0, new_k1)
+    s1 = client.states[1]
+    L = s1.nominal_length
+
+    def law(gain):
+        u = gain * (s1.length - c1.length_command) / L + c1.k2 * s1.length_rate / (L * s1.true_anomaly_rate)
+        return s1.zero_acceleration_tension + s1.tension_per_unit_u * u
+    assert c1.unsaturated_tension == pytest.approx(law(new_k1), rel=1e-9)
+    assert abs(law(new_k1) - law(100.0)) > 1e-6 * abs(law(100.0))

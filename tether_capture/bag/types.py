@@ -57,6 +57,17 @@ def definition_and_hash(store, msgtype: str) -> tuple:
     return text, store.hash_rihs01(msgtype)
 
 
+def service_schemas(srvtype: str) -> tuple:
+    """The ros2msg definitions (with their dependencies) of a suite service's request and response
+    (``tether_capture_msgs/srv/StepSimulation``): ((name, text), (name, text))."""
+    from ..core.msgdefs import service_definition
+    request, response = service_definition(srvtype.rsplit("/", 1)[-1])
+    names = (srvtype + "_Request", srvtype + "_Response")
+    as_msg = [n.replace("/srv/", "/msg/") for n in names]     # how rosbags registers a type
+    store = typestore(dict(zip(as_msg, (request, response))))
+    return tuple((n, store.generate_msgdef(m, ros_version=2)[0]) for n, m in zip(names, as_msg))
+
+
 def split_msgdef(msgtype: str, text: str) -> dict:
     """A ros2msg definition with its dependencies (separated by ===, 'MSG: pkg/Name' headers):
     {type name: .msg text} of the suite's own types in it."""

@@ -39,6 +39,17 @@ def definition(name: str) -> str:
     raise FileNotFoundError(f"{MSG_PACKAGE}/msg/{name}.msg not found in " + ", ".join(map(str, msg_dirs())))
 
 
+@lru_cache(maxsize=None)
+def service_definition(name: str) -> tuple:
+    """(request, response) texts of ``name``.srv (``StepSimulation``), beside the .msg files."""
+    for d in msg_dirs():
+        f = d.parent / "srv" / f"{name}.srv"
+        if f.is_file():
+            request, _, response = f.read_text().partition("\n---\n")
+            return request, response
+    raise FileNotFoundError(f"{MSG_PACKAGE}/srv/{name}.srv not found beside " + ", ".join(map(str, msg_dirs())))
+
+
 def constants(name: str, prefix: str = "") -> dict:
     """{constant: value} of ``name``.msg whose names start with ``prefix``, in file order."""
     out = {}

@@ -12,12 +12,24 @@ so that the first state is not missed (the server keeps no history for late join
 server buffers up to ``backlog`` messages per client before it drops the oldest (a live view
 of a lockstep run that outpaces the client).
 
+Parameters and services (the Foxglove ``parameters`` and ``services`` capabilities): the bridge
+is an adapter to the ROS endpoints that exist, never a second copy of them. A Foxglove parameter
+``<controller>.<name>`` (``/tether_controller.k1``, the node's fully qualified name, a dot, the
+parameter's name, as ROS 2's foxglove_bridge names them) is read and set through the controller
+node's own ROS parameter services, so the controller's descriptors and checks decide (a refused
+set reads back the old value and its reason goes out as a status message). The simulation-control
+services of the dynamics node (ros/sim_control.py's ``SERVICES`` but ``load_world``, which
+rebuilds the suite and so the bridge) are Foxglove services named as the ROS services, with
+``cdr`` requests and responses and their ``ros2msg`` schemas; a call is forwarded to the ROS
+service and its answer sent back as it came. Both wait at most ``call_timeout_s``.
+
 At the end of a run the server stays up until every subscribed client has disconnected, at most
 ``linger_s``: stopping it at once would cut off what is still queued for a client that is
 behind (a busy machine), and the client would miss the last states and the release.
 """
 from __future__ import annotations
 
+import array
 import sys
 import threading
 import time
@@ -25,9 +37,17 @@ import time
 from . import environment  # noqa: F401
 from rclpy.node import Node
 
+from rcl_interfaces.msg import ParameterType as ParameterType_
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.serialization import deserialize_message, serialize_message
+
 from ..core import InputError
 from . import qos
+from .controller_node import ROLE as CONTROLLER
+from .dynamics_node import ROLE as DYNAMICS
 from .raw_tap import SUITE_TOPICS, RawTap, type_name
+from .sim_control import SERVICES
 
 DEFAULT_PORT = 8765
 POLL_INTERVAL_S = 0.005
@@ -36,6 +56,8 @@ SUBSCRIBE_SETTLE_S = 0.2
 SUBSCRIBE_SETTLE_MAX_S = 2.0
 BACKLOG = 1 << 17
 TOPICS = SUITE_TOPICS             # the one topic table (ros/qos.py), tether_markers included
+CALL_TIMEOUT_S = 300.0            # a forwarded call (a StepSimulation of many lockstep steps)
+NOT_FORWARDED = ("load_world",)   # it rebuilds the suite, this bridge with it: from the command line
 
 
 def require_foxglove():
@@ -51,7 +73,8 @@ def require_foxglove():
 class FoxgloveBridgeNode(Node):
     def __init__(self, port: int = DEFAULT_PORT, *, host: str = "127.0.0.1", context=None,
                  backlog: int = BACKLOG, poll_interval_s: float = POLL_INTERVAL_S, name: str = "foxglove_bridge",
-                 linger_s: float = LINGER_S):
+                 linger_s: float = LINGER_S, controller: str = CONTROLLER, dynamics: str = DYNAMICS,
+                 call_timeout_s: float = CALL_TIMEOUT_S):
         from ..bag.types import definition_and_hash, typestore
 
         foxglove, Capability, ServerListener = require_foxglove()
@@ -84,10 +107,24 @@ class FoxgloveBridgeNode(Node):
                     if not bridge._client_channels:
                         bridge._no_subscriber.set()
 
+            def on_get_parameters(self, client, param_names, request_id=None):
+                return bridge.get_parameters(param_names)
+
+            def on_set_parameters(self, client, parameters, request_id=None):
+                return bridge.set_parameters(parameters)
+
+        self.call_timeout_s = call_timeout_s
+        self._params = AsyncParameterClient(self, controller)
+        self.controller_name = self.resolve_service_name(controller)
+        self._status_level = foxglove.StatusLevel.Warning
+        services = self._forwarded_services(foxglove, dynamics)
         self.fx = foxglove.Context()
         try:
             self.server = foxglove.start_server(name="tether_capture", host=host, port=port, context=self.fx,
-                                                server_listener=Listener(), capabilities=[Capability.Time],
+                                                server_listener=Listener(),
+                                                capabilities=[Capability.Time, Capability.Parameters,
+                                                              Capability.Services],
+                                                services=services,
                                                 supported_encodings=["cdr"], message_backlog_size=backlog)
         except Exception as exc:   # noqa: BLE001 - the port taken, the host not ours
             super().destroy_node()
@@ -105,6 +142,91 @@ class FoxgloveBridgeNode(Node):
         self.forwarded = {t: 0 for t in self.channels}
         self.create_timer(poll_interval_s, self.poll)
         self.closed = False
+
+    # --- parameters and services: forwarded to the ROS endpoints (SDK threads) -----------------
+    def _forwarded_services(self, foxglove, dynamics: str) -> list:
+        from ..bag.types import service_schemas
+        out = []
+        for name, srv in SERVICES:
+            if name in NOT_FORWARDED:
+                continue
+            client = self.create_client(srv, f"{dynamics}/{name}")
+            srvtype = srv.__module__.split(".")[0] + "/srv/" + srv.__name__
+            request, response = (foxglove.MessageSchema(encoding="cdr", schema=foxglove.Schema(
+                name=n, encoding="ros2msg", data=text.encode())) for n, text in service_schemas(srvtype))
+            out.append(foxglove.Service(self.resolve_service_name(client.srv_name), schema=foxglove.ServiceSchema(
+                srvtype, request=request, response=response), handler=self._forward(client, srv)))
+        return out
+
+    def _wait(self, future, what: str):
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(self.call_timeout_s):
+            raise RuntimeError(f"{what}: no answer within {self.call_timeout_s:g} s")
+        return future.result()
+
+    def _forward(self, client, srv):
+        def handler(request) -> bytes:
+            if not client.service_is_ready():
+                raise RuntimeError(f"{client.srv_name} is not offered (is the simulation running?)")
+            req = deserialize_message(bytes(request.payload), srv.Request)
+            return serialize_message(self._wait(client.call_async(req), client.srv_name))
+        return handler
+
+    def _report(self, exc: Exception):
+        self.server.publish_status(f"parameters of {self.controller_name}: {exc}", self._status_level)
+
+    def _ros_names(self, names) -> list:
+        prefix = self.controller_name + "."
+        return [n[len(prefix):] for n in names if n.startswith(prefix)]
+
+    def _read(self, ros_names: list) -> list:
+        """The controller's parameters (every one when ``ros_names`` is empty) as Foxglove ones."""
+        from foxglove import Parameter, ParameterType
+        if not ros_names:
+            ros_names = list(self._wait(self._params.list_parameters(), "list_parameters").result.names)
+        values = self._wait(self._params.get_parameters(ros_names), "get_parameters").values
+        out = []
+        for name, value in zip(ros_names, values):
+            py = parameter_value_to_python(value)
+            if py is None:
+                continue
+            hint = ParameterType.Float64 if value.type == ParameterType_.PARAMETER_DOUBLE else None
+            py = list(py) if isinstance(py, (tuple, array.array)) else py
+            out.append(Parameter(f"{self.controller_name}.{name}", value=py, type=hint))
+        return out
+
+    def get_parameters(self, names) -> list:
+        try:
+            if names and not self._ros_names(names):
+                return []
+            return self._read(self._ros_names(names))
+        except Exception as exc:   # noqa: BLE001 - the SDK answers nothing; the client sees why
+            self._report(exc)
+            return []
+
+    def set_parameters(self, parameters) -> list:
+        """Set them on the controller, answer with what it holds afterwards (its checks decide)."""
+        from rclpy.parameter import Parameter as RosParameter
+        wanted = {p.name[len(self.controller_name) + 1:]: p.get_value() for p in parameters
+                  if p.name.startswith(self.controller_name + ".")}
+        try:
+            if not wanted:
+                return []
+            current = {p.name: p.get_value() for p in self._read(list(wanted))}
+            ros = []
+            for name, value in wanted.items():
+                if isinstance(current.get(name), float) and isinstance(value, int) and not isinstance(value, bool):
+                    value = float(value)        # JSON's 40 for a double parameter's 40.0
+                ros.append(RosParameter(name, value=value))
+            results = self._wait(self._params.set_parameters(ros), "set_parameters").results
+            for name, r in zip(wanted, results):
+                if not r.successful:
+                    self._report(RuntimeError(f"{name} refused: {r.reason}"))
+            return self._read(list(wanted))
+        except Exception as exc:   # noqa: BLE001
+            self._report(exc)
+            return []
 
     @property
     def url(self) -> str:

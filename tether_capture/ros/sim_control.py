@@ -66,6 +66,11 @@ FEATURES = (SimulatorFeatures.SIMULATION_RESET, SimulatorFeatures.SIMULATION_STA
 RESET_SCOPES = (ResetSimulation.Request.SCOPE_DEFAULT, ResetSimulation.Request.SCOPE_ALL,
                 ResetSimulation.Request.SCOPE_TIME | ResetSimulation.Request.SCOPE_STATE)
 
+# the services, under the dynamics node's name (the action: simulate_steps)
+SERVICES = (("step_simulation", StepSimulation), ("reset_simulation", ResetSimulation),
+            ("get_simulation_state", GetSimulationState), ("set_simulation_state", SetSimulationState),
+            ("get_simulator_features", GetSimulatorFeatures), ("load_world", LoadWorld))
+
 WAKE_TOPIC = "_sim_control_wake"   # under the dynamics node's name; hidden (a leading underscore)
 WAKE_NOW_NS = 1000       # a deferred request check runs after the executor's current callback
 DIAGNOSTICS_S = 1.0      # free run: /diagnostics period (wall time)
@@ -258,13 +263,11 @@ class SimControl:
         h = self._helper
         self._wake_pub = h.create_publisher(Empty, wake, qos.WAKE)
         self._wake_msg = Empty()
-        for srv, name, cb in ((StepSimulation, "step_simulation", self._srv_step),
-                              (ResetSimulation, "reset_simulation", self._srv_reset),
-                              (GetSimulationState, "get_simulation_state", self._srv_get_state),
-                              (SetSimulationState, "set_simulation_state", self._srv_set_state),
-                              (GetSimulatorFeatures, "get_simulator_features", self._srv_features),
-                              (LoadWorld, "load_world", self._srv_load)):
-            h.create_service(srv, f"{base}/{name}", self._counted(name, cb), callback_group=group)
+        handlers = {"step_simulation": self._srv_step, "reset_simulation": self._srv_reset,
+                    "get_simulation_state": self._srv_get_state, "set_simulation_state": self._srv_set_state,
+                    "get_simulator_features": self._srv_features, "load_world": self._srv_load}
+        for name, srv in SERVICES:
+            h.create_service(srv, f"{base}/{name}", self._counted(name, handlers[name]), callback_group=group)
         self._action = ActionServer(h, SimulateSteps, f"{base}/simulate_steps", self._act_execute,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=lambda _goal: CancelResponse.ACCEPT, callback_group=group)
