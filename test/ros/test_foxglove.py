@@ -195,8 +195,7 @@ class ControlClient(threading.Thread):
             self.error = exc
 
     def _script(self, ws):
-        from mcap.records import Schema
-        from mcap_ros2._dynamic import serialize_dynamic
+        from mcap_ros2._dynamic import serialize_dynamic   # mcap-ros2-support's encoder, from the schema text
         from mcap_ros2.decoder import DecoderFactory
         self.ws, self.factory, self.subs, self.call_id = ws, DecoderFactory(), {}, 0
         self._until(lambda: self.capabilities is not None and self.services and self.subs)
@@ -212,7 +211,6 @@ class ControlClient(threading.Thread):
             {"name": k1, "value": -1.0, "type": "float64"}]})
         self.answers["all"] = self._parameters({"op": "getParameters", "parameterNames": [], "id": "all"})
         self.answers["quit"] = self._call("set_simulation_state", {"state": {"state": 3}}, serialize_dynamic)
-        self.Schema = Schema
 
     def _parameters(self, request):
         self.ws.send(json.dumps(request))
