@@ -26,7 +26,7 @@ setup(
     ],
     python_requires=">=3.10",
     # the runtime Python dependencies (package.xml lists them and the ROS ones for rosdep/colcon)
-    install_requires=["numpy", "scipy", "numba", "pyyaml", "matplotlib", "tqdm", "rosbags>=0.11",
+    install_requires=["numpy", "scipy", "numba", "llvmlite", "pyyaml", "matplotlib", "tqdm", "rosbags>=0.11",
                       "mcap>=1.6"],
     extras_require={"test": ["pytest", "hypothesis", "websockets", "mkdocs>=1.6", "mkdocs-material>=9.5"], "distributed": ["dask[distributed]"],
                     "foxglove": ["foxglove-sdk>=0.30,<0.31"]},    # run --foxglove (the live view)

@@ -103,9 +103,12 @@ def test_between_nodes_is_the_more_accurate_solution_for_fewer_evaluations():
 def test_the_polish_holds_a_length_cap_on_the_continuous_profile():
     """A cap halfway between L and case 1's uncapped longest length is active at the polished
     optimum; the profile keeps it everywhere up to the release (the global maximum on the dense
-    output), not only on the polish's grid (where case 2's 157.7 km was broken by 2 m)."""
+    output), not only on the polish's grid (where case 2's 157.7 km was broken by 2 m). The cap alone:
+    the paper's reading of the other constraints (T > 0 held at 0.1 N, no reel-power cap), so that the
+    tension floor and the power cap, tested on their own, do not decide what this test shows."""
     free = C.load_case(CASES / "table4_case1.yaml")
-    free = C.case_from_dict(dict(free.values, optimizer="polish", max_evaluations=150), free.source)
+    free = C.case_from_dict(dict(free.values, optimizer="polish", max_evaluations=150, tension_floor_n=0.1,
+                                 reel_power_cap_w=0.0), free.source)
     ev = C.optimize(free).best
     L = free["tether_length_m"]
     assert ev.captured and ev.length_max > L + 50.0

@@ -14,6 +14,7 @@ KEYS = {
     "diagnostic_msgs": ("diagnostic_msgs", None),
     "ament_index_python": ("ament_index_python", None), "tether_capture_msgs": ("tether_capture_msgs", None),
     "numpy": ("python3-numpy", "numpy"), "scipy": ("python3-scipy", "scipy"), "numba": ("python3-numba", "numba"),
+    "llvmlite": ("python3-llvmlite", "llvmlite"),
     "yaml": ("python3-yaml", "pyyaml"), "matplotlib": ("python3-matplotlib", "matplotlib"),
     "tqdm": ("python3-tqdm", "tqdm"), "rosbags": ("python3-rosbags", "rosbags"), "mcap": ("python3-mcap", "mcap"),
     "distributed": ("python3-distributed", "dask[distributed]"),

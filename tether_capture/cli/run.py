@@ -116,10 +116,10 @@ def main(args):
 
     def on_ready(dynamics):
         where.update(namespace=dynamics.get_namespace(), clock_topic=dynamics.clock_pub.topic_name,
-                     simulation_control=dynamics.get_fully_qualified_name())
+                     simulation_control_node=dynamics.get_fully_qualified_name())
         if not args.json:       # with --json the object says it (stderr stays for one error line)
             print(f"tether-capture: run in namespace {where['namespace']}, clock {where['clock_topic']}, "
-                  f"simulation control {where['simulation_control']}/*", file=sys.stderr, flush=True)
+                  f"simulation control {where['simulation_control_node']}/*", file=sys.stderr, flush=True)
         if bar:
             bar.set_total(dynamics)
     try:

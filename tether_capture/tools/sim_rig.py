@@ -64,9 +64,9 @@ class SimRig(Node):
         self.clients_ = {name: self.create_client(srv, f"{base}/{name}") for name, srv in SERVICES.items()}
         self.action = ActionClient(self, SimulateSteps, f"{base}/simulate_steps")
         self.raw: list = []             # every state, serialized as it arrived
-        self.clock: list = []           # every /clock tick, ns
+        self.clock: list = []           # every tick of the run's clock (NS/clock: a namespaced run's own), ns
         self.create_subscription(TetherState, qos.TOPIC_STATE, self.raw.append, qos.STREAM, raw=True)
-        self.create_subscription(Clock, qos.TOPIC_CLOCK, lambda m: self.clock.append(
+        self.create_subscription(Clock, ns + qos.TOPIC_CLOCK, lambda m: self.clock.append(
             m.clock.sec * 1_000_000_000 + m.clock.nanosec), qos.CLOCK)
         from tether_capture.ros.bringup import events_executor
         self.executor_ = events_executor(context)
