@@ -14,11 +14,17 @@ MSG_SOURCES := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.a
 # installed as they are (nothing pins them lower).
 CORE_REQUIREMENTS := $(shell grep -iE '^(numpy|scipy|numba|pyyaml)[<>=~! ]' requirements.txt | sed 's/ *\#.*//')
 
+# What compiles beside the install: the demo's paths for `make demo` (its first result comes
+# sooner), every path for `make setup`/`make test` (they need them all: the compile then overlaps
+# the install instead of following it).
+WARMUP_BESIDE_INSTALL ?= --demo
+setup test test-all: WARMUP_BESIDE_INSTALL :=
+
 $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q --no-compile $(foreach r,$(CORE_REQUIREMENTS),'$(r)')
-	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.core.warmup --demo & warm=$$!; \
+	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.core.warmup $(WARMUP_BESIDE_INSTALL) & warm=$$!; \
 	  $(PY) -m pip install -q --no-compile -r requirements.txt \
 	  && $(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS) \
 	  && $(PY) -m pip install -q --no-deps -e .; installed=$$?; \
