@@ -31,14 +31,12 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.action import SimulateSteps
 from tether_capture_msgs.msg import Resource, Result, SimulationState, TetherState
-from tether_capture_msgs.srv import (GetSimulationState, GetSimulatorFeatures, LoadWorld, ResetSimulation,
-                                     SetSimulationState, StepSimulation)
+from tether_capture_msgs.srv import ResetSimulation
 
 from tether_capture.ros import qos
+from tether_capture.ros.sim_control import SERVICES as SIM_CONTROL_SERVICES
 
-SERVICES = {"step_simulation": StepSimulation, "reset_simulation": ResetSimulation,
-            "get_simulation_state": GetSimulationState, "set_simulation_state": SetSimulationState,
-            "get_simulator_features": GetSimulatorFeatures, "load_world": LoadWorld}
+SERVICES = dict(SIM_CONTROL_SERVICES)   # the dynamics node's one table: name -> service type
 
 
 # Queries: asking again is harmless. Fast DDS's service waits only 100 ms for its reply writer to
