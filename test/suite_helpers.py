@@ -106,3 +106,34 @@ def cli_recorded_bag(path, step_s=200.0):
                      "--no-progress"])
     assert code == 0
     return path
+
+
+def copied_package(tmp_path, edits=None):
+    """A copy of the package and its data (tether_capture/, config/, msg_defs/) under tmp_path with
+    ``edits`` applied ({path relative to the root: new text, or a function old text -> new text});
+    returns the copy's root. A change "on a copy" is made here and run with ``run_copied``: the
+    installed package is untouched, and the numba cache (keyed by each module's syntax tree and
+    imports) compiles again only what the edits change."""
+    import shutil
+
+    root = tmp_path / "copy"
+    for top in ("tether_capture", "config", "msg_defs"):
+        shutil.copytree(ROOT / top, root / top, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    for rel, change in (edits or {}).items():
+        path = root / rel
+        old = path.read_text() if path.exists() else ""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(change(old) if callable(change) else change)
+    return root
+
+
+def run_copied(root, args, timeout=None, **kw):
+    """``python args...`` with the copy at ``root`` ahead of the installed package (the
+    editable install's finder comes after sys.path); returns the CompletedProcess."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""), **kw.pop("env", {}))
+    return subprocess.run([sys.executable, *args], cwd=root, env=env, capture_output=True, text=True,
+                          timeout=timeout, **kw)
