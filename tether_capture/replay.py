@@ -18,8 +18,11 @@ class Divergence:
         return (f"step {self.step}: {self.field} recorded {self.recorded!r}, replayed {self.replayed!r}")
 
 
-def compare_rows(recorded: list, replayed: list, rtol: float, atol: float) -> Divergence | None:
-    """The first field of the first step where the two state streams differ beyond tolerance."""
+def compare_rows(recorded: list, replayed: list, rtol: float, atol: float,
+                 truncated: bool = False) -> Divergence | None:
+    """The first field of the first step where the two state streams differ beyond tolerance.
+    ``truncated``: the recording stopped early (killed, or its disk filled), so fewer recorded
+    states than replayed ones is what it holds, not a difference."""
     for i in range(min(len(recorded), len(replayed))):
         a, b = recorded[i], replayed[i]
         for key, va in a.items():
@@ -38,7 +41,7 @@ def compare_rows(recorded: list, replayed: list, rtol: float, atol: float) -> Di
                 same = va == vb
             if not same:
                 return Divergence(int(a.get("step", i)), key, va, vb)
-    if len(recorded) != len(replayed):
+    if len(recorded) != len(replayed) and not (truncated and len(recorded) < len(replayed)):
         n = min(len(recorded), len(replayed))
         return Divergence(n, "number of states", len(recorded), len(replayed))
     return None
@@ -68,4 +71,4 @@ def replay(path, rtol: float = 1e-9, atol: float = 1e-12, progress=None, domain_
                        domain_id=domain_id)
     replayed = bagmod.state_rows([state_msg(s) for s in result.states])
     recorded = bagmod.state_rows(contents.states)
-    return compare_rows(recorded, replayed, rtol, atol), contents, result
+    return compare_rows(recorded, replayed, rtol, atol, truncated=contents.recovered), contents, result

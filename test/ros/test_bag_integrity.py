@@ -230,3 +230,38 @@ def test_a_killed_sqlite3_recording_is_recovered(tmp_path, sqlite_bag):
     assert recovered.recovered and not whole.recovered
     assert [m.step for m in recovered.states] == [m.step for m in whole.states]
     assert recovered.scenario_yaml == whole.scenario_yaml and recovered.release is not None
+
+
+def test_a_full_disk_leaves_a_readable_truncated_bag(tmp_path, capsys):
+    """`run --record` under a 500-kB file-size limit (``ulimit -f 500``): one error line naming
+    the bag and exit 2, stdout only the JSON object; what reached the disk reads back as the
+    first states of the run, and `replay` says the bag is truncated and that those states agree."""
+    import resource
+    import subprocess
+    import sys
+
+    limit = 500 * 1024
+    bag = tmp_path / "full"
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    run = subprocess.run([sys.executable, "-m", "tether_capture.cli", "run", str(SCENARIOS / "table3_venus.yaml"),
+                          "--record", str(bag), "--json", "--no-progress"],
+                         preexec_fn=limited, capture_output=True, text=True, timeout=1800)
+    assert run.returncode == 2, run.stderr
+    ours = [line for line in run.stderr.splitlines() if line.startswith("tether-capture")
+            or "Traceback" in line or "Error occurred" in line]
+    assert [line for line in ours if "error" in line] == ours and len(ours) == 1, run.stderr
+    assert "record = " in ours[0] and "full" in ours[0]
+    assert json.loads(run.stdout)["exit_status"] == 2      # one object, nothing of Fast DDS before it
+    assert _mcap(bag).stat().st_size <= limit
+
+    info, _ = _one_line(capsys, ["bag", "info", str(bag)], 0)
+    held = bagmod.read_bag(bag)
+    assert held.recovered and info["steps"] == len(held.states) > 100
+    assert [s.step for s in held.states] == list(range(len(held.states)))
+
+    out, _ = _one_line(capsys, ["replay", str(bag), "--no-progress"], 0)
+    assert out["truncated"] and out["identical_within_tolerance"]
+    assert out["states_recorded"] == len(held.states) < out["states_replayed"]

@@ -45,10 +45,16 @@ def record(opcode: int, body: bytes) -> bytes:
     return _RECORD.pack(opcode, len(body)) + body
 
 
+# A chunk is written whole when it closes: on a full disk what was in the pending chunk is lost,
+# and what closed before stays readable. 64 kB keeps that loss small (a 500-kB file-size limit
+# still holds several chunks) at a cost too small to measure in bench_record.py.
+CHUNK_SIZE = 64 << 10
+
+
 class McapFile:
     """Writes one MCAP file into the binary stream ``fh`` (uncompressed chunks of ``chunk_size``)."""
 
-    def __init__(self, fh, *, profile: str = "ros2", library: str = "", chunk_size: int = 1 << 20):
+    def __init__(self, fh, *, profile: str = "ros2", library: str = "", chunk_size: int = CHUNK_SIZE):
         self.fh = fh
         self.chunk_size = chunk_size
         self.schemas, self.channels = [], []         # their records, repeated in the summary

@@ -72,7 +72,7 @@ def expected_bag_bytes(steps: int, controlled: bool) -> int:
 
 
 class _Mcap:
-    """One .mcap file (chunks of 1 MiB, uncompressed, with CRCs): through the lean writer of
+    """One .mcap file (chunks of mcap_file.CHUNK_SIZE, uncompressed, with CRCs): through the lean writer of
     bag/mcap_file.py, or (``library=True``, the reference path of bench_record.py and of a test)
     through the ``mcap`` package's public ``mcap.writer.Writer``."""
 
@@ -82,7 +82,9 @@ class _Mcap:
         self.fh = open(file, "xb")
         if library:
             from mcap.writer import CompressionType, Writer
-            self.w = Writer(self.fh, chunk_size=1 << 20, compression=CompressionType.NONE, enable_crcs=True)
+
+            from .mcap_file import CHUNK_SIZE
+            self.w = Writer(self.fh, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE, enable_crcs=True)
             self.w.start(profile="ros2", library=f"tether_capture-{__version__}")
             add = self.w.add_message
             self.write_many = lambda records: [add(cid, ts, data, ts) for cid, ts, data in records]

@@ -83,7 +83,26 @@ def _raise_interrupted(signum, _frame):
     raise Interrupted(signum)
 
 
+def _stdout_is_the_json(argv) -> None:
+    """With ``--json`` stdout holds the one JSON object: what libraries write to file descriptor 1
+    themselves (Fast DDS's error lines) goes to stderr instead, and Python's stdout keeps the
+    real one. Only for the console script (a caller's own stdout is left alone)."""
+    if "--json" not in argv:
+        return
+    try:
+        if sys.stdout.fileno() != 1:
+            return
+        sys.stdout.flush()
+        kept = os.dup(1)
+        os.dup2(2, 1)
+    except (OSError, ValueError, AttributeError):
+        return
+    sys.stdout = os.fdopen(kept, "w", buffering=1)
+
+
 def main(argv=None) -> int:
+    if argv is None:
+        _stdout_is_the_json(sys.argv[1:])
     code = _main(sys.argv[1:] if argv is None else list(argv))
     if argv is None and code in (128 + signal.SIGINT, 128 + signal.SIGTERM):
         # the console script after a signal: the outputs are closed and the JSON printed; leave

@@ -26,13 +26,15 @@ def main(args):
         set_domain_id(args.domain_id)
     div, contents, result = replay(args.bag, args.rtol, args.atol, domain_id=args.domain_id)
     out = {"bag": str(args.bag), "states_recorded": len(contents.states), "states_replayed": len(result.states),
-           "identical_within_tolerance": div is None,
+           "identical_within_tolerance": div is None, "truncated": bool(contents.recovered),
            "divergence": None if div is None else {"step": div.step, "field": div.field,
                                                   "recorded": jsonable(div.recorded),
                                                   "replayed": jsonable(div.replayed)}}
     if div is None:
+        cut = (f" (the bag is truncated: it holds the first {len(contents.states)} of the "
+               f"{len(result.states)} replayed)") if contents.recovered else ""
         emit(args, out, f"replay of {args.bag}: {len(contents.states)} states agree "
-                         f"(rtol {args.rtol:g}, atol {args.atol:g})")
+                         f"(rtol {args.rtol:g}, atol {args.atol:g}){cut}")
         return EXIT_OK
     if args.json:
         print(json.dumps(out, allow_nan=False))

@@ -189,6 +189,9 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         while not done["flag"] and context.ok():
             # many events per call (one per call costs a Python round trip each)
             executor.spin_until_future_complete(finished, timeout_sec=0.05)
+            failed = next((n.failure for n in nodes if getattr(n, "failure", None) is not None), None)
+            if failed is not None:
+                raise failed     # a recorder's full disk: the run's one error line
             if interrupt is not None and interrupt():
                 break
         wall = time.perf_counter() - t0

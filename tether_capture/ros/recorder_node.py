@@ -30,6 +30,7 @@ from . import environment  # noqa: F401
 from rclpy.node import Node
 
 from ..bag import BagWriter, qos_profile_dict
+from ..core.errors import InputError
 from .raw_tap import GRAPH_POLL_S, RawTap
 
 FLUSH_INTERVAL_S = 1.0
@@ -58,8 +59,11 @@ class RecorderNode(Node):
         self._periods = (poll_interval_s, max(GRAPH_POLL_S, poll_interval_s))
         self._graph_every = max(1, round(GRAPH_POLL_S / poll_interval_s))
         self._idle, self._empty_polls, self._polls = False, 0, 0
-        self._poll_timer = self.create_timer(poll_interval_s, self._on_poll_timer)
-        self.create_timer(flush_interval_s, self.flush)
+        self._poll_timer = self.create_timer(poll_interval_s, self._kept(self._on_poll_timer))
+        self.create_timer(flush_interval_s, self._kept(self.flush))
+        # a write that failed (a full disk): kept here for the run to raise as its one error line,
+        # not raised inside the executor (which would print its own block around it)
+        self.failure = None
         if self._tap.at_publisher:
             self._tap.check_publishers()
         self.stop_signals = None    # as its own executable: its StopSignals
@@ -73,6 +77,17 @@ class RecorderNode(Node):
                 announce(f"recording {sub.topic_name}")
             announce("listening")
             self._match_timer = self.create_timer(MATCH_POLL_S, self._announce_matches)
+
+    def _kept(self, callback):
+        def run():
+            try:
+                callback()
+            except InputError as exc:
+                self.failure = exc
+                if self.stop_signals is not None:   # as its own executable: its one line, exit 2
+                    self.get_logger().error(str(exc))
+                    self.exit_status = 2
+        return run
 
     def _announce_matches(self):
         for sub in [s for s in self._unmatched if s.get_publisher_count() > 0]:
@@ -119,7 +134,7 @@ class RecorderNode(Node):
     @property
     def finished(self) -> bool:
         """A signal asked the executable to stop (run_node then ends the spin and closes it)."""
-        return self.stop_signals is not None and self.stop_signals.signum is not None
+        return self.failure is not None or (self.stop_signals is not None and self.stop_signals.signum is not None)
 
     @property
     def counts(self) -> dict:
