@@ -149,6 +149,31 @@ def test_two_suites_on_one_domain_give_their_solo_results(tmp_path):
         assert together[n]["rejected_commands"] == 0 and together[n]["stale_commands"] == 0
 
 
+def test_two_namespaced_controlled_runs_on_one_domain_give_their_solo_results_step_for_step(tmp_path):
+    """Two tension-controlled runs, each in its --namespace, on one domain at once: every state each
+    records is the state it records alone (each follows its own clock, NS/clock)."""
+    from tether_capture import bag as bagmod
+    exe = Path(sys.executable).with_name("tether-capture")
+    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
+
+    def argv(ns, bag):
+        return [str(exe), "run", str(SCENARIOS / "table4_case1.yaml"), "--step-s", "20", "--namespace", ns,
+                "--record", str(bag), "--json", "--no-progress"]
+
+    solo = subprocess.run(argv("/controlled_solo", tmp_path / "solo"), env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert solo.returncode in (0, 1), solo.stderr[-2000:]
+    pair = {ns: subprocess.Popen(argv(ns, tmp_path / ns.strip("/")), env=env, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True) for ns in ("/controlled_a", "/controlled_b")}
+    outs = {ns: json.loads(p.communicate(timeout=600)[0]) for ns, p in pair.items()}
+    reference = bagmod.state_rows(bagmod.read_bag(tmp_path / "solo").states)
+    assert len(reference) > 100
+    for ns, out in outs.items():
+        assert out["namespace"] == ns and out["clock_topic"] == ns + "/clock"
+        assert out["rejected_commands"] == 0 and out["stale_commands"] == 0
+        assert bagmod.state_rows(bagmod.read_bag(tmp_path / ns.strip("/")).states) == reference
+
+
 class SecondSource(Node):
     """A second tension source that appears during the run (from step 3 on) and answers every state
     at once, before the real controller can, with a plausible but wrong tension."""

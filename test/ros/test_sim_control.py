@@ -418,3 +418,69 @@ def test_a_renamed_dynamics_node_is_one_node_answering_every_parameter_service(t
         rclpy.shutdown(context=context)
         proc.kill()
         proc.communicate(timeout=30)
+
+
+def _paused_run(name, namespace=None):
+    args = [sys.executable, "-m", "tether_capture.cli", "run", str(SCENARIOS / f"{name}.yaml"), "--step-s", "50",
+            "--paused", "--json", "--no-progress"] + (["--namespace", namespace] if namespace else [])
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _rig(namespace):
+    return subprocess.Popen([sys.executable, "-m", "tether_capture.tools.sim_rig", "lockstep", "--namespace", namespace,
+                             "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _ended(proc, what):
+    try:
+        out, err = proc.communicate(timeout=RIG_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode in (0, 1), f"{what}: {err[-3000:]}"
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def test_two_paused_runs_each_driven_by_its_own_rig_give_their_solo_results():
+    """Two paused runs on one domain, each in its namespace with a rig of its own: each rig sees
+    exactly the stream it sees when its run is alone (the same states, byte for byte)."""
+    pid = os.getpid()
+    suite, rig = _paused_run("table3_venus", f"/solo_{pid}"), _rig(f"/solo_{pid}")
+    solo = _ended(rig, "solo rig")
+    _ended(suite, "solo run")
+    names = {"table3_venus": f"/pair_a_{pid}", "table3_earth": f"/pair_b_{pid}"}
+    suites = {n: _paused_run(n, ns) for n, ns in names.items()}
+    rigs = {n: _rig(ns) for n, ns in names.items()}
+    together = {n: _ended(r, f"rig of {n}") for n, r in rigs.items()}
+    runs = {n: _ended(s, f"run of {n}") for n, s in suites.items()}
+    venus, earth = together["table3_venus"], together["table3_earth"]
+    for a, b in zip(solo["passes"], venus["passes"]):
+        assert a["sha256"] == b["sha256"] and a["states"] == b["states"] and a["release_step"] == b["release_step"]
+    assert venus["identical"] and earth["identical"]
+    assert earth["passes"][0]["sha256"] != venus["passes"][0]["sha256"]      # each rig its own planet
+    assert {r["namespace"] for r in runs.values()} == set(names.values())
+
+
+def test_a_second_paused_run_with_the_plain_names_is_refused():
+    """Without --namespace a paused run keeps the plain names a rig finds; a second one on the domain
+    would be stepped and ended by the same calls: it is refused with one line, and the first runs on."""
+    first = subprocess.Popen([sys.executable, "-m", "tether_capture.cli", "run", str(SCENARIOS / "table3_venus.yaml"),
+                              "--step-s", "50", "--paused", "--no-progress"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    rig = None
+    try:
+        line = first.stderr.readline()       # the run says where it is once its nodes are up
+        assert "run in namespace /," in line, line
+        second = _paused_run("table3_venus")
+        out, err = second.communicate(timeout=RIG_TIMEOUT_S)
+        assert second.returncode == 2, err[-2000:]
+        assert len(err.strip().splitlines()) == 1 and "--namespace" in err, err
+        assert json.loads(out)["exit_status"] == 2
+        rig = _rig("/")
+        assert _ended(rig, "rig of the first")["identical"]
+        first.communicate(timeout=RIG_TIMEOUT_S)
+        assert first.returncode == 0
+    finally:
+        for p in (first, rig):
+            if p is not None and p.poll() is None:
+                p.kill()

@@ -179,6 +179,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                          if sub.topic_name == dynamics.state_pub.topic_name)
         dynamics.min_state_subscribers = max(dynamics.min_state_subscribers, n_subs)
         guards.wire(dynamics, release=release, controller=controller)
+        if sim_control and not namespace and start_state == "paused" and not own_names(ros_args):
+            refuse_a_second_plain_suite(dynamics)
         for n in [n for n in nodes if n is not dynamics] + [dynamics]:
             executor.add_node(n)
         if on_ready is not None:
@@ -235,6 +237,26 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                      start_subscribers=start_subscribers, start_timeout_s=start_timeout_s, interrupt=interrupt,
                      executor=executor_kind, length_node=length_node, on_ready=on_ready,
                      namespace=namespace or "", sim_control=True, start_state="stopped", peers=peers)
+
+
+PLAIN_NAMES_WAIT_S = 1.5     # discovery of the suites already on the domain (they are waiting, announced)
+
+
+def own_names(ros_args) -> bool:
+    """Do the ROS arguments give the nodes a namespace of their own (``-r __ns:=...``)?"""
+    return any(str(a).startswith("__ns:=") for a in ros_args)
+
+
+def refuse_a_second_plain_suite(dynamics) -> None:
+    """A paused run keeps the plain names so that a rig finds it; a second one on the domain would
+    be stepped, paused and ended by the same calls (one StepSimulation steps both): refuse it."""
+    service = dynamics.get_fully_qualified_name() + "/step_simulation"
+    end = time.monotonic() + PLAIN_NAMES_WAIT_S
+    while time.monotonic() < end:
+        if dynamics.count_services(service) > 1:
+            raise InputError("namespace", dynamics.get_namespace(),
+                             f"one no other paused run holds (give --namespace: {service} is taken)")
+        time.sleep(0.05)
 
 
 def _params_in_any_namespace(path):
