@@ -24,24 +24,24 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q --no-compile $(foreach r,$(CORE_REQUIREMENTS),'$(r)')
-	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.core.warmup $(WARMUP_BESIDE_INSTALL) & warm=$$!; \
+	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.warmup $(WARMUP_BESIDE_INSTALL) & warm=$$!; \
 	  $(PY) -m pip install -q --no-compile -r requirements.txt \
 	  && $(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS) \
 	  && $(PY) -m pip install -q --no-deps -e .; installed=$$?; \
 	  wait $$warm && exit $$installed
 	touch $(STAMP)
 
-# setup also builds every compiled path into numba's cache (core/warmup.py), so that no command
+# setup also builds every compiled path into numba's cache (tether_capture/warmup.py), so that no command
 # and no test compiles what it uses; the cache is kept per module, so after an edit only the
 # modules that depend on the edited one compile again (none after a comment), and the rest loads
 # in a few seconds.
 setup: $(STAMP)
-	$(PY) -m tether_capture.core.warmup
+	$(PY) -m tether_capture.warmup
 
 # The main job: a capture scenario (the Venus optimum of Table 3) through the node suite. It
 # compiles only its own paths first (the optional models wait for `make setup` or their first use).
 demo: $(STAMP)
-	$(PY) -m tether_capture.core.warmup --demo
+	$(PY) -m tether_capture.warmup --demo
 	$(VENV)/bin/tether-capture run config/scenarios/table3_venus.yaml
 
 # The default set (CI runs this too). The long reproductions marked slow (about 15 min more on

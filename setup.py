@@ -6,11 +6,11 @@ package_name = "tether_capture"
 
 # Node executables (`ros2 run tether_capture <name>`); setup.cfg puts them in lib/tether_capture/.
 NODES = {
-    "tether_dynamics": "tether_capture.ros.dynamics_node:main",
-    "tether_controller": "tether_capture.ros.controller_node:main",
-    "length_profile": "tether_capture.ros.length_profile_node:main",
-    "release_monitor": "tether_capture.ros.release_node:main",
-    "bag_recorder": "tether_capture.ros.recorder_node:main",
+    "tether_dynamics": "tether_capture.ros.nodes.dynamics:main",
+    "tether_controller": "tether_capture.ros.nodes.controller:main",
+    "length_profile": "tether_capture.ros.nodes.length_profile:main",
+    "release_monitor": "tether_capture.ros.nodes.release:main",
+    "bag_recorder": "tether_capture.ros.nodes.recorder:main",
 }
 
 setup(

@@ -32,8 +32,8 @@ SCENARIOS = ROOT / "config" / "scenarios"
 RUNS = {"venus": ("table3_venus", ("tether_dynamics", "release_monitor")),
         "case1": ("table4_case1", ("tether_dynamics", "length_profile", "release_monitor", "tether_controller")),
         "outside": ("table4_case1", ("tether_dynamics", "length_profile", "release_monitor", "outside_controller"))}
-MODULES = {"tether_dynamics": "tether_capture.ros.dynamics_node", "length_profile": "tether_capture.ros.length_profile_node",
-           "release_monitor": "tether_capture.ros.release_node", "tether_controller": "tether_capture.ros.controller_node"}
+MODULES = {"tether_dynamics": "tether_capture.ros.nodes.dynamics", "length_profile": "tether_capture.ros.nodes.length_profile",
+           "release_monitor": "tether_capture.ros.nodes.release", "tether_controller": "tether_capture.ros.nodes.controller"}
 # the topic each node publishes: it is up when its publisher is seen in the graph
 PUBLISHES = {"tether_dynamics": "tether_state", "length_profile": "length_command", "release_monitor": "step_ack",
              "tether_controller": "tension_command", "outside_controller": "tension_command"}

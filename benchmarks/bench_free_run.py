@@ -6,7 +6,7 @@ side by side with the lockstep rate of the same suite (the ceiling: lockstep ste
 as the nodes answer). For each target: the achieved real-time factor, late steps (started
 more than 10 % of a period after they were due), deadline misses (a whole period or more),
 steps caught up (run back to back because they were due already), the most whole periods
-behind, and the lateness p50 / p99 / max, as the run's own accounting (ros/sim_control.py)
+behind, and the lateness p50 / p99 / max, as the run's own accounting (ros/sim_control/free_run.py)
 reports them against the fixed schedule (anchor + n period).
 Run: .venv/bin/python benchmarks/bench_free_run.py [--steps N] [--rtf 100,200,...]
 """

@@ -72,7 +72,7 @@ def main(argv=None):
     from tether_capture.bag import scenario_yaml_text
     from tether_capture.ros.bringup import run_suite
     from tether_capture.ros import guards
-    from tether_capture.ros.recorder_node import RecorderNode
+    from tether_capture.ros.nodes.recorder import RecorderNode
     from tether_capture.ros.recorder_process import RecorderProcess
     from tether_capture.scenario import load_scenario
 

@@ -8,15 +8,15 @@
      install   the venv and the packages (make's recipe lines up to the `touch` of the stamp,
                less the message build);
      messages  the message package's build and install (pip on msg_defs);
-     compile   the demo's paths (core/warmup.py --demo), run beside the install: the part of it
+     compile   the demo's paths (tether_capture/warmup.py --demo), run beside the install: the part of it
                that the install did not hide is what it adds to the total;
      run       `tether-capture run` to its summary (nodes' start, the flyby, the summary).
    Wall and CPU (user + system of every process make started) are printed, with the load.
 2. After it, the edits a developer makes, each followed by `make demo` in the same clone (wall
    to the summary): a comment-only change to every core module, then a one-line change to
    core/kernels.py (a constant in an equation).
-3. Each path of core/warmup.py (PATHS) compiled on its own: a fresh process with an empty cache
-   (`python -m tether_capture.core.warmup --only NAME`), wall and CPU, beside the same process
+3. Each path of tether_capture/warmup.py (PATHS) compiled on its own: a fresh process with an empty cache
+   (`python -m tether_capture.warmup --only NAME`), wall and CPU, beside the same process
    with nothing to build (`--only` a path already cached: the import and the calls).
 
 `--busy` keeps both cores busy with two spinning processes for the whole run (the loaded
@@ -195,7 +195,7 @@ def fresh(keep: bool) -> Path:
 
 
 def paths(python: Path) -> None:
-    from tether_capture.core import warmup
+    from tether_capture import warmup
 
     print(f"each compiled path on its own (a fresh process, an empty cache; {python}); {_load()}")
     print(f"  {'path':24s} {'wall s':>8s} {'CPU s':>8s}   nothing to build: {'wall s':>6s} {'CPU s':>6s}")
@@ -209,7 +209,7 @@ def paths(python: Path) -> None:
         for _ in range(2):   # compile, then load
             cpu0 = _cpu_children()
             t0 = time.perf_counter()
-            subprocess.run([str(python), "-m", "tether_capture.core.warmup", "--only", name], env=env, check=True,
+            subprocess.run([str(python), "-m", "tether_capture.warmup", "--only", name], env=env, check=True,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
             runs.append((time.perf_counter() - t0, _cpu_children() - cpu0))
         shutil.rmtree(cache, ignore_errors=True)

@@ -9,8 +9,12 @@ import time
 from dataclasses import dataclass, field
 
 from .core.stepper import StepState
+from .lockstep import Lockstep
 from .scenario import Scenario, commanded_length_ratio, make_release_monitor, make_stepper, make_tension_law
 from .data import heliocentric
+
+
+MONITOR = "release_monitor"    # the participant's name in the protocol
 
 
 @dataclass
@@ -31,19 +35,22 @@ def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
     monitor = make_release_monitor(scen)
     law = make_tension_law(scen, stepper.p) if scen["controller"] else None
     profile = scen.length_profile(stepper.flyby)
+    # the lockstep protocol of the suite (tether_capture/lockstep.py), the release monitor its one
+    # participant and the law its tension source, answering each state at once
+    steps = Lockstep(stepper, (MONITOR,))
     state = stepper.state()
     states = [state] if keep_states else []
-    release = None
     while not stepper.done:
-        tension = None
-        if not stepper.released:
-            if monitor.update(state.true_anomaly, state.payload.eccentricity):
-                release = stepper.release()
-            elif law is not None:
-                tension = law.decide(state.true_anomaly, state.nondimensional,
-                                     commanded_length_ratio(profile, state.true_anomaly)).tension
-        state = stepper.advance(tension)
+        if not stepper.released and monitor.update(state.true_anomaly, state.payload.eccentricity):
+            steps.offer_release(state.step, (MONITOR,))
+        else:
+            steps.offer_ack(MONITOR, state.step)
+            if law is not None and steps.expects_tension:
+                steps.offer_tension(state.step, law.decide(state.true_anomaly, state.nondimensional,
+                                                           commanded_length_ratio(profile, state.true_anomaly)).tension)
+        state = steps.advance(steps.tension())
         if keep_states:
             states.append(state)
+    release = steps.release_state
     v = stepper.verdict(scen["capture_eccentricity"], heliocentric(scen["planet"]), release)
     return RunResult(v.captured, stepper.k, time.perf_counter() - t0, release, state, stepper.fault, states, v.reason)

@@ -60,7 +60,7 @@ def replay(path, rtol: float = 1e-9, atol: float = 1e-12, progress=None, domain_
     builtin = options.get("builtin_controller", True)
     extra = []
     if scen["controller"] and not builtin:
-        from .ros.playback_node import TensionPlaybackNode
+        from .ros.nodes.playback import TensionPlaybackNode
         commands = {m.step: (m.tension, m.saturated, m.unsaturated_tension)
                     for _, m in contents.messages.get("/tension_command", [])}
         extra.append(lambda ctx: TensionPlaybackNode(commands, context=ctx))

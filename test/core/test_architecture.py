@@ -153,3 +153,117 @@ def test_a_run_is_captured_by_the_one_rule():
     assert not run_captured(0.99, fault=stepper.FAULT_SLACK_TETHER)
     assert not run_captured(DESIGN_MARGIN_ECCENTRICITY)  # the margin is strict: e2 < 0.995
     assert run_captured(0.9989, 0.999) and not run_captured(0.9991, 0.999)
+
+
+# --- the import structure, drawn from the code -------------------------------------------------
+# The layers of docs/architecture.md's picture, lowest first: a module imports only from its own
+# layer and the ones below. "x.*" places the package x and everything in it, "x" the module x
+# alone (the most specific entry wins); every module must have a place, so that a new one is put
+# in the picture on purpose.
+LAYERS = (
+    ("names", ("tether_capture", "tether_capture.integrators", "tether_capture.topics")),
+    ("core", ("tether_capture.core.*",)),
+    ("data", ("tether_capture.data", "tether_capture.outputs")),
+    ("scenario", ("tether_capture.scenario",)),
+    ("runs and bags", ("tether_capture.lockstep", "tether_capture.incore", "tether_capture.bag.*")),
+    ("ros transport", ("tether_capture.ros",) + tuple(f"tether_capture.ros.{m}" for m in (
+        "environment", "qos", "wire", "convert", "guards", "raw_tap", "parameters", "executable"))),
+    ("ros simulation control", ("tether_capture.ros.sim_control.*",)),
+    ("ros nodes", ("tether_capture.ros.nodes.*",)),
+    ("ros suite", tuple(f"tether_capture.ros.{m}" for m in (
+        "bringup", "recorder_process", "bag_player", "foxglove_bridge"))),
+    ("replay and analyses", ("tether_capture.replay", "tether_capture.analysis.*")),
+    ("command line", ("tether_capture.cli.*",)),
+    ("tools", ("tether_capture.tools.*", "tether_capture.warmup")),
+)
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _package_imports() -> dict:
+    """module -> the package's modules it imports: every ``import`` and ``from ... import``, at
+    module level or inside a function (``from . import x`` is module x when there is one)."""
+    files = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+    graph = {}
+    for name, path in files.items():
+        base = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found.update(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                module = node.module or ""
+                if node.level:
+                    module = ".".join(base[:len(base) - node.level + 1] + ([module] if module else []))
+                for a in node.names:
+                    found.add(f"{module}.{a.name}" if f"{module}.{a.name}" in files else module)
+        graph[name] = {m for m in found if m in files and m != name}
+    return graph
+
+
+def _layer(module: str):
+    """The index in LAYERS of ``module``'s most specific entry, or None."""
+    places = [(len(entry), i) for i, (_, entries) in enumerate(LAYERS) for entry in entries
+              if module == entry.removesuffix(".*") or (entry.endswith(".*") and module.startswith(entry[:-1]))]
+    return max(places)[1] if places else None
+
+
+def test_the_package_has_no_import_circle():
+    graph = _package_imports()
+    assert len(graph) > 80 and "tether_capture.ros.bringup" in graph["tether_capture.cli.run"] | {
+        m for d in graph["tether_capture.cli.run"] for m in graph[d]}, "the graph is not the package's"
+    # Tarjan's strongly connected components: a component of more than one module is a circle
+    index, low, stack, on_stack, circles = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.add(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert not circles, circles
+
+
+def test_no_import_runs_up_a_layer():
+    graph = _package_imports()
+    unplaced = sorted(m for m in graph if _layer(m) is None)
+    assert not unplaced, f"modules without a layer (add them to LAYERS and the picture): {unplaced}"
+    upward = sorted(f"{a} ({LAYERS[_layer(a)][0]}) -> {b} ({LAYERS[_layer(b)][0]})"
+                    for a, deps in graph.items() for b in deps if _layer(b) > _layer(a))
+    assert not upward, upward
+
+
+def test_the_import_check_sees_a_circle_and_an_upward_import(tmp_path, monkeypatch):
+    """The two checks above fail on a copy of the package given a circle and an upward import."""
+    import shutil
+    copy = tmp_path / "tether_capture"
+    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    (copy / "core" / "errors.py").write_text((copy / "core" / "errors.py").read_text()
+                                             + "\n\ndef _late():\n    from ..ros import bringup  # noqa\n")
+    (copy / "bag" / "topics.py").write_text((copy / "bag" / "topics.py").read_text() + "\nfrom . import reader  # noqa\n")
+    monkeypatch.setitem(globals(), "PACKAGE", copy)
+    with pytest.raises(AssertionError, match="bag.reader"):
+        test_the_package_has_no_import_circle()
+    with pytest.raises(AssertionError, match=r"core.errors \(core\) -> tether_capture.ros.bringup"):
+        test_no_import_runs_up_a_layer()

@@ -74,10 +74,10 @@ def test_a_module_key_follows_the_modules_it_imports_not_comments(tmp_path, monk
     assert {"kernels.py", "dop853.py", "extrema.py", "flyby.py", "conic.py"} <= changed
     assert not changed & {"errors.py", "hill.py", "threebody.py", "jitarg.py", "msgdefs.py"}
     # a module that takes names from the core package depends on what core/__init__.py loads
-    # for them, not on the core's other modules (the warm-up)
+    # for them, not on the modules that import it (the warm-up)
     montecarlo = pkg / "analysis" / "montecarlo.py"
     before = _numba_cache.module_key(montecarlo)
-    _edit(core / "warmup.py", "import time\n", "import time\nWARMED = True\n")
+    _edit(pkg / "warmup.py", "import time\n", "import time\nWARMED = True\n")
     monkeypatch.setattr(_numba_cache, "_PARSED", {})
     monkeypatch.setattr(_numba_cache, "_KEYS", {})
     assert _numba_cache.module_key(montecarlo) == before

@@ -15,7 +15,7 @@ from tether_capture import bag as bagmod
 from tether_capture.ros import environment  # noqa: F401
 from tether_capture.ros import guards, qos
 from tether_capture.ros.bringup import run_suite
-from tether_capture.ros.recorder_node import RecorderNode
+from tether_capture.ros.nodes.recorder import RecorderNode
 
 HOT_PATH = ["/clock", "/length_command", "/release_event", "/step_ack", "/tension_command", "/tether_state"]
 

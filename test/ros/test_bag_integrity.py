@@ -12,7 +12,7 @@ from tether_capture import cli
 from tether_capture.ros import environment  # noqa: F401
 from tether_capture.ros import qos
 from tether_capture.ros.bringup import run_suite
-from tether_capture.ros.recorder_node import RecorderNode
+from tether_capture.ros.nodes.recorder import RecorderNode
 
 from rclpy.node import Node
 from tether_capture_msgs.msg import ReleaseEvent, TetherState

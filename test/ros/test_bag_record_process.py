@@ -10,7 +10,7 @@ from suite_helpers import scenario
 from tether_capture import bag as bagmod
 from tether_capture.ros import guards
 from tether_capture.ros.bringup import run_suite
-from tether_capture.ros.recorder_node import RecorderNode
+from tether_capture.ros.nodes.recorder import RecorderNode
 from tether_capture.ros.recorder_process import RecorderProcess
 
 RUN_OPTIONS = {"builtin_controller": True, "tension_from": None, "length_from": None}
@@ -72,7 +72,7 @@ def _recorder(tmp_path, *params):
     import os
     import subprocess
     import sys
-    args = [sys.executable, "-m", "tether_capture.ros.recorder_node", "--ros-args"]
+    args = [sys.executable, "-m", "tether_capture.ros.nodes.recorder", "--ros-args"]
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

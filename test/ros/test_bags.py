@@ -16,7 +16,7 @@ from suite_helpers import SCENARIOS, scenario
 from tether_capture import bag as bagmod
 from tether_capture import cli
 from tether_capture.ros.bringup import run_suite
-from tether_capture.ros.recorder_node import RecorderNode
+from tether_capture.ros.nodes.recorder import RecorderNode
 
 
 def record(scen, path, storage="mcap", **kw):

@@ -126,7 +126,7 @@ def test_recording_at_the_publisher_leaves_the_stream_as_it_was(tmp_path, name):
     are rmw's, zero padding and all), the summary is the same, and the bag holds those messages."""
     from mcap.reader import make_reader
     from tether_capture import bag as bagmod
-    from tether_capture.ros.recorder_node import RecorderNode
+    from tether_capture.ros.nodes.recorder import RecorderNode
 
     file, changes = RUNS[name]
     scen, recs = scenario(file, **changes), []

@@ -45,7 +45,7 @@ class Bench:
     and records what it answers on its topics (the public interface, not internal calls)."""
 
     def __init__(self, ctx, node, inputs, outputs):
-        from tether_capture.ros.bringup import events_executor
+        from tether_capture.ros.executable import events_executor
 
         self.node = node
         self.probe = rclpy.create_node("test_bench", context=ctx)
@@ -74,7 +74,7 @@ class Bench:
 
 def _release_bench(ctx, threshold):
     from tether_capture.ros import qos
-    from tether_capture.ros.release_node import ReleaseNode
+    from tether_capture.ros.nodes.release import ReleaseNode
 
     node = ReleaseNode(context=ctx, parameter_overrides=[Parameter("capture_eccentricity", value=threshold)])
     return Bench(ctx, node, [(qos.TOPIC_STATE, TetherState, qos.STREAM)],
@@ -117,7 +117,7 @@ def test_release_monitor_node_never_cuts_above_its_threshold(ctx):
 def test_tension_law_node_answers_with_the_documented_law(ctx):
     """TetherState.msg documents eq (43) in SI terms; the controller's command must be that, clamped."""
     from tether_capture.ros import qos
-    from tether_capture.ros.controller_node import ControllerNode
+    from tether_capture.ros.nodes.controller import ControllerNode
     from tether_capture.ros.convert import state_msg
 
     scen = scenario("table4_case1", step_s=50.0)
@@ -154,8 +154,8 @@ def test_tension_law_node_answers_with_the_documented_law(ctx):
 def test_stepper_node_alone_publishes_the_in_core_run(ctx):
     """tether_dynamics with no participant, free running: the states it publishes are the in-core
     runner's (the same stepper, no commands)."""
-    from tether_capture.ros.bringup import events_executor
-    from tether_capture.ros.dynamics_node import DynamicsNode
+    from tether_capture.ros.executable import events_executor
+    from tether_capture.ros.nodes.dynamics import DynamicsNode
 
     scen = scenario("table3_venus", step_s=400.0)
     seen = []
@@ -182,8 +182,8 @@ def test_stepper_node_alone_publishes_the_in_core_run(ctx):
 def test_bag_writer_node_records_what_was_published(ctx, tmp_path):
     from tether_capture import bag
     from tether_capture.ros import qos
-    from tether_capture.ros.bringup import events_executor
-    from tether_capture.ros.recorder_node import RecorderNode
+    from tether_capture.ros.executable import events_executor
+    from tether_capture.ros.nodes.recorder import RecorderNode
 
     scen = scenario("table3_venus")
     path = tmp_path / "b"

@@ -140,7 +140,7 @@ def test_sigkill_loses_at_most_the_flush_interval(tmp_path):
     flush interval, everything it published must be on disk; SIGKILL then loses nothing."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from tether_capture.ros.recorder_node import FLUSH_INTERVAL_S
+    from tether_capture.ros.nodes.recorder import FLUSH_INTERVAL_S
 
     n_answered = 40
     bag = tmp_path / "killed"
@@ -249,14 +249,14 @@ def test_messages_before_the_start_are_ignored():
 
 
 def test_messages_after_the_end_are_ignored():
-    from tether_capture.ros.dynamics_node import DynamicsNode
+    from tether_capture.ros.nodes.dynamics import DynamicsNode
     scen = scenario("table3_venus", step_s=1000.0)
     r = run_suite(scen)
     dyn = r.extra["nodes"]["tether_dynamics"]
     before = dyn.ignored_messages
-    dyn._on_tension(TensionCommand(step=r.steps, tension=500.0))
-    dyn._on_ack(StepAck(step=r.steps, participant="release_monitor"))
-    dyn._on_release(ReleaseEvent(step=r.steps))
+    dyn.take_tension(TensionCommand(step=r.steps, tension=500.0))
+    dyn.take_ack(StepAck(step=r.steps, participant="release_monitor"))
+    dyn.take_release(ReleaseEvent(step=r.steps))
     assert dyn.ignored_messages == before + 3
     assert dyn.stepper.k == r.steps                   # nothing was integrated
     assert isinstance(dyn, DynamicsNode)

@@ -22,8 +22,8 @@ from rclpy.parameter import Parameter
 
 VENUS = SCENARIOS / "table3_venus.yaml"
 CASE1 = SCENARIOS / "table4_case1.yaml"
-MODULES = {"tether_dynamics": "dynamics_node", "tether_controller": "controller_node",
-           "length_profile": "length_profile_node", "release_monitor": "release_node"}
+MODULES = {"tether_dynamics": "dynamics", "tether_controller": "controller",
+           "length_profile": "length_profile", "release_monitor": "release"}
 ROS_OWN = {"use_sim_time", "start_type_description_service"}   # every rclpy node has these
 
 
@@ -32,7 +32,7 @@ def _env():
 
 
 def node_cmd(role, *ros_args):
-    return [sys.executable, "-m", f"tether_capture.ros.{MODULES[role]}", "--ros-args", *ros_args]
+    return [sys.executable, "-m", f"tether_capture.ros.nodes.{MODULES[role]}", "--ros-args", *ros_args]
 
 
 def raw_states(bag_path):
@@ -74,10 +74,10 @@ def probe_run(**kw):
 @pytest.fixture(scope="module")
 def venus_nodes():
     """The suite's nodes built as a run builds them, from the scenario file."""
-    from tether_capture.ros.controller_node import ControllerNode
-    from tether_capture.ros.dynamics_node import DynamicsNode
-    from tether_capture.ros.length_profile_node import LengthProfileNode
-    from tether_capture.ros.release_node import ReleaseNode
+    from tether_capture.ros.nodes.controller import ControllerNode
+    from tether_capture.ros.nodes.dynamics import DynamicsNode
+    from tether_capture.ros.nodes.length_profile import LengthProfileNode
+    from tether_capture.ros.nodes.release import ReleaseNode
     ctx = rclpy.Context()
     # a namespace of their own: never spun, they must not look like participants of another test's run
     rclpy.init(args=["x", "--ros-args", "--params-file", str(CASE1), "-r", f"__ns:=/param_fixture_{os.getpid()}"],
@@ -254,7 +254,7 @@ def run_separate_processes(params_file, ros_args=(), node_args=None, probe_ros_a
     ctx = rclpy.Context()
     rclpy.init(args=["probe", "--ros-args", *probe_ros_args], context=ctx)
     probe = Probe(ctx)
-    from tether_capture.ros.bringup import events_executor
+    from tether_capture.ros.executable import events_executor
     ex = events_executor(ctx)
     ex.add_node(probe)
     others = []

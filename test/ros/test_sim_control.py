@@ -263,7 +263,7 @@ def test_the_standalone_dynamics_executable_starts_paused_and_loads_a_world(tmp_
     monitor and a rig here: held at step 0 until stepped, then stopped and given another world,
     which it comes back on, STOPPED at that world's step 0; STATE_QUITTING ends the process (0)."""
     import rclpy
-    from tether_capture.ros.release_node import ReleaseNode
+    from tether_capture.ros.nodes.release import ReleaseNode
     from tether_capture.tools.sim_rig import SimRig
 
     scen = scenario("table3_venus", step_s=200.0)
@@ -271,7 +271,7 @@ def test_the_standalone_dynamics_executable_starts_paused_and_loads_a_world(tmp_
     params.write_text(yaml.safe_dump(scen.as_params_file()))
     world.write_text(yaml.safe_dump(scen.with_values(theta0_deg=100.0).as_params_file()))
     ns = f"/standalone_{os.getpid()}"
-    proc = subprocess.Popen([sys.executable, "-m", "tether_capture.ros.dynamics_node", "--ros-args",
+    proc = subprocess.Popen([sys.executable, "-m", "tether_capture.ros.nodes.dynamics", "--ros-args",
                              "--params-file", str(params), "-p", "start_paused:=true", "-r", f"__ns:={ns}"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     context = rclpy.Context()
@@ -368,7 +368,7 @@ def test_a_renamed_dynamics_node_is_one_node_answering_every_parameter_service(t
     params = tmp_path / "venus.yaml"
     params.write_text(yaml.safe_dump(scen.as_params_file()))
     ns = f"/renamed_{os.getpid()}"
-    proc = subprocess.Popen([sys.executable, "-m", "tether_capture.ros.dynamics_node", "--ros-args",
+    proc = subprocess.Popen([sys.executable, "-m", "tether_capture.ros.nodes.dynamics", "--ros-args",
                              "--params-file", str(params), "-p", "start_paused:=true", "-p", "start_timeout_s:=60.0",
                              "-r", f"__ns:={ns}", "-r", "__node:=dyn2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -373,7 +373,7 @@ def write_report(out_dir, quick: bool = False, progress=print) -> dict:
     from ..analysis.bag_figures import plot_bag
     from ..bag import read_bag, scenario_yaml_text
     from ..ros.bringup import run_suite
-    from ..ros.recorder_node import RecorderNode
+    from ..ros.nodes.recorder import RecorderNode
     from ..scenario import load_scenario
 
     scen = load_scenario(data.config_dir() / "scenarios" / "table3_venus.yaml")

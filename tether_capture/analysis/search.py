@@ -494,7 +494,7 @@ def feasible(tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION, hill_radius
 # cannot escape, and the Hill criterion is what decides escape: docs/beyond_the_paper.md). The Sun's
 # tide, which drives the periapsis of the eccentric ones into the planet, grows with the apoapsis, so
 # the search first bisects the candidates ordered by apoapsis / r_H for the largest that survives
-# (each test a three-body propagation, analysis.beyond.survives_at), then tries those at or below
+# (each test a three-body propagation, analysis.survival.survives_at), then tries those at or below
 # that apoapsis lightest first, at most MAX_SURVIVAL_CANDIDATES. The result is propagated and
 # survives; that none lighter does rests on survival falling with the apoapsis (the lightest
 # stable points, e2 -> 1, all fail).
@@ -519,7 +519,7 @@ def optimum(grid: Grid, tables: dict, capture: str = DEFAULT_CAPTURE_CRITERION,
         return int(j), int(i)
     if planet is None:
         raise InputError("planet", None, "given for --capture survives")
-    from .beyond import survives_at
+    from .survival import survives_at
     from ..core.threebody import DEFAULT_ORBITS
 
     orbits = DEFAULT_ORBITS if survival_orbits is None else survival_orbits

@@ -8,19 +8,21 @@ the software version, in the bag's metadata (``custom_data``) and on the topic
 MCAP file alone says how to reproduce the run. Every topic records its offered QoS
 profiles and its type hash, as rosbag2's own writer does.
 
-Modules, split as rosbags splits its own: ``writer`` (BagWriter, the storages), ``reader``
-(read_bag), ``recovery`` (killed recordings), ``export`` (info, state rows, CSV),
-``scenario`` (the embedded scenario), ``metadata`` (metadata.yaml, QoS), ``types``
-(message definitions, typestore, fields), ``topics`` (what a suite bag carries).
+Modules, split as rosbags splits its own: ``writer`` (BagWriter, the storages), ``contents``
+(what a bag holds, as read: the reader and the recovery both fill it), ``reader`` (read_bag),
+``recovery`` (killed recordings), ``export`` (info, state rows, CSV), ``scenario`` (the embedded
+scenario), ``metadata`` (metadata.yaml, QoS), ``types`` (message definitions, typestore, fields),
+``topics`` (what a suite bag carries).
 """
 from .export import export_csv, info, message_columns, state_rows
+from .contents import BagContents, accepted_release
 from .metadata import CUSTOM_RUN, CUSTOM_SCENARIO, CUSTOM_VERSION, qos_profile_dict
-from .reader import BagContents, accepted_release, read_bag
+from .reader import read_bag
 from .recovery import recover_mcap, recover_sqlite3
 from .scenario import scenario_of, scenario_yaml_text
 from .topics import SCENARIO_TOPIC, SUITE_TOPICS
 from .types import MSG_PACKAGE, suite_message_definitions, typestore
-from .writer import STORAGES, BagWriter, check_output_location, expected_bag_bytes
+from .writer import STORAGES, BagWriter, check_output_location, expected_bag_bytes, zero_padded_cdr
 
 __all__ = ["BagContents", "BagWriter", "CUSTOM_RUN", "CUSTOM_SCENARIO", "CUSTOM_VERSION", "MSG_PACKAGE",
            "SCENARIO_TOPIC", "STORAGES", "SUITE_TOPICS", "accepted_release", "check_output_location",

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..core import InputError
-from .reader import Collector, KEEP_TOPICS, check_types, embedded_definitions
+from .contents import KEEP_TOPICS, Collector, check_types, embedded_definitions
 from .types import typestore
 
 

@@ -43,6 +43,17 @@ def rows_crc(rows, crc: int = 0) -> int:
     return crc
 
 
+def zero_padded_cdr(msgtype: str):
+    """``f(data)``: the CDR bytes of a ``msgtype`` message written again by the typestore, whose
+    alignment padding is zero (rclpy's serialize_message leaves the heap's): what a bag holds of a
+    message published as an object, whoever serialized it (ros/raw_tap.py's publisher-side taps)."""
+    store = typestore()
+
+    def rewrite(data: bytes) -> bytes:
+        return bytes(store.serialize_cdr(store.deserialize_cdr(data, msgtype), msgtype))
+    return rewrite
+
+
 def check_output_location(path, storage: str = "mcap", expected_bytes: int = 0) -> Path:
     """Refuse, before a run starts, a bag path that cannot be written."""
     path = Path(path)

@@ -95,13 +95,13 @@ def main(args):
     from ..ros.bringup import run_suite, summary_dict
 
     if args.tension_from:
-        from ..ros.playback_node import TensionPlaybackNode
+        from ..ros.nodes.playback import TensionPlaybackNode
         extra.append(lambda ctx: TensionPlaybackNode(commands, context=ctx))
     if args.length_from:
-        from ..ros.playback_node import LengthPlaybackNode
+        from ..ros.nodes.playback import LengthPlaybackNode
         length_node = lambda ctx: LengthPlaybackNode(scen, lengths, context=ctx)  # noqa: E731
     if args.record:
-        from ..ros.recorder_node import RecorderNode
+        from ..ros.nodes.recorder import RecorderNode
         run_options = {"builtin_controller": builtin and not args.no_controller,
                        "tension_from": args.tension_from, "length_from": args.length_from}
         extra.append(lambda ctx: RecorderNode(args.record, scenario_yaml=bagmod.scenario_yaml_text(scen),
@@ -192,7 +192,7 @@ def _live_view(scen, args, stop, bridges):
 
 
 def free_run_text(fr: dict) -> str:
-    """One line of the free run's timing account (ros/sim_control.py)."""
+    """One line of the free run's timing account (ros/sim_control/free_run.py)."""
     ach = fr["achieved_real_time_factor"]
     return (f"free run: real-time factor {ach:.4g} of {fr['target_real_time_factor']:g}" if ach is not None
             else f"free run at {fr['target_real_time_factor']:g}: no step measured") + \

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -13,7 +12,6 @@ import yaml
 from . import environment
 
 import rclpy
-from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
@@ -21,24 +19,12 @@ from ..core.stepper import FAULT_NAMES, StepState
 from ..core import InputError
 from ..scenario import Scenario
 from . import guards, qos
-from .controller_node import ControllerNode
-from .dynamics_node import START_SETTLE_S, DynamicsNode
-from .length_profile_node import LengthProfileNode
-from .release_node import ReleaseNode
+from .nodes.controller import ControllerNode
+from .nodes.dynamics import START_SETTLE_S, DynamicsNode
+from .executable import events_executor
+from .nodes.length_profile import LengthProfileNode
+from .nodes.release import ReleaseNode
 from ..data import heliocentric
-
-
-def events_executor(context):
-    """rclpy's EventsExecutor; it enables faulthandler on sys.stderr, which must be a real file."""
-    saved = sys.stderr
-    try:
-        sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):
-        sys.stderr = sys.__stderr__
-    try:
-        return EventsExecutor(context=context)
-    finally:
-        sys.stderr = saved
 
 
 @dataclass
@@ -87,7 +73,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
     ``namespace``: "auto" (the default) isolates a self-contained run under a namespace of its
     own (see ros/guards.py) unless ``ros_args`` choose one (``-r __ns:=...``); None or "" keeps
     the plain topic names (an outside controller).
-    ``sim_control``: tether_dynamics serves the simulation-control services (ros/sim_control.py);
+    ``sim_control``: tether_dynamics serves the simulation-control services (ros/sim_control/);
     ``start_state`` "paused" (``tether-capture run --paused``) or "stopped" holds the run after step 0
     until a client says otherwise, and at its end until STATE_QUITTING; such a run keeps the plain
     names unless ``namespace`` or ``ros_args`` choose one (the client must find it). A LoadWorld

@@ -6,7 +6,8 @@ that is not there, ROS arguments rcl refuses (a malformed remap, a params file i
 parse) and a bad parameter are one line naming it and what is allowed, and exit status 2,
 before anything spins. SIGINT/SIGTERM end the spin (rclpy's handlers) and exit 0.
 ``until_finished``: the node ends by itself (tether_dynamics, at the end of the run) and its
-``exit_status`` is the process's.
+``exit_status`` is the process's. ``events_executor`` is the executor every node runs on, here
+and in the single-process bringup (ros/bringup.py).
 """
 from __future__ import annotations
 
@@ -17,12 +18,26 @@ from . import environment  # noqa: F401  (before rclpy)
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 
 from ..core import InputError
 
 EXIT_OK = 0
 EXIT_BAD_PARAMETER = 2
 HELP_FLAGS = ("-h", "--help")
+
+
+def events_executor(context):
+    """rclpy's EventsExecutor; it enables faulthandler on sys.stderr, which must be a real file."""
+    saved = sys.stderr
+    try:
+        sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        sys.stderr = sys.__stderr__
+    try:
+        return EventsExecutor(context=context)
+    finally:
+        sys.stderr = saved
 
 
 def _role(make) -> str:
@@ -147,7 +162,6 @@ def run_node(make, args=None, *, until_finished: bool = False, successor=None) -
         except InputError as exc:
             rclpy.logging.get_logger(role).error(f"bad parameter: {exc}")
             return EXIT_BAD_PARAMETER
-        from .bringup import events_executor
         executor = events_executor(node.context)
         executor.add_node(node)
         try:

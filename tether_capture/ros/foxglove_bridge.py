@@ -1,7 +1,7 @@
 """foxglove_bridge: the suite's topics, live, to the Foxglove app over its WebSocket protocol.
 
 Uses foxglove-sdk (an optional dependency: ``pip install 'tether_capture[foxglove]'``; ``make
-setup`` installs it). Every topic of the suite (and ``tether_markers``, see ros/markers.py) is
+setup`` installs it). Every topic of the suite (and ``tether_markers``, see ros/nodes/markers.py) is
 a Foxglove channel with message encoding ``cdr`` and a ``ros2msg`` schema, the full definition
 text with its dependencies, as rosbag2 records it in an MCAP schema; the messages are the raw
 CDR bytes taken from DDS (ros/raw_tap.py), never decoded or re-encoded, logged at their
@@ -18,7 +18,7 @@ is an adapter to the ROS endpoints that exist, never a second copy of them. A Fo
 parameter's name, as ROS 2's foxglove_bridge names them) is read and set through the controller
 node's own ROS parameter services, so the controller's descriptors and checks decide (a refused
 set reads back the old value and its reason goes out as a status message). The simulation-control
-services of the dynamics node (ros/sim_control.py's ``SERVICES`` but ``load_world``, which
+services of the dynamics node (ros/sim_control/services.py's ``SERVICES`` but ``load_world``, which
 rebuilds the suite and so the bridge) are Foxglove services named as the ROS services, with
 ``cdr`` requests and responses and their ``ros2msg`` schemas; a call is forwarded to the ROS
 service and its answer sent back as it came. Both wait at most ``call_timeout_s``.
@@ -44,8 +44,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from ..core import InputError
 from . import qos
-from .controller_node import ROLE as CONTROLLER
-from .dynamics_node import ROLE as DYNAMICS
+from .nodes.controller import ROLE as CONTROLLER
+from .nodes.dynamics import ROLE as DYNAMICS
 from .raw_tap import SUITE_TOPICS, RawTap, type_name
 from .sim_control import SERVICES
 
@@ -286,7 +286,7 @@ def live_view_nodes(scen, port: int = DEFAULT_PORT, *, wait_for_client: bool = F
     (or ``stop()``); ``on_ready(bridge)`` is called as soon as the server listens (to print its URL);
     ``linger_s``: how long the server waits at the end for its clients to disconnect."""
     from ..data import planet_radius
-    from .markers import MarkerNode
+    from .nodes.markers import MarkerNode
 
     radius = planet_radius(scen["planet"])
 

@@ -11,8 +11,9 @@
   call as well as on the topic; the same inputs arriving on the topic (from anybody else, a
   second tension source, a forged release event) are then rejected and counted, never acted on.
   States given to the release monitor and the controller must be the bytes the dynamics
-  node published last (they then take its state object and decode nothing), so a spoofed
-  TetherState is dropped (and counted) too.
+  node published last (they then take its state object, ``DynamicsNode.state_of``, and decode
+  nothing), so a spoofed TetherState is dropped (and counted) too. The nodes are linked through
+  their public ``use_direct_link`` (``wire``).
 - /clock: a tick with a negative time, or older than the last one, is ignored and counted; a
   node that knows the flyby's time line also refuses (and counts) a tick beyond the flyby's end
   or more than one step after the last (ClockGuard).
@@ -154,41 +155,22 @@ class TrustedInputs:
         return False
 
 
-def own_state_of(dynamics, settled_too: bool = False):
-    """``f(raw)``: the dynamics node's last state (its core StepState) when ``raw`` is the bytes it
-    published for it, else None (spoofed, or a state the dynamics node has moved past).
-    ``settled_too``: also the state before it when that one is released or final (nothing to
-    answer: the controller learns from it that it can forget what it keeps)."""
-    def same(raw, mine):
-        return mine is not None and (raw == mine or (raw[:len(mine)] == mine and len(raw) - len(mine) < 4
-                                                     and not any(raw[len(mine):])))   # a transport may pad
-
-    def own_state(raw):
-        if same(raw, dynamics._state_bytes):
-            return dynamics.last_state
-        if settled_too:
-            mine, state = dynamics.previous_state
-            if state is not None and (state.released or state.finished) and same(raw, mine):
-                return state
-        return None
-    return own_state
-
-
 def wire(dynamics, release=None, controller=None):
-    """Connect the in-process release monitor and controller to the dynamics node directly."""
-    own_state = own_state_of(dynamics)
+    """Connect the in-process release monitor and controller to the dynamics node directly, through
+    the nodes' public links: each takes the dynamics node's own states (``DynamicsNode.state_of``)
+    and hands its answers to the dynamics node's inputs (``take_release``, ``take_ack``,
+    ``take_tension``) as well as to the topic."""
     t = dynamics.trusted
     if release is not None and release.participant in dynamics.participants:
         dynamics.wired_release = release.participant
-        release.direct_release = t.deliver("release", dynamics._on_release)
-        release.direct_ack = t.deliver("release_ack", dynamics._on_ack)
-        release.own_state = own_state
+        release.use_direct_link(dynamics.state_of, release=t.deliver("release", dynamics.take_release),
+                                ack=t.deliver("release_ack", dynamics.take_ack))
         t.wired.update({"release", "release_ack"})
     if controller is not None:
         if dynamics.tension_pin is not None:
             dynamics.tension_pin.close()     # the direct link decides who the controller is
-        controller.direct_command = t.deliver("tension", dynamics._on_tension)
-        controller.own_state = own_state_of(dynamics, settled_too=True)
+        controller.use_direct_link(lambda raw: dynamics.state_of(raw, settled_too=True),
+                                   tension=t.deliver("tension", dynamics.take_tension))
         t.wired.add("tension")
 
 

@@ -1,53 +1,14 @@
-"""The suite's topics and their QoS profiles (documented in docs/interfaces.md).
+"""The suite's topics as the nodes use them: the topic table and its QoS profiles
+(documented in docs/interfaces.md).
 
-``TOPICS`` is the one topic table, every topic the suite publishes: the nodes name their topics
-from it, the recorder records exactly these, the live view serves them (ros/raw_tap.py), the
-topic table of docs/interfaces.md lists them (a test compares), and a bag is checked against it
-(``RECORDED_TYPES``). It is plain data: reading
-it (bag tools, replay) does not load rclpy; the QoS profiles are built at first use.
+The table (``TOPICS``, the names, ``RECORDED_TYPES``) is tether_capture/topics.py, plain data
+below ros/ and bag/; this module adds what a node needs of it: the QoS profiles each entry names
+(built at first use, with rclpy), the message classes, and what the ROS graph says of a topic.
 """
 from __future__ import annotations
 
-from typing import NamedTuple
-
-TOPIC_STATE = "tether_state"
-TOPIC_TENSION = "tension_command"
-TOPIC_LENGTH = "length_command"
-TOPIC_RELEASE = "release_event"
-TOPIC_ACK = "step_ack"
-TOPIC_CLOCK = "/clock"
-TOPIC_DIAGNOSTICS = "/diagnostics"      # free run's timing (ros/sim_control.py), absolute as ROS nodes publish it
-TOPIC_MARKERS = "tether_markers"        # the live view's 3-D markers (ros/markers.py, run --foxglove)
-
-
-class Topic(NamedTuple):
-    name: str          # as the nodes use it: relative (it follows a namespace) or absolute (/clock)
-    type: str          # the message type, package/msg/Name
-    writer_qos: str    # the name of the publishers' profile in this module
-    reader_qos: str    # ... and of a subscriber's that must hear everything (the recorder's)
-    stamp_offset: int = 4   # where the first sec/nanosec pair lies in the CDR bytes: 4 (after the
-    #                         encapsulation header: a message that starts with a Header or Time),
-    #                         8 (a sequence of such, e.g. a MarkerArray)
-
-    @property
-    def recorded_name(self) -> str:
-        """The name in a bag recorded without a namespace."""
-        return "/" + self.name.lstrip("/")
-
-
-# In the recorder's order (messages with the same time stamp are written in this order).
-TOPICS = (
-    Topic(TOPIC_CLOCK, "rosgraph_msgs/msg/Clock", "CLOCK", "CLOCK"),
-    Topic(TOPIC_STATE, "tether_capture_msgs/msg/TetherState", "STREAM", "STREAM"),
-    Topic(TOPIC_LENGTH, "tether_capture_msgs/msg/LengthCommand", "STREAM", "STREAM"),
-    Topic(TOPIC_TENSION, "tether_capture_msgs/msg/TensionCommand", "STREAM", "STREAM"),
-    Topic(TOPIC_ACK, "tether_capture_msgs/msg/StepAck", "STREAM", "STREAM"),
-    Topic(TOPIC_RELEASE, "tether_capture_msgs/msg/ReleaseEvent", "LATCHED", "LATCHED_READER"),
-    Topic(TOPIC_DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "DIAGNOSTICS", "DIAGNOSTICS"),
-    Topic(TOPIC_MARKERS, "visualization_msgs/msg/MarkerArray", "STREAM", "STREAM", 8),
-)
-# recorded topic name -> message type, what a bag of the suite holds
-RECORDED_TYPES = {t.recorded_name: t.type for t in TOPICS}
+from ..topics import (RECORDED_TYPES, TOPIC_ACK, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_LENGTH,  # noqa: F401
+                      TOPIC_MARKERS, TOPIC_RELEASE, TOPIC_STATE, TOPIC_TENSION, TOPICS, Topic)
 
 
 def message_class(topic: Topic):
@@ -116,7 +77,7 @@ def _profiles() -> dict:
             # Free run's timing account: about 1 Hz; rclpy's default profile (keep last 10).
             DIAGNOSTICS=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                    durability=DurabilityPolicy.VOLATILE),
-            # Simulation control's wake-up (ros/sim_control.py): one message takes up every queued
+            # Simulation control's wake-up (ros/sim_control/control.py): one message takes up every queued
             # request; kept for a late match (a call right after the start, before the helper's
             # publisher and the node's subscription have matched, is not lost).
             WAKE=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -54,17 +54,17 @@ def type_name(msgtype) -> str:
     return msgtype.__module__.split(".")[0] + "/msg/" + msgtype.__name__
 
 
-def _cdr_serializer(msgtype):
+def _cdr_serializer(msgtype, rewrite_padding):
     """``f(msg)``: the bytes rmw's ``publish(msg)`` puts on the wire. rclpy's serialize_message
     leaves its alignment padding as the heap had it (rmw zeroes it); so a message published as an
     object (the release event, a command in a foreign frame: never the lockstep's packed bytes) is
-    serialized and then written again by the bag's typestore, whose padding is zero. Prepared
-    (rosbags generates its code on first use) when a tap attaches, not in the middle of a run."""
-    from ..bag.types import typestore
-    store, name = typestore(), type_name(msgtype)
+    serialized and then written again by ``rewrite_padding(type name)``, the tap's owner's (the
+    recorder's: the bag's typestore, whose padding is zero, bag/writer.py). Prepared (rosbags
+    generates its code on first use) when a tap attaches, not in the middle of a run."""
+    rewrite = rewrite_padding(type_name(msgtype))
 
     def serialize(msg) -> bytes:
-        return bytes(store.serialize_cdr(store.deserialize_cdr(serialize_message(msg), name), name))
+        return rewrite(serialize_message(msg))
     serialize(msgtype())
     return serialize
 
@@ -80,7 +80,7 @@ class _Tapped:
         self.topic = pub.topic_name
         self.sinks = []         # (append, key): a tap's buffer and what the tap files the bytes under
 
-    def attach(self, append, key):
+    def attach(self, append, key, rewrite_padding):
         pub = self.ref()
         if pub is None:
             return
@@ -88,7 +88,7 @@ class _Tapped:
         if len(self.sinks) > 1:
             return
         sinks = self.sinks
-        serialize = _cdr_serializer(pub.msg_type)
+        serialize = _cdr_serializer(pub.msg_type, rewrite_padding)
         publish_bytes = type(pub).publish.__get__(pub)      # rclpy's: bytes go out through publish_raw
 
         def publish(msg):
@@ -179,9 +179,14 @@ class RawTap:
     of their own; the stamp offset is where the first sec/nanosec pair lies in the CDR bytes (4: a
     message that starts with a Header or Time; 8: a sequence of such, e.g. a MarkerArray).
     ``at_publisher``: a topic whose publishers in this context registered (``recordable``) before the
-    tap was made is recorded at those publishers instead (see the module's text)."""
+    tap was made is recorded at those publishers instead (see the module's text);
+    ``rewrite_padding(type name)`` then gives ``f(bytes)``, the bytes of a message published as an
+    object written again with zero padding (the recorder passes bag.zero_padded_cdr)."""
 
-    def __init__(self, name: str, context, topics=SUITE_TOPICS, at_publisher: bool = False):
+    def __init__(self, name: str, context, topics=SUITE_TOPICS, at_publisher: bool = False, rewrite_padding=None):
+        if at_publisher and rewrite_padding is None:
+            raise ValueError("a tap at the publishers needs rewrite_padding")
+        self._rewrite_padding = rewrite_padding
         self.node = Node(name, context=context)   # never added to an executor
         self.readers = []
         self.declared = {}      # recorded name (/tether_state) -> (resolved topic, type name, offered QoS)
@@ -219,7 +224,7 @@ class RawTap:
     def _attach(self, entry):
         t = self.at_publisher[entry.topic]
         t[5].append(entry)
-        entry.attach(self._buffer.append, (t[0], t[1], t[4]))
+        entry.attach(self._buffer.append, (t[0], t[1], t[4]), self._rewrite_padding)
 
     def _offer(self, entry):
         """A publisher registered after the tap was made: recorded at it if its topic is recorded at

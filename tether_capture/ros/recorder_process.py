@@ -1,6 +1,6 @@
 """The recorder in its own process (``tether-capture run --record BAG --record-process``).
 
-As ``ros2 bag record`` does, the bag_recorder executable (ros/recorder_node.py) takes and writes
+As ``ros2 bag record`` does, the bag_recorder executable (ros/nodes/recorder.py) takes and writes
 in a process of its own; the suite's process pays only the DDS delivery inside ``publish``.
 Nothing is lost at either end:
 - start: the recorder is started first with ``announce_matches``; it prints the topics it records
@@ -65,7 +65,7 @@ class RecorderProcess:
         params = {"/**/bag_recorder": {"ros__parameters": {
             "bag_path": self.path, "storage": storage, "scenario_file": scen_file,
             "run_options": json.dumps(run_options or {}), "announce_matches": True}}}
-        cmd = [sys.executable, "-m", "tether_capture.ros.recorder_node", "--ros-args",
+        cmd = [sys.executable, "-m", "tether_capture.ros.nodes.recorder", "--ros-args",
                "--params-file", self._temp_yaml(params, "recorder_")]
         cmd += (guards.context_args(namespace) or ["--ros-args"])[1:]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,

@@ -2,7 +2,7 @@
 
 It is the outside client the services are for, in a process of its own: it subscribes to the
 suite's ``tether_state`` (serialized bytes, as published), calls the services and the
-SimulateSteps action of ``tether_dynamics`` (ros/sim_control.py) and reports what it saw.
+SimulateSteps action of ``tether_dynamics`` (ros/sim_control/) and reports what it saw.
 
     python -m tether_capture.tools.sim_rig --namespace /rig lockstep   # reset, step 100, step to release, x2
     python -m tether_capture.tools.sim_rig --namespace /rig pause      # play a paused free run, pause, hold, play on
@@ -66,7 +66,7 @@ class SimRig(Node):
         self.create_subscription(TetherState, qos.TOPIC_STATE, self.raw.append, qos.STREAM, raw=True)
         self.create_subscription(Clock, ns + qos.TOPIC_CLOCK, lambda m: self.clock.append(
             m.clock.sec * 1_000_000_000 + m.clock.nanosec), qos.CLOCK)
-        from tether_capture.ros.bringup import events_executor
+        from tether_capture.ros.executable import events_executor
         self.executor_ = events_executor(context)
         self.executor_.add_node(self)
 

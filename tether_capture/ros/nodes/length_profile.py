@@ -8,16 +8,16 @@ soon as its clock tick is out, and the state is decoded once fewer per step.
 """
 from __future__ import annotations
 
-from . import environment  # noqa: F401
+from .. import environment  # noqa: F401
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand
 
-from ..core.stepper import FlybyStepper
-from ..scenario import commanded_length_ratio
-from . import guards, qos, wire
-from .parameters import declare_node_parameters
-from .raw_tap import recordable
+from ...core.stepper import FlybyStepper
+from ...scenario import commanded_length_ratio
+from .. import guards, qos, wire
+from ..parameters import declare_node_parameters
+from ..raw_tap import recordable
 
 ROLE = "length_profile"
 
@@ -52,7 +52,7 @@ class LengthProfileNode(Node):
 
 
 def main(args=None):
-    from .executable import run_node
+    from ..executable import run_node
     return run_node(LengthProfileNode, args)
 
 

@@ -7,14 +7,14 @@ last command, as for any silent controller).
 """
 from __future__ import annotations
 
-from . import environment  # noqa: F401
+from .. import environment  # noqa: F401
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
-from ..scenario import make_stepper
-from . import guards, qos
-from .convert import FRAME_ID, stamp_seconds
+from ...scenario import make_stepper
+from .. import guards, qos
+from ..convert import FRAME_ID, stamp_seconds
 
 
 class TensionPlaybackNode(Node):

@@ -3,7 +3,8 @@
 Lockstep (default): step k+1 is integrated only when step k has been answered by
 the tension command (if the length is tension-controlled and the tether not yet
 cut) and by a StepAck from every lockstep participant (the ``lockstep_participants``
-parameter). Free run: one step per ``step_s / real_time_factor`` of wall time with
+parameter); the protocol itself is tether_capture/lockstep.py (no ROS), which this node feeds
+with its topics and asks from its timers. Free run: one step per ``step_s / real_time_factor`` of wall time with
 the latest command held, on a fixed schedule that catches up when late. Before step 0 it waits, at most ``start_timeout_s``, for its
 participants, found in the ROS graph under the resolved (remapped) topic names.
 The watchdog, faults and the topics are described in docs/interfaces.md.
@@ -12,22 +13,22 @@ from __future__ import annotations
 
 import time
 
-from . import environment  # noqa: F401  (before rclpy)
+from .. import environment  # noqa: F401  (before rclpy)
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, TensionCommand, TetherState
 
-from ..core.stepper import (FAULT_BAD_COMMAND, FAULT_COMMAND_TIMEOUT, FAULT_START_TIMEOUT, BadCommand,
+from ...core.stepper import (FAULT_BAD_COMMAND, FAULT_COMMAND_TIMEOUT, FAULT_START_TIMEOUT, BadCommand,
                             FlybyStepper, StepState)
-from ..scenario import make_stepper
-from . import guards, qos
-from . import wire
-from .parameters import declare_node_parameters
-from .raw_tap import recordable
-from .sim_control import SimControl
+from ...lockstep import NOT_YET, Lockstep
+from ...scenario import make_stepper
+from .. import guards, qos
+from .. import wire
+from ..parameters import declare_node_parameters
+from ..raw_tap import recordable
+from ..sim_control import SimControl
 
 ROLE = "tether_dynamics"
-MAX_LENGTHS_KEPT = 1000       # length commands remembered for the length check (a flood cannot grow it)
 MIN_TIMER_NS = 1000           # free run: a step that is due already runs after this (the executor's other events first)
 CATCH_UP_WAIT_S = 0.01        # free run, late: the longest a step waits for the answers to its state (or a period)
 
@@ -47,7 +48,7 @@ class DynamicsNode(Node):
         """``participants`` / ``min_state_subscribers``: defaults of those parameters (a value
         given with -p or a params file wins). ``sim_control``: serve the simulation-control
         services (LoadWorld too when ``loadable``: the bringup rebuilds the suite); ``start_state``
-        "paused" or "stopped" holds after step 0 (ros/sim_control.py)."""
+        "paused" or "stopped" holds after step 0 (ros/sim_control/)."""
         super().__init__(name, context=context, parameter_overrides=parameter_overrides)
         defaults = {}
         if participants is not None:
@@ -59,7 +60,10 @@ class DynamicsNode(Node):
             start_state, sim_control = "paused", True     # held: only the services can let it go on
         self.stepper: FlybyStepper = make_stepper(self.scen)
         self.lockstep = self.scen["mode"] == "lockstep"
-        self.participants = frozenset(self.resolve_node_name(p) for p in self.scen["lockstep_participants"])
+        self.coordinator = Lockstep(self.stepper, (self.resolve_node_name(p) for p in self.scen["lockstep_participants"]),
+                                    lockstep=self.lockstep, max_stale_steps=self.scen["max_stale_steps"],
+                                    warn=self.get_logger().warning)
+        self.participants = self.coordinator.participants
         self.min_state_subscribers = self.scen["min_state_subscribers"]
         self.start_timeout_s = self.scen["start_timeout_s"]
         self.on_state = on_state
@@ -70,23 +74,14 @@ class DynamicsNode(Node):
         self.finished = False
         self.start_failed = False
         self.ignored_messages = 0          # acks and commands that arrived before the start or after the end
-        self.saturated_steps = 0           # steps integrated with a command flagged saturated
-        self.unanswered_steps = 0          # steps the watchdog integrated without every answer
-        self.wrong_length_commands = 0     # tensions refused: computed from another step's length command
         self.last_state: StepState | None = None
-        self.release_state: StepState | None = None
-        self._acks: set = set()
-        self._tension = None               # fresh command for the current step (lockstep): (tension, msg)
-        self._latest = None                # (step, tension) most recent valid command (free run)
-        self._lengths: dict = {}           # step -> set of commanded lengths seen for it
         self._release_nodes: set = set()   # nodes publishing release_event: the event is their ack
-        self._consecutive_stale = 0
         self._published_wall = 0.0
         self._created_wall = time.monotonic()
         self._ready_since = None          # when every participant was first seen matched
         self.start_settle_s = start_settle_s
         self._state_bytes = None           # the last published TetherState, serialized
-        self.previous_state = (None, None)  # (bytes, state) published before it
+        self._previous = (None, None)      # (bytes, state) published before it
         self.published_states = 0
 
         # recordable: an in-process recorder takes the bytes at the publisher (ros/raw_tap.py)
@@ -95,7 +90,7 @@ class DynamicsNode(Node):
         self.trusted = guards.TrustedInputs(self)   # filled by bringup when the nodes share a process
         self.wired_release = None                   # that release monitor's fully qualified name
         t = self.trusted
-        on_tension = t.wrap("tension", self._on_tension, msgtype=TensionCommand)
+        on_tension = t.wrap("tension", self.take_tension, msgtype=TensionCommand)
         self.tension_pin = None     # the one tension source accepted where the topic is the only link
         if self.stepper.tension_controlled:
             self.tension_pin = guards.SourcePin(self, TensionCommand, self.resolve_topic_name(qos.TOPIC_TENSION),
@@ -104,10 +99,10 @@ class DynamicsNode(Node):
         self.tension_sub = self.create_subscription(TensionCommand, qos.TOPIC_TENSION, on_tension,
                                                     qos.STREAM, raw=True)
         self.ack_sub = self.create_subscription(StepAck, qos.TOPIC_ACK, t.wrap(
-            "release_ack", self._on_ack, lambda m: self.resolve_node_name(m.participant) == self.wired_release,
+            "release_ack", self.take_ack, lambda m: self.resolve_node_name(m.participant) == self.wired_release,
             msgtype=StepAck), qos.STREAM, raw=True)
         self.release_sub = self.create_subscription(ReleaseEvent, qos.TOPIC_RELEASE,
-                                                    t.wrap("release", self._on_release), qos.LATCHED_READER)
+                                                    t.wrap("release", self.take_release), qos.LATCHED_READER)
         self.length_sub = None
         if self.stepper.tension_controlled:
             self.length_sub = self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length,
@@ -133,7 +128,24 @@ class DynamicsNode(Node):
     # --- start and finish -----------------------------------------------------
     @property
     def expects_tension(self) -> bool:
-        return self.stepper.tension_controlled and not self.stepper.released
+        return self.coordinator.expects_tension
+
+    # what the run's JSON reports of the protocol (tether_capture/lockstep.py counts it)
+    @property
+    def release_state(self) -> StepState | None:
+        return self.coordinator.release_state
+
+    @property
+    def saturated_steps(self) -> int:
+        return self.coordinator.saturated_steps
+
+    @property
+    def unanswered_steps(self) -> int:
+        return self.coordinator.unanswered_steps
+
+    @property
+    def wrong_length_commands(self) -> int:
+        return self.coordinator.wrong_length_commands
 
     def missing_participants(self) -> list:
         """What step 0 still waits for (empty: ready). Every name is a resolved topic or node name."""
@@ -197,7 +209,9 @@ class DynamicsNode(Node):
                                                  self._free_run_tick)
             self.reanchor()
 
-    def _finish(self):
+    def end_run(self):
+        """The run ends here (the flyby's end, a fault, an interrupt; the simulation control's
+        QUITTING or LoadWorld), unless the control holds it at its end."""
         if self.finished or (self.control is not None and self.control.holds_at_end()):
             return
         self.finished = True
@@ -215,7 +229,9 @@ class DynamicsNode(Node):
         return 1 if self.stepper.fault else 0
 
     def _publish(self, s: StepState):
-        self.previous_state = (self._state_bytes, self.last_state)
+        """The one publish path of a state: /clock, the state's bytes, then whoever follows it
+        in this process (``on_state``, the simulation control)."""
+        self._previous = (self._state_bytes, self.last_state)
         self.last_state = s
         # serialized directly (ros/wire.py): the bytes state_msg + publish would give, at a fraction
         self.clock_pub.publish(wire.clock_bytes(s.sim_time))
@@ -228,19 +244,30 @@ class DynamicsNode(Node):
         if self.control is not None:
             self.control.published(s)
         if s.finished:
-            self._finish()
+            self.end_run()
 
     def restart(self):
         """ResetSimulation: the scenario's step 0 again, as if the run had just started."""
         self.stepper = make_stepper(self.scen)
-        self.release_state = None
-        self._acks = set()
-        self._tension = None
-        self._latest = None
-        self._lengths = {}
-        self._consecutive_stale = 0
-        self.saturated_steps = self.unanswered_steps = self.wrong_length_commands = 0
+        self.coordinator.restart(self.stepper)
         self._publish(self.stepper.state())
+
+    def state_of(self, raw: bytes, settled_too: bool = False) -> StepState | None:
+        """The core StepState this node published as the bytes ``raw``: its last state, else None
+        (spoofed, or a state it has moved past). ``settled_too``: also the state before it when
+        that one is released or final (nothing to answer: an in-process controller learns from it
+        that it can forget what it keeps). The trusted in-process links take states through this
+        (ros/guards.py), and so decode nothing."""
+        def same(mine):
+            return mine is not None and (raw == mine or (raw[:len(mine)] == mine and len(raw) - len(mine) < 4
+                                                         and not any(raw[len(mine):])))   # a transport may pad
+        if same(self._state_bytes):
+            return self.last_state
+        if settled_too:
+            mine, state = self._previous
+            if state is not None and (state.released or state.finished) and same(mine):
+                return state
+        return None
 
     def close(self):
         if self.control is not None:
@@ -249,21 +276,17 @@ class DynamicsNode(Node):
     def _advance(self, tension, answered: bool = True):
         if self.stop_requested is not None and self.stop_requested():
             self.interrupted = True
-            self._finish()
+            self.end_run()
             return
-        if answered:
-            self._consecutive_stale = 0
-        self._acks = set()
-        self._tension = None
-        self._lengths = {k: v for k, v in self._lengths.items() if k > self.stepper.k}
-        self._publish(self.stepper.advance(tension))
+        self._publish(self.coordinator.advance(tension, answered))
 
     def _fault(self, code: int):
         self.stepper.stop(code)
         self._publish(self.stepper.state())
 
-    # --- inputs (each topic handled here, in one place) -----------------------------
-    def _on_tension(self, msg: TensionCommand):
+    # --- inputs: each topic handled here, in one place; an in-process link calls the same -----
+    def take_tension(self, msg: TensionCommand):
+        """A TensionCommand (from its topic, or from an in-process controller: ros/guards.py)."""
         if not self.started or self.finished or not self.expects_tension:
             self.ignored_messages += 1
             return
@@ -274,111 +297,61 @@ class DynamicsNode(Node):
             self.stepper.reject(FAULT_BAD_COMMAND)
             self._publish(self.stepper.state())
             return
-        k = self.stepper.k
-        if self.lockstep:
-            if msg.step != k or self._tension is not None:
-                self.stepper.reject()   # stale, duplicate or from the future
-                return
-            self._tension = (value, msg)
-            self._try_advance()
-        else:
-            if msg.step > k or (self._latest is not None and msg.step <= self._latest[0]):
-                self.stepper.reject()
-                return
-            if self._length_mismatch(msg) is True:
-                return
-            self._latest = (msg.step, value, msg.saturated)
-            self._catch_up()
+        if self.coordinator.offer_tension(msg.step, value, msg.saturated, msg.length_command):
+            self._answer()
 
     def _on_raw_length(self, data: bytes):
         fields = wire.length_fields(data)    # (step, length), read without decoding the message
-        if fields is not None:
-            self._on_length(*fields)
+        if fields is not None and self.coordinator.offer_length(*fields):
+            self.advance_if_answered()
 
-    def _on_length(self, step: int, length: float):
-        if step < self.stepper.k or len(self._lengths) >= MAX_LENGTHS_KEPT:
-            return
-        self._lengths.setdefault(step, set()).add(length)
-        if self.lockstep and self._tension is not None and step == self.stepper.k:
-            self._try_advance()
-
-    def _length_mismatch(self, msg: TensionCommand):
-        """True: the command states a length no LengthCommand for its step had (refused and counted);
-        None: not known yet (lockstep waits for the length command); False: fine or not stated."""
-        if msg.length_command == 0.0:
-            return False
-        seen = self._lengths.get(msg.step)
-        if seen is None:
-            return None if self.lockstep else False
-        if msg.length_command in seen:
-            return False
-        self.wrong_length_commands += 1
-        self.stepper.reject()
-        self.get_logger().warning(
-            f"tension for step {msg.step} was computed from length {msg.length_command!r} m, but the "
-            f"length command for step {msg.step} is {sorted(seen)!r} m: refused")
-        return True
-
-    def _on_ack(self, msg: StepAck):
+    def take_ack(self, msg: StepAck):
+        """A StepAck (from its topic, or from an in-process release monitor)."""
         if not self.started or self.finished:
             self.ignored_messages += 1
             return
         who = self.resolve_node_name(msg.participant) if msg.participant else ""
-        if msg.step == self.stepper.k and who in self.participants:
-            self._acks.add(who)
-            if self.lockstep:
-                self._try_advance()
-            else:
-                self._catch_up()
+        if self.coordinator.offer_ack(who, msg.step):
+            self._answer()
 
-    def _on_release(self, msg: ReleaseEvent):
+    def take_release(self, msg: ReleaseEvent):
+        """A ReleaseEvent (from its topic, or from an in-process release monitor): the tether is
+        cut, and the event answers for the participants that publish it."""
         if not self.started or self.finished or self.stepper.released:
             self.ignored_messages += 1
             return
-        if self.lockstep and msg.step != self.stepper.k:
-            self.stepper.reject()
-            return
-        self.release_state = self.stepper.release()
-        # the event answers for the participants that publish it (the release monitor)
         self._release_nodes = qos.publisher_nodes(self, self.release_sub.topic_name, qos.LATCHED_READER)
-        self._acks |= self.participants & (self._release_nodes | {self.wired_release})
+        if self.coordinator.offer_release(msg.step, self._release_nodes | {self.wired_release}):
+            self._answer()
+
+    def _answer(self):
+        """An answer came: lockstep, the step goes if it was the last one missing; free run, a late
+        step runs now if it was waiting for it."""
         if self.lockstep:
-            self._try_advance()
+            self.advance_if_answered()
         else:
             self._catch_up()
 
     # --- stepping ------------------------------------------------------------------
-    def _try_advance(self):
+    def advance_if_answered(self):
+        """Lockstep: integrate the next step if the current one is answered and the simulation
+        control lets it go (the inputs call it; so does the control on a resume or a reset)."""
         if self.finished or self.stepper.done:
             return
-        if self.expects_tension:
-            if self._tension is None:
-                return
-            mismatch = self._length_mismatch(self._tension[1])
-            if mismatch is None:
-                return                   # its length command has not arrived yet
-            if mismatch:
-                self._tension = None     # refused: another answer, or the watchdog
-                return
-        if not self.participants <= self._acks:
+        tension = self.coordinator.tension()
+        if tension is NOT_YET:
             return
         if self.control is not None and not self.control.may_advance():
             return                       # paused (simulation control)
-        tension = None
-        if self.expects_tension:
-            tension = self._tension[0]
-            self.saturated_steps += bool(self._tension[1].saturated)
         self._advance(tension)
 
-    def _watchdog_step(self) -> bool:
+    def _watchdog_stale(self) -> bool:
         """A step without every answer: past max_stale_steps in a row the watchdog faults instead.
         Returns True when the run ended."""
-        if self._consecutive_stale >= self.scen["max_stale_steps"]:
+        if self.coordinator.stale():
             self.get_logger().error("no answer: watchdog ends the run")
             self._fault(FAULT_COMMAND_TIMEOUT)
             return True
-        self._consecutive_stale += 1
-        self.unanswered_steps += 1
         return False
 
     def _watchdog_tick(self):
@@ -387,14 +360,10 @@ class DynamicsNode(Node):
         if time.monotonic() - self._published_wall < self.scen["command_timeout_s"]:
             return
         # somebody has not answered step k in time
-        if self._watchdog_step():
+        if self._watchdog_stale():
             return
-        fresh = None
-        if self.expects_tension and self._tension is not None and self._length_mismatch(self._tension[1]) is False:
-            fresh = self._tension[0]
-        if self.expects_tension and fresh is None:
-            self.stepper.stale_commands += 1   # integrated on the held tension
-        missing = sorted(self.participants - self._acks)
+        fresh = self.coordinator.held_tension()
+        missing = self.coordinator.missing()
         self.get_logger().warning(f"step {self.stepper.k}: no answer in {self.scen['command_timeout_s']} s"
                                   + (" from " + ", ".join(missing) if missing else "")
                                   + ("" if fresh is not None or not self.expects_tension else
@@ -402,6 +371,14 @@ class DynamicsNode(Node):
         self._advance(fresh, answered=False)
 
     # --- free run: each step at its due time on a fixed schedule (ros/sim_control.FreeRunMeter) ---
+    def resume(self):
+        """Stepping again after a hold (PLAYING, or a step budget): the watchdog's wait and the
+        free run's schedule start now (the wait was no lateness)."""
+        self._published_wall = time.monotonic()
+        self.reanchor()
+        if self.lockstep and self.started:
+            self.advance_if_answered()
+
     def reanchor(self):
         """Free run: the schedule starts now, from the current state (the start, a resume, a reset)."""
         if self._tick_timer is None:
@@ -418,25 +395,19 @@ class DynamicsNode(Node):
         A late step is not run before the current state could be answered, though: back to back,
         every controlled step would be integrated on a held tension (and the watchdog would end
         the run), and the release monitor's cut would come steps too late. It runs as soon as the
-        state is answered as in lockstep (its tension command, every participant's ack: ``_answered``),
+        state is answered as in lockstep (its tension command, every participant's ack: ``Lockstep.answered``),
         at the latest ``CATCH_UP_WAIT_S`` (or one period, if longer) from now."""
         meter = self.control.meter
         delay = meter.delay(now, self.stepper.k)
         self._catching_up = delay == 0.0
-        if self._catching_up and not self._answered():
+        if self._catching_up and not self.coordinator.answered():
             delay = max(meter.period_s, CATCH_UP_WAIT_S)
         self._tick_timer.timer_period_ns = max(MIN_TIMER_NS, int(delay * 1e9))
         self._tick_timer.reset()
 
-    def _answered(self) -> bool:
-        """Free run: the current state has its tension command (if one is expected) and every ack."""
-        if self.expects_tension and (self._latest is None or self._latest[0] < self.stepper.k):
-            return False
-        return self.participants <= self._acks
-
     def _catch_up(self):
         """Free run, late: an answer came; the step runs now if it was the last one missing."""
-        if self._catching_up and self._answered():
+        if self._catching_up and self.coordinator.answered():
             self._free_run_tick()
 
     def _free_run_tick(self):
@@ -446,19 +417,12 @@ class DynamicsNode(Node):
         if not self.control.may_tick(time.monotonic()):
             self._tick_timer.cancel()    # holding: a resume or a reset re-arms it
             return
-        tension = None
-        answered = True
-        if self.expects_tension:
-            if self._latest is None or self._latest[0] < self.stepper.k:
-                if self._watchdog_step():
-                    return
-                self.stepper.stale_commands += 1
-                answered = False
-            elif self._latest[2]:
-                self.saturated_steps += 1
-            if self._latest is not None:
-                tension = self._latest[1]
-        self._advance(tension, answered)
+        held = self.coordinator.hold()
+        if held is None:
+            self.get_logger().error("no answer: watchdog ends the run")
+            self._fault(FAULT_COMMAND_TIMEOUT)
+            return
+        self._advance(*held)
         if not self.finished and not self.stepper.done:
             self._arm(time.monotonic())
 
@@ -471,7 +435,7 @@ def loaded_world_node(node: DynamicsNode):
     parameters and take the new step 0 as the start of a new run."""
     from rclpy.parameter import Parameter
 
-    from ..scenario import NODE_PARAMETERS, RUN_SCHEMA
+    from ...scenario import NODE_PARAMETERS, RUN_SCHEMA
     world = node.control.loaded if node.control is not None else None
     if world is None:
         return None
@@ -482,7 +446,7 @@ def loaded_world_node(node: DynamicsNode):
 
 
 def main(args=None):
-    from .executable import run_node
+    from ..executable import run_node
     return run_node(lambda: DynamicsNode(sim_control=True, loadable=True), args, until_finished=True,
                     successor=loaded_world_node)
 

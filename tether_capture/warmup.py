@@ -1,6 +1,6 @@
 """Build the compiled code into numba's cache ahead of its first use, path by path.
 
-``python -m tether_capture.core.warmup [--demo | --only NAME ...]``; prints what it built.
+``python -m tether_capture.warmup [--demo | --only NAME ...]``; prints what it built.
 
 ``PATHS`` lists each compiled path of the package (a model, a search, a loop) with the calls
 that compile it; the one list that ``make`` and ``benchmarks/bench_setup.py`` (the compile
@@ -22,8 +22,8 @@ import time
 
 
 def _venus_flyby():
-    from .. import data
-    from . import Flyby, InitialConditions
+    from . import data
+    from .core import Flyby, InitialConditions
 
     ps = data.paper_system()
     fb = Flyby.hyperbolic(data.arrival("venus"), ps.system(tether_mass=37.1),
@@ -32,15 +32,15 @@ def _venus_flyby():
 
 
 def _length_law(fb):
-    from . import LengthControl
+    from .core import LengthControl
 
     return fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
 
 
 def _warm_stepper(fb, controlled: bool) -> None:
     """The node suite's stepper, a few steps (tension-controlled: with the tension law)."""
-    from .control import TensionLaw
-    from .stepper import FlybyStepper
+    from .core.control import TensionLaw
+    from .core.stepper import FlybyStepper
 
     st = FlybyStepper(fb, 1.0, controlled)
     tl = TensionLaw(st.p, 100.0, 10.0, 1.0, 1e6)
@@ -54,9 +54,9 @@ def _warm_stepper(fb, controlled: bool) -> None:
 def demo_scenario():
     """The demo's scenario (Table 3, Venus) without ROS: the node suite's rigid stepper, its
     release and the capture check of its summary, step for step as the nodes run them."""
-    from .. import data
-    from ..incore import run_in_core
-    from ..scenario import load_scenario
+    from . import data
+    from .incore import run_in_core
+    from .scenario import load_scenario
 
     run_in_core(load_scenario(data.config_dir() / "scenarios" / "table3_venus.yaml"))
 
@@ -68,8 +68,8 @@ def stepper_held_tension():
 
 def flyby_summary():
     """One rigid flyby and its summary's searches (min e2, eq 29)."""
-    from . import solve, summarize
-    from . import kernels as K
+    from .core import solve, summarize
+    from .core import kernels as K
 
     sol = solve(_venus_flyby()[1])
     summarize(sol)
@@ -79,8 +79,8 @@ def flyby_summary():
 
 def sizing():
     """The rigid sizing (eqs 30-31), one and a Table 3 row."""
-    from . import size_tether
-    from .sizing import size_row
+    from .core import size_tether
+    from .core.sizing import size_row
 
     ps, fb = _venus_flyby()
     size_tether(fb, ps.material)
@@ -89,9 +89,9 @@ def sizing():
 
 def length_law():
     """The length law's flyby (whole and span by span) and its general searches."""
-    from . import solve, summarize
-    from . import kernels as K
-    from .control import solve_between_nodes
+    from .core import solve, summarize
+    from .core import kernels as K
+    from .core.control import solve_between_nodes
 
     law = _length_law(_venus_flyby()[1])
     sol = solve(law)
@@ -104,9 +104,9 @@ def length_law():
 def length_law_tables():
     """The length law's solution tabulated (analysis.trajectory) and its profile read in Python
     (scenario.commanded_length_ratio): kernels' functions called one by one from Python."""
-    from . import solve
-    from ..analysis.trajectory import trajectory_columns
-    from ..scenario import commanded_length_ratio
+    from .core import solve
+    from .analysis.trajectory import trajectory_columns
+    from .scenario import commanded_length_ratio
 
     law = _length_law(_venus_flyby()[1])
     trajectory_columns(solve(law), samples=3)
@@ -116,9 +116,9 @@ def length_law_tables():
 def closed_loop():
     """The controlled-capture optimiser's closed loop (core.control.closed_loop, as evaluate
     calls it)."""
-    from . import extrema as E
-    from .control import closed_loop as loop
-    from .flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
+    from .core import extrema as E
+    from .core.control import closed_loop as loop
+    from .core.flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
 
     law = _length_law(_venus_flyby()[1])
     nf, nl = law.nodes()
@@ -129,7 +129,7 @@ def closed_loop():
 def exact_gravity():
     """The exact-gravity flyby, its summary and its invariants; the reeled tether under the length
     law with exact and with second-order gravity (exact_gravity.controlled_summary)."""
-    from .exact_gravity import controlled_summary, invariants, simulate_exact, solve_exact
+    from .core.exact_gravity import controlled_summary, invariants, simulate_exact, solve_exact
 
     fb = _venus_flyby()[1]
     simulate_exact(fb)
@@ -142,7 +142,7 @@ def exact_gravity():
 
 def elastic():
     """The elastic tether's flyby and its summary."""
-    from .elastic import simulate_elastic
+    from .core.elastic import simulate_elastic
 
     ps, fb = _venus_flyby()
     simulate_elastic(fb, ps.material)
@@ -150,15 +150,15 @@ def elastic():
 
 def lumped():
     """The lumped-mass chain's right-hand side (a chain of two segments)."""
-    from .lumped import simulate_lumped
+    from .core.lumped import simulate_lumped
 
     ps, fb = _venus_flyby()
     simulate_lumped(fb, ps.material, segments=2)
 
 
 def _montecarlo_sample(name: str):
-    from .. import data
-    from ..analysis import montecarlo as M
+    from . import data
+    from .analysis import montecarlo as M
 
     M.evaluate_sample(M.load_study(data.config_dir() / "montecarlo" / name), 0)
 
@@ -229,9 +229,9 @@ def warm(names) -> float:
 
 
 def main(argv=None):
-    from . import _numba_cache
+    from .core import _numba_cache
 
-    ap = argparse.ArgumentParser(prog="python -m tether_capture.core.warmup", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m tether_capture.warmup", description=__doc__.splitlines()[0])
     which = ap.add_mutually_exclusive_group()
     which.add_argument("--demo", action="store_true", help="only the paths of `make demo`")
     which.add_argument("--only", nargs="+", choices=list(PATHS), metavar="PATH",

@@ -9,14 +9,14 @@ system; the planet is to scale. Nothing is computed here: positions are the stat
 """
 from __future__ import annotations
 
-from . import environment  # noqa: F401
+from .. import environment  # noqa: F401
 from rclpy.node import Node
 from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from tether_capture_msgs.msg import TetherState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from . import qos
+from .. import qos
 
 TOPIC_MARKERS = qos.TOPIC_MARKERS
 NAMESPACE = "tether_capture"

@@ -7,22 +7,26 @@ clamped to [tension_min_n, tension_max_n], stating the commanded length, gains a
 clamp it used. k1, k2 and the clamp can be set while it runs (``ros2 param set``
 or any parameter client); a change applies from the next command computed.
 Any node speaking the same topics can replace it (docs/interfaces.md).
+
+Each state goes through one path (``_on_state``), whether decoded from the topic or, in the
+run's own process, taken as the dynamics node's own state object (``use_direct_link``); each
+command through one publish path (the topic, and the in-process link when there is one).
 """
 from __future__ import annotations
 
 import math
 from collections import namedtuple
 
-from . import environment  # noqa: F401
+from .. import environment  # noqa: F401
 from rclpy.node import Node
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
-from ..core.control import TensionLaw
-from ..scenario import check_value, make_tension_law
-from . import qos, wire
-from .convert import FRAME_ID, nondimensional_state
-from .parameters import declare_node_parameters, live_update_check
-from .raw_tap import recordable
+from ...core.control import TensionLaw
+from ...scenario import check_value, make_tension_law
+from .. import qos, wire
+from ..convert import FRAME_ID, nondimensional_state
+from ..parameters import declare_node_parameters, live_update_check
+from ..raw_tap import recordable
 
 ROLE = "tether_controller"
 
@@ -47,7 +51,8 @@ class ControllerNode(Node):
         self._reset_length = None           # a step-0 length command that came before its state
         self._states = {}
         self._lengths = {}
-        self.direct_command = self.own_state = None   # guards.wire (same process)
+        self._state_of = None              # the in-process link (use_direct_link): own states by their bytes
+        self._direct_command = None        # ... and where the commands go besides the topic
         self.rejected_states = 0
         self.pub = recordable(self, self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM))
         # raw: a wired controller takes the dynamics node's own state object and never decodes the bytes
@@ -55,6 +60,13 @@ class ControllerNode(Node):
         self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length, qos.STREAM, raw=True)
         self.add_on_set_parameters_callback(live_update_check(self.scen, ROLE))
         self.add_post_set_parameters_callback(self._on_parameters_set)
+
+    def use_direct_link(self, state_of, *, tension):
+        """Link to a dynamics node in this process (ros/guards.wire): ``state_of(raw)`` is its own
+        state for the bytes it published (None: not its state, refused and counted), and every
+        TensionCommand goes to ``tension(Tension, raw bytes)`` as well as to the topic."""
+        self._state_of = state_of
+        self._direct_command = tension
 
     def _make_law(self, v) -> TensionLaw:
         return make_tension_law(v, self._law_params)
@@ -79,7 +91,7 @@ class ControllerNode(Node):
 
     # --- inputs (each topic handled in one place) ------------------------------------
     def _on_raw_state(self, data: bytes):
-        if self.own_state is None:
+        if self._state_of is None:
             msg = wire.decode(data, TetherState)
             if msg is None:
                 self.rejected_states += 1
@@ -90,7 +102,7 @@ class ControllerNode(Node):
             self._on_state(_Pending(msg.step, msg.released, msg.finished, stamp.sec, stamp.nanosec,
                                     msg.header.frame_id, msg), True)
             return
-        s = self.own_state(data)
+        s = self._state_of(data)
         if s is not None and not (s.tension_controlled or s.released or s.finished):
             return
         self._on_state(None if s is None else _Pending(s.step, s.released, s.finished, *wire.stamp_parts(s.sim_time),
@@ -161,9 +173,8 @@ class ControllerNode(Node):
         v = self.scen.values
         k1, k2, t_min, t_max = v["k1"], v["k2"], v["tension_min_n"], v["tension_max_n"]
         if state.frame_id == FRAME_ID:
-            raw = wire.tension_bytes(state.sec, state.nanosec, step, d.tension, d.saturated, d.unsaturated,
+            out = wire.tension_bytes(state.sec, state.nanosec, step, d.tension, d.saturated, d.unsaturated,
                                      length, k1, k2, t_min, t_max)
-            self.pub.publish(raw)
         else:
             cmd = TensionCommand()
             cmd.header.stamp.sec, cmd.header.stamp.nanosec = state.sec, state.nanosec
@@ -174,11 +185,17 @@ class ControllerNode(Node):
             cmd.unsaturated_tension = d.unsaturated
             cmd.length_command = length
             cmd.k1, cmd.k2, cmd.tension_min, cmd.tension_max = k1, k2, t_min, t_max
-            self.pub.publish(cmd)
-            raw = None
+            out = cmd
         self.published_commands += 1
-        if self.direct_command is not None:
-            self.direct_command(wire.Tension(step, d.tension, d.saturated, length), raw)
+        self._publish(out, step, d, length)
+
+    def _publish(self, out, step: int, d, length: float):
+        """The one publish path: ``out`` (a message, or its bytes) on the topic, and the command to
+        the in-process dynamics node when linked (with the bytes, by which it knows its copy)."""
+        self.pub.publish(out)
+        if self._direct_command is not None:
+            self._direct_command(wire.Tension(step, d.tension, d.saturated, length),
+                                 out if isinstance(out, bytes) else None)
 
 
 # a state waiting for its length command: what the answer needs of it (``state``: the message or
@@ -187,7 +204,7 @@ _Pending = namedtuple("_Pending", "step released finished sec nanosec frame_id s
 
 
 def main(args=None):
-    from .executable import run_node
+    from ..executable import run_node
     return run_node(ControllerNode, args)
 
 

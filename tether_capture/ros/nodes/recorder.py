@@ -26,11 +26,11 @@ taking a batch and writing it too); the spin then ends, and the close takes what
 """
 from __future__ import annotations
 
-from . import environment  # noqa: F401
+from .. import environment  # noqa: F401
 from rclpy.node import Node
 
-from ..bag import BagWriter, qos_profile_dict
-from .raw_tap import GRAPH_POLL_S, RawTap
+from ...bag import BagWriter, qos_profile_dict, zero_padded_cdr
+from ..raw_tap import GRAPH_POLL_S, RawTap
 
 FLUSH_INTERVAL_S = 1.0
 POLL_INTERVAL_S = 0.005
@@ -43,7 +43,7 @@ class RecorderNode(Node):
                  flush_interval_s: float = FLUSH_INTERVAL_S, poll_interval_s: float = POLL_INTERVAL_S,
                  name: str = "bag_recorder", announce=None, at_publisher: bool = True):
         super().__init__(name, context=context)
-        self._tap = RawTap(name + "_tap", context, at_publisher=at_publisher)
+        self._tap = RawTap(name + "_tap", context, at_publisher=at_publisher, rewrite_padding=zero_padded_cdr)
         self.tap_subscriptions = self._tap.subscriptions
         try:
             self.bag = BagWriter(path, storage, scenario_yaml, run_options=run_options,
@@ -155,9 +155,9 @@ def _recorder_from_parameters(**kw):
 
     from rcl_interfaces.msg import ParameterDescriptor
 
-    from ..core import InputError
-    from ..scenario import load_scenario
-    from .. import bag as bagmod
+    from ...core import InputError
+    from ...scenario import load_scenario
+    from ... import bag as bagmod
 
     probe = Node(ROLE, **kw)
     try:
@@ -214,7 +214,7 @@ def _print_line(text: str):
 
 
 def main(args=None):
-    from .executable import run_node
+    from ..executable import run_node
     return run_node(_recorder_from_parameters, args, until_finished=True)
 
 
