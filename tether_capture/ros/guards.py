@@ -155,6 +155,23 @@ class TrustedInputs:
         return False
 
 
+def received_state(node, data: bytes, msgtype, own_state):
+    """What a raw state subscription of ``node`` received: ``(message, None)`` decoded from the
+    bytes when there is no in-process link (``own_state`` None), else ``(None, state)``, the
+    dynamics node's own StepState (``own_state(data)``); None when it is neither (not a message
+    of ``msgtype``, or not the dynamics node's state: spoofed), counted in ``node.rejected_states``."""
+    if own_state is None:
+        msg = decode(data, msgtype)
+        if msg is not None:
+            return msg, None
+    else:
+        state = own_state(data)
+        if state is not None:
+            return None, state
+    node.rejected_states += 1
+    return None
+
+
 def wire(dynamics, release=None, controller=None):
     """Connect the in-process release monitor and controller to the dynamics node directly, through
     the nodes' public links: each takes the dynamics node's own states (``DynamicsNode.state_of``)

@@ -8,7 +8,7 @@ clamp it used. k1, k2 and the clamp can be set while it runs (``ros2 param set``
 or any parameter client); a change applies from the next command computed.
 Any node speaking the same topics can replace it (docs/interfaces.md).
 
-Each state goes through one path (``_on_state``), whether decoded from the topic or, in the
+Each state goes through one path (``on_state``), whether decoded from the topic or, in the
 run's own process, taken as the dynamics node's own state object (``use_direct_link``); each
 command through one publish path (the topic, and the in-process link when there is one).
 """
@@ -23,7 +23,7 @@ from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from ...core.control import TensionLaw
 from ...scenario import check_value, make_tension_law
-from .. import qos, wire
+from .. import guards, qos, wire
 from ..convert import FRAME_ID, nondimensional_state
 from ..parameters import declare_node_parameters, live_update_check
 from ..raw_tap import recordable
@@ -91,31 +91,30 @@ class ControllerNode(Node):
 
     # --- inputs (each topic handled in one place) ------------------------------------
     def _on_raw_state(self, data: bytes):
-        if self._state_of is None:
-            msg = wire.decode(data, TetherState)
-            if msg is None:
-                self.rejected_states += 1
-                return
+        got = guards.received_state(self, data, TetherState, self._state_of)
+        if got is None:
+            return
+        msg, s = got
+        if s is None:
             if msg.length_mode != TetherState.LENGTH_MODE_TENSION and not (msg.released or msg.finished):
                 return
             stamp = msg.header.stamp
-            self._on_state(_Pending(msg.step, msg.released, msg.finished, stamp.sec, stamp.nanosec,
-                                    msg.header.frame_id, msg), True)
+            self.on_state(_Pending(msg.step, msg.released, msg.finished, stamp.sec, stamp.nanosec,
+                                    msg.header.frame_id, msg))
             return
-        s = self._state_of(data)
-        if s is not None and not (s.tension_controlled or s.released or s.finished):
+        if not (s.tension_controlled or s.released or s.finished):
             return
-        self._on_state(None if s is None else _Pending(s.step, s.released, s.finished, *wire.stamp_parts(s.sim_time),
-                                                       FRAME_ID, s), s is not None)
+        self.on_state(_Pending(s.step, s.released, s.finished, *wire.stamp_parts(s.sim_time), FRAME_ID, s))
 
-    def _on_state(self, p, trusted: bool):
-        """``p``: the state to answer (a decoded message or the dynamics node's own state)."""
-        if p is not None and (p.released or p.finished):
+    def on_state(self, p):
+        """The one path of a state: ``p``, the state to answer (from a decoded message or the
+        dynamics node's own state; a spoofed one never gets here, ros/guards.received_state)."""
+        if p.released or p.finished:
             self._lengths.clear()         # nothing more to answer: what waits for an answer goes
             self._states.clear()
             return
-        if not trusted or len(self._states) > 1000:
-            self.rejected_states += 1     # spoofed, or a flood: the store stays bounded
+        if len(self._states) > 1000:
+            self.rejected_states += 1     # a flood: the store stays bounded
             return
         if p.step == 0 and self._answered >= 0:
             self._restart()

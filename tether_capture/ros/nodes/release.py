@@ -20,7 +20,7 @@ from rclpy.node import Node
 from tether_capture_msgs.msg import ReleaseEvent, StepAck, TetherState
 
 from ...scenario import make_release_monitor
-from .. import qos, wire
+from .. import guards, qos, wire
 from ..convert import FRAME_ID
 from ..parameters import declare_node_parameters
 from ..raw_tap import recordable
@@ -54,18 +54,14 @@ class ReleaseNode(Node):
         self._direct = {"release": release, "ack": ack}
 
     def _on_raw_state(self, data: bytes):
-        if self._state_of is None:
-            msg = wire.decode(data, TetherState)
-            if msg is None:
-                self.rejected_states += 1
-                return
+        got = guards.received_state(self, data, TetherState, self._state_of)
+        if got is None:
+            return
+        msg, s = got
+        if s is None:
             stamp = msg.header.stamp
             self.on_state(_Seen(msg.step, msg.released, msg.finished, msg.true_anomaly, msg.payload.eccentricity,
                                 stamp.sec, stamp.nanosec, msg.header.frame_id), lambda: msg)
-            return
-        s = self._state_of(data)
-        if s is None:
-            self.rejected_states += 1     # not the dynamics node's state: spoofed
             return
         self.on_state(_Seen(s.step, s.released, s.finished, s.true_anomaly, s.payload.eccentricity,
                             *wire.stamp_parts(s.sim_time), FRAME_ID), lambda: wire.decode(data, TetherState))
