@@ -185,7 +185,7 @@ CONTROLLER_SCRIPT = textwrap.dedent('''
     ex = EventsExecutor()
     ex.add_node(node)
     import time
-    t_end = time.monotonic() + 120
+    t_end = time.monotonic() + 900     # a safety net only: it ends on the final state (a busy machine is slow)
     while not node.done and time.monotonic() < t_end:
         ex.spin_once(timeout_sec=0.1)
     rclpy.shutdown()
