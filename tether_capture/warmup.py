@@ -23,12 +23,9 @@ import time
 
 def _venus_flyby():
     from . import data
-    from .core import Flyby, InitialConditions
 
-    ps = data.paper_system()
-    fb = Flyby.hyperbolic(data.arrival("venus"), ps.system(tether_mass=37.1),
-                          InitialConditions(math.radians(95.0), math.radians(0.16)), ps.asymptote_margin_rad)
-    return ps, fb
+    # the one builder of a paper flyby outside the core (test_architecture.py)
+    return data.paper_system(), data.paper_flyby("venus", math.radians(95.0), math.radians(0.16), tether_mass=37.1)
 
 
 def _length_law(fb):
