@@ -137,13 +137,15 @@ class Lockstep:
 
     def advance(self, tension, answered: bool = True) -> StepState:
         """Integrate the next step on ``tension``; the answers start over for it."""
+        command = self.command
         if answered:
             self.consecutive_stale = 0
-            if self.lockstep and self.command is not None and self.expects_tension:
-                self.saturated_steps += bool(self.command[1])
-        self.acks = set()
+            if command is not None and command[1] and self.lockstep and self.expects_tension:
+                self.saturated_steps += 1
+        self.acks.clear()
         self.command = None
-        self.lengths = {k: v for k, v in self.lengths.items() if k > self.stepper.k}
+        if self.lengths:
+            self.lengths = {k: v for k, v in self.lengths.items() if k > self.stepper.k}
         return self.stepper.advance(tension)
 
     def stale(self) -> bool:
