@@ -11,7 +11,7 @@ from pathlib import Path
 import yaml
 
 from .core import Arrival, InputError, Material, TetherSystem
-from .core import errors
+from .core import errors, schema
 
 
 
@@ -181,8 +181,7 @@ def paper_system() -> PaperSystem:
         Material(get("tether_strength_pa"), get("tether_density_kg_m3"), get("safety_factor")),
         errors.positive("specific_impulse_s", get("specific_impulse_s")),
         errors.positive("standard_gravity_m_s2", get("standard_gravity_m_s2")),
-        math.radians(errors.in_range("asymptote_margin_deg", get("asymptote_margin_deg"), 0.0, 90.0,
-                                     low_open=True)),
+        math.radians(schema.SCENARIO["asymptote_margin_deg"].within(get("asymptote_margin_deg"))),
     )
 
 

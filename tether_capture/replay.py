@@ -46,12 +46,12 @@ def compare_rows(recorded: list, replayed: list, rtol: float, atol: float) -> Di
 
 def replay(path, rtol: float = 1e-9, atol: float = 1e-12, progress=None, domain_id=None):
     """(divergence or None, recorded contents, replay result)."""
-    from .core import errors
+    from .core import schema
     from .ros.bringup import run_suite
     from .ros.convert import state_msg
 
-    errors.in_range("rtol", rtol, 0.0, 1.0)
-    errors.in_range("atol", atol, 0.0, 1.0)
+    schema.ARGUMENTS["replay_rtol"].within(rtol, "rtol")
+    schema.ARGUMENTS["replay_atol"].within(atol, "atol")
     contents = bagmod.read_bag(path)
     scen = bagmod.scenario_of(contents)
     if not contents.states:

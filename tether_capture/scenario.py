@@ -22,71 +22,17 @@ from . import data
 # Flyby and LengthControl (the integrator's modules, numba) are imported where they are used, so
 # that a node needing only the schema and its checks (the release monitor) starts without them
 from .core import InputError, TetherSystem
-from .core.release import POLICIES
+from .core import schema
 from .core.capture import DESIGN_MARGIN_ECCENTRICITY
 
-MODES = ("lockstep", "free_run")
-MAX_MASS_KG = 1e12   # far above any spacecraft; 1e308 kg made the first derivative non-finite
+MODES = schema.MODES
+MAX_MASS_KG = schema.MAX_MASS_KG
 
-# name: (type, default (None = required), check, description)
-#   check: ("range", lo, hi, lo_open, hi_open) | ("choice", options) | None
-SCHEMA = {
-    "planet": (str, None, ("choice", data.planet_names()), "target planet (Table 2)"),
-    "tether_length_m": (float, 100000.0, ("range", 0.0, math.inf, True, True), "nominal length L"),
-    "tether_mass_kg": (float, 0.0, ("range", 0.0, MAX_MASS_KG, False, False), "tether mass mt"),
-    "main_spacecraft_mass_kg": (float, 8000.0, ("range", 0.0, MAX_MASS_KG, True, False), "m1"),
-    "payload_mass_kg": (float, 800.0, ("range", 0.0, MAX_MASS_KG, True, False), "m2"),
-    "theta0_deg": (float, None, ("range", -360.0, 360.0, False, False), "initial in-plane angle"),
-    "theta_rate0_deg_s": (float, 0.0, ("range", -10.0, 10.0, False, False), "initial dθ/dt"),
-    "phi0_deg": (float, 0.0, ("range", -90.0, 90.0, True, True), "initial out-of-plane angle"),
-    "phi_rate0_deg_s": (float, 0.0, ("range", -10.0, 10.0, False, False), "initial dφ/dt"),
-    "asymptote_margin_deg": (float, 30.0, ("range", 0.0, 90.0, True, True),
-                             "f0 = margin - acos(-1/e) (Table 1)"),
-    "step_s": (float, 1.0, ("range", 0.0, 3600.0, True, False), "integration step (simulation time)"),
-    "mode": (str, "lockstep", ("choice", MODES), "lockstep or free_run"),
-    "real_time_factor": (float, 1.0, ("range", 0.0, 1e6, True, False), "free_run: simulated s per wall s"),
-    "controller": (bool, False, None, "tension-controlled length (eq 43); false: rigid length"),
-    "k1": (float, 100.0, ("range", 0.0, 1e6, True, False), "eq (43) length gain"),
-    "k2": (float, 10.0, ("range", 0.0, 1e6, True, False), "eq (43) length-rate gain"),
-    "tension_min_n": (float, 1.0, ("range", 0.0, 1e9, True, False), "controller clamp, lower"),
-    "tension_max_n": (float, 1.0e5, ("range", 0.0, 1e9, True, False), "controller clamp, upper"),
-    "length_profile": (list, [1.0], ("range", 0.5, 2.0, False, False),
-                       "commanded l_c / L at nodes spread evenly over the flyby"),
-    "release_policy": (str, "minimum_eccentricity", ("choice", POLICIES), "when to cut the tether"),
-    "capture_eccentricity": (float, DESIGN_MARGIN_ECCENTRICITY, ("range", 0.0, 1.0, True, True), "capture threshold on e2"),
-    "release_true_anomaly_deg": (float, 0.0, ("range", -180.0, 180.0, False, False),
-                                 "release_policy true_anomaly: where"),
-    "command_timeout_s": (float, 2.0, ("range", 0.0, 3600.0, True, False),
-                          "lockstep: wall time to wait for a command before holding the last one"),
-    "max_stale_steps": (int, 10, ("range", 0, 10**9, False, False),
-                        "consecutive steps on a held command before the watchdog faults"),
-    "gravity": (str, "second-order", ("choice", ("second-order", "exact")),
-                "eqs (13)-(15), or exact point-mass gravity with the centre of mass free (rigid only)"),
-    "tether_model": (str, "rigid", ("choice", ("rigid", "elastic")),
-                     "rigid (eqs 13-15), or elastic: T = EA (l/l0 - 1) + damping (core/elastic.py)"),
-    "young_modulus_pa": (float, 100e9, ("range", 0.0, 1e13, True, False), "elastic: Young's modulus E"),
-    "damping_ratio": (float, 1e-3, ("range", 0.0, 1.0, False, False), "elastic: axial damping ratio"),
-    "tabulated_length": (str, "stretched", ("choice", ("stretched", "unstretched")),
-                         "elastic: tether_length_m is the settled (stretched) or the rest length"),
-    "elastic_start": (str, "settled", ("choice", ("settled", "slack")), "elastic: pre-stretched or slack start"),
-    "rtol": (float, 1e-9, ("range", 1e-14, 1e-2, False, False), "integrator relative tolerance"),
-    "atol": (float, 1e-9, ("range", 1e-16, 1e-2, False, False), "integrator absolute tolerance"),
-}
-
+# The scenario's parameters (core/schema.py's entries), the planets and the capture margin given here
+SCHEMA = schema.view(schema.SCENARIO, planet={"choices": data.planet_names},
+                     capture_eccentricity={"default": DESIGN_MARGIN_ECCENTRICITY})
 # Parameters of how a node takes part in a run (not of the physics); in params files too.
-RUN_SCHEMA = {
-    "start_timeout_s": (float, 30.0, ("range", 0.0, 86400.0, True, False),
-                        "wall time tether_dynamics waits for its participants before FAULT_START_TIMEOUT"),
-    "lockstep_participants": ("names", ["release_monitor"], None,
-                              "nodes whose StepAck (or ReleaseEvent) every lockstep step waits for; "
-                              "relative names resolve in tether_dynamics' namespace"),
-    "min_state_subscribers": (int, 0, ("range", 0, 10**6, False, False),
-                              "tether_state subscriptions (in all: probes, recorders too) to wait for before "
-                              "step 0; the participants' and the controller's are waited for anyway"),
-    "start_paused": (bool, False, None,
-                     "tether_dynamics: hold PAUSED after step 0 (and at the end of the flyby) until a "
-                     "simulation-control call says otherwise, as tether-capture run --paused"),
-}
+RUN_SCHEMA = schema.RUN
 ALL_SCHEMA = {**SCHEMA, **RUN_SCHEMA}
 
 _SYSTEM = ("planet", "tether_length_m", "tether_mass_kg", "main_spacecraft_mass_kg", "payload_mass_kg")
@@ -110,54 +56,10 @@ LIVE_PARAMETERS = {"tether_controller": ("k1", "k2", "tension_min_n", "tension_m
 ROS_BUILTIN_PARAMETERS = ("use_sim_time",)
 
 
-def check_value(name, value, schema=None):
-    """``value`` as parameter ``name`` of ``schema`` (default: the scenario's) takes it (type
+def check_value(name, value, table=None):
+    """``value`` as parameter ``name`` of ``table`` (default: the scenario's) takes it (type
     converted), or InputError."""
-    kind, _, check, _ = (ALL_SCHEMA if schema is None else schema)[name]
-    if kind == "names":
-        if value is None:
-            return []
-        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v.strip() for v in value):
-            raise InputError(name, value, "a list of node names")
-        return [v.strip() for v in value]
-    if kind is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InputError(name, value, "a number")
-        value = float(value)
-        if not math.isfinite(value):
-            raise InputError(name, value, "a finite number")
-    elif kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(name, value, "an integer")
-    elif kind is bool:
-        if not isinstance(value, bool):
-            raise InputError(name, value, "true or false")
-    elif kind is str:
-        if not isinstance(value, str):
-            raise InputError(name, value, "a string")
-        value = value.strip().lower()
-    elif kind is list:
-        if not isinstance(value, list) or not value:
-            raise InputError(name, value, "a non-empty list of numbers")
-        items = []
-        for v in value:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-                raise InputError(name, value, "a non-empty list of finite numbers")
-            items.append(float(v))
-        value = items
-    if check is None:
-        return value
-    if check[0] == "choice":
-        if value not in check[1]:
-            raise InputError(name, value, "one of " + ", ".join(check[1]))
-        return value
-    _, lo, hi, lo_open, hi_open = check
-    for v in (value if isinstance(value, list) else [value]):
-        bad = (v <= lo if lo_open else v < lo) or (v >= hi if hi_open else v > hi)
-        if bad:
-            lb, hb = "(" if lo_open else "[", ")" if hi_open else "]"
-            raise InputError(name, value, f"{lb}{lo:g}, {hi:g}{hb}")
-    return value
+    return (ALL_SCHEMA if table is None else table)[name].check(value)
 
 
 @dataclass(frozen=True)
@@ -177,7 +79,7 @@ class Scenario:
         """A parameter's value; one this scenario does not hold (a node's partial view) is its default."""
         if name in self.values:
             return self.values[name]
-        default = ALL_SCHEMA[name][1]
+        default = ALL_SCHEMA[name].default
         if default is None:
             raise KeyError(f"{name} is required but not a parameter of {self.source}")
         return default
@@ -217,29 +119,8 @@ def _cross_check(values: dict) -> None:
         raise InputError("tension_max_n", values["tension_max_n"], f"> tension_min_n = {values['tension_min_n']:g}")
 
 
-def schema_values(params: dict, schema: dict, what: str = "ros__parameters",
-                  known: str = "a known parameter (see docs/scenarios.md)") -> dict:
-    """The one input-schema mechanism (scenarios, control cases): every parameter of ``schema``
-    (name: (type, default or None if required, check, description)) checked by ``check_value``,
-    defaults filled in; a name not in ``schema`` is refused with ``known``."""
-    if not isinstance(params, dict):
-        raise InputError(what, type(params).__name__, "a mapping of parameter: value")
-    for name in params:
-        if name not in schema:
-            raise InputError(str(name), params[name], known)
-    values = {}
-    for name, (kind, default, _, _) in schema.items():
-        if name in params:
-            values[name] = check_value(name, params[name], schema)
-        elif default is None:
-            raise InputError(name, None, "present (required)")
-        else:
-            values[name] = list(default) if isinstance(default, list) else default
-    return values
-
-
 def scenario_from_dict(params: dict, source: str = "<dict>") -> Scenario:
-    values = schema_values(params, SCHEMA)
+    values = schema.checked_values(params, SCHEMA)
     _cross_check(values)
     scen = Scenario(values, source)
     scen.flyby()   # geometry checks (tether longer than r_p, ...)
@@ -252,7 +133,7 @@ def node_scenario(node: str, params: dict, source: str) -> Scenario:
     names = NODE_PARAMETERS[node]
     values = {}
     for name in names:
-        kind, default, _, _ = ALL_SCHEMA[name]
+        kind, default = ALL_SCHEMA[name].kind, ALL_SCHEMA[name].default
         value = params.get(name)
         if value is None and kind != "names":
             if default is None:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
-from ..core import BODY_PAYLOAD, body_elements, size_tether
+from ..core import BODY_PAYLOAD, body_elements, schema, size_tether
 from ..core.capture import STABLE_HILL_FRACTION, is_stable
 from ..core.threebody import DEFAULT_ORBITS, flyby_plane_rotation, orientations_check, survival_of
 from ..outputs import ensure_writable_dir, save_figure, write_json
@@ -25,8 +25,8 @@ DEFAULT_ORIENTATIONS = 12
 # The cost guards: each orientation propagates the payload for ``orbits`` periods, so the work is
 # their product (the default 10 orbits x 12 orientations is 120 orbits); a 1-degree turn of the
 # apse line (360) is the finest that means anything here.
-MAX_ORIENTATIONS = 360
-MAX_ORBITS = 1000.0
+MAX_ORIENTATIONS = schema.ARGUMENTS["orientations"].high   # core/schema.py
+MAX_ORBITS = schema.ARGUMENTS["orbits"].high
 MAX_ORBITS_IN_ALL = 10_000
 
 
@@ -60,7 +60,7 @@ def hohmann_rotation(planet: str) -> float:
 def _checked_counts(orbits: float, orientations: int) -> int:
     """The cost guards on a propagation's counts, before any work; the orientations as an int."""
     from ..core import errors
-    errors.in_range("orbits", orbits, 0.0, MAX_ORBITS, low_open=True)
+    schema.ARGUMENTS["orbits"].within(orbits)
     n_orient = errors.integer_at_least("orientations", orientations, 1)
     errors.cost("orientations", orientations, n_orient, MAX_ORIENTATIONS, "orientations")
     errors.cost("orbits x orientations", (orbits, n_orient), orbits * n_orient, MAX_ORBITS_IN_ALL, "orbits in all")
@@ -256,7 +256,7 @@ def elastic_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: fl
     rows = []
     for e in youngs_gpa:
         row = {"young_gpa": e}
-        for start in ("settled", "slack"):
+        for start in schema.ELASTIC_STARTS:
             el = Elasticity(e * 1e9, start=start)
             r = simulate_elastic(fb, ps.material, el, tether_mass=rigid.tether_mass)
             row[start] = {"e2_min": r.e2_min, "e2_rise": r.e2_min - rigid.e2_min,

@@ -25,19 +25,18 @@ from numba import njit
 from .. import data
 from ..core import (Flyby, InputError, IntegrationError, LengthControl, Material, errors,
                     solve)
-from ..core import extrema as E, kernels as K
+from ..core import extrema as E, kernels as K, schema
 from ..core.control import closed_loop, loop_summary, solve_between_nodes
 from ..core.dop853 import STATUS_OK, state_at
 from ..core.flyby import DEFAULT_TOLERANCE, EXTREMUM_XTOL, MAX_STEPS
 from ..core.flyby import run_validity
 from ..core.hill import apoapsis_over_hill, periapsis_radius
 from ..core.system import diameter_from_area
-from ..core.capture import (BOUND_ECCENTRICITY, CAPTURE_CRITERIA, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
+from ..core.capture import (BOUND_ECCENTRICITY, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
                             judge)
 
-OPTIMIZERS = ("dual_annealing", "differential_evolution", "polish")
+OPTIMIZERS = schema.OPTIMIZERS
 
-_INF = math.inf
 # The paper's T > 0 (eq 42) becomes T >= tension_floor_n up to the release (default 2 N): the passive,
 # uncontrolled tether of Table 4 case 2 starts at 2.28 N of gravity-gradient tension, and a controller
 # may not slacken the tether below what gravity alone keeps it at (a rigid model of a tether at 0.1 N,
@@ -53,37 +52,13 @@ TENSION_FLOOR_N = 2.0
 # the pass; the reel energy reported says how much battery that takes.
 REEL_POWER_CAP_W = 5000.0
 
-# name: (type, default (None = required), check, description): scenario.py's schema mechanism
-CASE_SCHEMA = {
-    "planet": (str, None, ("choice", data.planet_names()), "target planet (Table 2)"),
-    "tether_length_m": (float, None, ("range", 0.0, _INF, True, True), "nominal length L"),
-    "tether_line_density_kg_m": (float, None, ("range", 0.0, _INF, False, True), "tether mass per length"),
-    "theta0_deg": (float, None, ("range", -360.0, 360.0, False, False), "initial in-plane angle"),
-    "theta_rate0_deg_s": (float, 0.0, ("range", -10.0, 10.0, False, False), "initial dθ/dt"),
-    "nodes": (int, None, ("range", 2, _INF, False, True), "commanded-length nodes over the flyby"),
-    "k1": (float, 100.0, ("range", 0.0, _INF, True, True), "eq (43) length gain"),
-    "k2": (float, 10.0, ("range", 0.0, _INF, True, True), "eq (43) length-rate gain"),
-    "node_bounds": (list, [0.9, 1.1], ("range", 0.0, _INF, True, True), "[lower, upper] of l_c / L at a node"),
-    "capture_eccentricity": (float, DESIGN_MARGIN_ECCENTRICITY, ("range", 0.0, 1.0, True, True),
-                             "capture threshold on e2 (the margin rule)"),
-    "design_margin": (float, 2e-4, ("range", 0.0, 0.1, False, False), "e2 aimed below the threshold by this"),
-    "length_cap_m": (float, 0.0, ("range", 0.0, _INF, False, True), "cap on the length up to release (0: none)"),
-    "tension_floor_n": (float, TENSION_FLOOR_N, ("range", 0.0, 1e5, True, False),
-                        "least control tension up to release, and the slack threshold reported"),
-    "reel_power_cap_w": (float, REEL_POWER_CAP_W, ("range", 0.0, 1e9, False, False),
-                         "cap on the reel power bound T_max x J up to release (0: none)"),
-    "optimizer": (str, "dual_annealing", ("choice", OPTIMIZERS), "the optimiser"),
-    "seed": (int, 1, ("range", 0, 2**32 - 1, False, False), "the optimiser's seed"),
-    "max_evaluations": (int, 20000, ("range", 1, _INF, False, True), "simulation budget"),
-    "time_limit_s": (float, 300.0, ("range", 0.0, _INF, True, True), "wall-time budget"),
-    "target_reel_rate_m_s": (float, 0.0, ("range", 0.0, _INF, False, True), "stop at this J (0: none)"),
-    "capture": (str, "margin", ("choice", tuple(c for c in CAPTURE_CRITERIA if c != "survives")),
-                "core/capture.py: bound, margin (e2 < capture_eccentricity), stable"),
-    "hill_fraction": (float, STABLE_HILL_FRACTION, ("range", 0.0, 10.0, True, False),
-                      "k of the stable rule: apoapsis <= k Hill radii"),
-    "gravity": (str, "second-order", ("choice", ("second-order", "exact")),
-                "eqs (13)-(15), or exact point-mass gravity on the reeled tether (core/exact_gravity.py)"),
-}
+# A control case file's parameters (core/schema.py's entries), with the defaults written here and in
+# core/capture.py
+CASE_SCHEMA = schema.view(schema.CASE, planet={"choices": data.planet_names},
+                          capture_eccentricity={"default": DESIGN_MARGIN_ECCENTRICITY},
+                          tension_floor_n={"default": TENSION_FLOOR_N},
+                          reel_power_cap_w={"default": REEL_POWER_CAP_W},
+                          hill_fraction={"default": STABLE_HILL_FRACTION})
 
 
 @dataclass(frozen=True)
@@ -108,9 +83,7 @@ class ControlCase:
 
 
 def case_from_dict(raw: dict, source="<dict>") -> ControlCase:
-    from ..scenario import schema_values
-
-    v = schema_values(raw, CASE_SCHEMA, "case_file", "a known case parameter (" + ", ".join(CASE_SCHEMA) + ")")
+    v = schema.checked_values(raw, CASE_SCHEMA, "case_file", "a known case parameter (" + ", ".join(CASE_SCHEMA) + ")")
     if len(v["node_bounds"]) != 2 or not v["node_bounds"][0] < v["node_bounds"][1]:
         raise InputError("node_bounds", v["node_bounds"], "[lower, upper] with 0 < lower < upper")
     errors.cost("max_evaluations", v["max_evaluations"], v["max_evaluations"], 1e7, "simulations")

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
-from ..core import BODY_MAIN, BODY_PAYLOAD, errors, solve, summarize
+from ..core import BODY_MAIN, BODY_PAYLOAD, errors, schema, solve, summarize
 from ..core import kernels as K
 from ..outputs import ensure_writable_dir, save_figure, write_json, write_table
 from . import search as S
@@ -141,10 +141,9 @@ def capture_window(thetas, e2, threshold=DESIGN_MARGIN_ECCENTRICITY):
 
 def _check_initial(theta0_deg, rate_deg_s, tether_mass):
     """The ranges of a scenario file (docs/scenarios.md), at this entry point too."""
-    from ..scenario import MAX_MASS_KG
-    errors.in_range("theta0_deg", theta0_deg, -360.0, 360.0)
-    errors.in_range("rate0_deg_s", rate_deg_s, -10.0, 10.0)
-    errors.in_range("tether_mass_kg", tether_mass, 0.0, MAX_MASS_KG)
+    schema.SCENARIO["theta0_deg"].within(theta0_deg)
+    schema.SCENARIO["theta_rate0_deg_s"].within(rate_deg_s, "rate0_deg_s")
+    schema.SCENARIO["tether_mass_kg"].within(tether_mass)
 
 
 def refined_windows(thetas, e2, threshold, e2_of_theta, tol_deg=0.01):
@@ -187,9 +186,9 @@ def sensitivity(planet, theta0_deg, rate_deg_s, tether_mass, out_dir, *, theta_s
     out = ensure_writable_dir(Path(out_dir), "out")
     L = None if length_km is None else errors.positive("length_km", length_km) * 1e3
     _check_initial(theta0_deg, rate_deg_s, tether_mass)
-    errors.in_range("theta_step_deg", theta_step_deg, 0.0, 360.0, low_open=True)
-    errors.in_range("rate_step_deg_s", rate_step_deg_s, 0.0, 10.0, low_open=True)
-    errors.in_range("rate_max_deg_s", rate_max_deg_s, 0.0, 10.0)
+    schema.ARGUMENTS["theta_step_deg"].within(theta_step_deg)
+    schema.ARGUMENTS["rate_step_deg_s"].within(rate_step_deg_s)
+    schema.ARGUMENTS["contour_rate_max_deg_s"].within(rate_max_deg_s, "rate_max_deg_s")
     errors.cost("theta_step_deg", theta_step_deg, 360.0 / errors.positive("theta_step_deg", theta_step_deg),
                 1e5, "samples")
     errors.cost("rate_step_deg_s", rate_step_deg_s, errors.finite("rate_max_deg_s", rate_max_deg_s)
@@ -313,13 +312,13 @@ def inclination_map(planet, rate_deg_s, tether_mass, out_dir, *, theta_step_deg=
     gravity = GRAVITY_MODELS[gravity_model(gravity)]
     out = ensure_writable_dir(Path(out_dir), "out")
     _check_initial(0.0, rate_deg_s, tether_mass)
-    errors.in_range("theta_step_deg", theta_step_deg, 0.0, 180.0, low_open=True)
-    errors.in_range("phi_step_deg", phi_step_deg, 0.0, 90.0, low_open=True)
+    schema.ARGUMENTS["inclination_theta_step_deg"].within(theta_step_deg, "theta_step_deg")
+    schema.ARGUMENTS["phi_step_deg"].within(phi_step_deg)
     errors.cost("theta_step_deg/phi_step_deg", (theta_step_deg, phi_step_deg),
                 180.0 / errors.positive("theta_step_deg", theta_step_deg)
                 * 90.0 / errors.positive("phi_step_deg", phi_step_deg), 1e6, "flybys")
     thetas = np.arange(0.0, 180.0 + 1e-9, errors.positive("theta_step_deg", theta_step_deg))
-    phis = np.arange(0.0, errors.in_range("phi_max_deg", phi_max_deg, 0.0, 89.0) + 1e-9,
+    phis = np.arange(0.0, schema.ARGUMENTS["phi_max_deg"].within(phi_max_deg) + 1e-9,
                      errors.positive("phi_step_deg", phi_step_deg))
     inc = np.empty((len(phis), len(thetas)))
     e2 = np.empty_like(inc)

@@ -45,17 +45,17 @@ from scipy.special import ndtr, ndtri
 from .. import data
 from ..core import (Arrival, Flyby, InitialConditions, InputError, IntegrationError, Material, TetherSystem,
                     errors, size_tether, summarize)
-from ..core import dop853, kernels as K
+from ..core import dop853, kernels as K, schema
 from ..core.flyby import body_elements, elements_of, run_validity, validity
 from ..core.capture import (BOUND_ECCENTRICITY, DESIGN_MARGIN_ECCENTRICITY, STABLE_HILL_FRACTION,
-                            check_criterion, check_flyby, is_bound, is_captured, meets_design_margin,
+                            check_flyby, is_bound, is_captured, meets_design_margin,
                             violation)
 from ..core.conic import true_anomaly_at
 from ..core.hill import apoapsis_over_hill
 
 Z95 = 1.959963984540054          # two-sided 95 % normal quantile (Wilson score interval)
 DEFAULT_RELIABILITY = 0.997
-MAX_SAMPLES = 10_000_000
+MAX_SAMPLES = schema.ARGUMENTS["study_samples"].high   # core/schema.py
 INTERVAL_METHOD = "wilson"
 
 # The dispersible parameters, in a fixed order: parameter j of sample i always takes the
@@ -322,8 +322,7 @@ def study_from_dict(raw, source: str = "<dict>", source_dir: Path | None = None)
     samples = errors.integer_at_least("samples", raw.get("samples", 1000), 1)
     errors.cost("samples", samples, samples, MAX_SAMPLES, "samples")
     seed = errors.integer_at_least("seed", raw.get("seed", 1), 0)
-    rel = errors.in_range("reliability", raw.get("reliability", DEFAULT_RELIABILITY), 0.0, 1.0,
-                          low_open=True, high_open=True)
+    rel = schema.DISPERSION["reliability"].within(raw.get("reliability", DEFAULT_RELIABILITY))
     chunk = errors.integer_at_least("chunk", raw.get("chunk", 25 if base["kind"] == "controlled" else 250), 1)
     ss = raw.get("scale_study") or {}
     if not isinstance(ss, dict) or any(k not in ("factors", "samples") for k in ss):
@@ -334,10 +333,9 @@ def study_from_dict(raw, source: str = "<dict>", source_dir: Path | None = None)
     factors = tuple(sorted({errors.non_negative("scale_study.factors", f) for f in factors} | {1.0}))
     scale_samples = errors.integer_at_least(
         "scale_study.samples", ss.get("samples", 100 if base["kind"] == "controlled" else 500), 0)
-    capture = check_criterion(raw.get("capture", "bound"))
-    if capture == "survives":   # a three-body propagation a sample is not worth (minutes each)
-        raise InputError("capture", capture, "bound, margin or stable for a Monte Carlo")
-    k = errors.in_range("hill_fraction", raw.get("hill_fraction", STABLE_HILL_FRACTION), 0.0, 10.0, low_open=True)
+    # not "survives": a three-body propagation a sample is not worth (minutes each)
+    capture = schema.DISPERSION["capture"].check(raw.get("capture", schema.DISPERSION["capture"].default))
+    k = schema.DISPERSION["hill_fraction"].within(raw.get("hill_fraction", STABLE_HILL_FRACTION))
     study = Study(base, dispersions, samples, seed, rel, chunk, factors, scale_samples, source, capture, k)
     check_cost(study)
     if study.controlled:

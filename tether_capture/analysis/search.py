@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import InputError, errors
+from ..core import InputError, errors, schema
 from ..core.capture import (DEFAULT_CAPTURE_CRITERION, STABLE_HILL_FRACTION, check_criterion,
                             is_captured, judge)
 
@@ -135,7 +135,7 @@ def _check_geometry(names, length):
         data.paper_flyby(p, length=length)
 
 
-MAX_WORKERS = 256
+MAX_WORKERS = schema.ARGUMENTS["workers"].high   # core/schema.py
 MAX_GRID_AXIS = 100_000
 MAX_GRID_POINTS = 2_000_000
 
@@ -153,10 +153,10 @@ def make_grid(planets, length_km=100.0, theta_step_deg=5.0, rate_step_deg_s=0.01
         data.arrival(p)   # unknown planet -> InputError
     length = errors.positive("length_km", length_km) * 1e3
     _check_geometry(names, length)
-    th_step = errors.in_range("theta_step_deg", theta_step_deg, 0.0, 360.0, low_open=True)
-    r_step = errors.in_range("rate_step_deg_s", rate_step_deg_s, 0.0, 10.0, low_open=True)
-    r_max = errors.in_range("rate_max_deg_s", rate_max_deg_s, -10.0, 10.0)
-    r_min = errors.in_range("rate_min_deg_s", rate_min_deg_s, -10.0, 10.0)
+    th_step = schema.ARGUMENTS["theta_step_deg"].within(theta_step_deg)
+    r_step = schema.ARGUMENTS["rate_step_deg_s"].within(rate_step_deg_s)
+    r_max = schema.ARGUMENTS["rate_max_deg_s"].within(rate_max_deg_s)
+    r_min = schema.ARGUMENTS["rate_min_deg_s"].within(rate_min_deg_s)
     if r_max < r_min:
         raise InputError("rate_max_deg_s", rate_max_deg_s, f">= rate_min_deg_s = {r_min:g} (an empty range)")
     errors.cost("theta_step_deg", theta_step_deg, 360.0 / th_step, MAX_GRID_AXIS, "grid points")

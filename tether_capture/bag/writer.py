@@ -24,12 +24,12 @@ import zlib
 from pathlib import Path
 
 from .. import __version__
-from ..core import InputError
+from ..core import InputError, schema
 from . import metadata as meta
 from .topics import SCENARIO_TOPIC, SCENARIO_TYPE, SUITE_TOPICS
 from .types import definition_and_hash, typestore
 
-STORAGES = ("mcap", "sqlite3")
+STORAGES = schema.BAG_STORAGES   # core/schema.py
 CRC_TABLE = "tether_capture_message_crc"
 CRC_KEY = struct.Struct("<qq")     # topic id, timestamp: covered by the CRC with the data
 

@@ -20,7 +20,8 @@ EXIT_BAD_INPUT = 2
 EXIT_NOT_STARTED = 3   # run: the node suite's participants did not all appear (FAULT_START_TIMEOUT)
 EXIT_INTERRUPTED = 130
 
-from ..integrators import INTEGRATORS  # noqa: E402  (the one list, beside the core; imports nothing)
+from ..core import schema  # noqa: E402  (every range and choice; imports nothing heavy)
+from ..core.schema import INTEGRATORS  # noqa: E402,F401  (the one list of integrators)
 
 
 class UsageError(Exception):
@@ -78,107 +79,100 @@ class Parser(argparse.ArgumentParser):
 
 # The declared range of every numeric option of the command line, checked as the option is parsed
 # (``Parser``), before the command does anything: no progress bar, directory or file comes first.
-# Keyed by the option's dest, or (command words..., dest) where one command gives it another range.
-# An entry is either the option's own range,
-#   (parameter shown, low, high, low_open, high_open),
-# or where a file's parameter holds the range already, a reference to it (in the option's unit:
-# the option's value times ``scale`` is the parameter's),
-#   ("scenario", parameter, scale, shown) (scenario.py's SCHEMA) or ("case", ...) (a control case
-#   file's, analysis/control.py's CASE_SCHEMA); or a count whose ceiling is a module's cost guard,
-#   ("limit", module, constant, low, shown[, low_open]): [low, module.constant] ((low, ...] if low_open).
+# A view of core/schema.py: keyed by the option's dest, or (command words..., dest) where one command
+# gives it another range, each option names its entry,
+#   (table, entry, scale, shown): core/schema.py's ``table`` (SCENARIO, CASE, ARGUMENTS) ``[entry]``,
+#   in the option's unit (the option's value times ``scale`` is the entry's), shown as ``shown``.
 # A numeric option without an entry is a test failure (test_cli.py generates its cases here).
 _KM = 1e3
 OPTION_RANGES = {
-    "atol": ("scenario", "atol", 1.0, "atol"),
-    "rtol": ("scenario", "rtol", 1.0, "rtol"),
-    ("replay", "atol"): ("atol", 0.0, 1.0, False, False),
-    ("replay", "rtol"): ("rtol", 0.0, 1.0, False, False),
-    "damping_ratio": ("scenario", "damping_ratio", 1.0, "damping_ratio"),
-    "density_kg_m3": ("tether_density_kg_m3", 0.0, 1e5, True, False),
-    "diameter_mm": ("diameter_mm", 0.0, 1e4, False, False),
-    "domain_id": ("domain_id", 0, 232, False, False),
-    "foxglove": ("foxglove", 0, 65535, False, False),
-    "hill_fraction": ("case", "hill_fraction", 1.0, "hill_fraction"),
-    "length_cap_km": ("case", "length_cap_m", _KM, "length_cap_km"),
-    "length_km": ("scenario", "tether_length_m", _KM, "length_km"),
-    "line_density_kg_km": ("line_density_kg_km", 0.0, 1e6, False, False),
-    "main_mass_kg": ("scenario", "main_spacecraft_mass_kg", 1.0, "main_mass_kg"),
-    "payload_mass_kg": ("scenario", "payload_mass_kg", 1.0, "payload_mass_kg"),
-    "max_evaluations": ("max_evaluations", 1, 1e7, False, False),
-    "mu_m3_s2": ("mu_m3_s2", 0.0, 1e21, True, False),
-    "orbits": ("limit", "analysis.beyond", "MAX_ORBITS", 0.0, "orbits", True),
-    "orientations": ("limit", "analysis.beyond", "MAX_ORIENTATIONS", 1, "orientations"),
-    "periapsis_km": ("periapsis_km", 0.0, 1e10, True, False),   # and above the planet's surface
-    "phi0_deg": ("scenario", "phi0_deg", 1.0, "phi0_deg"),
-    "phi_rate0_deg_s": ("scenario", "phi_rate0_deg_s", 1.0, "phi_rate0_deg_s"),
-    "phi_max_deg": ("phi_max_deg", 0.0, 89.0, False, False),
-    "phi_step_deg": ("phi_step_deg", 0.0, 90.0, True, False),
-    "rate0_deg_s": ("scenario", "theta_rate0_deg_s", 1.0, "rate0_deg_s"),
-    "rate_max_deg_s": ("rate_max_deg_s", -10.0, 10.0, False, False),
-    ("map", "contour", "rate_max_deg_s"): ("rate_max_deg_s", 0.0, 10.0, False, False),
-    "rate_min_deg_s": ("rate_min_deg_s", -10.0, 10.0, False, False),
-    "rate_step_deg_s": ("rate_step_deg_s", 0.0, 10.0, True, False),
-    "real_time_factor": ("scenario", "real_time_factor", 1.0, "real_time_factor"),
-    "safety_factor": ("safety_factor", 1.0, 100.0, False, False),
-    ("simulate", "samples"): ("samples", 2, 1e7, False, False),
-    ("montecarlo", "samples"): ("limit", "analysis.montecarlo", "MAX_SAMPLES", 1, "samples"),
-    ("montecarlo", "seed"): ("seed", 0, 10**18 - 1, False, False),
-    ("optimize-control", "seed"): ("case", "seed", 1, "seed"),
-    "segments": ("limit", "core.lumped", "MAX_SEGMENTS", 0, "segments"),
-    "step_s": ("scenario", "step_s", 1.0, "step_s"),
-    "survival_orbits": ("limit", "analysis.beyond", "MAX_ORBITS", 0.0, "survival_orbits", True),
-    ("optimize-control", "tension_floor_n"): ("case", "tension_floor_n", 1.0, "tension_floor_n"),
-    ("optimize-control", "reel_power_cap_w"): ("case", "reel_power_cap_w", 1.0, "reel_power_cap_w"),
-    ("bag", "play", "rate"): ("limit", "ros.bag_player", "MAX_RATE", 0.0, "rate", True),
-    ("bag", "play", "wait_subscribers"): ("wait_subscribers", 0, 1000, False, False),
-    ("bag", "play", "wait_s"): ("limit", "ros.bag_player", "MAX_WAIT_S", 0.0, "wait_s"),
-    "strength_pa": ("tether_strength_pa", 0.0, 1e13, True, False),
-    "tether_mass_kg": ("scenario", "tether_mass_kg", 1.0, "tether_mass_kg"),
-    ("elastic", "tether_mass_kg"): ("tether_mass_kg", 0.0, 1e12, True, False),
-    "theta0_deg": ("scenario", "theta0_deg", 1.0, "theta0_deg"),
-    "theta_step_deg": ("theta_step_deg", 0.0, 360.0, True, False),
-    ("map", "inclination", "theta_step_deg"): ("theta_step_deg", 0.0, 180.0, True, False),
-    "v_inf_km_s": ("v_inf_km_s (a flyby needs a hyperbolic arrival)", 0.0, 1e3, True, False),
-    "workers": ("limit", "analysis.search", "MAX_WORKERS", 1, "workers"),
-    "young_gpa": ("scenario", "young_modulus_pa", 1e9, "young_gpa"),
+    "atol": ("SCENARIO", "atol", 1.0, "atol"),
+    "rtol": ("SCENARIO", "rtol", 1.0, "rtol"),
+    ("replay", "atol"): ("ARGUMENTS", "replay_atol", 1.0, "atol"),
+    ("replay", "rtol"): ("ARGUMENTS", "replay_rtol", 1.0, "rtol"),
+    "damping_ratio": ("SCENARIO", "damping_ratio", 1.0, "damping_ratio"),
+    "density_kg_m3": ("ARGUMENTS", "tether_density_kg_m3", 1.0, "tether_density_kg_m3"),
+    "diameter_mm": ("ARGUMENTS", "diameter_mm", 1.0, "diameter_mm"),
+    "domain_id": ("ARGUMENTS", "domain_id", 1.0, "domain_id"),
+    "foxglove": ("ARGUMENTS", "foxglove", 1.0, "foxglove"),
+    "hill_fraction": ("CASE", "hill_fraction", 1.0, "hill_fraction"),
+    "length_cap_km": ("CASE", "length_cap_m", _KM, "length_cap_km"),
+    "length_km": ("SCENARIO", "tether_length_m", _KM, "length_km"),
+    "line_density_kg_km": ("ARGUMENTS", "line_density_kg_km", 1.0, "line_density_kg_km"),
+    "main_mass_kg": ("SCENARIO", "main_spacecraft_mass_kg", 1.0, "main_mass_kg"),
+    "payload_mass_kg": ("SCENARIO", "payload_mass_kg", 1.0, "payload_mass_kg"),
+    "max_evaluations": ("ARGUMENTS", "max_evaluations", 1.0, "max_evaluations"),
+    "mu_m3_s2": ("ARGUMENTS", "mu_m3_s2", 1.0, "mu_m3_s2"),
+    "orbits": ("ARGUMENTS", "orbits", 1.0, "orbits"),
+    "orientations": ("ARGUMENTS", "orientations", 1.0, "orientations"),
+    "periapsis_km": ("ARGUMENTS", "periapsis_km", 1.0, "periapsis_km"),   # and above the planet's surface
+    "phi0_deg": ("SCENARIO", "phi0_deg", 1.0, "phi0_deg"),
+    "phi_rate0_deg_s": ("SCENARIO", "phi_rate0_deg_s", 1.0, "phi_rate0_deg_s"),
+    "phi_max_deg": ("ARGUMENTS", "phi_max_deg", 1.0, "phi_max_deg"),
+    "phi_step_deg": ("ARGUMENTS", "phi_step_deg", 1.0, "phi_step_deg"),
+    "rate0_deg_s": ("SCENARIO", "theta_rate0_deg_s", 1.0, "rate0_deg_s"),
+    "rate_max_deg_s": ("ARGUMENTS", "rate_max_deg_s", 1.0, "rate_max_deg_s"),
+    ("map", "contour", "rate_max_deg_s"): ("ARGUMENTS", "contour_rate_max_deg_s", 1.0, "rate_max_deg_s"),
+    "rate_min_deg_s": ("ARGUMENTS", "rate_min_deg_s", 1.0, "rate_min_deg_s"),
+    "rate_step_deg_s": ("ARGUMENTS", "rate_step_deg_s", 1.0, "rate_step_deg_s"),
+    "real_time_factor": ("SCENARIO", "real_time_factor", 1.0, "real_time_factor"),
+    "safety_factor": ("ARGUMENTS", "safety_factor", 1.0, "safety_factor"),
+    ("simulate", "samples"): ("ARGUMENTS", "trajectory_samples", 1.0, "samples"),
+    ("montecarlo", "samples"): ("ARGUMENTS", "study_samples", 1.0, "samples"),
+    ("montecarlo", "seed"): ("ARGUMENTS", "seed", 1.0, "seed"),
+    ("optimize-control", "seed"): ("CASE", "seed", 1.0, "seed"),
+    "segments": ("ARGUMENTS", "segments", 1.0, "segments"),
+    "step_s": ("SCENARIO", "step_s", 1.0, "step_s"),
+    "survival_orbits": ("ARGUMENTS", "orbits", 1.0, "survival_orbits"),
+    ("optimize-control", "tension_floor_n"): ("CASE", "tension_floor_n", 1.0, "tension_floor_n"),
+    ("optimize-control", "reel_power_cap_w"): ("CASE", "reel_power_cap_w", 1.0, "reel_power_cap_w"),
+    ("bag", "play", "rate"): ("ARGUMENTS", "rate", 1.0, "rate"),
+    ("bag", "play", "wait_subscribers"): ("ARGUMENTS", "wait_subscribers", 1.0, "wait_subscribers"),
+    ("bag", "play", "wait_s"): ("ARGUMENTS", "wait_s", 1.0, "wait_s"),
+    "strength_pa": ("ARGUMENTS", "tether_strength_pa", 1.0, "tether_strength_pa"),
+    "tether_mass_kg": ("SCENARIO", "tether_mass_kg", 1.0, "tether_mass_kg"),
+    ("elastic", "tether_mass_kg"): ("ARGUMENTS", "elastic_tether_mass_kg", 1.0, "tether_mass_kg"),
+    "theta0_deg": ("SCENARIO", "theta0_deg", 1.0, "theta0_deg"),
+    "theta_step_deg": ("ARGUMENTS", "theta_step_deg", 1.0, "theta_step_deg"),
+    ("map", "inclination", "theta_step_deg"): ("ARGUMENTS", "inclination_theta_step_deg", 1.0, "theta_step_deg"),
+    "v_inf_km_s": ("ARGUMENTS", "v_inf_km_s", 1.0, "v_inf_km_s (a flyby needs a hyperbolic arrival)"),
+    "workers": ("ARGUMENTS", "workers", 1.0, "workers"),
+    "young_gpa": ("SCENARIO", "young_modulus_pa", 1e9, "young_gpa"),
 }
 
 
-def option_range(words, dest):
-    """(parameter shown, low, high, low_open, high_open) of option ``dest`` of the command ``words``
-    (a tuple of command words), in the option's unit; None when none is declared."""
-    entry = None
+def option_entry(words, dest):
+    """(core/schema.py entry, scale, shown) of option ``dest`` of the command ``words`` (a tuple of
+    command words); None when none is declared."""
     for n in range(len(words), -1, -1):
-        entry = OPTION_RANGES.get(tuple(words[:n]) + (dest,) if n else dest)
-        if entry is not None:
-            break
-    if entry is None or entry[0] not in ("scenario", "case", "limit"):
-        return entry
-    if entry[0] == "limit":
-        import importlib
-        _, module, constant, low, shown, *low_open = entry
-        return (shown, low, getattr(importlib.import_module("tether_capture." + module), constant),
-                bool(low_open and low_open[0]), False)
-    source, name, scale, shown = entry
-    if source == "scenario":
-        from ..scenario import ALL_SCHEMA as schema
-    else:
-        from ..analysis.control import CASE_SCHEMA as schema
-    _, lo, hi, lo_open, hi_open = schema[name][2]
-    return (shown, lo / scale, hi / scale, lo_open, hi_open)
+        ref = OPTION_RANGES.get(tuple(words[:n]) + (dest,) if n else dest)
+        if ref is not None:
+            table, name, scale, shown = ref
+            return getattr(schema, table)[name], scale, shown
+    return None
+
+
+def option_range(words, dest):
+    """(parameter shown, low, high, low_open, high_open) of option ``dest`` of the command ``words``,
+    in the option's unit; None when none is declared."""
+    found = option_entry(words, dest)
+    if found is None:
+        return None
+    entry, scale, shown = found
+    return (shown, entry.low / scale, entry.high / scale, entry.low_open, entry.high_open)
 
 
 def check_option_range(words, dest, kind, value) -> None:
     """The value of option ``dest`` of the command ``words`` in its declared range (InputError naming
     the parameter); an option without one is passed (test_cli.py fails on it)."""
-    rng = option_range(words, dest)
-    if rng is None:
+    found = option_entry(words, dest)
+    if found is None:
         return
-    from ..core import errors
-    shown, lo, hi, lo_open, hi_open = rng
+    entry, scale, shown = found
     if kind is int:
-        errors.integer_at_least(shown, value, int(math.ceil(lo)))
-    errors.in_range(shown, value, lo, hi, low_open=lo_open, high_open=hi_open)
+        from ..core import errors
+        errors.integer_at_least(shown, value, int(math.ceil(entry.low / scale)))
+    entry.within(value, shown, scale)
 
 
 def json_safe(obj):
@@ -253,7 +247,7 @@ def set_domain_id(domain_id):
 def add_capture_args(ap, default="margin",
                      help="capture rule: e2 < 1, e2 < 0.995 (default, eq 38), bound with apoapsis <= k Hill "
                           "radii, or bound and surviving the Sun's tide (three-body propagation)",
-                     rules=("bound", "margin", "stable", "survives")):
+                     rules=schema.CAPTURE_RULES):
     """--capture bound|margin|stable|survives, the stable rule's k and the survives rule's orbits
     (core/capture.py)."""
     ap.add_argument("--capture", choices=rules, default=default, help=help)
@@ -267,9 +261,8 @@ def add_capture_args(ap, default="margin",
 
 def checked_hill_fraction(value: float) -> float:
     """--hill-fraction, in its range (OPTION_RANGES: a control case file's, (0, 10] Hill radii)."""
-    from ..core import errors
-    shown, lo, hi, lo_open, hi_open = option_range((), "hill_fraction")
-    return errors.in_range(shown, value, lo, hi, low_open=lo_open, high_open=hi_open)
+    entry, scale, shown = option_entry((), "hill_fraction")
+    return entry.within(value, shown, scale)
 
 
 def capture_rule(args):
@@ -381,7 +374,7 @@ def add_flyby_args(ap, rate_required=True):
     ap.add_argument("--v-inf-km-s", type=float, default=None, help="override Table 2's v_inf")
     ap.add_argument("--periapsis-km", type=float, default=None, help="override Table 2's r_p")
     ap.add_argument("--mu-m3-s2", type=float, default=None, help="override Table 2's mu")
-    ap.add_argument("--integrator", choices=INTEGRATORS, default="compiled")
+    ap.add_argument("--integrator", choices=INTEGRATORS, default=schema.DEFAULT_INTEGRATOR)
     ap.add_argument("--rtol", type=float, default=1e-9)
     ap.add_argument("--atol", type=float, default=1e-9)
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -390,7 +383,7 @@ def add_flyby_args(ap, rate_required=True):
 
 
 def add_gravity_arg(ap):
-    ap.add_argument("--gravity", choices=("second-order", "exact"), default="second-order",
+    ap.add_argument("--gravity", choices=schema.GRAVITY_MODELS, default=schema.SCENARIO["gravity"].default,
                     help="eqs (13)-(15) (default) or exact point-mass gravity with the centre of mass free "
                          "(core/exact_gravity.py, rigid tether only)")
 
@@ -402,7 +395,7 @@ def flyby_from_args(args):
     from dataclasses import replace
 
     from .. import data
-    from ..core import Arrival, Material, errors
+    from ..core import Arrival, Material, schema
     from ..core.capture import check_flyby
 
     ps = data.paper_system()
@@ -411,9 +404,8 @@ def flyby_from_args(args):
         arrival = Arrival(
             arrival.mu if args.mu_m3_s2 is None else args.mu_m3_s2,
             arrival.v_infinity if args.v_inf_km_s is None else args.v_inf_km_s * 1e3,
-            arrival.periapsis_radius if args.periapsis_km is None else errors.in_range(
-                "periapsis_km", args.periapsis_km, data.planet_radius(args.planet) / 1e3, 1e10,
-                low_open=True) * 1e3)
+            arrival.periapsis_radius if args.periapsis_km is None else schema.ARGUMENTS["periapsis_km"].within(
+                args.periapsis_km, low=data.planet_radius(args.planet) / 1e3) * 1e3)
     material = Material(
         ps.material.strength if args.strength_pa is None else args.strength_pa,
         ps.material.density if args.density_kg_m3 is None else args.density_kg_m3,

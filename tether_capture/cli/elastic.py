@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 
+from ..core import schema
 from ._common import emit, hill_fields, hill_text, verdict, verdict_status, add_flyby_args, flyby_from_args
 
 NAME = "elastic"
@@ -13,9 +14,9 @@ def add_arguments(el):
     add_flyby_args(el)
     el.add_argument("--young-gpa", type=float, default=100.0, help="Young's modulus E, at most 1e4 GPa (default 100 GPa)")
     el.add_argument("--damping-ratio", type=float, default=1e-3, help="axial damping ratio (default 0.001)")
-    el.add_argument("--tabulated", choices=("stretched", "unstretched"), default="stretched",
+    el.add_argument("--tabulated", choices=schema.TABULATED_LENGTHS, default=schema.SCENARIO["tabulated_length"].default,
                     help="the tether length is the settled length at the start (default) or the rest length")
-    el.add_argument("--start", choices=("settled", "slack"), default="settled")
+    el.add_argument("--start", choices=schema.ELASTIC_STARTS, default=schema.SCENARIO["elastic_start"].default)
     el.add_argument("--segments", type=int, default=0,
                     help="also run the lumped-mass chain with N segments, 1..64 (default 0: no chain)")
     el.add_argument("--tether-mass-kg", type=float, default=None,

@@ -4,6 +4,7 @@ from __future__ import annotations
 import signal
 from pathlib import Path
 
+from ..core import schema
 from ._common import EXIT_OK, emit, fail, StopOnSignal, add_capture_args, checked_hill_fraction
 
 NAME = "montecarlo"
@@ -25,7 +26,7 @@ def add_arguments(mo):
     add_capture_args(mo, default=None,
                      help="the rule of captured_fraction: e2 < 1 (the file's default, bound), e2 < 0.995, "
                           "or bound with apoapsis <= k Hill radii (stable)",
-                     rules=("bound", "margin", "stable"))
+                     rules=schema.CAPTURE_RULES_UNPROPAGATED)
 
 def main(args):
     from dataclasses import replace

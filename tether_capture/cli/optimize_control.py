@@ -4,6 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..core import schema
 from ._common import EXIT_OK, EXIT_FAILED, emit, StopOnSignal
 
 NAME = "optimize-control"
@@ -12,7 +13,7 @@ HELP = "Table 4: commanded-length optimisation for a controlled capture"
 
 def add_arguments(oc):
     oc.add_argument("case", help="a case file, e.g. config/control/table4_case1.yaml")
-    oc.add_argument("--optimizer", choices=("dual_annealing", "differential_evolution", "polish"), default=None,
+    oc.add_argument("--optimizer", choices=schema.OPTIMIZERS, default=None,
                     help="the global search after the SLSQP polish of the nominal profile, or polish alone "
                          "(default: the case file's, dual_annealing)")
     oc.add_argument("--seed", type=int, default=None, help="the optimiser's seed (default: the case file's)")
@@ -26,10 +27,10 @@ def add_arguments(oc):
     oc.add_argument("--out", default=None, help="output directory (default out/control_<case>)")
     oc.add_argument("--no-progress", action="store_true")
     oc.add_argument("--json", action="store_true")
-    oc.add_argument("--capture", choices=("bound", "margin", "stable"), default=None,
+    oc.add_argument("--capture", choices=schema.CAPTURE_RULES_UNPROPAGATED, default=None,
                     help="capture rule (default: the case file's, margin)")
     oc.add_argument("--hill-fraction", type=float, default=None, help="k of --capture stable (default 0.5)")
-    oc.add_argument("--gravity", choices=("second-order", "exact"), default=None,
+    oc.add_argument("--gravity", choices=schema.GRAVITY_MODELS, default=None,
                     help="eqs (13)-(15) (the case file's default) or exact point-mass gravity on the reeled "
                          "tether, centre of mass free (core/exact_gravity.py; about 0.3 s a flyby)")
 

@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..core import schema
 from ._common import EXIT_OK, EXIT_FAILED, EXIT_NOT_STARTED, emit, StopOnSignal, hill_fields, hill_text, orbit_lines
 
 NAME = "run"
@@ -14,11 +15,11 @@ HELP = "a scenario through the ROS 2 node suite, in one process"
 def add_arguments(r):
     r.add_argument("scenario", help="a scenario file (ROS params YAML), e.g. config/scenarios/table3_venus.yaml")
     r.add_argument("--no-controller", action="store_true", help="leave tension_command to an outside node")
-    r.add_argument("--mode", choices=("lockstep", "free_run"), default=None, help="override the scenario's mode")
+    r.add_argument("--mode", choices=schema.MODES, default=None, help="override the scenario's mode")
     r.add_argument("--step-s", type=float, default=None, help="override the scenario's step")
     r.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID for this run")
     r.add_argument("--record", default=None, metavar="BAG", help="record every topic to a new rosbag2 bag")
-    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage (default mcap)")
+    r.add_argument("--storage", choices=schema.BAG_STORAGES, default=schema.BAG_STORAGES[0], help="bag storage (default mcap)")
     r.add_argument("--tension-from", default=None, metavar="BAG",
                    help="open loop: play a recorded bag's tension_command stream instead of the controller")
     r.add_argument("--length-from", default=None, metavar="BAG",

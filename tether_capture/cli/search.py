@@ -5,6 +5,7 @@ import signal
 import time
 from pathlib import Path
 
+from ..core import schema
 from ._common import (EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, capture_rule,
                       survival_orbits, INTEGRATORS)
 
@@ -19,7 +20,7 @@ def add_arguments(se):
     se.add_argument("--rate-step-deg-s", type=float, default=0.01)
     se.add_argument("--rate-max-deg-s", type=float, default=0.40)
     se.add_argument("--rate-min-deg-s", type=float, default=0.0)
-    se.add_argument("--integrator", choices=INTEGRATORS, default="compiled")
+    se.add_argument("--integrator", choices=INTEGRATORS, default=schema.DEFAULT_INTEGRATOR)
     se.add_argument("--workers", type=int, default=None, help="grid rows computed at once (default: all cores): threads of this process "
                     "on the compiled second-order path, processes on the others")
     se.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")

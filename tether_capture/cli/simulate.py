@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from ..core import schema
 from ._common import (emit, hill_fields, hill_text, verdict, verdict_status, add_flyby_args, flyby_from_args,
                       exact_dict)
 
@@ -18,7 +19,7 @@ def add_arguments(s):
     g.add_argument("--diameter-mm", type=float, default=None, help="tether diameter, Table 1 material")
     s.add_argument("--out", default=None, help="output prefix (default: out/simulate_<planet>); a directory "
                    "(an existing one, or a path ending in /) gets simulate_<planet>.* inside it")
-    s.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format")
+    s.add_argument("--format", choices=schema.TRAJECTORY_FORMATS, default=schema.TRAJECTORY_FORMATS[0], help="trajectory file format")
     s.add_argument("--samples", type=int, default=1001, help="trajectory samples, uniform in true anomaly")
     s.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
 

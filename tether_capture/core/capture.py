@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .schema import CAPTURE_RULES
+
 BOUND_ECCENTRICITY = 1.0            # e2 below this: an elliptic (bound) orbit
 DESIGN_MARGIN_ECCENTRICITY = 0.995  # eq (38): min e2 < 0.995
 
@@ -44,7 +46,7 @@ def meets_design_margin(eccentricity: float, threshold: float = DESIGN_MARGIN_EC
 #         nor comes below the surface plus the atmosphere margin: the Sun's tide can drive the
 #         periapsis of a very eccentric orbit into the planet within a few orbits, so "stable"
 #         (apoapsis inside k r_H) is not the same as surviving.
-CAPTURE_CRITERIA = ("bound", "margin", "stable", "survives")
+CAPTURE_CRITERIA = CAPTURE_RULES   # core/schema.py
 DEFAULT_CAPTURE_CRITERION = "margin"
 STABLE_HILL_FRACTION = 0.5   # k: stable when apoapsis <= k r_H
 

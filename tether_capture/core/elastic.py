@@ -29,14 +29,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import errors, kernels as K
+from . import errors, kernels as K, schema
 from .exact_gravity import dense_extremum
 from .flyby import DEFAULT_TOLERANCE, Flyby, LengthControl, solve, summarize
 from .sizing import SIZING_TOLERANCE, size_tether
 from .system import Material, diameter_from_area
 
-TABULATED = ("unstretched", "stretched")
-STARTS = ("settled", "slack")
+TABULATED = schema.TABULATED_LENGTHS
+STARTS = schema.ELASTIC_STARTS
 DEFAULT_YOUNG_PA = 100e9
 DEFAULT_DAMPING_RATIO = 1e-3
 ELASTIC = LengthControl(K.MODE_ELASTIC)
@@ -52,12 +52,12 @@ class Elasticity:
 
     def __post_init__(self):
         errors.positive("young_modulus_pa", self.young_pa)
-        errors.in_range("damping_ratio", self.damping_ratio, 0.0, 1.0)
+        schema.SCENARIO["damping_ratio"].within(self.damping_ratio)
         if self.tabulated not in TABULATED:
             raise errors.InputError("tabulated_length", self.tabulated, "one of " + ", ".join(TABULATED))
         if self.start not in STARTS:
             raise errors.InputError("elastic_start", self.start, "one of " + ", ".join(STARTS))
-        errors.in_range("slack_ratio", self.slack_ratio, 0.5, 1.0, low_open=False)
+        schema.ARGUMENTS["slack_ratio"].within(self.slack_ratio)
 
 
 def elastic_params(flyby: Flyby, material: Material, elasticity: Elasticity, tether_mass: float, rest_length: float):

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import errors
+from . import errors, schema
 from .extrema import BOUND_SAFETY, interval_bounds
 from .flyby import Flyby
 from .conic import true_anomaly_at
@@ -51,7 +51,7 @@ from .kernels import (BODY_MAIN, BODY_PAYLOAD, conic_anomaly_rate, conic_of, con
                       distances_from_masses, eccentricity_vector, nominal_length, tension_scale)
 from .system import Material, diameter_from_area
 
-GRAVITY_MODELS = ("second-order", "exact")
+GRAVITY_MODELS = schema.GRAVITY_MODELS
 GRAVITY_SECOND_ORDER = 0
 GRAVITY_EXACT = 1
 EXACT_TOLERANCE = 1e-12
@@ -397,10 +397,7 @@ def solve_exact(flyby: Flyby, tether_mass: float | None = None, gravity: str = "
     """
     from scipy.integrate import solve_ivp
 
-    if integrator not in ("compiled", "scipy"):
-        raise errors.InputError("integrator", integrator, "compiled or scipy")
-    errors.in_range("rtol", rtol, 1e-14, 1e-2)
-    errors.in_range("atol", atol, 1e-16, 1e-2)
+    schema.check_solver(integrator, rtol, atol)
     model = gravity_model(gravity)
     mt = flyby.system.tether_mass if tether_mass is None else errors.non_negative("tether_mass_kg", tether_mass)
     conic = flyby.conic
@@ -698,8 +695,7 @@ def solve_reeled(flyby: Flyby, gravity: str = "exact", rtol: float = EXACT_TOLER
 
     from .kernels import mass_parameters
 
-    errors.in_range("rtol", rtol, 1e-14, 1e-2)
-    errors.in_range("atol", atol, 1e-16, 1e-2)
+    schema.check_solver("compiled", rtol, atol)
     model = gravity_model(gravity)
     conic = flyby.conic
     units = Units(conic.periapsis_radius, math.sqrt(conic.periapsis_radius ** 3 / conic.mu), conic.mu)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import dop853, errors, extrema, kernels as K, ode
+from . import dop853, errors, extrema, kernels as K, ode, schema
 from .capture import DESIGN_MARGIN_ECCENTRICITY, Validity, first_negative
 from .arrival import Arrival
 from .conic import Conic
@@ -135,8 +135,8 @@ class Flyby:
                    margin_rad: float = math.radians(30.0), control: LengthControl = RIGID):
         """The paper's flyby: from f0 = margin - acos(-1/e) to -f0 (Table 1)."""
         conic = arrival.conic
-        f0 = conic.flyby_start_anomaly(errors.in_range(
-            "asymptote_margin_rad", margin_rad, 0.0, conic.asymptote_anomaly, low_open=True, high_open=True))
+        f0 = conic.flyby_start_anomaly(schema.SCENARIO["asymptote_margin_deg"].within(
+            margin_rad, "asymptote_margin_rad", 180.0 / math.pi, high=conic.asymptote_anomaly))
         return cls(conic, system, initial, f0, -f0, control)
 
     def with_system(self, system: TetherSystem) -> "Flyby":
@@ -262,10 +262,7 @@ def make_solver(integrator: str, y0, f0, f1, p, nf, nl, rtol, atol) -> ode.OdeSo
 
 def solve_args(flyby: Flyby, integrator: str, rtol: float, atol: float):
     """What ``solve`` refuses: an unknown integrator, tolerances out of range (InputError)."""
-    if integrator not in INTEGRATORS:
-        raise errors.InputError("integrator", integrator, " or ".join(INTEGRATORS))
-    errors.in_range("rtol", rtol, 1e-14, 1e-2)
-    errors.in_range("atol", atol, 1e-16, 1e-2)
+    schema.check_solver(integrator, rtol, atol)
 
 
 def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,

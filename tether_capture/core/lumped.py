@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import errors, kernels as K
+from . import errors, kernels as K, schema
 from .conic import true_anomaly_at
 from .elastic import Elasticity, elastic_flyby
 from .exact_gravity import dense_extremum
@@ -34,7 +34,7 @@ from .system import Material
 # The cost guard on the chain: its stiff axial modes set the step (a segment N times shorter rings
 # N times faster) and every step moves N + 1 masses, so the work grows as N^2: 8 segments take
 # about 16 s, 64 about 64 times that; 2000 would take days.
-MAX_SEGMENTS = 64
+MAX_SEGMENTS = schema.ARGUMENTS["segments"].high   # core/schema.py
 
 LUMPED_TOLERANCE = 1e-10
 

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import math
 
-from . import errors
+from . import errors, schema
 from .capture import DESIGN_MARGIN_ECCENTRICITY
 
-POLICIES = ("minimum_eccentricity", "first_crossing", "true_anomaly")
+POLICIES = schema.RELEASE_POLICIES
 
 
 class ReleaseMonitor:
@@ -25,8 +25,7 @@ class ReleaseMonitor:
         if policy not in POLICIES:
             raise errors.InputError("release_policy", policy, "one of " + ", ".join(POLICIES))
         self.policy = policy
-        self.threshold = errors.in_range("capture_eccentricity", threshold, 0.0, 1.0, low_open=True,
-                                         high_open=True)
+        self.threshold = schema.SCENARIO["capture_eccentricity"].within(threshold)
         if policy == "true_anomaly":
             self.true_anomaly = errors.finite("release_true_anomaly", true_anomaly)
         else:

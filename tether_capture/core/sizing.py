@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit
 
-from . import dop853, errors, extrema, kernels as K
+from . import dop853, errors, extrema, kernels as K, schema
 from .flyby import (EXTREMUM_XTOL, DEFAULT_TOLERANCE, MAX_STEPS, Flyby, FlybySummary, IntegrationError, Solution,
                     solve, solve_args, summarize)
 from .system import Material, diameter_from_area
@@ -272,7 +272,7 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
     ``f_limit`` restricts T_max to f <= f_limit (a controlled manoeuvre is sized
     up to its release point); the default is the whole flyby.
     """
-    errors.in_range("sizing_tolerance", tolerance, 1e-14, 1e-2)
+    schema.ARGUMENTS["sizing_tolerance"].within(tolerance)
     t0 = time.perf_counter()
     length = flyby.system.length
     area = 0.0

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from . import errors
+from . import errors, schema
 
 
 @dataclass(frozen=True)
@@ -18,7 +18,8 @@ class Material:
     def __post_init__(self):
         object.__setattr__(self, "strength", errors.positive("tether_strength_pa", self.strength))
         object.__setattr__(self, "density", errors.positive("tether_density_kg_m3", self.density))
-        object.__setattr__(self, "safety_factor", errors.at_least("safety_factor", self.safety_factor, 1.0))
+        object.__setattr__(self, "safety_factor", schema.ARGUMENTS["safety_factor_min"].within(
+            self.safety_factor, "safety_factor"))
 
     def area_for(self, tension: float) -> float:
         """Eq (30): A = F T_max / sigma_ut (m^2)."""

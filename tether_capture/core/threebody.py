@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import errors
+from . import errors, schema
 from .hill import Heliocentric
 
 ESCAPE_HILL_RADII = 3.0
@@ -221,7 +221,7 @@ def flyby_plane_rotation(eccentricity: float, v_inf_along_planet_velocity: bool)
     rotating frame so that the incoming asymptote's velocity points along +y (the planet's
     heliocentric velocity; a Hohmann arrival at an inner planet, which the spacecraft
     overtakes) or along -y (an outer planet, which catches the spacecraft up)."""
-    errors.in_range("eccentricity", eccentricity, 1.0, math.inf, low_open=True)
+    schema.ARGUMENTS["hyperbolic_eccentricity"].within(eccentricity, "eccentricity")
     # velocity direction on the incoming asymptote, f -> -acos(-1/e): (sqrt(1 - 1/e^2), e - 1/e)
     vin = math.atan2(eccentricity - 1.0 / eccentricity, math.sqrt(1.0 - 1.0 / eccentricity ** 2))
     target = 0.5 * math.pi if v_inf_along_planet_velocity else -0.5 * math.pi

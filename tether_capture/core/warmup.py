@@ -129,6 +129,7 @@ def closed_loop():
 def exact_gravity():
     """The exact-gravity flyby, its summary and its invariants; the reeled tether under the length
     law with exact and with second-order gravity (exact_gravity.controlled_summary)."""
+    from . import schema
     from .exact_gravity import controlled_summary, invariants, simulate_exact, solve_exact
 
     fb = _venus_flyby()[1]
@@ -136,7 +137,7 @@ def exact_gravity():
     s = solve_exact(fb, gravity="exact")
     invariants(s.state(0.0), s.q, s.glx, s.glw)
     law = _length_law(fb)
-    for gravity in ("exact", "second-order"):
+    for gravity in reversed(schema.GRAVITY_MODELS):
         controlled_summary(law, gravity)
 
 

@@ -17,10 +17,11 @@ from . import environment  # noqa: F401  (before rclpy)
 from rclpy.node import Node
 
 from . import qos, wire
+from ..core import schema
 
 CLOCK_TOPIC = "/clock"
-MAX_RATE = 1e9               # the ceilings of bag play --rate and --wait-s (cli/_common.OPTION_RANGES)
-MAX_WAIT_S = 3600.0
+MAX_RATE = schema.ARGUMENTS["rate"].high     # the ceilings of bag play --rate and --wait-s (core/schema.py)
+MAX_WAIT_S = schema.ARGUMENTS["wait_s"].high
 SLEEP_SLICE_S = 0.1          # the longest sleep between two checks of a stop
 FLUSH_S = 10.0               # at the end: the longest wait for the subscribers' acknowledgements
 

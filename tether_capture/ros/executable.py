@@ -41,7 +41,7 @@ def usage(make) -> str:
     names = NODE_PARAMETERS.get(role)
     if names:
         lines += ["", "parameters:"]
-        lines += [f"  {name:28s} {ALL_SCHEMA[name][3]}" for name in names]
+        lines += [f"  {name:28s} {ALL_SCHEMA[name].description}" for name in names]
     return "\n".join(lines)
 
 

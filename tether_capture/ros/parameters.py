@@ -24,17 +24,16 @@ def descriptor(name: str, read_only: bool = True) -> ParameterDescriptor:
     Typing is dynamic so that ``step_s: 20`` (an integer in YAML) is taken as 20.0;
     ``check_value`` enforces the type.
     """
-    kind, _, check, doc = ALL_SCHEMA[name]
-    kw = {"description": doc, "read_only": read_only, "dynamic_typing": True}
-    if check and check[0] == "range" and math.isfinite(check[1]) and math.isfinite(check[2]):
-        lb, hb = "(" if check[3] else "[", ")" if check[4] else "]"
-        kw["additional_constraints"] = f"in {lb}{check[1]:g}, {check[2]:g}{hb}"
-        if kind is float:
-            kw["floating_point_range"] = [FloatingPointRange(from_value=float(check[1]), to_value=float(check[2]))]
-        elif kind is int and check[2] < 2**62:
-            kw["integer_range"] = [IntegerRange(from_value=int(check[1]), to_value=int(check[2]))]
-    if check and check[0] == "choice":
-        kw["additional_constraints"] = "one of " + ", ".join(check[1])
+    e = ALL_SCHEMA[name]
+    kw = {"description": e.description, "read_only": read_only, "dynamic_typing": True}
+    if e.has_range and math.isfinite(e.low) and math.isfinite(e.high):
+        kw["additional_constraints"] = "in " + e.range_text()
+        if e.kind is float:
+            kw["floating_point_range"] = [FloatingPointRange(from_value=float(e.low), to_value=float(e.high))]
+        elif e.kind is int and e.high < 2**62:
+            kw["integer_range"] = [IntegerRange(from_value=int(e.low), to_value=int(e.high))]
+    if e.choices is not None:
+        kw["additional_constraints"] = e.allowed()
     return ParameterDescriptor(**kw)
 
 
@@ -54,7 +53,7 @@ def declare_node_parameters(node, role: str, defaults: dict | None = None) -> Sc
     live = LIVE_PARAMETERS.get(role, ())
     values = {}
     for name in NODE_PARAMETERS[role]:
-        default = ALL_SCHEMA[name][1]
+        default = ALL_SCHEMA[name].default
         if defaults and name in defaults:
             default = defaults[name]
         try:

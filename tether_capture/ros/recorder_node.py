@@ -155,7 +155,7 @@ def _recorder_from_parameters(**kw):
 
     from rcl_interfaces.msg import ParameterDescriptor
 
-    from ..core import InputError
+    from ..core import InputError, schema
     from ..scenario import load_scenario
     from .. import bag as bagmod
 
@@ -176,8 +176,8 @@ def _recorder_from_parameters(**kw):
         probe.destroy_node()
     if not path:
         raise InputError("bag_path", path, "a path for the new bag")
-    if storage not in ("mcap", "sqlite3"):
-        raise InputError("storage", storage, "one of mcap, sqlite3")
+    if storage not in schema.BAG_STORAGES:
+        raise InputError("storage", storage, "one of " + ", ".join(schema.BAG_STORAGES))
     run_options = {"executable": ROLE}
     if options_text:
         try:
