@@ -153,3 +153,202 @@ def test_a_run_is_captured_by_the_one_rule():
     assert not run_captured(0.99, fault=stepper.FAULT_SLACK_TETHER)
     assert not run_captured(DESIGN_MARGIN_ECCENTRICITY)  # the margin is strict: e2 < 0.995
     assert run_captured(0.9989, 0.999) and not run_captured(0.9991, 0.999)
+
+
+# --- one schema: every range and every choice in core/schema.py ---------------------------------------
+SCHEMA_FILE = PACKAGE / "core" / "schema.py"
+_RANGE_CALLS = {"in_range", "at_least", "F", "Entry"}
+
+
+def _choice_sets():
+    """The choice tuples of core/schema.py (and the integrators' names), as sets of strings."""
+    from tether_capture.core import schema
+    sets = [set(schema.INTEGRATORS)]
+    for value in vars(schema).values():
+        if isinstance(value, tuple) and len(value) > 1 and all(isinstance(v, str) for v in value):
+            sets.append(set(value))
+    return sets
+
+
+def _is_number(node) -> bool:
+    if isinstance(node, ast.UnaryOp):
+        node = node.operand
+    return isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool)
+
+
+def _schema_offences(path: Path, choice_sets) -> list:
+    """Range checks with a number typed as a bound, and tuples, lists or sets of a choice's names,
+    in one source file."""
+    hits = []
+    where = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path.name
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call):
+            f = node.func
+            name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", None)
+            bounds = node.args[2:] + [k.value for k in node.keywords if k.arg in ("low", "high")]
+            if name in _RANGE_CALLS and any(_is_number(b) for b in bounds):
+                hits.append(f"{where}:{node.lineno}: {ast.unparse(node)[:80]}")
+        elif isinstance(node, (ast.Tuple, ast.List, ast.Set)) and len(node.elts) > 1:
+            words = [e.value for e in node.elts if isinstance(e, ast.Constant) and isinstance(e.value, str)]
+            if len(words) == len(node.elts) and any(set(words) <= s for s in choice_sets):
+                hits.append(f"{where}:{node.lineno}: {ast.unparse(node)[:80]}")
+    return hits
+
+
+def test_the_scan_finds_a_range_or_a_choice_typed_outside_the_schema(tmp_path):
+    """The scan below finds what it is meant to find (a scan that finds nothing proves nothing)."""
+    bad = tmp_path / "bad.py"
+    bad.write_text("from tether_capture.core import errors\n"
+                   "errors.in_range('step_s', 1.0, 0.0, 3600.0, low_open=True)\n"
+                   "GRAVITY = ('second-order', 'exact')\n"
+                   "ok = errors.in_range('x', 1.0, LOW, HIGH)\n"
+                   "WORDS = ('exact', 'pause')\n")
+    hits = _schema_offences(bad, _choice_sets())
+    assert len(hits) == 2 and "bad.py:2:" in hits[0] and "bad.py:3:" in hits[1], hits
+
+
+def test_every_range_and_choice_is_written_only_in_the_schema():
+    """No range check with a number typed as its bound and no tuple of a choice's names outside
+    core/schema.py: the command line, scenario files, control cases, dispersion files, the core's
+    and the analyses' arguments all check through its entries (a computed bound, such as the
+    planet's surface or a flyby's asymptote, is not a typed one)."""
+    sets = _choice_sets()
+    assert {"second-order", "exact"} in sets and {"bound", "margin", "stable", "survives"} in sets
+    hits = [h for p in sorted(PACKAGE.rglob("*.py")) if p != SCHEMA_FILE for h in _schema_offences(p, sets)]
+    assert not hits, "\n".join(hits)
+
+
+def test_the_command_line_and_the_files_refuse_a_value_by_the_same_entry():
+    """One entry, one range: theta0_deg out of range is refused with the same range by a scenario
+    file, a control case file and the command line's view."""
+    from tether_capture.analysis.control import case_from_dict
+    from tether_capture.cli._common import check_option_range
+    from tether_capture.core import InputError, schema
+    from tether_capture.scenario import scenario_from_dict
+
+    messages = []
+    for refuse in (lambda: scenario_from_dict({"planet": "venus", "theta0_deg": 400.0}),
+                   lambda: case_from_dict({"planet": "venus", "tether_length_m": 1e5, "tether_line_density_kg_m": 1e-3,
+                                           "theta0_deg": 400.0, "nodes": 4}),
+                   lambda: check_option_range(("simulate",), "theta0_deg", float, 400.0)):
+        with pytest.raises(InputError) as exc:
+            refuse()
+        messages.append(str(exc.value))
+    assert all(m.startswith("theta0_deg = 400.0 is invalid: allowed [-360, 360]") for m in messages), messages
+    assert schema.SCENARIO["theta0_deg"].range_text() == "[-360, 360]"
+
+
+# --- TetherState described once: its .msg file ------------------------------------------------------------
+def _tether_state_fields() -> list:
+    from tether_capture.core import msgdefs
+    return [name for _, name in msgdefs.fields("TetherState")]
+
+
+def test_no_tether_state_field_list_outside_the_msg_file():
+    """ros/wire.py's CDR layout, ros/convert.py's field copying, core/stepper.StepState and the bag
+    code take TetherState's fields from the .msg file: none of them names half of its fields in one
+    place (the steppers' ``StepState(...)`` calls are where the core fills the fields, not a list)."""
+    fields = set(_tether_state_fields())
+    assert len(fields) > 20
+    files = [PACKAGE / "ros" / "wire.py", PACKAGE / "ros" / "convert.py", PACKAGE / "core" / "stepper.py",
+             *sorted((PACKAGE / "bag").glob("*.py"))]
+    hits = []
+    for path in files:
+        for top in ast.parse(path.read_text()).body:
+            if isinstance(top, ast.ClassDef) and top.name.endswith("Stepper"):
+                continue
+            named = set()
+            for node in ast.walk(top):
+                if isinstance(node, ast.Attribute):
+                    named.add(node.attr)
+                elif isinstance(node, ast.keyword) and node.arg:
+                    named.add(node.arg)
+                elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                    named.add(node.target.id)
+                elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+                    named.update(node.value.split())
+            if len(named & fields) >= len(fields) // 2:
+                hits.append(f"{path.relative_to(ROOT)}:{top.lineno}: {sorted(named & fields)[:6]}...")
+    assert not hits, hits
+    from tether_capture.core.stepper import StepState
+    import dataclasses
+    names = [f.name for f in dataclasses.fields(StepState)]
+    assert names[:2] == ["sim_time", "step"] and "tension_controlled" in names and "length_mode" not in names
+
+
+_NEW_FIELD = "float64 length_excess            # m, l - L (a field added to the copy)\n"
+
+
+@pytest.mark.slow      # a subprocess that loads the core and writes and reads a bag: about 20 s idle
+def test_a_field_added_to_the_msg_and_filled_by_the_core_reaches_the_bag_export(tmp_path):
+    """docs/extending.md's "a message field": on a copy of the package, a float64 added to
+    TetherState.msg and filled where the core makes its states (core/stepper.py, core/exact_stepper.py):
+    three files. The stepper's states carry it, ros/wire.py writes it into the CDR bytes, a bag
+    records them (bag/writer.py, with the copy's definition) and ``bag export`` puts it in
+    tether_state.csv, with no edit to wire.py, convert.py or bag/. The copy's .msg files stand for the
+    rebuilt interface package (building it is a colcon/pip build of minutes), so the rclpy message
+    classes are not used: the path is the one the lockstep suite takes (the dynamics node publishes
+    wire.py's bytes, the recorder writes them)."""
+    import shutil
+    import subprocess
+    import sys
+
+    copy = tmp_path / "src"
+    shutil.copytree(PACKAGE, copy / "tether_capture", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "msg_defs", copy / "msg_defs")
+    shutil.copytree(ROOT / "config", copy / "config")
+    msg = copy / "msg_defs" / "tether_capture_msgs" / "msg" / "TetherState.msg"
+    text = msg.read_text()
+    assert "\nbool finished" in text
+    msg.write_text(text.replace("\nbool finished", "\n" + _NEW_FIELD + "bool finished"))
+    edits = {"stepper.py": "length_excess=float(s[K.S_LENGTH]) - float(K.nominal_length(self.p)),",
+             "exact_stepper.py": "length_excess=length - self.flyby.system.length,"}
+    for name, kwarg in edits.items():
+        f = copy / "tether_capture" / "core" / name
+        src = f.read_text()
+        assert src.count("return StepState(\n") == 1, name
+        f.write_text(src.replace("return StepState(\n", "return StepState(\n            " + kwarg + "\n"))
+    changed = sorted(str(p.relative_to(copy)) for p in copy.rglob("*") if p.is_file() and p.suffix in (".py", ".msg", ".yaml")
+                     and p.read_bytes() != (ROOT / p.relative_to(copy)).read_bytes())
+    assert changed == ["msg_defs/tether_capture_msgs/msg/TetherState.msg", "tether_capture/core/exact_stepper.py",
+                       "tether_capture/core/stepper.py"]
+    probe = f"""
+import csv, json, math, sys
+from pathlib import Path
+from tether_capture.core import msgdefs
+msgdefs.msg_dirs = lambda: iter([Path({str(msg.parent)!r})])   # the copy's .msg files: read before any use
+from tether_capture.bag.export import export_csv
+from tether_capture.bag.writer import BagWriter
+from tether_capture.ros import wire
+from tether_capture.scenario import make_stepper, scenario_from_dict
+
+rows = {{}}
+for gravity, controller in (("second-order", True), ("exact", False)):
+    stepper = make_stepper(scenario_from_dict({{"planet": "venus", "theta0_deg": 95.0, "theta_rate0_deg_s": 0.16,
+                                                "step_s": 600.0, "gravity": gravity, "controller": controller}}))
+    bag = Path({str(tmp_path)!r}) / ("bag_" + gravity)
+    w = BagWriter(bag, scenario_yaml="")
+    s = stepper.state()
+    for _ in range(4):
+        w.write("/tether_state", int(s.sim_time * 1e9), wire.state_bytes(s))
+        s = stepper.advance()
+    w.close()
+    out = [p for p in export_csv(bag, bag.parent / ("csv_" + gravity)) if p.endswith("tether_state.csv")]
+    rows[gravity] = list(csv.DictReader(open(out[0])))
+print(json.dumps(rows))
+"""
+    proc = subprocess.run([sys.executable, "-c", probe], cwd=copy, capture_output=True, text=True, timeout=600,
+                          env={**__import__("os").environ, "PYTHONPATH": str(copy)})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    import json
+    rows = json.loads(proc.stdout.strip().splitlines()[-1])
+    for gravity, table in rows.items():
+        assert len(table) == 4, gravity
+        for r in table:
+            # the core's l - L, through the CDR bytes, the bag and the export
+            excess = float(r["length"]) - float(r["nominal_length"])
+            assert float(r["length_excess"]) == pytest.approx(excess, abs=1e-9 * float(r["nominal_length"])), r
+        assert list(table[0]).index("length_excess") == list(table[0]).index("rejected_commands") + 1
+    # the controlled tether (the tension held at its first value) leaves L; the rigid one does not
+    assert max(abs(float(r["length_excess"])) for r in rows["second-order"]) > 1.0
+    assert all(float(r["length_excess"]) == 0.0 for r in rows["exact"])

@@ -82,3 +82,37 @@ def fields(name: str) -> list:
         if m:
             out.append((m.group(1), m.group(2)))
     return out
+
+
+# --- a message as a core state holds it ----------------------------------------------------------
+# A core state (core/stepper.StepState, core/stepper.BodyState) holds a message's fields under their
+# own names, with these exceptions: a std_msgs/Header is the simulation time (header.stamp; the frame
+# is the one frame, ros/convert.FRAME_ID), TetherState's length_mode (LENGTH_MODE_*) is whether the
+# tension is controlled, and a geometry_msgs/Vector3 is a tuple (x, y, z).
+HEADER = "std_msgs/Header"
+VECTOR3 = "geometry_msgs/Vector3"
+VECTOR3_FIELDS = (("float64", "x"), ("float64", "y"), ("float64", "z"))
+STATE_ALIASES = {"length_mode": "tension_controlled"}
+HEADER_ATTRIBUTE = "sim_time"
+PRIMITIVE_TYPES = {"float64": float, "float32": float, "bool": bool, "string": str,
+                   **dict.fromkeys(_INTEGER_TYPES, int)}
+
+
+def message_fields(kind: str) -> list:
+    """[(type, field)] of a message type a suite message holds: the suite's own (its .msg file), or
+    a geometry_msgs/Vector3."""
+    if kind in (VECTOR3, "Vector3"):
+        return list(VECTOR3_FIELDS)
+    return fields(kind.rsplit("/", 1)[-1])
+
+
+def state_attribute(kind: str, name: str) -> tuple:
+    """(attribute, python type or None for a nested message) under which a core state holds
+    field ``name`` of type ``kind``."""
+    if kind == HEADER:
+        return HEADER_ATTRIBUTE, float
+    if name in STATE_ALIASES:
+        return STATE_ALIASES[name], bool
+    if kind == VECTOR3:
+        return name, tuple
+    return name, PRIMITIVE_TYPES.get(kind)

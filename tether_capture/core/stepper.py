@@ -8,11 +8,11 @@ cut and both end masses fly their own Keplerian orbits.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, make_dataclass
 
 import numpy as np
 
-from . import dop853, errors, kernels as K
+from . import dop853, errors, kernels as K, schema
 from .conic import KeplerBody, true_anomaly_at
 from . import msgdefs
 from .flyby import DEFAULT_TOLERANCE, Flyby
@@ -75,37 +75,22 @@ def elements_summary(b) -> dict:
             "specific_energy_j_kg": b.specific_energy}
 
 
-@dataclass(frozen=True)
-class StepState:
-    """Everything the dynamics node publishes for one step (SI units)."""
+def _state_fields(message: str = "TetherState") -> list:
+    """StepState's fields: the message's (``msgdefs.state_attribute``: the header is ``sim_time``,
+    ``length_mode`` is ``tension_controlled``, an OrbitalElements a BodyState), in the .msg's order."""
+    out = []
+    for kind, name in msgdefs.fields(message):
+        attr, typ = msgdefs.state_attribute(kind, name)
+        out.append((attr, BodyState if typ is None else typ))
+    # (theta, theta', phi, phi', lambda, lambda'): the integrator's state, not published
+    return out + [("nondimensional", tuple, field(repr=False, default=()))]
 
-    step: int
-    sim_time: float               # s since the start of the flyby (the /clock time)
-    true_anomaly: float
-    time_from_periapsis: float
-    radius: float
-    radial_rate: float
-    true_anomaly_rate: float
-    theta: float
-    theta_rate: float
-    phi: float
-    phi_rate: float
-    length: float
-    length_rate: float
-    nominal_length: float
-    control_tension: float
-    tension_cm: float
-    zero_acceleration_tension: float
-    tension_per_unit_u: float
-    payload: BodyState
-    main_spacecraft: BodyState
-    released: bool
-    tension_controlled: bool
-    fault: int
-    stale_commands: int
-    rejected_commands: int
-    finished: bool
-    nondimensional: tuple = field(repr=False, default=())   # (theta, theta', phi, phi', lambda, lambda')
+
+# Everything the dynamics node publishes for one step (SI units): TetherState.msg's fields, read
+# from the .msg file (a field added there is a field here, and of every state the steppers make)
+StepState = make_dataclass("StepState", _state_fields(), frozen=True)
+StepState.__module__ = __name__
+StepState.__doc__ = "Everything the dynamics node publishes for one step (SI units): TetherState.msg's fields."
 
 
 class FlybyStepper:
@@ -114,7 +99,7 @@ class FlybyStepper:
     def __init__(self, flyby: Flyby, step_s: float, tension_controlled: bool,
                  rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE):
         self.flyby = flyby
-        self.step_s = errors.in_range("step_s", step_s, 0.0, 3600.0, low_open=True)
+        self.step_s = schema.SCENARIO["step_s"].within(step_s)
         self.tension_controlled = bool(tension_controlled)
         self.rtol = float(rtol)
         self.atol = float(atol)

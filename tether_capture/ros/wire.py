@@ -19,6 +19,7 @@ from collections import namedtuple
 from . import environment  # noqa: F401  (before rclpy)
 from rclpy.serialization import deserialize_message
 
+from ..core import msgdefs
 from .convert import FRAME_ID
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little endian, no options
@@ -39,17 +40,58 @@ def _fmt(after_header: str) -> struct.Struct:
     return struct.Struct(f"<4siI{len(_FRAME)}s{_PAD_TO_U64}x" + after_header)
 
 
-# TetherState: step, 16 float64, two OrbitalElements (12 float64 each), released, length_mode,
-# fault, (pad to 4), stale_commands, rejected_commands, finished
-_STATE_BYTES_BEFORE_U32 = _BODY_AT_STEP + 8 + (16 + 24) * 8 + 3
-_STATE = _fmt(f"Q{16 + 24}dBBB{(-_STATE_BYTES_BEFORE_U32) % 4}xIIB")
+# CDR of each primitive: (struct code, size = alignment)
+_PRIMITIVES = {"float64": ("d", 8), "uint64": ("Q", 8), "int64": ("q", 8), "float32": ("f", 4),
+               "uint32": ("I", 4), "int32": ("i", 4), "uint16": ("H", 2), "int16": ("h", 2),
+               "uint8": ("B", 1), "int8": ("b", 1), "bool": ("B", 1), "byte": ("B", 1), "char": ("B", 1)}
+_LENGTH_MODES = msgdefs.constants("TetherState", "LENGTH_MODE_")
+LENGTH_MODE_RIGID, LENGTH_MODE_TENSION = _LENGTH_MODES["LENGTH_MODE_RIGID"], _LENGTH_MODES["LENGTH_MODE_TENSION"]
+
+
+def _packer(message: str):
+    """(struct format after the header, value expressions of a core state ``s``) of ``message``,
+    laid out from its .msg file (core/msgdefs.py; the header is the one written by _fmt): every
+    primitive at its natural alignment, nested messages flattened in place."""
+    fmt, exprs = [], []
+    at = _HEADER_END
+
+    def walk(kind, holder):
+        nonlocal at
+        for ftype, name in msgdefs.message_fields(kind):
+            if ftype == msgdefs.HEADER:
+                continue
+            attr, typ = msgdefs.state_attribute(ftype, name)
+            if ftype == msgdefs.VECTOR3:
+                for i, (vtype, _) in enumerate(msgdefs.VECTOR3_FIELDS):
+                    add(vtype, f"{holder}.{attr}[{i}]")
+            elif typ is None:
+                walk(ftype, f"{holder}.{attr}")
+            elif name in msgdefs.STATE_ALIASES:
+                add(ftype, f"_LENGTH_MODE[bool({holder}.{attr})]")
+            else:
+                add(ftype, f"bool({holder}.{attr})" if ftype == "bool" else f"{holder}.{attr}")
+
+    def add(ftype, expr):
+        nonlocal at
+        code, size = _PRIMITIVES[ftype]
+        pad = (-at) % size
+        fmt.append(f"{pad}x{code}" if pad else code)
+        exprs.append(expr)
+        at += pad + size
+
+    walk(message, "s")
+    return "".join(fmt), exprs
+
+
+_STATE_AFTER_HEADER, _STATE_VALUES = _packer("TetherState")
+_STATE = struct.Struct(f"<4siI{len(_FRAME)}s" + _STATE_AFTER_HEADER)
+_LENGTH_MODE = (LENGTH_MODE_RIGID, LENGTH_MODE_TENSION)
 _CLOCK = struct.Struct("<4siI")
 _LENGTH = _fmt("Qd")
 # TensionCommand: step, tension, saturated, (pad to 8), unsaturated, length_command, k1, k2, min, max
 _TENSION = _fmt(f"QdB{(-(_BODY_AT_STEP + 17)) % 8}x6d")
 _ACK_HEAD = _fmt("Q")
 
-LENGTH_MODE_RIGID, LENGTH_MODE_TENSION = 0, 1   # TetherState.LENGTH_MODE_*
 
 # What the dynamics node reads of an in-process answer delivered directly (guards.wire)
 Ack = namedtuple("Ack", "step participant")
@@ -62,22 +104,13 @@ def stamp_parts(sim_time: float) -> tuple:
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
-def _elements(b) -> tuple:
-    return (b.semi_major_axis, b.eccentricity, b.inclination, b.periapsis_radius, b.apoapsis_radius,
-            b.specific_energy, *b.position, *b.velocity)
-
-
-def state_bytes(s) -> bytes:
-    """The serialized TetherState of a core StepState (what convert.state_msg would give)."""
-    sec, nsec = stamp_parts(s.sim_time)
-    return _STATE.pack(
-        _ENCAPSULATION, sec, nsec, _FRAME, s.step,
-        s.true_anomaly, s.time_from_periapsis, s.radius, s.radial_rate, s.true_anomaly_rate,
-        s.theta, s.theta_rate, s.phi, s.phi_rate, s.length, s.length_rate, s.nominal_length,
-        s.control_tension, s.tension_cm, s.zero_acceleration_tension, s.tension_per_unit_u,
-        *_elements(s.payload), *_elements(s.main_spacecraft),
-        bool(s.released), LENGTH_MODE_TENSION if s.tension_controlled else LENGTH_MODE_RIGID, s.fault,
-        s.stale_commands, s.rejected_commands, bool(s.finished))
+# state_bytes(s): one struct call on the fields in the .msg's order, written out once at import
+# (as namedtuple writes its methods) so that the hot path reads each field directly
+exec(compile("def state_bytes(s):\n"
+             "    sec, nsec = stamp_parts(s.sim_time)\n"
+             f"    return _STATE.pack(_ENCAPSULATION, sec, nsec, _FRAME, {', '.join(_STATE_VALUES)})\n",
+             __file__, "exec"))
+state_bytes.__doc__ = "The serialized TetherState of a core StepState (what convert.state_msg would give)."
 
 
 def clock_bytes(sim_time: float) -> bytes:
