@@ -25,8 +25,6 @@ from .core import InputError, TetherSystem
 from .core import schema
 from .core.capture import DESIGN_MARGIN_ECCENTRICITY
 
-MODES = schema.MODES
-MAX_MASS_KG = schema.MAX_MASS_KG
 
 # The scenario's parameters (core/schema.py's entries), the planets and the capture margin given here
 SCHEMA = schema.view(schema.SCENARIO, planet={"choices": data.planet_names},

@@ -86,7 +86,8 @@ def case_from_dict(raw: dict, source="<dict>") -> ControlCase:
     v = schema.checked_values(raw, CASE_SCHEMA, "case_file", "a known case parameter (" + ", ".join(CASE_SCHEMA) + ")")
     if len(v["node_bounds"]) != 2 or not v["node_bounds"][0] < v["node_bounds"][1]:
         raise InputError("node_bounds", v["node_bounds"], "[lower, upper] with 0 < lower < upper")
-    errors.cost("max_evaluations", v["max_evaluations"], v["max_evaluations"], 1e7, "simulations")
+    errors.cost("max_evaluations", v["max_evaluations"], v["max_evaluations"],
+                schema.ARGUMENTS["max_evaluations"].high, "simulations")
     errors.cost("nodes", v["nodes"], v["nodes"], 1000, "nodes")
     case = ControlCase(v, source)
     case.flyby()

@@ -52,12 +52,8 @@ STABLE_HILL_FRACTION = 0.5   # k: stable when apoapsis <= k r_H
 
 
 def check_criterion(criterion: str) -> str:
-    from .errors import InputError
-
-    c = str(criterion).strip().lower()
-    if c not in CAPTURE_CRITERIA:
-        raise InputError("capture", criterion, "one of " + ", ".join(CAPTURE_CRITERIA))
-    return c
+    from .schema import ARGUMENTS
+    return ARGUMENTS["capture"].choice(str(criterion))
 
 
 def is_stable(eccentricity: float, apoapsis_hill_ratio: float, k: float = STABLE_HILL_FRACTION) -> bool:

@@ -35,10 +35,8 @@ from .flyby import DEFAULT_TOLERANCE, Flyby, LengthControl, solve, summarize
 from .sizing import SIZING_TOLERANCE, size_tether
 from .system import Material, diameter_from_area
 
-TABULATED = schema.TABULATED_LENGTHS
-STARTS = schema.ELASTIC_STARTS
-DEFAULT_YOUNG_PA = 100e9
-DEFAULT_DAMPING_RATIO = 1e-3
+DEFAULT_YOUNG_PA = schema.SCENARIO["young_modulus_pa"].default     # core/schema.py
+DEFAULT_DAMPING_RATIO = schema.SCENARIO["damping_ratio"].default
 ELASTIC = LengthControl(K.MODE_ELASTIC)
 
 
@@ -46,17 +44,15 @@ ELASTIC = LengthControl(K.MODE_ELASTIC)
 class Elasticity:
     young_pa: float = DEFAULT_YOUNG_PA
     damping_ratio: float = DEFAULT_DAMPING_RATIO
-    tabulated: str = "stretched"
-    start: str = "settled"
+    tabulated: str = schema.SCENARIO["tabulated_length"].default
+    start: str = schema.SCENARIO["elastic_start"].default
     slack_ratio: float = 1.0
 
     def __post_init__(self):
         errors.positive("young_modulus_pa", self.young_pa)
         schema.SCENARIO["damping_ratio"].within(self.damping_ratio)
-        if self.tabulated not in TABULATED:
-            raise errors.InputError("tabulated_length", self.tabulated, "one of " + ", ".join(TABULATED))
-        if self.start not in STARTS:
-            raise errors.InputError("elastic_start", self.start, "one of " + ", ".join(STARTS))
+        object.__setattr__(self, "tabulated", schema.SCENARIO["tabulated_length"].choice(self.tabulated))
+        object.__setattr__(self, "start", schema.SCENARIO["elastic_start"].choice(self.start))
         schema.ARGUMENTS["slack_ratio"].within(self.slack_ratio)
 
 

@@ -22,9 +22,7 @@ class ReleaseMonitor:
 
     def __init__(self, policy: str = "minimum_eccentricity", threshold: float = DESIGN_MARGIN_ECCENTRICITY,
                  true_anomaly: float | None = None):
-        if policy not in POLICIES:
-            raise errors.InputError("release_policy", policy, "one of " + ", ".join(POLICIES))
-        self.policy = policy
+        self.policy = schema.SCENARIO["release_policy"].choice(policy)
         self.threshold = schema.SCENARIO["capture_eccentricity"].within(threshold)
         if policy == "true_anomaly":
             self.true_anomaly = errors.finite("release_true_anomaly", true_anomaly)

@@ -255,6 +255,7 @@ DISPERSION = _table(
 
 # --- options of the command line and arguments of the core and the analyses no file holds --------
 ARGUMENTS = _table(
+    C("capture", "margin", CAPTURE_RULES, "core/capture.py: bound, margin, stable, survives"),
     F("replay_rtol", 1e-9, 0.0, 1.0, description="replay: relative tolerance of the comparison"),
     F("replay_atol", 1e-12, 0.0, 1.0, description="replay: absolute tolerance of the comparison"),
     F("tether_density_kg_m3", None, 0.0, 1e5, True, unit="kg/m^3", description="tether material density"),
