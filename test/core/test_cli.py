@@ -142,10 +142,13 @@ def test_light_commands_start_without_the_heavy_modules(argv):
 
 def test_the_command_modules_import_only_the_standard_library():
     """Each cli/<command>.py loads its heavy modules inside its main(): importing them all (what
-    --help does) adds nothing outside the standard library and the package itself."""
+    --help does) adds nothing outside the standard library but the commands, the schema their
+    options are checked by (core/schema.py) and the light modules it needs."""
+    light = ("tether_capture", "tether_capture.integrators", "tether_capture.core", "tether_capture.core._numba_cache",
+             "tether_capture.core.errors", "tether_capture.core.schema")
     probe = ("import sys\nbefore = set(sys.modules)\nimport tether_capture.cli\n"
              "print(sorted(m for m in set(sys.modules) - before if m.split('.')[0] not in sys.stdlib_module_names "
-             "and not m.startswith('tether_capture.cli') and m not in ('tether_capture', 'tether_capture.integrators')))")
+             f"and not m.startswith('tether_capture.cli') and m not in {light!r}))")
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]", proc.stdout
 
