@@ -1,6 +1,7 @@
 """Core states <-> messages. No physics here: only unit-free copying."""
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -24,12 +25,17 @@ def stamp_seconds(t: Time) -> float:
     return t.sec + t.nanosec * 1e-9
 
 
+@lru_cache(maxsize=None)
+def _plan(kind: str) -> tuple:
+    """((type, field, attribute, python type), ...) of message type ``kind``, read once."""
+    return tuple((ftype, name, *msgdefs.state_attribute(ftype, name)) for ftype, name in msgdefs.message_fields(kind))
+
+
 def _fill(m, s, kind: str):
     """Set message ``m``'s fields of type ``kind`` from core state ``s``, field by field in the .msg's
     order (core/msgdefs.py: the header from ``sim_time``, length_mode from ``tension_controlled``,
     nested messages in place)."""
-    for ftype, name in msgdefs.message_fields(kind):
-        attr, typ = msgdefs.state_attribute(ftype, name)
+    for ftype, name, attr, typ in _plan(kind):
         value = getattr(s, attr)
         if ftype == msgdefs.HEADER:
             m.header.stamp = stamp(value)
