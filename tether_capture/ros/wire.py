@@ -5,7 +5,8 @@ step itself; so does decoding it again in every in-process reader. Here the mess
 publishes (TetherState, /clock, StepAck, TensionCommand, LengthCommand) are written straight
 as CDR (little-endian, the layout rmw gives them: the encapsulation header, then each field at
 its natural alignment counted from the end of that header, padding bytes zero) by one
-``struct`` call each, and the in-process readers that are wired to the dynamics node
+``struct`` call each (TetherState's layout and the values it takes from a core state are read
+from TetherState.msg through core/msgdefs.py: a field added there is written here), and the in-process readers that are wired to the dynamics node
 (guards.wire) take the dynamics node's own state object instead of decoding its bytes.
 The bytes are those ``rclpy.serialization.serialize_message`` gives for the same message
 (test_golden_stream.py::test_packed_messages_are_rclpys_bytes checks every one against it, and
