@@ -126,6 +126,7 @@ def closed_loop():
 def exact_gravity():
     """The exact-gravity flyby, its summary and its invariants; the reeled tether under the length
     law with exact and with second-order gravity (exact_gravity.controlled_summary)."""
+    from .core import schema
     from .core.exact_gravity import controlled_summary, invariants, simulate_exact, solve_exact
 
     fb = _venus_flyby()[1]
@@ -133,7 +134,7 @@ def exact_gravity():
     s = solve_exact(fb, gravity="exact")
     invariants(s.state(0.0), s.q, s.glx, s.glw)
     law = _length_law(fb)
-    for gravity in ("exact", "second-order"):
+    for gravity in reversed(schema.GRAVITY_MODELS):
         controlled_summary(law, gravity)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
+from ..core import schema, size_tether
 from ..core.capture import STABLE_HILL_FRACTION, is_stable
 from ..core.threebody import DEFAULT_ORBITS, survival_of
 from ..outputs import ensure_writable_dir, save_figure, write_json
@@ -192,7 +193,7 @@ def elastic_rows(planet: str = "venus", theta0_deg: float = 95.0, rate_deg_s: fl
     rows = []
     for e in youngs_gpa:
         row = {"young_gpa": e}
-        for start in ("settled", "slack"):
+        for start in schema.ELASTIC_STARTS:
             el = Elasticity(e * 1e9, start=start)
             r = simulate_elastic(fb, ps.material, el, tether_mass=rigid.tether_mass)
             row[start] = {"e2_min": r.e2_min, "e2_rise": r.e2_min - rigid.e2_min,

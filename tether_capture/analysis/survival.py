@@ -9,15 +9,15 @@ from __future__ import annotations
 import math
 
 from .. import data
-from ..core import BODY_PAYLOAD, body_elements, size_tether
+from ..core import BODY_PAYLOAD, body_elements, schema, size_tether
 from ..core.threebody import DEFAULT_ORBITS, flyby_plane_rotation, orientations_check, survival_of
 
 DEFAULT_ORIENTATIONS = 12
 # The cost guards: each orientation propagates the payload for ``orbits`` periods, so the work is
 # their product (the default 10 orbits x 12 orientations is 120 orbits); a 1-degree turn of the
 # apse line (360) is the finest that means anything here.
-MAX_ORIENTATIONS = 360
-MAX_ORBITS = 1000.0
+MAX_ORIENTATIONS = schema.ARGUMENTS["orientations"].high   # core/schema.py
+MAX_ORBITS = schema.ARGUMENTS["orbits"].high
 MAX_ORBITS_IN_ALL = 10_000
 
 
@@ -37,7 +37,7 @@ def hohmann_rotation(planet: str) -> float:
 def _checked_counts(orbits: float, orientations: int) -> int:
     """The cost guards on a propagation's counts, before any work; the orientations as an int."""
     from ..core import errors
-    errors.in_range("orbits", orbits, 0.0, MAX_ORBITS, low_open=True)
+    schema.ARGUMENTS["orbits"].within(orbits)
     n_orient = errors.integer_at_least("orientations", orientations, 1)
     errors.cost("orientations", orientations, n_orient, MAX_ORIENTATIONS, "orientations")
     errors.cost("orbits x orientations", (orbits, n_orient), orbits * n_orient, MAX_ORBITS_IN_ALL, "orbits in all")

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .schema import CAPTURE_RULES
+
 BOUND_ECCENTRICITY = 1.0            # e2 below this: an elliptic (bound) orbit
 DESIGN_MARGIN_ECCENTRICITY = 0.995  # eq (38): min e2 < 0.995
 
@@ -44,18 +46,14 @@ def meets_design_margin(eccentricity: float, threshold: float = DESIGN_MARGIN_EC
 #         nor comes below the surface plus the atmosphere margin: the Sun's tide can drive the
 #         periapsis of a very eccentric orbit into the planet within a few orbits, so "stable"
 #         (apoapsis inside k r_H) is not the same as surviving.
-CAPTURE_CRITERIA = ("bound", "margin", "stable", "survives")
+CAPTURE_CRITERIA = CAPTURE_RULES   # core/schema.py
 DEFAULT_CAPTURE_CRITERION = "margin"
 STABLE_HILL_FRACTION = 0.5   # k: stable when apoapsis <= k r_H
 
 
 def check_criterion(criterion: str) -> str:
-    from .errors import InputError
-
-    c = str(criterion).strip().lower()
-    if c not in CAPTURE_CRITERIA:
-        raise InputError("capture", criterion, "one of " + ", ".join(CAPTURE_CRITERIA))
-    return c
+    from .schema import ARGUMENTS
+    return ARGUMENTS["capture"].choice(str(criterion))
 
 
 def is_stable(eccentricity: float, apoapsis_hill_ratio: float, k: float = STABLE_HILL_FRACTION) -> bool:
