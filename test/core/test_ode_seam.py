@@ -181,3 +181,45 @@ def test_the_integrator_choices_are_one_list():
 
     assert _common.INTEGRATORS is integrators.INTEGRATORS is flyby.INTEGRATORS
     assert all(hasattr(ode, cls) for cls in integrators.INTEGRATORS.values())
+
+
+def test_any_polynomial_interpolant_goes_into_the_dop853_layout_exactly():
+    """DenseOutput.from_monomials: a cubic y_old + c1 x + c2 x^2 + c3 x^3, evaluated through the
+    DOP853 layout, is the cubic; cut short at t_end it is the same polynomial on [t_old, t_end]."""
+    C = np.array([[1.0, -2.0], [0.5, 3.0], [-0.25, 1.0]])
+    d = ode.DenseOutput.from_monomials(1.0, 3.0, [2.0, -1.0], C)
+
+    def exact(t):
+        x = (t - 1.0) / 2.0
+        return np.array([2.0, -1.0]) + C[0] * x + C[1] * x ** 2 + C[2] * x ** 3
+
+    for t in (1.0, 1.3, 2.0, 2.9, 3.0):
+        np.testing.assert_allclose(d(t), exact(t), rtol=0, atol=1e-13)
+    cut = d.truncated(2.2)
+    for t in (1.0, 1.7, 2.2):
+        np.testing.assert_allclose(cut(t), exact(t), rtol=0, atol=1e-13)
+
+
+def test_events_are_located_on_the_dense_output_and_a_terminal_one_ends_the_span():
+    """solve_span with solve_ivp's event rules, on y = sin t: y' = cos t vanishes at pi/2 (rising
+    through zero only at 3 pi / 2, not counted with direction -1), and y falls through 1/2 at
+    pi - asin(1/2), where the terminal event ends the span with the state there."""
+    def apex(t, y):
+        return y[1]
+    apex.direction = -1
+
+    def half(t, y):
+        return y[0] - 0.5
+    half.terminal = True
+    half.direction = -1
+
+    d = ode.solve_span("scipy", _oscillator, 0.0, 10.0, [0.0, 1.0], (None, None, None), 1e-11, 1e-11,
+                       events=(apex, half))
+    t_end = math.pi - math.asin(0.5)
+    assert d.status == ode.FINISHED
+    np.testing.assert_allclose(d.t_events[0], [0.5 * math.pi], atol=1e-9)
+    np.testing.assert_allclose(d.t_events[1], [t_end], atol=1e-9)
+    assert d.ts[-1] == d.t_events[1][0]
+    np.testing.assert_allclose(d(d.ts[-1]), [0.5, math.cos(t_end)], atol=1e-9)
+    np.testing.assert_allclose(d(0.5 * (d.ts[-2] + d.ts[-1])), [math.sin(0.5 * (d.ts[-2] + d.ts[-1]))] * 1 +
+                               [math.cos(0.5 * (d.ts[-2] + d.ts[-1]))], atol=1e-9)

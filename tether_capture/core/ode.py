@@ -17,8 +17,17 @@ model: p, nf, nl). Two solvers stand behind the seam:
   in as an argument (cached per right-hand side like any compiled function: core/jitarg.py).
 - ``ScipyDOP853``: ``scipy.integrate.DOP853`` on ``fun``'s Python source: the reference path.
 
+Every model integrates through here, by the integrator's name (``solver_class``,
+``solve_span``, ``integrate_span``): the flyby (core/flyby.py), exact gravity and the reeled
+tether (core/exact_gravity.py, core/reeled_gravity.py), the elastic dumbbell, the lumped chain
+and the three-body propagation. A compiled hot loop (numba code that calls
+``dop853.integrate_dense`` inside njit: the sizing row, the closed loop) calls the compiled
+integrator directly, since that is what the name "compiled" stands for behind the seam; every
+other name takes the general path, one span at a time through its Solver class.
+
 A new integrator is a class here with the same constructor and members, and its name in
-tether_capture/integrators.py.
+tether_capture/integrators.py; a scipy Runge-Kutta method is ``ScipySolver`` with its
+``METHOD`` (its interpolant is re-expressed in the DOP853 layout, ``DenseOutput.from_monomials``).
 """
 from __future__ import annotations
 
@@ -45,6 +54,43 @@ class DenseOutput:
         dop853.dense_eval(self._F, 0, self.t_old, self.t - self.t_old, self._ys, float(t), out)
         return out
 
+    @classmethod
+    def from_monomials(cls, t_old: float, t: float, y_old, C) -> "DenseOutput":
+        """The interpolant y_old + sum_k C[k-1] x^k (x = (t' - t_old) / (t - t_old), k = 1..7 at
+        most: any polynomial Runge-Kutta interpolant) in the DOP853 layout, exactly (both bases
+        span the polynomials of degree <= 7 that vanish at x = 0)."""
+        C = np.asarray(C, float)
+        padded = np.zeros((dop853.INTERPOLATOR_POWER, C.shape[1]))
+        padded[:C.shape[0]] = C
+        return cls(t_old, t, y_old, np.linalg.solve(_LAYOUT_MONOMIALS, padded))
+
+    def monomials(self) -> np.ndarray:
+        """The interpolant's coefficients C (7, dim) of x^1..x^7, as from_monomials takes them."""
+        return _LAYOUT_MONOMIALS @ self._F[0]
+
+    def truncated(self, t_end: float) -> "DenseOutput":
+        """The same polynomial on [t_old, t_end] (a step cut short at a terminal event)."""
+        s = (float(t_end) - self.t_old) / (self.t - self.t_old)
+        powers = s ** np.arange(1, dop853.INTERPOLATOR_POWER + 1)
+        return DenseOutput.from_monomials(self.t_old, t_end, self._ys[0], self.monomials() * powers[:, None])
+
+
+def _layout_monomials() -> np.ndarray:
+    """M with M[k-1, j] the x^k coefficient of the DOP853 layout's j-th basis polynomial: y - y_old =
+    x (F0 + (1-x) (F1 + x (F2 + (1-x) (F3 + ...)))), scipy's Dop853DenseOutput."""
+    n = dop853.INTERPOLATOR_POWER
+    P = np.polynomial.polynomial
+    M = np.zeros((n, n))
+    for j in range(n):
+        c = np.array([1.0])
+        for i in range(j + 1):   # x, x(1-x), x(1-x)x, ...
+            c = P.polymul(c, [0.0, 1.0] if i % 2 == 0 else [1.0, -1.0])
+        M[:len(c) - 1, j] = c[1:]
+    return M
+
+
+_LAYOUT_MONOMIALS = _layout_monomials()
+
 
 @dataclass
 class DenseSolution:
@@ -56,6 +102,24 @@ class DenseSolution:
     nfev: int
     status: str = FINISHED
     message: str = ""
+    t_events: tuple = ()   # solve_span's events: the times each one occurred
+
+    def __call__(self, t: float) -> np.ndarray:
+        """The continuous solution at t (a stored step point, else its step's interpolant)."""
+        out = np.empty(self.ys.shape[1])
+        dop853.state_at(float(t), self.ts, self.ys, self.Fs, out)
+        return out
+
+
+def check_args(integrator: str, rtol: float, atol: float) -> None:
+    """What every integration refuses: an unknown integrator, tolerances out of range (InputError)."""
+    from ..integrators import INTEGRATORS
+    from . import errors
+
+    if integrator not in INTEGRATORS:
+        raise errors.InputError("integrator", integrator, " or ".join(INTEGRATORS))
+    errors.in_range("rtol", rtol, 1e-14, 1e-2)
+    errors.in_range("atol", atol, 1e-16, 1e-2)
 
 
 def solver_class(integrator: str):
@@ -76,6 +140,60 @@ def integrate_span(integrator: str, fun, t0: float, t1: float, y0, args, rtol: f
     status = dop853.STATUS_OK if d.status == FINISHED else dop853.STATUS_TOO_SMALL_STEP
     h_next = float(d.ts[-1] - d.ts[-2]) if len(d.ts) > 1 else float(h_start)
     return d.ts, d.ys, d.nfev, status, h_next
+
+
+def solve_span(integrator: str, fun, t0: float, t1: float, y0, args, rtol: float, atol: float,
+               max_steps: int = 1_000_000, events=()) -> DenseSolution:
+    """One span [t0, t1] of any model with its dense output, by the integrator's name: the
+    solver's ``solve()``, or its steps one by one when there are ``events``. An event is
+    ``g(t, y)`` with solve_ivp's ``terminal`` and ``direction`` attributes: its zeros on the
+    dense output go into ``t_events``, and the first terminal one ends the span (its state the
+    last point, its step's interpolant cut there)."""
+    solver = solver_class(integrator)(fun, t0, y0, t1, args, rtol, atol, max_steps)
+    if not events:
+        return solver.solve()
+    from scipy.optimize import brentq
+
+    ts, ys, Fs = [solver.t], [np.array(solver.y, float)], []
+    found = [[] for _ in events]
+    g_old = [float(e(solver.t, solver.y)) for e in events]
+    while solver.status == RUNNING:
+        solver.step()
+        if solver.status == FAILED:
+            break
+        d = solver.dense_output()
+        g_new = [float(e(solver.t, solver.y)) for e in events]
+        hits = []
+        for i, e in enumerate(events):
+            up = g_old[i] <= 0.0 <= g_new[i]   # solve_ivp's rule for a sign change
+            down = g_old[i] >= 0.0 >= g_new[i]
+            direction = getattr(e, "direction", 0)
+            if g_old[i] != g_new[i] and ((up and direction >= 0) or (down and direction <= 0)):
+                eps = 4 * np.finfo(float).eps
+                hits.append((brentq(lambda t: e(t, d(t)), d.t_old, d.t, xtol=eps, rtol=eps), i))
+        hits.sort()
+        end = None
+        for t, i in hits:
+            found[i].append(t)
+            if getattr(events[i], "terminal", False):
+                end = t
+                break
+        if end is not None:
+            d = d.truncated(end)
+            ts.append(end)
+            ys.append(d(end))
+            Fs.append(d._F[0])
+            break
+        ts.append(solver.t)
+        ys.append(np.array(solver.y, float))
+        Fs.append(d._F[0])
+        g_old = g_new
+    dim = len(ys[0])
+    status = FAILED if solver.status == FAILED else FINISHED
+    return DenseSolution(np.ascontiguousarray(ts), np.ascontiguousarray(ys),
+                         np.ascontiguousarray(np.array(Fs).reshape(len(Fs), dop853.INTERPOLATOR_POWER, dim)),
+                         int(solver.nfev), status, getattr(solver, "message", ""),
+                         tuple(np.array(f) for f in found))
 
 
 class OdeSolver:
@@ -166,15 +284,19 @@ class CompiledDOP853(OdeSolver):
         return DenseSolution(ts, ys, Fs, self.nfev, self.status, self.message)
 
 
-class ScipyDOP853(OdeSolver):
-    """scipy.integrate.DOP853 behind the seam, on the Python source of ``fun`` (the same source
-    as the compiled kernel, run by the interpreter: an independent integrator on the one
-    written-down model). ``fun`` may also be a plain Python ``fun(t, y, *args, dy)``."""
+class ScipySolver(OdeSolver):
+    """A scipy.integrate Runge-Kutta method (``METHOD``) behind the seam, on the Python source of
+    ``fun`` (the same source as the compiled kernel, run by the interpreter: an independent
+    integrator on the one written-down model). ``fun`` may also be a plain Python
+    ``fun(t, y, *args, dy)``."""
+
+    METHOD = ""
 
     def __init__(self, fun, t0: float, y0, t_bound: float, args=(), rtol: float = 1e-9, atol: float = 1e-9,
                  max_steps: int | None = None):
-        from scipy.integrate import DOP853
+        import scipy.integrate
 
+        method = getattr(scipy.integrate, self.METHOD)
         source = jitarg.python_twin(fun)
         y0 = np.asarray(y0, float)
         dim = y0.shape[0]
@@ -184,7 +306,7 @@ class ScipyDOP853(OdeSolver):
             source(t, y, *args, dy)
             return dy
 
-        self._s = DOP853(f, t0, y0, t_bound, rtol=rtol, atol=atol)
+        self._s = method(f, t0, y0, t_bound, rtol=rtol, atol=atol)
         self.message = ""
 
     t = property(lambda self: float(self._s.t))
@@ -206,4 +328,12 @@ class ScipyDOP853(OdeSolver):
 
     def dense_output(self) -> DenseOutput:
         d = self._s.dense_output()
-        return DenseOutput(d.t_old, d.t, d.y_old, d.F)
+        if hasattr(d, "F"):   # DOP853's own layout
+            return DenseOutput(d.t_old, d.t, d.y_old, d.F)
+        return DenseOutput.from_monomials(d.t_old, d.t, d.y_old, (d.t - d.t_old) * np.asarray(d.Q).T)
+
+
+class ScipyDOP853(ScipySolver):
+    """scipy.integrate.DOP853 behind the seam: the reference path."""
+
+    METHOD = "DOP853"
