@@ -178,7 +178,7 @@ def test_reeled_model_in_second_order_mode_is_the_papers_controlled_flyby():
     """The vector form of eqs (13)-(15) for a tether reeled from m1 (core/exact_gravity.py) with the
     second-order gravity reproduces the kernel's controlled flyby (eq 43's law) to the tolerances."""
     from tether_capture.analysis import control as C
-    from tether_capture.core.exact_gravity import controlled_summary
+    from tether_capture.core.reeled_gravity import controlled_summary
 
     case = _case1()
     paper = C.evaluate(case, NODES)
@@ -196,7 +196,7 @@ def test_reeled_model_in_second_order_mode_is_the_papers_controlled_flyby():
 def test_reeled_exact_model_not_reeled_is_the_rigid_exact_model(venus):
     """Two formulations of the exact-gravity dumbbell: the reeled one with no length law (l'' = 0 by
     u0) and the rigid one must give the same flyby."""
-    from tether_capture.core.exact_gravity import controlled_summary
+    from tether_capture.core.reeled_gravity import controlled_summary
 
     r = controlled_summary(venus, "exact", 1e-12, 1e-12)
     rigid = simulate_exact(venus, "exact")
@@ -210,7 +210,7 @@ def test_reeled_exact_model_tends_to_the_papers_as_length_over_radius_goes_to_ze
     2.5-fold each time the tether halves (first order in l/R for the spin-up, as for the rigid
     tether), and optimize-control --gravity exact evaluates through it."""
     from tether_capture.analysis import control as C
-    from tether_capture.core.exact_gravity import controlled_summary
+    from tether_capture.core.reeled_gravity import controlled_summary
 
     diffs = []
     for length in (100e3, 50e3, 25e3):

@@ -238,7 +238,7 @@ def evaluate(case: ControlCase, node_values, integrator="compiled") -> Evaluatio
 
 def _evaluate_exact(case: ControlCase, x) -> Evaluation:
     """evaluate() with exact point-mass gravity, the centre of mass free."""
-    from ..core.exact_gravity import controlled_summary
+    from ..core.reeled_gravity import controlled_summary
 
     try:
         r = controlled_summary(case.flyby(x), "exact")

@@ -30,9 +30,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import errors, kernels as K
-from .exact_gravity import dense_extremum
+from .dense_search import dense_extremum
 from .flyby import DEFAULT_TOLERANCE, Flyby, LengthControl, solve, summarize
-from .sizing import SIZING_TOLERANCE, size_tether
+from .sizing import SIZING_TOLERANCE, iterate_area, size_tether
 from .system import Material, diameter_from_area
 
 TABULATED = ("unstretched", "stretched")
@@ -179,10 +179,12 @@ class ElasticResult:
 def simulate_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = Elasticity(),
                      tether_mass: float | None = None, rtol: float = DEFAULT_TOLERANCE,
                      atol: float = DEFAULT_TOLERANCE, iterations: int = 0, converged: bool = True,
-                     t_start: float | None = None) -> ElasticResult:
+                     t_start: float | None = None, integrator: str = "compiled") -> ElasticResult:
+    """One flyby of the elastic tether through the solver seam (``integrator``: a name of
+    tether_capture/integrators.py)."""
     t0 = time.perf_counter() if t_start is None else t_start
     fb, p = elastic_flyby(flyby, material, elasticity, tether_mass)
-    sol = solve(fb, "compiled", rtol, atol, params=p)
+    sol = solve(fb, integrator, rtol, atol, params=p)
     s = summarize(sol)
     tsmax, _ = sol.extremum(K.Q_CONTROL_TENSION, +1.0)
     tsmin, _ = sol.extremum(K.Q_CONTROL_TENSION, -1.0)
@@ -198,23 +200,21 @@ def simulate_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = 
 
 def size_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = Elasticity(),
                  rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE,
-                 tolerance: float = SIZING_TOLERANCE, max_iterations: int = 60) -> ElasticResult:
-    """Eqs (30)-(31) for the elastic tether, from the rigid sizing's cross-section (EA = 0 would
-    hold nothing); every iteration re-settles the start and re-integrates."""
+                 tolerance: float = SIZING_TOLERANCE, max_iterations: int = 60,
+                 integrator: str = "compiled") -> ElasticResult:
+    """Eqs (30)-(31) for the elastic tether (core.sizing.iterate_area), from the rigid sizing's
+    cross-section (EA = 0 would hold nothing); every iteration re-settles the start and re-integrates."""
     t0 = time.perf_counter()
-    area = size_tether(flyby, material).area
     L = flyby.system.length
-    converged = False
-    it = 0
-    for it in range(1, max_iterations + 1):
-        r = simulate_elastic(flyby, material, elasticity, material.density * area * L, rtol, atol)
-        new_area = material.area_for(r.design_tension)
-        change = abs(new_area - area) / new_area
-        area = new_area
-        if change < tolerance:
-            converged = True
-            break
-    return simulate_elastic(flyby, material, elasticity, material.density * area * L, rtol, atol, it, converged, t0)
+
+    def peak_tension(area):
+        return simulate_elastic(flyby, material, elasticity, material.density * area * L, rtol, atol,
+                                integrator=integrator).design_tension
+
+    area, it, converged = iterate_area(peak_tension, material, size_tether(flyby, material, integrator).area,
+                                       tolerance, max_iterations)
+    return simulate_elastic(flyby, material, elasticity, material.density * area * L, rtol, atol, it, converged, t0,
+                            integrator)
 
 
 def elastic_stepper(flyby: Flyby, material: Material, elasticity: Elasticity, step_s: float,

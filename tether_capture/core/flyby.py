@@ -19,7 +19,6 @@ from . import dop853, errors, extrema, kernels as K, ode
 from .capture import DESIGN_MARGIN_ECCENTRICITY, Validity, first_negative
 from .arrival import Arrival
 from .conic import Conic
-from ..integrators import INTEGRATORS
 from .system import TetherSystem
 
 DEFAULT_TOLERANCE = 1e-9
@@ -256,16 +255,12 @@ class Solution:
 def make_solver(integrator: str, y0, f0, f1, p, nf, nl, rtol, atol) -> ode.OdeSolver:
     """The flyby's ODE solver behind the seam of core/ode.py, by its name in tether_capture/integrators.py,
     on the right-hand side of the flyby's length mode."""
-    solver = getattr(ode, INTEGRATORS[integrator])
-    return solver(K.rhs_for(p), f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
+    return ode.solver_class(integrator)(K.rhs_for(p), f0, y0, f1, (p, nf, nl), rtol, atol, MAX_STEPS)
 
 
 def solve_args(flyby: Flyby, integrator: str, rtol: float, atol: float):
     """What ``solve`` refuses: an unknown integrator, tolerances out of range (InputError)."""
-    if integrator not in INTEGRATORS:
-        raise errors.InputError("integrator", integrator, " or ".join(INTEGRATORS))
-    errors.in_range("rtol", rtol, 1e-14, 1e-2)
-    errors.in_range("atol", atol, 1e-16, 1e-2)
+    ode.check_args(integrator, rtol, atol)
 
 
 def solve(flyby: Flyby, integrator: str = "compiled", rtol: float = DEFAULT_TOLERANCE,

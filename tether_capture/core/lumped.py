@@ -13,7 +13,7 @@ the Keplerian conic, and each node, at rho_i from it, feels the linear tide
 
 which keeps the centre of mass on the conic (sum m_i rho_i = 0 is preserved). This is eqs
 (13)-(15) for a flexible chain: with N = 1 and a massless tether it is the elastic dumbbell.
-Integrated in time by scipy's DOP853 on a numba-compiled right-hand side.
+Integrated in time through the solver seam (core/ode.py), the integrator by its name.
 """
 from __future__ import annotations
 
@@ -24,11 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import errors, kernels as K
+from . import errors, kernels as K, ode
 from .conic import true_anomaly_at
 from .elastic import Elasticity, elastic_flyby
-from .exact_gravity import dense_extremum
-from .flyby import Flyby
+from .dense_search import dense_extremum
+from .flyby import MAX_STEPS, Flyby, IntegrationError
+from .jitarg import CompiledFunction
 from .system import Material
 
 # The cost guard on the chain: its stiff axial modes set the step (a segment N times shorter rings
@@ -51,37 +52,34 @@ def _conic(t, q):
 
 
 @njit(cache=True)
-def chain_rhs(t, y, q, masses):
-    """d/dt [rho_0..rho_N, rho'_0..rho'_N] (m, m/s), t in s from periapsis."""
+def chain_rhs(t, y, q, masses, unused, out):
+    """d/dt [rho_0..rho_N, rho'_0..rho'_N] (m, m/s) into ``out``, t in s from periapsis: the right-hand
+    side the solver seam integrates (args q, masses and an unused third)."""
     n = masses.shape[0]
     R, cx, cy = _conic(t, q)
     tide = q[_MU] / (R * R * R)
-    out = np.empty(6 * n)
-    acc = np.zeros((n, 3))
+    off = 3 * n
+    for i in range(3 * n):
+        out[i] = y[off + i]
     for i in range(n):
         px = y[3 * i]
         py = y[3 * i + 1]
         pz = y[3 * i + 2]
         rr = px * cx + py * cy
-        acc[i, 0] = -tide * (px - 3.0 * rr * cx)
-        acc[i, 1] = -tide * (py - 3.0 * rr * cy)
-        acc[i, 2] = -tide * pz
-    off = 3 * n
+        out[off + 3 * i] = -tide * (px - 3.0 * rr * cx)
+        out[off + 3 * i + 1] = -tide * (py - 3.0 * rr * cy)
+        out[off + 3 * i + 2] = -tide * pz
     for i in range(n - 1):
         T, ex, ey, ez = _segment(y, q, n, i)
-        acc[i, 0] += T * ex / masses[i]
-        acc[i, 1] += T * ey / masses[i]
-        acc[i, 2] += T * ez / masses[i]
-        acc[i + 1, 0] -= T * ex / masses[i + 1]
-        acc[i + 1, 1] -= T * ey / masses[i + 1]
-        acc[i + 1, 2] -= T * ez / masses[i + 1]
-    for i in range(3 * n):
-        out[i] = y[off + i]
-    for i in range(n):
-        out[off + 3 * i] = acc[i, 0]
-        out[off + 3 * i + 1] = acc[i, 1]
-        out[off + 3 * i + 2] = acc[i, 2]
-    return out
+        out[off + 3 * i] += T * ex / masses[i]
+        out[off + 3 * i + 1] += T * ey / masses[i]
+        out[off + 3 * i + 2] += T * ez / masses[i]
+        out[off + 3 * (i + 1)] -= T * ex / masses[i + 1]
+        out[off + 3 * (i + 1) + 1] -= T * ey / masses[i + 1]
+        out[off + 3 * (i + 1) + 2] -= T * ez / masses[i + 1]
+
+
+RHS = CompiledFunction(chain_rhs)
 
 
 @njit(cache=True)
@@ -157,12 +155,11 @@ def _initial_chain(fb: Flyby, p, masses, l_start, n, settled: bool, rest_length:
 
 def simulate_lumped(flyby: Flyby, material: Material, elasticity: Elasticity = Elasticity(), segments: int = 20,
                     tether_mass: float | None = None, rtol: float = LUMPED_TOLERANCE,
-                    atol: float = LUMPED_TOLERANCE) -> LumpedResult:
+                    atol: float = LUMPED_TOLERANCE, integrator: str = "compiled") -> LumpedResult:
     """The chain from the elastic dumbbell's start (same rest length and start length)."""
-    from scipy.integrate import solve_ivp
-
     n = errors.integer_at_least("segments", segments, 1)
     errors.cost("segments", segments, n, MAX_SEGMENTS, "segments")
+    ode.check_args(integrator, rtol, atol)
     t0 = time.perf_counter()
     fb, p = elastic_flyby(flyby, material, elasticity, tether_mass)
     m1, m2, mt = K.masses(p)
@@ -187,12 +184,9 @@ def simulate_lumped(flyby: Flyby, material: Material, elasticity: Elasticity = E
     q[_KS], q[_CS], q[_L0S], q[_N] = n * k, n * c, l0 / n, n
     ta = conic.time_from_periapsis(fb.f_start)
     tb = conic.time_from_periapsis(fb.f_end)
-    res = solve_ivp(lambda t, y: chain_rhs(t, y, q, masses), (ta, tb), y0, method="DOP853", rtol=rtol,
-                    atol=atol * l0, dense_output=True)
-    if res.status != 0:
-        from .flyby import IntegrationError
-        raise IntegrationError(f"lumped-mass integration failed: {res.message}")
-    sol = res.sol
+    sol = ode.solve_span(integrator, RHS, ta, tb, y0, (q, masses, np.zeros(1)), rtol, atol * l0, MAX_STEPS)
+    if sol.status != ode.FINISHED:
+        raise IntegrationError(f"lumped-mass integration failed: {sol.message}")
     mu = conic.mu
     off = 3 * (n + 1)
 
@@ -212,9 +206,9 @@ def simulate_lumped(flyby: Flyby, material: Material, elasticity: Elasticity = E
     def tmax(t):
         return float(np.max(segment_tensions(sol(t), q, n + 1)))
 
-    e2_min, te = dense_extremum(e2, res.t, -1.0, 4)
-    t_max, tt = dense_extremum(tmax, res.t, +1.0, 4)
+    e2_min, te = dense_extremum(e2, sol.ts, -1.0, 4)
+    t_max, tt = dense_extremum(tmax, sol.ts, +1.0, 4)
     seg = int(np.argmax(segment_tensions(sol(tt), q, n + 1)))
     strain = t_max / ea
-    return LumpedResult(n, e2_min, te - ta, t_max, seg, strain, time.perf_counter() - t0, int(res.nfev), sol,
+    return LumpedResult(n, e2_min, te - ta, t_max, seg, strain, time.perf_counter() - t0, int(sol.nfev), sol,
                         masses, q)

@@ -13,8 +13,9 @@ integral, the Jacobi constant
 
 is evaluated without its large constant part (C - n^2 c^2 - 2 mu_s / a) so that its
 conservation can be checked to many digits. Internally lengths are in units of the
-payload's periapsis radius and time in sqrt(r_p^3 / mu_p); the integrator is scipy's
-DOP853 at rtol = atol = 1e-12 with a compiled right-hand side.
+payload's periapsis radius and time in sqrt(r_p^3 / mu_p); the equations are core/crtbp.py's,
+integrated through the solver
+seam (core/ode.py, the integrator by its name) at rtol = atol = 1e-12.
 
 Outcomes: "escaped" (the payload passes ESCAPE_HILL_RADII Hill radii), "impacted" (below
 the planet's radius plus its atmosphere margin, core.hill.Heliocentric.clearance_radius), or
@@ -26,60 +27,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from . import errors
+from . import errors, ode
+from .crtbp import RHS, crtbp_rhs, jacobi_reduced  # noqa: F401  (crtbp_rhs imported from here)
 from .hill import Heliocentric
 
 ESCAPE_HILL_RADII = 3.0
 DEFAULT_ORBITS = 10
 THREEBODY_TOLERANCE = 1e-12
-
-# parameter vector (nondimensional)
-_N = 0      # rotation rate n
-_C = 1      # planet-barycentre distance c
-_D = 2      # planet-Sun distance a
-_MUS = 3    # Sun's GM
-_MUP = 4    # planet's GM (1 in these units)
-
-
-@njit(cache=True)
-def crtbp_rhs(t, y, q):
-    """d/dt of [rho, rho'] in the planet-centred rotating frame (nondimensional q)."""
-    n = q[_N]
-    x, yy, z = y[0], y[1], y[2]
-    vx, vy, vz = y[3], y[4], y[5]
-    r2 = x * x + yy * yy + z * z
-    r3 = r2 * math.sqrt(r2)
-    sx = x + q[_D]
-    s2 = sx * sx + yy * yy + z * z
-    s3 = s2 * math.sqrt(s2)
-    mus = q[_MUS]
-    mup = q[_MUP]
-    out = np.empty(6)
-    out[0] = vx
-    out[1] = vy
-    out[2] = vz
-    out[3] = 2.0 * n * vy + n * n * (x + q[_C]) - mup * x / r3 - mus * sx / s3
-    out[4] = -2.0 * n * vx + n * n * yy - mup * yy / r3 - mus * yy / s3
-    out[5] = -mup * z / r3 - mus * z / s3
-    return out
-
-
-@njit(cache=True)
-def jacobi_reduced(y, q):
-    """C - n^2 c^2 - 2 mu_s / a (nondimensional), written without cancellation."""
-    n = q[_N]
-    c = q[_C]
-    d = q[_D]
-    x, yy, z = y[0], y[1], y[2]
-    r = math.sqrt(x * x + yy * yy + z * z)
-    s = math.sqrt((x + d) ** 2 + yy * yy + z * z)
-    # 1/s - 1/d = (d - s)/(d s), d - s = -(2 d x + r^2)/(d + s)
-    sun = -(2.0 * d * x + r * r) / ((d + s) * d * s)
-    v2 = y[3] * y[3] + y[4] * y[4] + y[5] * y[5]
-    return n * n * (x * x + yy * yy + 2.0 * c * x) + 2.0 * q[_MUS] * sun + 2.0 * q[_MUP] / r - v2
-
 
 @dataclass
 class Propagation:
@@ -141,15 +96,14 @@ def two_body_period(position, velocity, mu) -> float:
 def propagate(position, velocity, planet_mu: float, helio: Heliocentric, orbits: float = DEFAULT_ORBITS,
               duration: float | None = None, rtol: float = THREEBODY_TOLERANCE,
               atol: float = THREEBODY_TOLERANCE, escape_hill_radii: float = ESCAPE_HILL_RADII,
-              sun: bool = True) -> Propagation:
+              sun: bool = True, integrator: str = "compiled") -> Propagation:
     """Propagate a payload released at ``position``/``velocity`` (m, m/s; planet-centred,
     inertial axes that coincide with the rotating frame's at release).
 
     The span is ``orbits`` two-body periods of the released orbit, or ``duration`` s.
     ``sun=False`` switches the Sun off (a two-body check of the same code).
     """
-    from scipy.integrate import solve_ivp
-
+    ode.check_args(integrator, rtol, atol)
     mu_p = errors.positive("planet_mu_m3_s2", planet_mu)
     pos = np.asarray(position, float)
     vel = np.asarray(velocity, float)
@@ -183,9 +137,6 @@ def propagate(position, velocity, planet_mu: float, helio: Heliocentric, orbits:
     r_escape = escape_hill_radii * rh / rp
     r_impact = helio.clearance_radius / rp
 
-    def fun(t, y):
-        return crtbp_rhs(t, y, q)
-
     def escape(t, y):
         return y[0] * y[0] + y[1] * y[1] + y[2] * y[2] - r_escape * r_escape
     escape.terminal = True
@@ -200,19 +151,19 @@ def propagate(position, velocity, planet_mu: float, helio: Heliocentric, orbits:
         return y[0] * y[3] + y[1] * y[4] + y[2] * y[5]
     periapsis.direction = 1
 
-    res = solve_ivp(fun, (0.0, duration / T), y0, method="DOP853", rtol=rtol, atol=atol,
-                    events=(escape, impact, periapsis))
-    if res.status < 0:
+    res = ode.solve_span(integrator, RHS, 0.0, duration / T, y0, (q, q, q), rtol, atol,
+                         events=(escape, impact, periapsis))
+    if res.status != ode.FINISHED:
         raise RuntimeError(f"three-body propagation failed: {res.message}")
     outcome = "bound"
     if len(res.t_events[0]):
         outcome = "escaped"
     elif len(res.t_events[1]):
         outcome = "impacted"
-    ys = res.y.T
+    ys = res.ys
     r = np.sqrt(np.sum(ys[:, :3] ** 2, axis=1))
     jac = np.array([jacobi_reduced(y, q) for y in ys])
-    return Propagation(res.t * T, ys[:, :3] * rp, ys[:, 3:] * V, outcome, float(res.t[-1] * T),
+    return Propagation(res.ts * T, ys[:, :3] * rp, ys[:, 3:] * V, outcome, float(res.ts[-1] * T),
                        float(requested), period, rh, jac, int(len(res.t_events[2])), float(r.max() * rp), float(r.min() * rp))
 
 
@@ -235,7 +186,7 @@ def rotate_z(vec, angle):
 
 
 def orientations_check(position, velocity, planet_mu: float, helio: Heliocentric, first_rotation: float,
-                       orbits: float = DEFAULT_ORBITS, orientations: int = 12) -> list:
+                       orbits: float = DEFAULT_ORBITS, orientations: int = 12, integrator: str = "compiled") -> list:
     """``propagate`` the released payload in ``orientations`` evenly spaced rotations of its apse
     line about z, the first by ``first_rotation`` (rad): [(rotation from the first, deg; Propagation)]."""
     n = errors.integer_at_least("orientations", orientations, 1)
@@ -244,7 +195,7 @@ def orientations_check(position, velocity, planet_mu: float, helio: Heliocentric
         extra = 2.0 * math.pi * k / n
         psi = first_rotation + extra
         runs.append((math.degrees(extra), propagate(rotate_z(position, psi), rotate_z(velocity, psi), planet_mu,
-                                                    helio, orbits=orbits)))
+                                                    helio, orbits=orbits, integrator=integrator)))
     return runs
 
 

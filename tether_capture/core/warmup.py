@@ -128,8 +128,9 @@ def closed_loop():
 
 def exact_gravity():
     """The exact-gravity flyby, its summary and its invariants; the reeled tether under the length
-    law with exact and with second-order gravity (exact_gravity.controlled_summary)."""
-    from .exact_gravity import controlled_summary, invariants, simulate_exact, solve_exact
+    law with exact and with second-order gravity (reeled_gravity.controlled_summary)."""
+    from .exact_gravity import invariants, simulate_exact, solve_exact
+    from .reeled_gravity import controlled_summary
 
     fb = _venus_flyby()[1]
     simulate_exact(fb)
@@ -154,6 +155,17 @@ def lumped():
 
     ps, fb = _venus_flyby()
     simulate_lumped(fb, ps.material, segments=2)
+
+
+def threebody():
+    """The three-body propagation (its right-hand side's integrator, the events stepped one by one)."""
+    from .. import data
+    from .threebody import propagate
+
+    arrival = data.arrival("venus")
+    rp = arrival.periapsis_radius
+    propagate([rp, 0.0, 0.0], [0.0, 1.2 * math.sqrt(arrival.mu / rp), 0.0], arrival.mu, data.heliocentric("venus"),
+              orbits=0.01)
 
 
 def _montecarlo_sample(name: str):
@@ -190,6 +202,7 @@ PATHS = {
     "stepper-held-tension": (stepper_held_tension, SETUP, 0),
     "montecarlo-rigid": (montecarlo_rigid, SETUP, 0),
     "lumped": (lumped, SETUP, 0),
+    "threebody": (threebody, SETUP, 0),
     "montecarlo-controlled": (montecarlo_controlled, SETUP, 0),
     "length-law": (length_law, SETUP, 1),
     "length-law-tables": (length_law_tables, SETUP, 1),
