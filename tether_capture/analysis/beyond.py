@@ -44,10 +44,11 @@ def stable_rows(grid, tables: dict, k: float = STABLE_HILL_FRACTION) -> list:
     return [{"planet": p, "margin": margin[p], "stable": stable[p]} for p in tables]
 
 
-def released_payload(planet: str, theta0_deg: float, rate_deg_s: float, length_m: float | None = None):
+def released_payload(planet: str, theta0_deg: float, rate_deg_s: float, length_m: float | None = None,
+                     integrator: str = "compiled"):
     """Size the tether at (theta0, rate) and return (sizing, payload elements at the release, min e2)."""
     fb = data.paper_flyby(planet, math.radians(theta0_deg), math.radians(rate_deg_s), length=length_m)
-    r = size_tether(fb, data.paper_system().material)
+    r = size_tether(fb, data.paper_system().material, integrator)
     return r, body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
 
 
@@ -68,12 +69,12 @@ def _checked_counts(orbits: float, orientations: int) -> int:
 
 
 def survival_runs(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,
-                  orientations: int = DEFAULT_ORIENTATIONS) -> list:
+                  orientations: int = DEFAULT_ORIENTATIONS, integrator: str = "compiled") -> list:
     """core.threebody.orientations_check of a released payload (body_elements' dict) at ``planet``,
     the first orientation the Hohmann arrival's."""
     n_orient = _checked_counts(orbits, orientations)
     return orientations_check(payload["position_m"], payload["velocity_m_s"], data.arrival(planet).mu,
-                              data.heliocentric(planet), hohmann_rotation(planet), orbits, n_orient)
+                              data.heliocentric(planet), hohmann_rotation(planet), orbits, n_orient, integrator)
 
 
 def survival_for(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,
@@ -101,20 +102,21 @@ def survives_at(planet: str, theta0_deg: float, rate_deg_s: float, length_m: flo
 
 
 def threebody_check(planet: str, theta0_deg: float, rate_deg_s: float, orbits: float = DEFAULT_ORBITS,
-                    orientations: int = DEFAULT_ORIENTATIONS, k: float = STABLE_HILL_FRACTION) -> dict:
+                    orientations: int = DEFAULT_ORIENTATIONS, k: float = STABLE_HILL_FRACTION,
+                    integrator: str = "compiled") -> dict:
     """Propagate the released payload for ``orbits`` two-body periods in ``orientations`` evenly
     spaced rotations of the flyby plane (prograde, in the planet's orbital plane); the first is the
     Hohmann-arrival orientation. Each orientation says whether the payload is ``stable`` (the rule:
     apoapsis at release within k r_H, the same for all) and whether it ``survives`` (bound for the
     whole span: neither escaped nor below surface + margin)."""
     _checked_counts(orbits, orientations)   # before the sizing
-    sizing, el = released_payload(planet, theta0_deg, rate_deg_s)
+    sizing, el = released_payload(planet, theta0_deg, rate_deg_s, integrator=integrator)
     helio = data.heliocentric(planet)
-    runs = survival_runs(planet, el, orbits, orientations)
+    runs = survival_runs(planet, el, orbits, orientations, integrator)
     survival = survival_of(runs, orbits)
     q = el["apoapsis_m"] / helio.hill_radius if math.isfinite(el["apoapsis_m"]) else math.inf
     stable = is_stable(sizing.e2_min, q, k)
-    return {"planet": planet, "theta0_deg": theta0_deg, "rate0_deg_s": rate_deg_s,
+    return {"planet": planet, "theta0_deg": theta0_deg, "rate0_deg_s": rate_deg_s, "integrator": integrator,
             "tether_mass_kg": sizing.tether_mass, "e2_min": sizing.e2_min,
             "apoapsis_hill": q if math.isfinite(q) else None,
             "orbits": orbits, "orientations": survival.orientations,
@@ -181,8 +183,8 @@ def public(check: dict) -> dict:
 
 
 def run_threebody(planet, theta0_deg, rate_deg_s, out_dir, orbits=DEFAULT_ORBITS,
-                  orientations=DEFAULT_ORIENTATIONS) -> dict:
-    c = threebody_check(planet, theta0_deg, rate_deg_s, orbits, orientations)
+                  orientations=DEFAULT_ORIENTATIONS, integrator="compiled") -> dict:
+    c = threebody_check(planet, theta0_deg, rate_deg_s, orbits, orientations, integrator=integrator)
     fig = threebody_figures([c], out_dir)[0]
     res = dict(public(c), figure=fig)
     res["summary_file"] = str(write_json(Path(out_dir) / f"threebody_{planet}.json", res))

@@ -20,7 +20,7 @@ EXIT_BAD_INPUT = 2
 EXIT_NOT_STARTED = 3   # run: the node suite's participants did not all appear (FAULT_START_TIMEOUT)
 EXIT_INTERRUPTED = 130
 
-from ..integrators import INTEGRATORS  # noqa: E402  (the one list, beside the core; imports nothing)
+from ..integrators import DEFAULT_INTEGRATOR, INTEGRATORS  # noqa: E402  (the one list; imports nothing)
 
 
 class UsageError(Exception):
@@ -343,11 +343,12 @@ def add_grid_args(ap):
     ap.add_argument("--no-progress", action="store_true")
     ap.add_argument("--json", action="store_true")
     add_gravity_arg(ap)
+    add_integrator_arg(ap)
 
 
 def grid_kw(args):
     return {"theta_step_deg": args.theta_step_deg, "rate_step_deg_s": args.rate_step_deg_s,
-            "rate_max_deg_s": args.rate_max_deg_s, "gravity": args.gravity}
+            "rate_max_deg_s": args.rate_max_deg_s, "gravity": args.gravity, "integrator": args.integrator}
 
 
 def with_search_errors(fn, args=None):
@@ -381,12 +382,18 @@ def add_flyby_args(ap, rate_required=True):
     ap.add_argument("--v-inf-km-s", type=float, default=None, help="override Table 2's v_inf")
     ap.add_argument("--periapsis-km", type=float, default=None, help="override Table 2's r_p")
     ap.add_argument("--mu-m3-s2", type=float, default=None, help="override Table 2's mu")
-    ap.add_argument("--integrator", choices=INTEGRATORS, default="compiled")
+    add_integrator_arg(ap)
     ap.add_argument("--rtol", type=float, default=1e-9)
     ap.add_argument("--atol", type=float, default=1e-9)
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     add_capture_args(ap)
     add_gravity_arg(ap)
+
+
+def add_integrator_arg(ap):
+    """--integrator: the solver behind the seam (core/ode.py) by its name, every integrating command's."""
+    ap.add_argument("--integrator", choices=INTEGRATORS, default=DEFAULT_INTEGRATOR,
+                    help="the ODE solver, by its name in tether_capture/integrators.py (default %(default)s)")
 
 
 def add_gravity_arg(ap):

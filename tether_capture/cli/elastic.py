@@ -32,18 +32,18 @@ def main(args):
     flyby, ps, _ = flyby_from_args(args)
     el = Elasticity(args.young_gpa * 1e9, args.damping_ratio, args.tabulated, args.start)
     if args.tether_mass_kg is None:
-        r = size_elastic(flyby, ps.material, el, args.rtol, args.atol)
+        r = size_elastic(flyby, ps.material, el, args.rtol, args.atol, integrator=args.integrator)
     else:
-        r = simulate_elastic(flyby, ps.material, el, args.tether_mass_kg,
-                             args.rtol, args.atol)
+        r = simulate_elastic(flyby, ps.material, el, args.tether_mass_kg, args.rtol, args.atol,
+                             integrator=args.integrator)
     from .. import data
     from ..core import BODY_PAYLOAD, body_elements
     from ..core.flyby import validity
     payload = body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
     hill = hill_fields(args.planet, payload["apoapsis_m"])
     v = verdict(args, r.e2_min, hill, validity(r.solution, r.f_at_e2_min, data.heliocentric(args.planet)), payload)
-    out = {"planet": args.planet.lower(), "young_gpa": args.young_gpa, "damping_ratio": args.damping_ratio,
-           "tabulated": args.tabulated, "start": args.start, "tether_mass_kg": r.tether_mass,
+    out = {"planet": args.planet.lower(), "integrator": args.integrator, "young_gpa": args.young_gpa,
+           "damping_ratio": args.damping_ratio, "tabulated": args.tabulated, "start": args.start, "tether_mass_kg": r.tether_mass,
            "diameter_mm": r.diameter * 1e3, "sized": args.tether_mass_kg is None, "e2_min": r.e2_min,
            "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_eq29_max_n": r.tension_max,
            "tension_cm_max_n": r.tension_cm_max, "spring_tension_max_n": r.spring_tension_max, "break_load_n": r.break_load,
@@ -58,8 +58,8 @@ def main(args):
             f"axial inertia; spring {r.spring_tension_max:.1f} N, the tether's mean), break load "
             f"{r.break_load:.1f} N\n  {hill_text(hill)}")
     if args.segments:
-        c = simulate_lumped(flyby, ps.material, el, args.segments,
-                            tether_mass=r.tether_mass)
+        c = simulate_lumped(flyby, ps.material, el, args.segments, tether_mass=r.tether_mass,
+                            integrator=args.integrator)
         out["lumped"] = {"segments": c.segments, "e2_min": c.e2_min, "tension_max_n": c.tension_max,
                          "e2_difference": c.e2_min - r.e2_min}
         text += (f"\n  lumped-mass chain, {c.segments} segments: min e2 = {c.e2_min:.6f} "

@@ -5,8 +5,8 @@ import signal
 import time
 from pathlib import Path
 
-from ._common import (EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, capture_rule,
-                      survival_orbits, INTEGRATORS)
+from ._common import (EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, add_integrator_arg,
+                      capture_rule, survival_orbits)
 
 NAME = "search"
 HELP = "Table 3: exhaustive search for the minimum tether mass"
@@ -19,7 +19,7 @@ def add_arguments(se):
     se.add_argument("--rate-step-deg-s", type=float, default=0.01)
     se.add_argument("--rate-max-deg-s", type=float, default=0.40)
     se.add_argument("--rate-min-deg-s", type=float, default=0.0)
-    se.add_argument("--integrator", choices=INTEGRATORS, default="compiled")
+    add_integrator_arg(se)
     se.add_argument("--workers", type=int, default=None, help="grid rows computed at once (default: all cores): threads of this process "
                     "on the compiled second-order path, processes on the others")
     se.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")

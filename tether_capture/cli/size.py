@@ -26,6 +26,7 @@ def main(args):
     m_prop = arr.propellant_mass(ps.payload_mass, ps.specific_impulse, ps.standard_gravity)
     out = sizing_dict(r)
     out["gravity"] = args.gravity
+    out["integrator"] = args.integrator
     payload = body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
     hill = hill_fields(args.planet, payload["apoapsis_m"])
     out.update(hill)
@@ -67,7 +68,7 @@ def _size_exact(args, flyby, ps, arr):
     v = verdict(args, r.e2_min, hill, run_validity(flyby, r.f_at_e2_min, data.heliocentric(args.planet),
                                                    r.tension_min, payload["periapsis_m"]), payload)
     out.update(v.as_dict())
-    out.update({"capture": args.capture,
+    out.update({"capture": args.capture, "integrator": args.integrator,
                 "planet": args.planet.lower(), "m_prop_kg": m_prop,
                 "mass_saving_pct": 100.0 * (m_prop - r.tether_mass) / m_prop})
     text = (f"{args.planet.capitalize()} (exact gravity, centre of mass free): d = {out['diameter_mm']:.4f} mm, "

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._common import EXIT_OK, emit
+from ._common import EXIT_OK, add_integrator_arg, emit
 
 NAME = "threebody"
 HELP = "the released payload in the Sun-planet restricted three-body problem"
@@ -17,6 +17,7 @@ def add_arguments(tb):
     tb.add_argument("--orientations", type=int, default=12, help="apse-line orientations against the Sun (default 12)")
     tb.add_argument("--out", default=None, help="output directory (default out/threebody_<planet>)")
     tb.add_argument("--json", action="store_true")
+    add_integrator_arg(tb)
 
 
 def main(args):
@@ -24,7 +25,8 @@ def main(args):
     from ..outputs import ensure_writable_dir
 
     out = ensure_writable_dir(Path(args.out) if args.out else Path("out") / f"threebody_{args.planet.lower()}", "out")
-    res = run_threebody(args.planet.lower(), args.theta0_deg, args.rate0_deg_s, out, args.orbits, args.orientations)
+    res = run_threebody(args.planet.lower(), args.theta0_deg, args.rate0_deg_s, out, args.orbits, args.orientations,
+                         args.integrator)
     apo = "unbound" if res["apoapsis_hill"] is None else f"{res['apoapsis_hill']:.3f} Hill radii"
     text = (f"{args.planet.capitalize()} θ0 = {args.theta0_deg:g}°, θ̇0 = {args.rate0_deg_s:g} deg/s: min e2 "
             f"{res['e2_min']:.5f}, apoapsis {apo}; over {res['orbits']:g} orbits in {res['orientations']} "
