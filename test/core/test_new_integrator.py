@@ -14,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,7 +32,7 @@ class ScipyRK45(ScipySolver):
 FLYBY = ["--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "0.16"]
 LOOSE = ["--rtol", "1e-7", "--atol", "1e-7"]   # RK45 is fifth order: a looser tolerance keeps it cheap
 GRID = ["--planet", "venus", "--theta-step-deg", "180", "--rate-step-deg-s", "0.16", "--rate-max-deg-s", "0.16",
-        "--workers", "1", "--no-progress"]
+        "--workers", "1", "--no-progress"]   # four sizings
 
 # Every command that integrates, with small inputs: (name, arguments, output directory option)
 COMMANDS = {
@@ -45,13 +46,15 @@ COMMANDS = {
 WRITES = {"threebody", "search", "sweep-length"}
 
 DRIVER = """
-import contextlib, io, json, sys
+import contextlib, io, json, sys, time
 from tether_capture.cli import main
 out = {}
 for name, argv in json.loads(sys.argv[1]).items():
     buf = io.StringIO()
+    cpu = time.process_time()
     with contextlib.redirect_stdout(buf):
         status = main(argv)
+    print(f"{name}: {time.process_time() - cpu:.1f} s CPU", file=sys.stderr)
     out[name] = {"status": status, "json": json.loads(buf.getvalue())}
 print(json.dumps(out))
 """
@@ -78,6 +81,7 @@ def runs(tmp_path_factory):
     done = subprocess.run([sys.executable, "-c", DRIVER, json.dumps(argvs)], cwd=tmp, env=env,
                           capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr[-3000:]
+    (tmp / "cpu.txt").write_text(done.stderr)
     return tmp, json.loads(done.stdout.splitlines()[-1])
 
 
@@ -105,12 +109,15 @@ def test_the_three_body_propagation_runs_with_the_new_integrator(runs):
 
 @pytest.mark.parametrize("name", ["search", "sweep-length"])
 def test_the_searches_run_with_the_new_integrator(runs, name):
+    """Each grid point's sizing (the search's chunk files) with RK45 is the compiled DOP853's."""
     tmp, out = runs
+    assert out[f"{name}/rk45"]["status"] == 0
     manifests = sorted((tmp / "rk45" / name).rglob("manifest.json"))
     assert manifests and all(json.loads(m.read_text())["integrator"] == "rk45" for m in manifests)
-    new, ref = out[f"{name}/rk45"]["json"], out[f"{name}/compiled"]["json"]
-    rows_new, rows_ref = (r.get("rows", r.get("results")) for r in (new, ref))
-    assert [(r["theta0_deg"], r["rate0_deg_s"]) for r in rows_new] == \
-        [(r["theta0_deg"], r["rate0_deg_s"]) for r in rows_ref]
-    for a, b in zip(rows_new, rows_ref):
-        assert a["tether_mass_kg"] == pytest.approx(b["tether_mass_kg"], rel=1e-5)
+    chunks = [p for p in (tmp / "rk45" / name).rglob("*.npz") if not p.name.startswith(".") and p.name != "grid.npz"]
+    assert chunks
+    for path in chunks:
+        new, ref = np.load(path), np.load(tmp / "compiled" / name / path.relative_to(tmp / "rk45" / name))
+        assert np.all(np.isfinite(new["tether_mass_kg"]))
+        np.testing.assert_allclose(new["tether_mass_kg"], ref["tether_mass_kg"], rtol=1e-5)
+        np.testing.assert_allclose(new["e2_min"], ref["e2_min"], rtol=0, atol=1e-6)

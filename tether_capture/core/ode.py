@@ -35,7 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import dop853, jitarg
+from ..integrators import INTEGRATORS
+from . import dop853, errors, jitarg
 
 RUNNING, FINISHED, FAILED = "running", "finished", "failed"
 
@@ -113,9 +114,6 @@ class DenseSolution:
 
 def check_args(integrator: str, rtol: float, atol: float) -> None:
     """What every integration refuses: an unknown integrator, tolerances out of range (InputError)."""
-    from ..integrators import INTEGRATORS
-    from . import errors
-
     if integrator not in INTEGRATORS:
         raise errors.InputError("integrator", integrator, " or ".join(INTEGRATORS))
     errors.in_range("rtol", rtol, 1e-14, 1e-2)
@@ -124,7 +122,6 @@ def check_args(integrator: str, rtol: float, atol: float) -> None:
 
 def solver_class(integrator: str):
     """The solver class behind the seam for a name of tether_capture/integrators.py."""
-    from ..integrators import INTEGRATORS
     return globals()[INTEGRATORS[integrator]]
 
 
