@@ -151,10 +151,10 @@ def test_the_command_modules_import_only_the_standard_library():
 
 
 def test_the_integrator_choices_are_the_cores():
-    """--integrator offers exactly what core.flyby.solve accepts (a new integrator needs no CLI edit
+    """--integrator offers exactly what the solver seam accepts (a new integrator needs no CLI edit
     beyond this list, and this test says so)."""
     from tether_capture.cli._common import INTEGRATORS
-    from tether_capture.core.flyby import INTEGRATORS as CORE
+    from tether_capture.core.ode import INTEGRATORS as CORE
     assert INTEGRATORS == CORE
 
 
