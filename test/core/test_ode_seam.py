@@ -177,9 +177,8 @@ def test_a_passed_in_function_has_a_type_the_cache_finds_again():
 def test_the_integrator_choices_are_one_list():
     from tether_capture.cli import _common
     from tether_capture import integrators
-    from tether_capture.core import flyby
 
-    assert _common.INTEGRATORS is integrators.INTEGRATORS is flyby.INTEGRATORS
+    assert _common.INTEGRATORS is integrators.INTEGRATORS is ode.INTEGRATORS
     assert all(hasattr(ode, cls) for cls in integrators.INTEGRATORS.values())
 
 
