@@ -70,9 +70,10 @@ def test_a_module_key_follows_the_modules_it_imports_not_comments(tmp_path, monk
     after = keys()
     changed = {name for name in before if after[name] != before[name]}
     # kernels and what imports it, directly (dop853) or through another module (flyby via
-    # dop853, extrema, ...); errors.py, hill.py and threebody.py import nothing of kernels
+    # dop853, extrema, ...); errors.py, hill.py and crtbp.py (the three-body equations) import
+    # nothing of kernels
     assert {"kernels.py", "dop853.py", "extrema.py", "flyby.py", "conic.py"} <= changed
-    assert not changed & {"errors.py", "hill.py", "threebody.py", "jitarg.py", "msgdefs.py"}
+    assert not changed & {"errors.py", "hill.py", "crtbp.py", "jitarg.py", "msgdefs.py"}
     # a module that takes names from the core package depends on what core/__init__.py loads
     # for them, not on the core's other modules (the warm-up)
     montecarlo = pkg / "analysis" / "montecarlo.py"
