@@ -21,10 +21,11 @@ MAX_ORBITS = schema.ARGUMENTS["orbits"].high
 MAX_ORBITS_IN_ALL = 10_000
 
 
-def released_payload(planet: str, theta0_deg: float, rate_deg_s: float, length_m: float | None = None):
+def released_payload(planet: str, theta0_deg: float, rate_deg_s: float, length_m: float | None = None,
+                     integrator: str = "compiled"):
     """Size the tether at (theta0, rate) and return (sizing, payload elements at the release, min e2)."""
     fb = data.paper_flyby(planet, math.radians(theta0_deg), math.radians(rate_deg_s), length=length_m)
-    r = size_tether(fb, data.paper_system().material)
+    r = size_tether(fb, data.paper_system().material, integrator)
     return r, body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
 
 
@@ -45,12 +46,12 @@ def _checked_counts(orbits: float, orientations: int) -> int:
 
 
 def survival_runs(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,
-                  orientations: int = DEFAULT_ORIENTATIONS) -> list:
+                  orientations: int = DEFAULT_ORIENTATIONS, integrator: str = "compiled") -> list:
     """core.threebody.orientations_check of a released payload (body_elements' dict) at ``planet``,
     the first orientation the Hohmann arrival's."""
     n_orient = _checked_counts(orbits, orientations)
     return orientations_check(payload["position_m"], payload["velocity_m_s"], data.arrival(planet).mu,
-                              data.heliocentric(planet), hohmann_rotation(planet), orbits, n_orient)
+                              data.heliocentric(planet), hohmann_rotation(planet), orbits, n_orient, integrator)
 
 
 def survival_for(planet: str, payload: dict, orbits: float = DEFAULT_ORBITS,

@@ -6,8 +6,8 @@ import time
 from pathlib import Path
 
 from ..core import schema
-from ._common import (EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, capture_rule,
-                      survival_orbits, INTEGRATORS)
+from ._common import (EXIT_OK, emit, fail, StopOnSignal, add_capture_args, add_gravity_arg, add_integrator_arg,
+                      capture_rule, survival_orbits)
 
 NAME = "search"
 HELP = "Table 3: exhaustive search for the minimum tether mass"
@@ -20,7 +20,7 @@ def add_arguments(se):
     se.add_argument("--rate-step-deg-s", type=float, default=0.01)
     se.add_argument("--rate-max-deg-s", type=float, default=0.40)
     se.add_argument("--rate-min-deg-s", type=float, default=0.0)
-    se.add_argument("--integrator", choices=INTEGRATORS, default=schema.DEFAULT_INTEGRATOR)
+    add_integrator_arg(se)
     se.add_argument("--workers", type=int, default=None, help="grid rows computed at once (default: all cores): threads of this process "
                     "on the compiled second-order path, processes on the others")
     se.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")
