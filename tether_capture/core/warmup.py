@@ -194,7 +194,9 @@ SETUP = "setup"   # compiled by make setup, after the demo's
 # lumped 3, Monte Carlo controlled 31 (measured after the closed loop: in the first lane it comes
 # when the other lane has built the closed loop); length law 163, closed loop 103, elastic 42,
 # exact gravity 2 (without the reeled tether and the length law's tables, measured since only
-# against a cache that had them).
+# against a cache that had them); three-body 39 (load 15-20). Lumped and exact gravity were measured
+# before they compiled an integrator of their own (the seam's compiled DOP853 for their right-hand
+# sides), which they now add.
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
