@@ -1,4 +1,5 @@
-"""A scenario run without ROS: the same stepper, tension law and release policy as the nodes.
+"""A scenario run without ROS: the closed loop of the nodes (core/loop.py's fly_stepper), with the
+same stepper, tension law and release policy.
 
 The node suite must agree with this, step for step; it is also the fastest way
 to evaluate a scenario (no messages).
@@ -8,8 +9,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from .core.loop import fly_stepper
 from .core.stepper import StepState
-from .scenario import Scenario, commanded_length_ratio, make_release_monitor, make_stepper, make_tension_law
+from .scenario import Scenario, make_release_monitor, make_stepper, make_tension_law
 from .data import heliocentric
 
 
@@ -28,22 +30,8 @@ class RunResult:
 def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
     t0 = time.perf_counter()
     stepper = make_stepper(scen)
-    monitor = make_release_monitor(scen)
     law = make_tension_law(scen, stepper.p) if scen["controller"] else None
-    profile = scen.length_profile(stepper.flyby)
-    state = stepper.state()
-    states = [state] if keep_states else []
-    release = None
-    while not stepper.done:
-        tension = None
-        if not stepper.released:
-            if monitor.update(state.true_anomaly, state.payload.eccentricity):
-                release = stepper.release()
-            elif law is not None:
-                tension = law.decide(state.true_anomaly, state.nondimensional,
-                                     commanded_length_ratio(profile, state.true_anomaly)).tension
-        state = stepper.advance(tension)
-        if keep_states:
-            states.append(state)
+    release, state, states = fly_stepper(stepper, law, make_release_monitor(scen),
+                                         scen.length_profile(stepper.flyby), keep_states)
     v = stepper.verdict(scen["capture_eccentricity"], heliocentric(scen["planet"]), release)
     return RunResult(v.captured, stepper.k, time.perf_counter() - t0, release, state, stepper.fault, states, v.reason)

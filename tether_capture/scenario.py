@@ -22,6 +22,7 @@ from . import data
 # Flyby and LengthControl (the integrator's modules, numba) are imported where they are used, so
 # that a node needing only the schema and its checks (the release monitor) starts without them
 from .core import InputError, TetherSystem
+from .core.laws import LAWS
 from .core.release import POLICIES
 from .core.capture import DESIGN_MARGIN_ECCENTRICITY
 
@@ -46,6 +47,7 @@ SCHEMA = {
     "mode": (str, "lockstep", ("choice", MODES), "lockstep or free_run"),
     "real_time_factor": (float, 1.0, ("range", 0.0, 1e6, True, False), "free_run: simulated s per wall s"),
     "controller": (bool, False, None, "tension-controlled length (eq 43); false: rigid length"),
+    "controller_law": (str, "eq43", ("choice", tuple(LAWS)), "the tension law the controller flies (core/laws.py)"),
     "k1": (float, 100.0, ("range", 0.0, 1e6, True, False), "eq (43) length gain"),
     "k2": (float, 10.0, ("range", 0.0, 1e6, True, False), "eq (43) length-rate gain"),
     "tension_min_n": (float, 1.0, ("range", 0.0, 1e9, True, False), "controller clamp, lower"),
@@ -100,7 +102,7 @@ NODE_PARAMETERS = {
                                  "command_timeout_s", "max_stale_steps", "rtol", "atol",
                                  "start_timeout_s", "lockstep_participants", "min_state_subscribers",
                                  "start_paused"),
-    "tether_controller": _SYSTEM + ("k1", "k2", "tension_min_n", "tension_max_n"),
+    "tether_controller": _SYSTEM + ("controller_law", "k1", "k2", "tension_min_n", "tension_max_n"),
     "length_profile": ("planet", "asymptote_margin_deg", "step_s", "tether_length_m", "length_profile"),
     "release_monitor": ("release_policy", "capture_eccentricity", "release_true_anomaly_deg"),
 }
@@ -328,11 +330,11 @@ def make_release_monitor(scen: Scenario):
 
 
 def make_tension_law(scen, params):
-    """Eq (43)'s tension law (core/control.py) of the tether_controller node and the in-core runner:
-    ``scen`` a Scenario or its values (k1, k2, the clamps), ``params`` the model's parameter vector
-    (a stepper's ``p``)."""
-    from .core.control import TensionLaw
-    return TensionLaw(params, scen["k1"], scen["k2"], scen["tension_min_n"], scen["tension_max_n"])
+    """The tension law (core/laws.py, ``controller_law``) of the tether_controller node, the in-core
+    runner and the Monte Carlo: ``scen`` a Scenario or its values (the law's gains, the clamps),
+    ``params`` the model's parameter vector (a stepper's ``p``)."""
+    from .core.laws import law_class
+    return law_class(scen["controller_law"]).from_values(params, scen)
 
 
 def make_stepper(scen: Scenario):

@@ -47,7 +47,7 @@ def test_the_parameter_vector_layout_is_read_and_written_only_in_kernels():
 def test_a_flyby_of_the_paper_is_built_in_one_function():
     """data.paper_flyby is the builder; the core's own constructor appears outside the core only
     there and in the Monte Carlo sample (built from dispersed values, not from the paper's case)."""
-    allowed = {PACKAGE / "data.py", PACKAGE / "analysis" / "montecarlo.py"}
+    allowed = {PACKAGE / "data.py", PACKAGE / "analysis" / "montecarlo" / "dispersions.py"}
     users = {p for p in PACKAGE.rglob("*.py") if "core" not in p.relative_to(PACKAGE).parts
              and "Flyby.hyperbolic(" in p.read_text()}
     assert users <= allowed, sorted(str(p.relative_to(ROOT)) for p in users - allowed)

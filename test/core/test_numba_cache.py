@@ -75,7 +75,7 @@ def test_a_module_key_follows_the_modules_it_imports_not_comments(tmp_path, monk
     assert not changed & {"errors.py", "hill.py", "threebody.py", "jitarg.py", "msgdefs.py"}
     # a module that takes names from the core package depends on what core/__init__.py loads
     # for them, not on the core's other modules (the warm-up)
-    montecarlo = pkg / "analysis" / "montecarlo.py"
+    montecarlo = pkg / "analysis" / "montecarlo" / "dispersions.py"
     before = _numba_cache.module_key(montecarlo)
     _edit(core / "warmup.py", "import time\n", "import time\nWARMED = True\n")
     monkeypatch.setattr(_numba_cache, "_PARSED", {})

@@ -1,5 +1,5 @@
-"""The tension law of eq (43): as a controller applies it to a sampled state, and the closed loop
-it makes integrated between the commanded length's nodes."""
+"""The tension law of eq (43): as a controller applies it to a sampled state (a core/loop.py law),
+and the continuous closed loop it makes integrated between the commanded length's nodes."""
 from __future__ import annotations
 
 import math
@@ -11,41 +11,29 @@ from numba import njit
 
 from . import dop853, errors, extrema as E, kernels as K
 from .jitarg import CompiledFunction
+from .loop import TensionDecision, TensionLaw  # noqa: F401  (the law's types, named here too)
 
 
-@dataclass(frozen=True)
-class TensionDecision:
-    tension: float            # N, after clamping
-    unsaturated: float        # N, what the law asked for
-    saturated: bool
+_ONE_NODE = np.zeros(1)   # the commanded length of a law is one node's value (lc)
 
 
-class TensionLaw:
-    """u = u0 + k1 (lambda - lambda_c) + k2 lambda' (eq 43), clamped to [T_min, T_max] in N.
+@njit(cache=True, inline="always")
+def length_rate_tension(q, f, y, p, g, lc):
+    """Eq (43)'s unclamped tension (N) for the commanded length ratio lc[0] (core/loop.py's law
+    kernel; ``p`` in MODE_LENGTH_LAW with the gains, ``g`` unused)."""
+    return K.control_tension(f, y, p, _ONE_NODE, lc)
 
-    Evaluated by the same kernel as the in-core closed loop, on the state the
-    dynamics node published: (true anomaly, nondimensional state).
-    """
+
+class LengthRateLaw(TensionLaw):
+    """u = u0 + k1 (lambda - lambda_c) + k2 lambda' (eq 43), clamped to [T_min, T_max] in N: the
+    law of the kernels' MODE_LENGTH_LAW, applied to a sampled state."""
+
+    kernel = CompiledFunction(length_rate_tension)
+    PARAMETERS = ("k1", "k2")
 
     def __init__(self, params: np.ndarray, k1: float, k2: float, tension_min: float, tension_max: float):
-        self.p = params.copy()
+        super().__init__(params, tension_min, tension_max)
         K.set_length_law(self.p, errors.positive("k1", k1), errors.positive("k2", k2))
-        self.tension_min = errors.positive("tension_min_n", tension_min)
-        self.tension_max = errors.finite("tension_max_n", tension_max)
-        if not self.tension_max > self.tension_min:
-            raise errors.InputError("tension_max_n", tension_max, f"> tension_min_n = {tension_min:g}")
-        self._node_f = np.zeros(1)
-        self._node_lambda = np.ones(1)
-
-    def decide(self, true_anomaly: float, state: np.ndarray, length_ratio_c: float) -> TensionDecision:
-        """The clamped tension (N) for commanded length lambda_c = l_c / L."""
-        self._node_lambda[0] = length_ratio_c
-        y = np.asarray(state, dtype=float)
-        t = float(K.control_tension(true_anomaly, y, self.p, self._node_f, self._node_lambda))
-        if not math.isfinite(t):
-            return TensionDecision(self.tension_min, t, True)
-        clamped = min(max(t, self.tension_min), self.tension_max)
-        return TensionDecision(clamped, t, clamped != t)
 
 
 # --- the closed loop integrated between the commanded length's nodes ----------------------

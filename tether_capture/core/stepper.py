@@ -1,9 +1,10 @@
 """Fixed-step (in time) flyby propagation with a zero-order-hold tension input.
 
-This is what the dynamics node runs: step k+1 integrates eqs (13)-(15) from the
-state at step k with the tension commanded for step k held constant (or with a
-rigid length when nobody controls the tension). After a release the tether is
-cut and both end masses fly their own Keplerian orbits.
+This is what the dynamics node runs, one step of the closed loop (core/loop.py) at a
+time: step k+1 integrates eqs (13)-(15) from the state at step k with the tension
+commanded for step k held constant (or with a rigid length when nobody controls the
+tension). After a release the tether is cut and both end masses fly their own
+Keplerian orbits.
 """
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import dop853, errors, kernels as K
+from . import errors, kernels as K, ode
+from .loop import MAX_STEPS_PER_INTERVAL, span_accepted, step_timing
 from .conic import KeplerBody, true_anomaly_at
 from . import msgdefs
 from .flyby import DEFAULT_TOLERANCE, Flyby
@@ -36,7 +38,6 @@ _SHORT = {"FAULT_NONE": "none", "FAULT_SLACK_TETHER": "slack tether (tension <= 
 FAULT_DESCRIPTIONS = {code: _SHORT.get(name) or msgdefs.constant_comments("TetherState", "FAULT_")[name]
                       for name, code in _FAULTS.items()}
 
-MAX_STEPS_PER_INTERVAL = 100_000
 MAX_RUN_STEPS = 10_000_000   # the cost guard: a step of 1e-9 s would be a hang, not a run
 
 
@@ -109,25 +110,25 @@ class StepState:
 
 
 class FlybyStepper:
-    """Advance a flyby in steps of ``step_s`` seconds of simulation time."""
+    """Advance a flyby in steps of ``step_s`` seconds of simulation time: each step one step of the
+    closed loop (core/loop.py), its span integrated by ``integrator`` through the solver seam."""
 
     def __init__(self, flyby: Flyby, step_s: float, tension_controlled: bool,
-                 rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE):
+                 rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE, integrator: str = "compiled"):
         self.flyby = flyby
         self.step_s = errors.in_range("step_s", step_s, 0.0, 3600.0, low_open=True)
         self.tension_controlled = bool(tension_controlled)
         self.rtol = float(rtol)
         self.atol = float(atol)
+        self.integrator = integrator   # the solver seam's name (core/ode.py) of each step's span
         self.p = flyby.params()
         K.set_mode(self.p, K.MODE_HELD_TENSION if self.tension_controlled else K.MODE_RIGID)
         self.nf = np.zeros(0)
         self.nl = np.zeros(0)
         c = flyby.conic
         self._ecc, self._mu, self._slr = c.eccentricity, c.mu, c.semi_latus_rectum
-        self.t_start = c.time_from_periapsis(flyby.f_start)
-        self.duration = c.time_from_periapsis(flyby.f_end) - self.t_start
+        self.t_start, self.duration, self.n_steps = step_timing(flyby, self.step_s)
         errors.cost("step_s", step_s, self.duration / self.step_s, MAX_RUN_STEPS, "steps")
-        self.n_steps = max(1, int(math.ceil(self.duration / self.step_s - 1e-9)))
         self.k = 0
         self.f = flyby.f_start
         self.y = flyby.initial_state()
@@ -226,11 +227,11 @@ class FlybyStepper:
                 if tension is not None:
                     self.applied_tension = self.check_tension(tension)
                 K.set_held_tension(self.p, self.applied_tension)
-            ts, ys, nfev, status, h = dop853.integrate(K.rhs_for(self.p), self.f, f_next, self.y,
-                                                       self.p, self.nf, self.nl,
-                                                       self.rtol, self.atol, self._h, MAX_STEPS_PER_INTERVAL)
+            ts, ys, nfev, status, h = ode.integrate_span(self.integrator, K.rhs_for(self.p), self.f, f_next, self.y,
+                                                         (self.p, self.nf, self.nl), self.rtol, self.atol, self._h,
+                                                         MAX_STEPS_PER_INTERVAL)
             self.rhs_evaluations += int(nfev)
-            if status != dop853.STATUS_OK or not np.all(np.isfinite(ys[-1])) or ys[-1][4] <= 0.0:
+            if not span_accepted(status, ys):
                 self.fault = FAULT_INTEGRATION
                 return self.state()
             self._h = h

@@ -39,11 +39,11 @@ def _length_law(fb):
 
 def _warm_stepper(fb, controlled: bool) -> None:
     """The node suite's stepper, a few steps (tension-controlled: with the tension law)."""
-    from .control import TensionLaw
+    from .control import LengthRateLaw
     from .stepper import FlybyStepper
 
     st = FlybyStepper(fb, 1.0, controlled)
-    tl = TensionLaw(st.p, 100.0, 10.0, 1.0, 1e6)
+    tl = LengthRateLaw(st.p, 100.0, 10.0, 1.0, 1e6)
     s = st.state()
     for _ in range(3):
         cmd = tl.decide(s.true_anomaly, s.nondimensional, 1.0).tension if controlled else None
