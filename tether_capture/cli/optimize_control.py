@@ -43,25 +43,12 @@ def main(args):
     from ..outputs import ensure_writable_dir, write_json
 
     case = C.load_case(args.case)
-    changes = {}
-    if args.optimizer:
-        changes["optimizer"] = args.optimizer
-    if args.seed is not None:
-        changes["seed"] = args.seed
-    if args.max_evaluations is not None:
-        changes["max_evaluations"] = args.max_evaluations
+    # the options that replace a case value of the same name, when given
+    changes = {name: getattr(args, name) for name in ("optimizer", "seed", "max_evaluations", "tension_floor_n",
+                                                      "reel_power_cap_w", "capture", "hill_fraction", "gravity")
+               if getattr(args, name) is not None}
     if args.length_cap_km is not None:
         changes["length_cap_m"] = errors.positive("length_cap_km", args.length_cap_km) * 1e3
-    if args.tension_floor_n is not None:
-        changes["tension_floor_n"] = args.tension_floor_n
-    if args.reel_power_cap_w is not None:
-        changes["reel_power_cap_w"] = args.reel_power_cap_w
-    if args.capture is not None:
-        changes["capture"] = args.capture
-    if args.hill_fraction is not None:
-        changes["hill_fraction"] = args.hill_fraction
-    if args.gravity is not None:
-        changes["gravity"] = args.gravity
     if changes:
         case = C.case_from_dict(dict(case.values, **changes), case.source)
     name = Path(args.case).stem
