@@ -113,7 +113,8 @@ def test_a_proportional_law_added_in_two_files_flies_in_the_suite_in_core_and_mo
     with open(pkg / "core" / "control.py", "a") as f:
         f.write(LAW)
     laws = pkg / "core" / "laws.py"
-    laws.write_text(laws.read_text().replace('LAWS = {\n', 'LAWS = {\n    "proportional": "control:ProportionalLaw",\n'))
+    entry = '    "proportional": "control:ProportionalLaw",\n'
+    laws.write_text(laws.read_text().replace("LAWS = {\n", "LAWS = {\n" + entry))
     changed = _changed(ROOT / "tether_capture", pkg)
     assert changed == ["core/control.py", "core/laws.py"]      # the extending row: at most 3 files
 
