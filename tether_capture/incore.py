@@ -1,4 +1,6 @@
-"""A scenario run without ROS: the same stepper, tension law and release policy as the nodes.
+"""A scenario run without ROS: the closed loop of the nodes, with the same stepper (whose step is
+core/loop.py's), tension law, release policy and lockstep coordinator (tether_capture/lockstep.py)
+as the suite's dynamics node.
 
 The node suite must agree with this, step for step; it is also the fastest way
 to evaluate a scenario (no messages).
@@ -32,8 +34,8 @@ class RunResult:
 def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
     t0 = time.perf_counter()
     stepper = make_stepper(scen)
-    monitor = make_release_monitor(scen)
     law = make_tension_law(scen, stepper.p) if scen["controller"] else None
+    monitor = make_release_monitor(scen)
     profile = scen.length_profile(stepper.flyby)
     # the lockstep protocol of the suite (tether_capture/lockstep.py), the release monitor its one
     # participant and the law its tension source, answering each state at once

@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 
 from ..integrators import DEFAULT_INTEGRATOR, INTEGRATORS  # noqa: F401  (the integrators' one list)
 from .errors import InputError, in_range
+from .laws import LAWS
 
 INF = math.inf
 
@@ -173,6 +174,7 @@ SCENARIO = _table(
     C("mode", "lockstep", MODES, "lockstep or free_run"),
     F("real_time_factor", 1.0, 0.0, 1e6, True, description="free_run: simulated s per wall s"),
     Entry("controller", bool, False, description="tension-controlled length (eq 43); false: rigid length"),
+    C("controller_law", "eq43", tuple(LAWS), "the tension law the controller flies (core/laws.py)"),
     F("k1", 100.0, 0.0, 1e6, True, description="eq (43) length gain"),
     F("k2", 10.0, 0.0, 1e6, True, description="eq (43) length-rate gain"),
     F("tension_min_n", 1.0, 0.0, 1e9, True, unit="N", description="controller clamp, lower"),
