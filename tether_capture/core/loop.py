@@ -9,8 +9,9 @@ Every run that flies a law step by step is this loop:
 
 - ``core.stepper.FlybyStepper.advance`` is one step, its span integrated through the solver seam
   (``ode.integrate_span``). The node suite runs it in the dynamics node, the law in the
-  controller node, the monitor in the release monitor node; ``fly_stepper`` runs the three in
-  one process (the in-core runner, ``incore.run_in_core``).
+  controller node, the monitor in the release monitor node; the in-core runner
+  (``incore.run_in_core``) runs the three in one process through the same lockstep coordinator
+  (tether_capture/lockstep.py).
 - ``run_steps`` is the same step compiled over many steps, the law called through its compiled
   kernel and passed through an actuator model (bias, first-order lag, noise) on its way to the
   hold; ``fly_sampled`` feeds the monitor from it (the Monte Carlo's closed loop). Compiled code
