@@ -157,8 +157,8 @@ def lumped():
 
 def threebody():
     """The three-body propagation (its right-hand side's integrator, the events stepped one by one)."""
-    from .. import data
-    from .threebody import propagate
+    from . import data
+    from .core.threebody import propagate
 
     arrival = data.arrival("venus")
     rp = arrival.periapsis_radius

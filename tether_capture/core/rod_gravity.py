@@ -50,14 +50,9 @@ def _g(Rx, Ry, Rz, ux, uy, uz, x, mu):
 
 
 @njit(cache=True)
-def gravity_moments(y, q, glx, glw, a, b):
-    """Exact gravity on the rod part x in [a, b] (no end masses): (F, G = int x g dx) times rho A."""
-    return rod_moments(y, q[Q_RHOA], q[Q_MU], glx, glw, a, b)
-
-
-@njit(cache=True)
 def rod_moments(y, rhoa, mu, glx, glw, a, b):
-    """gravity_moments for a given line density rhoa (the reeled tether's changes with l)."""
+    """Exact gravity on the rod part x in [a, b] (no end masses), (F, G = int x g dx) times the line
+    density rhoa (the reeled tether's changes with l)."""
     Fx = Fy = Fz = 0.0
     Gx = Gy = Gz = 0.0
     half = 0.5 * (b - a)
