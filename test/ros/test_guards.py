@@ -228,7 +228,7 @@ def test_an_in_process_flood_leaves_the_result_and_bounded_stores():
     def probe_sizes(s):
         n = r_nodes["nodes"]
         sizes.append((len(n["tether_controller"]._states), len(n["tether_controller"]._lengths),
-                      len(n["tether_dynamics"]._lengths),
+                      len(n["tether_dynamics"].coordinator.lengths),
                       max([len(d) for d in n["tether_dynamics"].trusted.own_bytes.values()] or [0])))
     r_nodes = {}
 
