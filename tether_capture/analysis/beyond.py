@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import data
+from ..core import size_tether
 from ..core.capture import STABLE_HILL_FRACTION, is_stable
 from ..core.threebody import DEFAULT_ORBITS, survival_of
 from ..outputs import ensure_writable_dir, save_figure, write_json
