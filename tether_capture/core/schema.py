@@ -49,8 +49,9 @@ MAX_MASS_KG = 1e12   # far above any spacecraft; 1e308 kg made the first derivat
 
 @dataclass(frozen=True)
 class Entry:
-    """One input: ``kind`` float, int, bool, str, list (of floats, each in the range) or "names"
-    (a list of node names); ``default`` None: required; a range [low, high] (an open end with
+    """One input: ``name`` (as messages show it), ``kind`` float, int, bool, str, list (of floats,
+    each in the range) or "names" (a list of node names); ``default`` None: required; ``unit`` (SI,
+    or deg where a person types degrees); a range [low, high] (an open end with
     ``low_open``/``high_open``) or ``choices`` (a tuple, or a function giving one)."""
 
     name: str
@@ -305,11 +306,6 @@ def view(table: dict, **changes) -> dict:
     return out
 
 
-def within(table: dict, name: str, value, shown: str | None = None, scale: float = 1.0) -> float:
-    """``table[name].within(value, shown, scale)``: a number in its entry's range."""
-    return table[name].within(value, shown, scale)
-
-
 def check_solver(integrator: str, rtol, atol) -> None:
     """An integrator of the seam and tolerances in the scenario's ranges, or InputError."""
     if integrator not in INTEGRATORS:
@@ -319,10 +315,9 @@ def check_solver(integrator: str, rtol, atol) -> None:
 
 
 def checked_values(params, schema: dict, what: str = "ros__parameters",
-                   known: str = "a known parameter (see docs/scenarios.md)", defaults: dict | None = None) -> dict:
+                   known: str = "a known parameter (see docs/scenarios.md)") -> dict:
     """The one input-schema mechanism (scenario files, control cases): every entry of ``schema``
-    checked (``Entry.check``), defaults filled in (``defaults`` {name: value} for those the core
-    writes); a name not in ``schema`` is refused with ``known``."""
+    checked (``Entry.check``), defaults filled in; a name not in ``schema`` is refused with ``known``."""
     if not isinstance(params, dict):
         raise InputError(what, type(params).__name__, "a mapping of parameter: value")
     for name in params:
@@ -330,7 +325,7 @@ def checked_values(params, schema: dict, what: str = "ros__parameters",
             raise InputError(str(name), params[name], known)
     values = {}
     for name, entry in schema.items():
-        default = entry.default if not defaults or name not in defaults else defaults[name]
+        default = entry.default
         if name in params:
             values[name] = entry.check(params[name])
         elif default is None:
