@@ -4,7 +4,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from . import errors, schema
+from . import errors
+from . import schema
 
 
 @dataclass(frozen=True)
