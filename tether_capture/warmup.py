@@ -19,6 +19,11 @@ import math
 import os
 import sys
 import time
+import warnings
+
+# numba's pedantic inliner check (core/jitarg.py filters it too, but its message comes wrapped in
+# terminal colour codes that the filter there does not match): noise in the set-up's output
+warnings.filterwarnings("ignore", message=r"(?s).*is not in scope")
 
 
 def _venus_flyby():
