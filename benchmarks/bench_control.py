@@ -1,5 +1,5 @@
 """Controlled capture: closed-loop simulations per second (compiled against scipy), and the
-optimiser against issue 15's targets, over three seeds.
+optimiser against its targets, over three seeds.
 
 - closed loop: ``analysis.control.evaluate`` on Table 4 case 1 (one simulation with its release,
   J and constraints), the compiled path against the scipy reference (the same spans and

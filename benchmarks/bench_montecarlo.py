@@ -8,7 +8,7 @@ Side by side in one run:
   core.summarize; controlled: the compiled closed loop) against the scipy sizing / the Python
   step loop of the node suite (``incore.run_in_core``).
 The idle estimate for N samples on W cores is N x (CPU s per sample) / W + start-up.
-Targets of issue 14: at most 5 s and 15 s on a 2-core machine.
+Targets: at most 5 s and 15 s on a 2-core machine.
 Run: .venv/bin/python benchmarks/bench_montecarlo.py
 """
 from __future__ import annotations

@@ -6,7 +6,7 @@ loaded), and the command a person types (`tether-capture search --planet all`, a
 import, cache load, grid, summary) end to end; then the scipy reference path on a subset of the
 grid (per-point time and the ratio). Wall time depends on what else runs on the machine; the CPU
 time does not (much), so each run also prints its CPU time and the wall time that CPU time
-means on idle cores, and the 3-s target (issue 15) is checked against both.
+means on idle cores, and the 3-s target is checked against both.
 Run: .venv/bin/python benchmarks/bench_search.py [--no-processes] [--no-cli]
 """
 from __future__ import annotations
@@ -159,7 +159,7 @@ def main():
                   f"at load {load:.1f}-{os.getloadavg()[0]:.1f} ({res['wall_s']:.2f} s of it the search, as the "
                   f"command reports); CPU {ccpu:.2f} s with its workers; the same optima: {same_opt}")
 
-    print(f"target (issue 15): the grid in at most {TARGET_S:.0f} s wall on {cores} cores: {wall:.2f} s at load "
+    print(f"target: the grid in at most {TARGET_S:.0f} s wall on {cores} cores: {wall:.2f} s at load "
           f"{t_load:.1f}: {_verdict(wall)}; the CPU estimate on idle cores {est:.2f} s: {_verdict(est)}")
 
     # the reference path on a subset: one rate row of Venus (72 points), compiled against scipy

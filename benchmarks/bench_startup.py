@@ -10,7 +10,7 @@ Side by side in the same run:
 Also printed: the CPU time (user + system) of the fastest run, less sensitive to a busy machine
 than the wall time, and the modules `python -X importtime` shows as the costliest.
 
-Target (issue 15): both commands under 0.3 s.
+Target: both commands under 0.3 s.
 
 Run: .venv/bin/python benchmarks/bench_startup.py [--repeat N]
 """

@@ -28,7 +28,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", "77")
 
 from _common import machine  # noqa: E402
 
-TARGETS = {"rigid": 10_000, "controlled": 6_000}   # issue 15, steps/s
+TARGETS = {"rigid": 10_000, "controlled": 6_000}   # the targets, steps/s
 
 
 def timed(fn):

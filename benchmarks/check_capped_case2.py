@@ -4,7 +4,7 @@ penalised objective alone, from a Sobol population over the node box, no SLSQP p
 start at the nominal profile) at a large budget, and optionally a denser parametrisation
 (more nodes, polished as optimize-control does), each printed beside optimize-control's result.
 
-With --figure DIR it also polishes the case under the node box before issue 15's fourth pass,
+With --figure DIR it also polishes the case under the node box alone (no tension floor, no reel power cap),
 [0.9, 1.1], and writes capped_case2_constraints.png: both optimal profiles (commanded nodes
 against the box, length against the cap, control tension against T > 0, e2 against its target),
 which shows the constraints that are active at each.

@@ -1,4 +1,4 @@
-"""Accuracy of the flyby summary and the sizing against an independent reference (issue 15).
+"""Accuracy of the flyby summary and the sizing against an independent reference.
 
 On the 140 random flybys of bench_core.py (all planets, 80-160 km, theta0 0-360 deg, rates
 0-0.5 deg/s) this compares what core/extrema.py and core/sizing.py report with a reference

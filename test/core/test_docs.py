@@ -211,7 +211,7 @@ ALLOWED = re.compile(r"test sess" + r"ion|new_sess" + r"ion|a sess" + r"ion of i
 
 
 def test_no_issue_numbers_or_development_history():
-    files = [README] + [p for top in ("docs", "tether_capture", "test") for p in sorted((ROOT / top).rglob("*"))
+    files = [README] + [p for top in ("docs", "tether_capture", "test", "benchmarks") for p in sorted((ROOT / top).rglob("*"))
                         if p.suffix in (".py", ".md") and "__pycache__" not in p.parts]
     found = []
     for path in files:
