@@ -145,7 +145,7 @@ def test_the_command_modules_import_only_the_standard_library():
     --help does) adds nothing outside the standard library but the commands, the schema their
     options are checked by (core/schema.py) and the light modules it needs."""
     light = ("tether_capture", "tether_capture.integrators", "tether_capture.core", "tether_capture.core._numba_cache",
-             "tether_capture.core.errors", "tether_capture.core.schema")
+             "tether_capture.core.errors", "tether_capture.core.schema", "tether_capture.core.laws")
     probe = ("import sys\nbefore = set(sys.modules)\nimport tether_capture.cli\n"
              "print(sorted(m for m in set(sys.modules) - before if m.split('.')[0] not in sys.stdlib_module_names "
              f"and not m.startswith('tether_capture.cli') and m not in {light!r}))")
