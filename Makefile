@@ -44,9 +44,11 @@ demo: $(STAMP)
 	$(PY) -m tether_capture.warmup --demo
 	$(VENV)/bin/tether-capture run config/scenarios/table3_venus.yaml
 
-# The default set (CI runs this too). The long reproductions marked slow (about 15 min more on
-# 2 cores: Table 4 case 2 twice, the 2,000-flyby extremum property test, the colcon workspace, the quick report, a planet added to the YAML,
-# the full four-process scenario files) no longer fit CI's 10-minute budget: `make test-all`.
+# The default set (CI runs this too). The long reproductions marked slow (about 25 min more on
+# 2 cores: Table 4 case 2 twice, the 2,000-flyby extremum property test, the colcon workspace, the
+# quick report, a planet added to the YAML, a controller law and a TetherState field added on a copy
+# of the package, the full four-process scenario files) no longer fit CI's 10-minute budget:
+# `make test-all`.
 # Two pytest workers (pytest-xdist), a test file to a worker so that a module's fixtures are built once:
 # the ROS tests spend much of their time waiting on other processes, so this halves the wall time on 2 cores.
 # `make test TEST_WORKERS=0` runs in one process.
