@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from suite_helpers import copied_package, run_copied
 from tether_capture import data
 from tether_capture.core import stepper
 from tether_capture.core.capture import DESIGN_MARGIN_ECCENTRICITY, run_captured
@@ -256,9 +257,7 @@ def test_no_import_runs_up_a_layer():
 
 def test_the_import_check_sees_a_circle_and_an_upward_import(tmp_path, monkeypatch):
     """The two checks above fail on a copy of the package given a circle and an upward import."""
-    import shutil
-    copy = tmp_path / "tether_capture"
-    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    copy = copied_package(tmp_path) / "tether_capture"
     (copy / "core" / "errors.py").write_text((copy / "core" / "errors.py").read_text()
                                              + "\n\ndef _late():\n    from ..ros import bringup  # noqa\n")
     (copy / "bag" / "topics.py").write_text((copy / "bag" / "topics.py").read_text() + "\nfrom . import reader  # noqa\n")
@@ -403,14 +402,7 @@ def test_a_field_added_to_the_msg_and_filled_by_the_core_reaches_the_bag_export(
     rebuilt interface package (building it is a colcon/pip build of minutes), so the rclpy message
     classes are not used: the path is the one the lockstep suite takes (the dynamics node publishes
     wire.py's bytes, the recorder writes them)."""
-    import shutil
-    import subprocess
-    import sys
-
-    copy = tmp_path / "src"
-    shutil.copytree(PACKAGE, copy / "tether_capture", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(ROOT / "msg_defs", copy / "msg_defs")
-    shutil.copytree(ROOT / "config", copy / "config")
+    copy = copied_package(tmp_path)
     msg = copy / "msg_defs" / "tether_capture_msgs" / "msg" / "TetherState.msg"
     text = msg.read_text()
     assert "\nbool finished" in text
@@ -451,8 +443,7 @@ for gravity, controller in (("second-order", True), ("exact", False)):
     rows[gravity] = list(csv.DictReader(open(out[0])))
 print(json.dumps(rows))
 """
-    proc = subprocess.run([sys.executable, "-c", probe], cwd=copy, capture_output=True, text=True, timeout=600,
-                          env={**__import__("os").environ, "PYTHONPATH": str(copy)})
+    proc = run_copied(copy, ["-c", probe], timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     import json
     rows = json.loads(proc.stdout.strip().splitlines()[-1])

@@ -9,16 +9,13 @@ Monte Carlo, each of which must apply that law: its formula on the recorded stat
 import filecmp
 import json
 import math
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
-ROOT = Path(__file__).resolve().parents[2]
+from suite_helpers import ROOT, copied_package, run_copied
+
 T_MIN, T_MAX = 1.0, 1.0e5      # N, the scenario's clamp
 
 LAW = '''
@@ -87,15 +84,6 @@ print(json.dumps({
 '''
 
 
-def _copy(tmp_path: Path) -> Path:
-    root = tmp_path / "copy"
-    shutil.copytree(ROOT / "tether_capture", root / "tether_capture",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-    for d in ("config", "msg_defs"):
-        shutil.copytree(ROOT / d, root / d)
-    return root
-
-
 def _changed(a: Path, b: Path) -> list:
     """The files of tree ``b`` that differ from (or are not in) tree ``a``, relative paths."""
     out = []
@@ -108,7 +96,7 @@ def _changed(a: Path, b: Path) -> list:
 
 @pytest.mark.slow   # a copy of the package compiles the law and the loop it is passed to (about 30 s idle)
 def test_a_proportional_law_added_in_two_files_flies_in_the_suite_in_core_and_monte_carlo(tmp_path):
-    root = _copy(tmp_path)
+    root = copied_package(tmp_path)
     pkg = root / "tether_capture"
     with open(pkg / "core" / "control.py", "a") as f:
         f.write(LAW)
@@ -129,9 +117,7 @@ def test_a_proportional_law_added_in_two_files_flies_in_the_suite_in_core_and_mo
     eq43_path = tmp_path / "eq43.yaml"
     eq43_path.write_text(yaml.safe_dump(values))
 
-    env = dict(os.environ, PYTHONPATH=str(root))
-    out = subprocess.run([sys.executable, "-c", CHILD, str(path), str(eq43_path), str(kp)], cwd=tmp_path, env=env,
-                         capture_output=True, text=True, timeout=900)
+    out = run_copied(root, ["-c", CHILD, str(path), str(eq43_path), str(kp)], timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     r = json.loads(out.stdout.strip().splitlines()[-1])
     assert Path(r["package"]).resolve().is_relative_to(root.resolve())

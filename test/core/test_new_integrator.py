@@ -8,18 +8,12 @@ method of another order reaching the same numbers is the check that the name rea
 and that the solver's interpolant (re-expressed in the DOP853 layout the searches read) is right.
 """
 import json
-import os
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-while not (ROOT / "setup.py").is_file():   # the test may live in a subfolder of test/
-    ROOT = ROOT.parent
+from suite_helpers import copied_package, run_copied
+
 
 RK45_CLASS = '''
 
@@ -64,11 +58,10 @@ print(json.dumps(out))
 def runs(tmp_path_factory):
     """The commands on a copy of the package with RK45 added, with rk45 and with compiled."""
     tmp = tmp_path_factory.mktemp("rk45")
-    shutil.copytree(ROOT / "tether_capture", tmp / "tether_capture", ignore=shutil.ignore_patterns("__pycache__"))
-    (tmp / "config").symlink_to(ROOT / "config")
-    ode = tmp / "tether_capture" / "core" / "ode.py"
+    root = copied_package(tmp)
+    ode = root / "tether_capture" / "core" / "ode.py"
     ode.write_text(ode.read_text() + RK45_CLASS)
-    names = tmp / "tether_capture" / "integrators.py"
+    names = root / "tether_capture" / "integrators.py"
     text = names.read_text()
     assert '    "scipy": ' in text
     names.write_text(text.replace('    "scipy": ', '    "rk45": "ScipyRK45",\n    "scipy": ', 1))
@@ -77,9 +70,7 @@ def runs(tmp_path_factory):
         for name, argv in COMMANDS.items():
             extra = ["--out", str(tmp / integrator / name)] if name in WRITES else []
             argvs[f"{name}/{integrator}"] = [*argv, *extra, "--integrator", integrator, "--json"]
-    env = dict(os.environ, PYTHONPATH=str(tmp), MPLBACKEND="Agg")
-    done = subprocess.run([sys.executable, "-c", DRIVER, json.dumps(argvs)], cwd=tmp, env=env,
-                          capture_output=True, text=True, timeout=1800)
+    done = run_copied(root, ["-c", DRIVER, json.dumps(argvs)], timeout=1800, env={"MPLBACKEND": "Agg"})
     assert done.returncode == 0, done.stderr[-3000:]
     (tmp / "cpu.txt").write_text(done.stderr)
     return tmp, json.loads(done.stdout.splitlines()[-1])
