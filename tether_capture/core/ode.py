@@ -128,10 +128,10 @@ def integrate_span(integrator: str, fun, t0: float, t1: float, y0, args, rtol: f
     """One span [t0, t1] of any model through the seam, without dense output: (ts, ys, nfev,
     status, h_next) with status a dop853.STATUS_* code, as ``dop853.integrate`` returns them.
     The compiled integrator is called as it is (the closed loop's zero-order-hold steps, the
-    stepper's ticks); any other is its class's ``solve()``."""
+    stepper's ticks); any other is ``solve_span``'s dense solution, read as its steps."""
     if integrator == "compiled":
         return dop853.integrate(fun, t0, t1, y0, *args, rtol, atol, h_start, max_steps)
-    d = solver_class(integrator)(fun, t0, y0, t1, args, rtol, atol, max_steps).solve()
+    d = solve_span(integrator, fun, t0, t1, y0, args, rtol, atol, max_steps)
     status = dop853.STATUS_OK if d.status == FINISHED else dop853.STATUS_TOO_SMALL_STEP
     h_next = float(d.ts[-1] - d.ts[-2]) if len(d.ts) > 1 else float(h_start)
     return d.ts, d.ys, d.nfev, status, h_next

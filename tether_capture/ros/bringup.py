@@ -90,8 +90,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
     # every participant in this process: discovery is immediate, step 0 need not settle
     self_contained = builtin_controller or (scen is not None and not scen["controller"])
     if namespace == "auto":
-        own_ns = any(a.startswith("__ns:=") for a in ros_args)
-        namespace = guards.run_namespace() if self_contained and not own_ns else None
+        namespace = guards.run_namespace() if self_contained and not own_names(ros_args) else None
     tmp = None
     if params_file is not None and namespace:
         # node-keyed blocks name the nodes without a namespace: let them match in the run's own
