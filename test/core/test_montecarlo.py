@@ -12,6 +12,7 @@ from tether_capture import cli, data
 from tether_capture.analysis import montecarlo as M
 from tether_capture.analysis.search import SearchInterrupted
 from tether_capture.core import Flyby, InitialConditions, simulate, size_tether
+from tether_capture.core import schema
 from tether_capture.core.capture import BOUND_ECCENTRICITY, DESIGN_MARGIN_ECCENTRICITY
 from tether_capture.incore import run_in_core
 from tether_capture.scenario import scenario_from_dict
@@ -392,6 +393,10 @@ BAD = [
     ("base: {planet: venus, theta0_deg: 95}\nsamples: 2000\ndispersions: {theta0_deg: {sigma: 1}, "
      "theta_rate0_deg_s: {sigma: 0.01}}\nscale_study: {samples: 2000, factors: ["
      + ", ".join(str(0.001 * (i + 1)) for i in range(3000)) + "]}\n", "scale_study"),
+    # the number of factors, whatever the samples: each is a study of its own (schema's bound + 1)
+    ("base: {planet: venus, theta0_deg: 95}\ndispersions: {theta0_deg: {sigma: 1}}\nscale_study: {samples: 1, "
+     "factors: [" + ", ".join(str(0.01 * (i + 2)) for i in range(int(schema.DISPERSION["scale_study_factors"].high) + 1))
+     + "]}\n", "scale_study.factors"),
 ]
 
 

@@ -25,6 +25,8 @@ def add_arguments(s):
 
 
 def main(args):
+    flyby, ps, _ = flyby_from_args(args)     # first: a refusal comes before the compiled core loads
+
     from ..analysis.trajectory import flyby_figure, trajectory_columns
     from .. import data
     from ..core import BODY_PAYLOAD, body_elements, simulate
@@ -32,7 +34,6 @@ def main(args):
     from ..core.system import area_from_diameter
     from ..outputs import ensure_writable_dir, save_figure, write_json, write_table
 
-    flyby, ps, _ = flyby_from_args(args)
     if args.diameter_mm is not None:
         d = args.diameter_mm * 1e-3
         mt = ps.material.density * area_from_diameter(d) * flyby.system.length

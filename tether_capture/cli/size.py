@@ -15,11 +15,12 @@ def add_arguments(z):
 
 
 def main(args):
+    flyby, ps, arr = flyby_from_args(args)   # first: a refusal comes before the compiled core loads
+
     from .. import data
     from ..core import BODY_PAYLOAD, body_elements, size_tether
     from ..core.flyby import validity
 
-    flyby, ps, arr = flyby_from_args(args)
     if args.gravity == "exact":
         return _size_exact(args, flyby, ps, arr)
     r = size_tether(flyby, ps.material, args.integrator, args.rtol, args.atol)

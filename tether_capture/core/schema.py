@@ -254,6 +254,8 @@ DISPERSION = _table(
     F("reliability", None, 0.0, 1.0, True, True, description="the share of samples the design mass covers"),
     CASE["hill_fraction"],
     C("capture", "bound", CAPTURE_RULES_UNPROPAGATED, "core/capture.py: bound, margin, stable"),
+    # a cost guard: each factor is a study of its own; more than a figure shows is work nobody means
+    F("scale_study_factors", None, 0, 64, kind=int, description="how many factors a scale study has"),
 )
 
 # --- options of the command line and arguments of the core and the analyses no file holds --------

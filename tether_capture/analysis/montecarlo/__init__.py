@@ -30,20 +30,45 @@ sample does not depend on where, with what else, or in which order it ran.
 Chunks of samples go through ``analysis.search.run_chunks`` (finished chunks on
 disk, a rerun resumes).
 
-One idea a module: ``dispersions`` (the file, the study, the base case's flyby), ``sample`` (one
-sample: its draws and its run), ``chunks`` (the samples in resumable chunks, locally or on Dask),
-``summary`` (the statistics), ``figures`` (the files written), ``report`` (the report's section).
+One idea a module: ``dispersions`` (the file's checks, the study, the base case's flyby), ``study``
+(a file read into a checked study), ``sample`` (one sample: its draws and its run), ``chunks``
+(the samples in resumable chunks, locally or on Dask), ``summary`` (the statistics), ``figures``
+(the files written), ``report`` (the report's section).
 """
-from .dispersions import (BASE_POINT_KEYS, BASE_SCENARIO_KEYS, DEFAULT_RELIABILITY, DIST_KEYS, MAX_SAMPLES,  # noqa: F401
-                          PARAMETERS, SCALARS, STREAM_E2_NOISE, STREAM_SCALARS, STREAM_TENSION_NOISE, TOP_KEYS,
-                          Distribution, Study, _material, base_flyby, check_cost, parse_study, variants)
-from .sample import (FAIL_CLEARANCE, FAIL_IMPACT, FAIL_INTEGRATION, FAIL_INVALID, FAIL_NO_RELEASE,  # noqa: F401
-                     FAIL_SLACK, FAIL_SPHERE, FIELDS, INVALID_OUTCOMES, OK, REASONS, _si_values, draw,
-                     evaluate_sample, load_study, sample_stream, study_from_dict)
-from .chunks import Progress, Result, chunk_specs, evaluate_chunk, run  # noqa: F401
-from .summary import (INTERVAL_METHOD, RULE_TEXT, Z95, captured_mask, influence, margin_mask,  # noqa: F401
-                      mass_for_reliability, rule_mask, statistics, summary_text, wilson_interval)
-from .figures import LABELS, _clean, figures, write_outputs  # noqa: F401
-from .report import REPORT_STUDY, report_section  # noqa: F401
-from ...core.loop import _ANOMALIES  # noqa: F401  (the step anomalies shared by the samples of a conic)
-from ...core import InputError, Material  # noqa: F401
+import importlib
+
+# Lazy (PEP 562), as tether_capture.core is: a dispersion file is read and checked before numba,
+# scipy or the compiled core are imported, so a refusal answers at once.
+_WHERE = {
+    **dict.fromkeys(("BASE_POINT_KEYS", "BASE_SCENARIO_KEYS", "DEFAULT_RELIABILITY", "DIST_KEYS", "MAX_SAMPLES",
+                     "PARAMETERS", "SCALARS", "STREAM_E2_NOISE", "STREAM_SCALARS", "STREAM_TENSION_NOISE",
+                     "TOP_KEYS", "Distribution", "Study", "_material", "base_flyby", "check_cost", "parse_study",
+                     "variants"), ".dispersions"),
+    **dict.fromkeys(("load_study", "study_from_dict"), ".study"),
+    **dict.fromkeys(("FAIL_CLEARANCE", "FAIL_IMPACT", "FAIL_INTEGRATION", "FAIL_INVALID", "FAIL_NO_RELEASE",
+                     "FAIL_SLACK", "FAIL_SPHERE", "FIELDS", "INVALID_OUTCOMES", "OK", "REASONS", "_si_values",
+                     "draw", "evaluate_sample", "sample_stream"), ".sample"),
+    **dict.fromkeys(("Progress", "Result", "chunk_specs", "evaluate_chunk", "run"), ".chunks"),
+    **dict.fromkeys(("INTERVAL_METHOD", "RULE_TEXT", "Z95", "captured_mask", "influence", "margin_mask",
+                     "mass_for_reliability", "rule_mask", "statistics", "summary_text", "wilson_interval"),
+                    ".summary"),
+    **dict.fromkeys(("LABELS", "_clean", "figures", "write_outputs"), ".figures"),
+    **dict.fromkeys(("REPORT_STUDY", "report_section"), ".report"),
+    "_ANOMALIES": "...core.loop",      # the step anomalies shared by the samples of a conic
+    **dict.fromkeys(("InputError", "Material"), "...core"),
+}
+
+
+def __getattr__(name):
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_WHERE[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+__all__ = sorted(n for n in _WHERE if not n.startswith("_"))
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_WHERE))

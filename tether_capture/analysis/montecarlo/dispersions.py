@@ -10,12 +10,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from scipy.special import ndtr, ndtri
-
 from ... import data
-from ...core import (Arrival, Flyby, InitialConditions, InputError, Material, TetherSystem, errors,
-                     size_tether)
-from ...core import schema
+from ...core import errors, schema
+from ...core.errors import InputError
 from ...core.capture import STABLE_HILL_FRACTION, check_flyby
 
 
@@ -82,6 +79,8 @@ class Distribution:
         elif self.sigma == 0.0:
             x = self.center
         else:
+            from scipy.special import ndtr, ndtri      # here: a file is checked before scipy loads
+
             a = ndtr((self.low - self.center) / self.sigma) if math.isfinite(self.low) else 0.0
             b = ndtr((self.high - self.center) / self.sigma) if math.isfinite(self.high) else 1.0
             x = self.center + self.sigma * float(ndtri(a + u * (b - a)))
@@ -227,15 +226,21 @@ def _resolve_base(raw, source_dir: Path) -> dict:
     # the base must be a flyby (a dispersed sample that is not one is judged, not refused: _outcome)
     check_flyby(data.heliocentric(base["planet"]), base["mu"], base["v_inf_m_s"], base["periapsis_m"],
                 base["length_m"], ("base.periapsis_radius_m", "base.v_inf_m_s", "base.tether_length_m"))
-    # the nominal eq-30 mass: the base case sized (rigid length: the whole flyby)
-    nominal = size_tether(base_flyby(base), _material(base, mat.strength),
+    if base["design_mass_kg"] is None and base["kind"] != "rigid":
+        raise InputError("base.tether_mass_kg", 0.0, "> 0 for a controlled scenario (the flown tether)")
+    return base
+
+
+def _size_nominal(base: dict) -> None:
+    """The nominal eq-30 mass: the base case sized (rigid length: the whole flyby); after every
+    check of the file, since it integrates."""
+    from ...core import size_tether
+
+    nominal = size_tether(base_flyby(base), _material(base, base["strength_pa"]),
                           rtol=base["rtol"], atol=base["atol"]) if base["kind"] == "rigid" else None
     base["nominal_mass_kg"] = nominal.tether_mass if nominal is not None else None
     if base["design_mass_kg"] is None:
-        if nominal is None:
-            raise InputError("base.tether_mass_kg", 0.0, "> 0 for a controlled scenario (the flown tether)")
         base["design_mass_kg"] = nominal.tether_mass
-    return base
 
 
 def _base_value(name, value, schema_name=None, scale=1.0):
@@ -252,7 +257,7 @@ def _base_value(name, value, schema_name=None, scale=1.0):
 
 def parse_study(raw, source: str = "<dict>", source_dir: Path | None = None) -> Study:
     """The study of a dispersion file's mapping, checked (a controlled base's nominal mass is
-    the undispersed sample's: sample.study_from_dict fills it in)."""
+    the undispersed sample's: study.study_from_dict fills it in)."""
     if not isinstance(raw, dict):
         raise InputError("dispersion_file", source, "a mapping with base: and dispersions:")
     for k in raw:
@@ -288,6 +293,7 @@ def parse_study(raw, source: str = "<dict>", source_dir: Path | None = None) -> 
     factors = ss.get("factors", [0.0, 0.5, 1.0, 2.0])
     if not isinstance(factors, list):
         raise InputError("scale_study.factors", factors, "a list of factors >= 0")
+    schema.DISPERSION["scale_study_factors"].within(len(factors), "scale_study.factors (how many)")
     factors = tuple(sorted({errors.non_negative("scale_study.factors", f) for f in factors} | {1.0}))
     scale_samples = errors.integer_at_least(
         "scale_study.samples", ss.get("samples", 100 if base["kind"] == "controlled" else 500), 0)
@@ -296,15 +302,20 @@ def parse_study(raw, source: str = "<dict>", source_dir: Path | None = None) -> 
     k = schema.DISPERSION["hill_fraction"].within(raw.get("hill_fraction", STABLE_HILL_FRACTION))
     study = Study(base, dispersions, samples, seed, rel, chunk, factors, scale_samples, source, capture, k)
     check_cost(study)
+    _size_nominal(base)
     return study
 
 
-def _material(base: dict, strength: float) -> Material:
+def _material(base: dict, strength: float):
+    from ...core import Material
+
     return Material(strength, base["density_kg_m3"], base["safety_factor"])
 
 
-def base_flyby(base: dict, values: dict | None = None, tether_mass: float = 0.0) -> Flyby:
+def base_flyby(base: dict, values: dict | None = None, tether_mass: float = 0.0):
     """The base case's flyby, with ``values`` (SI, PARAMETERS' base keys) replacing the base's."""
+    from ...core import Arrival, Flyby, InitialConditions, TetherSystem
+
     v = dict(base)
     if values:
         v.update(values)

@@ -8,7 +8,7 @@ from pathlib import Path
 from ... import data
 from .chunks import run
 from .figures import LABELS, write_outputs
-from .sample import load_study
+from .study import load_study
 from .summary import statistics
 
 

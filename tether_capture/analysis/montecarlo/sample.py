@@ -11,8 +11,6 @@ dense output; a controlled case flies the scenario's law through the closed loop
 from __future__ import annotations
 
 import math
-from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
@@ -23,7 +21,7 @@ from ...core.capture import violation
 from ...core.loop import LOOP_INTEGRATION, LOOP_SLACK, apoapsis_at, fly_sampled, step_timing
 from ...scenario import Scenario, make_release_monitor, make_tension_law
 from .dispersions import (PARAMETERS, SCALARS, STREAM_E2_NOISE, STREAM_SCALARS, STREAM_TENSION_NOISE, Study,
-                          _material, base_flyby, parse_study)
+                          _material, base_flyby)
 
 
 # per-sample outcome codes
@@ -65,22 +63,6 @@ INVALID_OUTCOMES = {"sphere": FAIL_SPHERE, "clearance": FAIL_CLEARANCE, "slack":
 
 FIELDS = ("sample", "outcome", "e2_release", "e2_min", "f_release_deg", "tension_max_n", "tension_min_n",
           "required_mass_kg", "length_max_m", "apoapsis_m") + tuple(f"x_{k}" for k in PARAMETERS)
-
-
-def study_from_dict(raw, source: str = "<dict>", source_dir: Path | None = None) -> Study:
-    """The study of a dispersion file's mapping (dispersions.parse_study), a controlled base's
-    nominal eq-30 mass that of its undispersed closed loop."""
-    study = parse_study(raw, source, source_dir)
-    if study.controlled:
-        nominal = evaluate_sample(replace(study, dispersions={}), 0)
-        study.base["nominal_mass_kg"] = nominal["required_mass_kg"]
-    return study
-
-
-def load_study(path) -> Study:
-    path = Path(path)
-    raw = data.load_yaml(path, "dispersion_file")
-    return study_from_dict(raw, str(path), path.resolve().parent)
 
 
 def sample_stream(seed: int, index: int, stream: int) -> np.random.Generator:
