@@ -53,8 +53,9 @@ demo: $(STAMP)
 # the ROS tests spend much of their time waiting on other processes, so this halves the wall time on 2 cores.
 # `make test TEST_WORKERS=0` runs in one process.
 TEST_WORKERS ?= 2
+# A test that compiles what the set-up's warm-up did not fails, naming it (test/conftest.py).
 test: setup
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+	TETHER_CAPTURE_NO_TEST_COMPILE=1 $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 # The long reproductions too (marked slow).
 test-all: setup
