@@ -2,8 +2,8 @@
 
 The reference is the bag itself (its messages as rosbags reads them, their recorded time stamps):
 every message arrives, in the recorded order, as the bytes recorded, and no message arrives
-before its recorded time over the rate (a player is never early; being late depends on the
-machine and is not asserted)."""
+before its recorded time over the rate, measured from when the player began on the clock both
+processes share (a player is never early; being late depends on the machine and is not asserted)."""
 import json
 import os
 import subprocess
@@ -77,11 +77,12 @@ def test_bag_play_publishes_every_recorded_message_in_order_at_the_recorded_pace
         recorded = [(ts, data.rstrip(b"\0").hex()) for ts, t, data in messages if t == topic]
         arrived = got[topic]
         assert [d for _, d in arrived] == [d for _, d in recorded], topic      # every message, in order, as recorded
-        if len(recorded) > 1:
-            # never early: message i leaves (t_i - t_0) / rate after the first (a small allowance for
-            # the first message's own delivery delay)
-            for (w, _), (ts, _) in zip(arrived, recorded):
-                assert w - arrived[0][0] >= (ts - recorded[0][0]) * 1e-9 / RATE - 0.05, topic
+        # never early: message i is due (t_i - t_0) / rate after the pass began (the player's
+        # CLOCK_MONOTONIC, which the listener's shares), and it cannot arrive before it leaves; a
+        # late delivery only adds to the arrival time, so nothing here assumes the listener keeps pace
+        t_first = min(m[0] for m in messages)
+        for (w, _), (ts, _) in zip(arrived, recorded):
+            assert w >= played["start_monotonic_s"] + (ts - t_first) * 1e-9 / RATE, topic
     # the recorded QoS: the release event is latched (transient local) as recorded
     assert info["/release_event"][1][0]["durability"] == "transient_local"
     # a topic the bag does not have: named, with the ones it has

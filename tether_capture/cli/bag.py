@@ -63,7 +63,8 @@ def _play(args):
         player.destroy_node()
         rclpy.shutdown(context=context)
     obj = {"bag": str(args.bag), "messages": out.messages, "loops": out.loops, "counts": out.counts,
-           "rate": args.rate, "wall_s": out.wall_s, "max_late_s": out.max_late_s, "stopped": out.stopped,
+           "rate": args.rate, "wall_s": out.wall_s, "max_late_s": out.max_late_s,
+           "start_monotonic_s": out.start_monotonic_s, "stopped": out.stopped,
            "subscribers_matched": matched}
     emit(args, obj, f"played {out.messages} messages on {len(out.counts)} topics in {out.wall_s:.2f} s "
                     f"(rate {args.rate:g}, {out.loops} complete pass{'es' if out.loops != 1 else ''})"

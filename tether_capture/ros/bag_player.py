@@ -33,6 +33,8 @@ class PlayResult:
     counts: dict = field(default_factory=dict)          # topic -> published
     wall_s: float = 0.0
     max_late_s: float = 0.0                             # the most a message left after its time
+    start_monotonic_s: float = 0.0                      # CLOCK_MONOTONIC (time.monotonic) when the first
+                                                        # pass began: its message i is due then + (t_i - t_0) / rate
     stopped: bool = False
 
 
@@ -70,6 +72,8 @@ class BagPlayer(Node):
         t_start = time.monotonic()
         while messages:
             t0, begin = messages[0][0], time.monotonic()
+            if not out.loops:
+                out.start_monotonic_s = begin
             last_tick = None
             for ts, topic, data in messages:
                 due = begin + (ts - t0) * 1e-9 / rate

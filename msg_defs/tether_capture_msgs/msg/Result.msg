@@ -2,7 +2,7 @@
 # the ROS simulation community's standard simulator-control interfaces (Gazebo implements them).
 # Same name and fields, so that a client written against simulation_interfaces only changes the
 # package name; that package is not on the registries this project installs from.
-# Comments are ours and say what tether_dynamics does (ros/sim_control.py, docs/interfaces.md).
+# Comments are ours and say what tether_dynamics does (ros/sim_control/, docs/interfaces.md).
 
 # Outcome of a simulation-control call. Calls define their own extra codes above 100.
 uint8 RESULT_FEATURE_UNSUPPORTED   = 0    # not supported here (see GetSimulatorFeatures)

@@ -2,7 +2,7 @@
 # the ROS simulation community's standard simulator-control interfaces (Gazebo implements them).
 # Same name and fields, so that a client written against simulation_interfaces only changes the
 # package name; that package is not on the registries this project installs from.
-# Comments are ours and say what tether_dynamics does (ros/sim_control.py, docs/interfaces.md).
+# Comments are ours and say what tether_dynamics does (ros/sim_control/, docs/interfaces.md).
 
 uint8 STATE_STOPPED          = 0   # at the scenario's initial state, no step taken (LoadWorld leaves it here)
 uint8 STATE_PLAYING          = 1   # stepping: lockstep as fast as the participants answer, free run at real_time_factor

@@ -2,7 +2,7 @@
 # the ROS simulation community's standard simulator-control interfaces (Gazebo implements them).
 # Same name and fields, so that a client written against simulation_interfaces only changes the
 # package name; that package is not on the registries this project installs from.
-# Comments are ours and say what tether_dynamics does (ros/sim_control.py, docs/interfaces.md).
+# Comments are ours and say what tether_dynamics does (ros/sim_control/, docs/interfaces.md).
 
 # Feature codes (the values of simulation_interfaces; tether_dynamics lists those it supports).
 uint8 SPAWNING                  = 0
