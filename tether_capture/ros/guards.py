@@ -124,15 +124,18 @@ class TrustedInputs:
             handler(msg)
         return direct
 
-    def wrap(self, kind: str, handler, selector=None, msgtype=None):
-        """The topic callback of ``kind``; with ``msgtype`` it takes raw bytes (raw=True)."""
+    def wrap(self, kind: str, handler, selector=None, msgtype=None, read=None):
+        """The topic callback of ``kind``; with ``msgtype`` it takes raw bytes (raw=True), read by
+        ``read(bytes)`` when given (ros/wire.py: the fields the handler needs, None for bytes it
+        does not know, which are decoded)."""
         def on_topic(msg):
             if msgtype is not None:
                 own = self.own_bytes.get(kind)
                 if own and msg == own[0]:
                     own.popleft()                   # our own message, already acted on
                     return
-                msg = decode(msg, msgtype)
+                fields = read(msg) if read is not None else None
+                msg = fields if fields is not None else decode(msg, msgtype)
                 if msg is None:                     # not a message of its type: nobody's answer
                     self.count_foreign()
                     return

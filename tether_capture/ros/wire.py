@@ -140,6 +140,7 @@ def ack_bytes(sec: int, nanosec: int, step: int, participant: bytes) -> bytes:
 
 cdr_string = _cdr_string
 _U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
 _STEP_AND_LENGTH = struct.Struct("<Qd")
 
 
@@ -154,6 +155,49 @@ def length_fields(data: bytes):
         return _STEP_AND_LENGTH.unpack_from(data, 4 + at)
     except struct.error:
         return None
+
+
+def state_reader(*fields):
+    """A reader of a serialized TetherState in the suite's frame that unpacks it by one struct call
+    (what decoding it with rclpy costs tens of times): ``read(data)`` gives ``(sec, nanosec, *values)``
+    of the named ``fields`` (named as state_bytes writes them: ``"s.step"``, ``"bool(s.released)"``,
+    ``"s.payload.eccentricity"``), or None when the bytes are not such a message (another frame_id
+    or layout: decode them instead)."""
+    at = [4 + _STATE_VALUES.index(f) for f in fields]
+    size, frame_end = _STATE.size, 12 + len(_FRAME)
+
+    def read(data: bytes):
+        if not size <= len(data) < size + 4 or data[12:frame_end] != _FRAME or data[:4] != _ENCAPSULATION:
+            return None
+        v = _STATE.unpack_from(data)
+        return (v[1], v[2], *[v[i] for i in at])
+    return read
+
+
+def ack_fields(data: bytes):
+    """``Ack(step, participant)`` of a serialized StepAck in the suite's frame; None when the bytes
+    are not such a message (decode them instead)."""
+    head = _ACK_HEAD.size
+    if data[:4] != _ENCAPSULATION or data[12:12 + len(_FRAME)] != _FRAME or len(data) < head + 5:
+        return None
+    n = _U32.unpack_from(data, head)[0]
+    end = head + 4 + n
+    if n < 1 or not end <= len(data) < end + 4 or data[end - 1] != 0 or any(data[end:]):
+        return None
+    try:
+        return Ack(_U64.unpack_from(data, head - 8)[0], data[head + 4:end - 1].decode("utf-8"))
+    except UnicodeDecodeError:
+        return None
+
+
+def tension_fields(data: bytes):
+    """``Tension(step, tension, saturated, length_command)`` of a serialized TensionCommand in the
+    suite's frame; None when the bytes are not such a message (decode them instead)."""
+    size = _TENSION.size
+    if not size <= len(data) < size + 4 or data[12:12 + len(_FRAME)] != _FRAME or data[:4] != _ENCAPSULATION:
+        return None
+    v = _TENSION.unpack_from(data)
+    return Tension(v[4], v[5], bool(v[6]), v[8])
 
 
 def decode(data: bytes, msgtype):

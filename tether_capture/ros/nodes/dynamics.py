@@ -90,7 +90,7 @@ class DynamicsNode(Node):
         self.trusted = guards.TrustedInputs(self)   # filled by bringup when the nodes share a process
         self.wired_release = None                   # that release monitor's fully qualified name
         t = self.trusted
-        on_tension = t.wrap("tension", self.take_tension, msgtype=TensionCommand)
+        on_tension = t.wrap("tension", self.take_tension, msgtype=TensionCommand, read=wire.tension_fields)
         self.tension_pin = None     # the one tension source accepted where the topic is the only link
         if self.stepper.tension_controlled:
             self.tension_pin = guards.SourcePin(self, TensionCommand, self.resolve_topic_name(qos.TOPIC_TENSION),
@@ -100,7 +100,7 @@ class DynamicsNode(Node):
                                                     qos.STREAM, raw=True)
         self.ack_sub = self.create_subscription(StepAck, qos.TOPIC_ACK, t.wrap(
             "release_ack", self.take_ack, lambda m: self.resolve_node_name(m.participant) == self.wired_release,
-            msgtype=StepAck), qos.STREAM, raw=True)
+            msgtype=StepAck, read=wire.ack_fields), qos.STREAM, raw=True)
         self.release_sub = self.create_subscription(ReleaseEvent, qos.TOPIC_RELEASE,
                                                     t.wrap("release", self.take_release), qos.LATCHED_READER)
         self.length_sub = None

@@ -54,6 +54,12 @@ class ReleaseNode(Node):
         self._direct = {"release": release, "ack": ack}
 
     def _on_raw_state(self, data: bytes):
+        if self._state_of is None:
+            seen = _read_seen(data)        # a state in the suite's frame: its fields, not decoded
+            if seen is not None:
+                sec, nanosec, *fields = seen
+                self.on_state(_Seen(*fields, sec, nanosec, FRAME_ID), lambda: wire.decode(data, TetherState))
+                return
         got = guards.received_state(self, data, TetherState, self._state_of)
         if got is None:
             return
@@ -126,6 +132,8 @@ class ReleaseNode(Node):
 
 # what the release policy and the answer need of a state (a decoded message or the core StepState)
 _Seen = namedtuple("_Seen", "step released finished true_anomaly eccentricity sec nanosec frame_id")
+_read_seen = wire.state_reader("s.step", "bool(s.released)", "bool(s.finished)", "s.true_anomaly",
+                               "s.payload.eccentricity")
 
 
 def main(args=None):
