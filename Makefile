@@ -29,13 +29,20 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	  && $(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS) \
 	  && $(PY) -m pip install -q --no-deps -e .; installed=$$?; \
 	  wait $$warm && exit $$installed
+	$(PY) -m compileall -q -j 0 $(VENV)/lib
 	touch $(STAMP)
 
+# The install above byte-compiles the venv's modules once, and setup the package's own (pip's
+# --no-compile saves that time while installing, and an environment with PYTHONDONTWRITEBYTECODE
+# never writes a .pyc on import): without it,
+# every process compiles numpy, numba, scipy and rclpy from source as it imports them, about
+# half of a node's start.
 # setup also builds every compiled path into numba's cache (tether_capture/warmup.py), so that no command
 # and no test compiles what it uses; the cache is kept per module, so after an edit only the
 # modules that depend on the edited one compile again (none after a comment), and the rest loads
 # in a few seconds.
 setup: $(STAMP)
+	$(PY) -m compileall -q tether_capture
 	$(PY) -m tether_capture.warmup
 
 # The main job: a capture scenario (the Venus optimum of Table 3) through the node suite. It
