@@ -11,7 +11,9 @@ Three runs, each beside the same scenario in one process (``run_suite``, the ref
 A probe here records when each state arrives; the figure is the states over the time from the
 first to the last. Each node's start: from its process's start to its publisher being seen
 in the graph (imports, parameters read, publishers up).
-Run: .venv/bin/python benchmarks/bench_cross_process.py [--runs venus,case1,outside]
+Then each node started alone, one after the other (``alone``): its start with nothing else
+starting beside it.
+Run: .venv/bin/python benchmarks/bench_cross_process.py [--runs venus,case1,outside,alone]
 """
 from __future__ import annotations
 
@@ -56,6 +58,47 @@ def outside_controller(namespace: str, params: str):
         pass
 
 
+def _command(n: str, ns: str, params: str) -> list:
+    """The command line of node ``n`` (an executable of the suite, or the outside controller)."""
+    if n == "outside_controller":
+        return [sys.executable, __file__, "--outside-controller", ns, params]
+    return [sys.executable, "-m", MODULES[n], "--ros-args", "--params-file", params, "-r", f"__ns:={ns}",
+            *(["-p", "start_timeout_s:=300.0"] if n == "tether_dynamics" else [])]
+
+
+def ready_alone(n: str) -> float:
+    """Node ``n`` started alone (nothing else starting beside it): from its process's start to its
+    publisher in the graph, s."""
+    import rclpy
+    from rclpy.node import Node
+
+    params = str(SCENARIOS / "table4_case1.yaml")
+    ns = f"/bench_xp_{os.getpid()}_alone"
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    probe = Node("bench_probe", namespace=ns, context=context)
+    try:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(_command(n, ns, params), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                cwd=str(ROOT))
+        up = float("nan")
+        end = time.monotonic() + RUN_TIMEOUT_S
+        while proc.poll() is None and time.monotonic() < end:
+            if probe.count_publishers(f"{ns}/{PUBLISHES[n]}") > 0:
+                up = time.perf_counter() - t0
+                break
+            time.sleep(0.005)
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        return up
+    finally:
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+
+
 def cross_process(run: str) -> dict:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -77,13 +120,8 @@ def cross_process(run: str) -> dict:
     procs, started, up = {}, {}, {}
     try:
         for n in nodes:
-            if n == "outside_controller":
-                cmd = [sys.executable, __file__, "--outside-controller", ns, params]
-            else:
-                cmd = [sys.executable, "-m", MODULES[n], "--ros-args", "--params-file", params, "-r", f"__ns:={ns}",
-                       *(["-p", "start_timeout_s:=300.0"] if n == "tether_dynamics" else [])]
             started[n] = time.perf_counter()
-            procs[n] = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
+            procs[n] = subprocess.Popen(_command(n, ns, params), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
         end = time.monotonic() + RUN_TIMEOUT_S
         while procs["tether_dynamics"].poll() is None and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
@@ -120,13 +158,17 @@ def in_process(run: str) -> dict:
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", default="venus,case1,outside")
+    ap.add_argument("--runs", default="venus,case1,outside,alone")
     ap.add_argument("--outside-controller", nargs=2, metavar=("NS", "PARAMS"), help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.outside_controller:
         return outside_controller(*a.outside_controller)
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at the start")
     for run in a.runs.split(","):
+        if run == "alone":
+            ready = ", ".join(f"{n} {ready_alone(n):.1f} s" for n in MODULES)
+            print(f"each node started alone (Table 4 case 1's parameters), up after: {ready}")
+            continue
         ref = in_process(run)
         xp = cross_process(run)
         ready = ", ".join(f"{n} {t:.1f} s" for n, t in xp["ready_s"].items())
