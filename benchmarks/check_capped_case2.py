@@ -4,15 +4,15 @@ penalised objective alone, from a Sobol population over the node box, no SLSQP p
 start at the nominal profile) at a large budget, and optionally a denser parametrisation
 (more nodes, polished as optimize-control does), each printed beside optimize-control's result.
 
-With --figure DIR it also polishes the case under the node box alone (no tension floor, no reel power cap),
-[0.9, 1.1], and writes capped_case2_constraints.png: both optimal profiles (commanded nodes
+With --figure DIR it also polishes the case in the node box [0.9, 1.1] under the paper's constraints
+(T >= 0.1 N, no reel power cap), and writes capped_case2_constraints.png: both optimal profiles (commanded nodes
 against the box, length against the cap, control tension against T > 0, e2 against its target),
 which shows the constraints that are active at each.
 
 With --costs it prices each of the project's own constraints beside the paper's: the polish again
-with the tension floor at 1 mN and at 1 N (the paper: T > 0; ours: T >= TENSION_FLOOR_N), without
-the cap clearance (LENGTH_CAP_CLEARANCE_M), and without the design margin on e2 (the paper's
-e2 <= 0.995 itself), each J beside the default's.
+with the tension floor (the case's tension_floor_n) at 1 mN and at 1 N (the paper: T > 0), without
+the reel power cap (reel_power_cap_w), without the cap clearance (LENGTH_CAP_CLEARANCE_M), and
+without the design margin on e2 (the paper's e2 <= 0.995 itself), each J beside the case's.
 
 Run: .venv/bin/python benchmarks/check_capped_case2.py [--evaluations N] [--seed S]
      [--nodes N] [--bounds LO HI] [--margin M] [--figure DIR] [--costs]
@@ -33,7 +33,9 @@ CAP_M = 157.7e3
 
 
 def describe(case, ev):
-    ok = ev.captured and ev.length_max <= CAP_M
+    from tether_capture.analysis import control as C
+    ok = (ev.captured and ev.length_max <= CAP_M and C.within_power_cap(case, ev)
+          and ev.tension_min >= case["tension_floor_n"])
     return (f"J = {ev.max_reel_rate:.3f} m/s ({'feasible' if ok else 'NOT feasible'}: e2 {ev.e2_at_release:.6f}, "
             f"length {ev.length_min / 1e3:.2f}-{ev.length_max / 1e3:.4f} km, T >= {ev.tension_min:.2f} N, "
             f"release at {ev.release_true_anomaly * 57.29577951308232:.2f} deg)")
@@ -68,7 +70,8 @@ def main():
     print(f"optimize-control's polish ({case['nodes']} nodes): {describe(case, res.best)}; "
           f"{res.evaluations} simulations, {time.perf_counter() - t0:.0f} s")
     if a.figure:
-        old = C.case_from_dict(dict(case.values, node_bounds=[0.9, 1.1], optimizer="polish"), base.source)
+        old = C.case_from_dict(dict(case.values, node_bounds=[0.9, 1.1], optimizer="polish", tension_floor_n=0.1,
+                                    reel_power_cap_w=0.0), base.source)
         r_old = C.optimize(old)
         print(f"optimize-control's polish in the node box [0.9, 1.1]: {describe(old, r_old.best)}")
         print(f"wrote {figure(Path(a.figure), ((old, r_old.best), (case, res.best)))}")
@@ -103,15 +106,17 @@ def main():
 
 
 def costs(C, case, best):
-    """What each constraint of ours costs: the polish with it relaxed (module constants restored after)."""
+    """What each constraint of ours costs: the polish with it relaxed (the cap clearance, a module
+    constant, restored after; the others are case values)."""
     polish = C.case_from_dict(dict(case.values, optimizer="polish"), case.source)
-    floor, clearance = C.TENSION_FLOOR_N, C.LENGTH_CAP_CLEARANCE_M
-    variants = (("tension floor 1 mN", {"TENSION_FLOOR_N": 1e-3}, {}),
-                ("tension floor 1 N", {"TENSION_FLOOR_N": 1.0}, {}),
+    clearance = C.LENGTH_CAP_CLEARANCE_M
+    variants = (("tension floor 1 mN", {}, {"tension_floor_n": 1e-3}),
+                ("tension floor 1 N", {}, {"tension_floor_n": 1.0}),
+                ("no reel power cap", {}, {"reel_power_cap_w": 0.0}),
                 ("no cap clearance", {"LENGTH_CAP_CLEARANCE_M": 0.0}, {}),
                 ("no design margin (e2 <= 0.995)", {}, {"design_margin": 0.0}))
-    print(f"the default: tension floor {floor:g} N, cap clearance {clearance:g} m, design margin "
-          f"{case['design_margin']:g}: J = {best.max_reel_rate:.4f} m/s")
+    print(f"the case: tension floor {case['tension_floor_n']:g} N, reel power cap {case['reel_power_cap_w']:g} W, "
+          f"cap clearance {clearance:g} m, design margin {case['design_margin']:g}: J = {best.max_reel_rate:.4f} m/s")
     for label, consts, changes in variants:
         try:
             for k, v in consts.items():
@@ -119,7 +124,7 @@ def costs(C, case, best):
             c = C.case_from_dict(dict(polish.values, **changes), case.source) if changes else polish
             ev = C.optimize(c).best
         finally:
-            C.TENSION_FLOOR_N, C.LENGTH_CAP_CLEARANCE_M = floor, clearance
+            C.LENGTH_CAP_CLEARANCE_M = clearance
         print(f"  {label}: J = {ev.max_reel_rate:.4f} m/s ({ev.max_reel_rate - best.max_reel_rate:+.4f}); "
               f"{describe(c, ev)}")
 

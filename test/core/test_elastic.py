@@ -112,16 +112,6 @@ def test_bad_elastic_input():
         Elasticity(start="loose")
 
 
-def test_the_elastic_command_refuses_exact_gravity_it_has_no_model_for(capsys):
-    # the flyby options offer --gravity exact, the elastic model is eq (15)'s second-order gravity only:
-    # refused (exit 2, one line naming the parameter), not silently run as second-order
-    from tether_capture import cli
-    assert cli.main(["elastic", "--planet", "venus", "--theta0-deg", "95", "--rate0-deg-s", "0.16",
-                     "--gravity", "exact"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "gravity = 'exact' is invalid: allowed second-order" in err[0]
-
-
 def test_scenario_parameter_runs_the_elastic_tether_in_core(venus, material):
     from suite_helpers import scenario
     from tether_capture.core import InputError

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +51,10 @@ TENSION_FLOOR_N = 2.0
 # 5 kW is a quarter of what the solar arrays of an 8-tonne spacecraft give (20 kW class) for the hour of
 # the pass; the reel energy reported says how much battery that takes.
 REEL_POWER_CAP_W = 5000.0
+# A profile meets the floor when its least tension is within this fraction below it: the polish holds
+# the floor as an SLSQP constraint, met to its tolerance (about 1e-8 relative), not to the last bit.
+# Below that the one verdict says "invalid: slack" (core.capture.violation), and the command exits 1.
+FLOOR_TOLERANCE = 1e-6
 
 # A control case file's parameters (core/schema.py's entries), with the defaults written here and in
 # core/capture.py
@@ -176,9 +180,11 @@ def _judged(case: ControlCase, x, e2, f_rel, rmax, rmin, tmax, tmin, tcm, lmax, 
 
 def _verdict(case: ControlCase, fb: Flyby, e2, f_rel, tmin, lmax, apo, q):
     """core.capture.judge on what a closed loop measured up to the release (the control tension's
-    minimum, the longest length, the payload's orbit from its e2 and apoapsis)."""
-    validity = run_validity(fb, float(f_rel), data.heliocentric(case["planet"]), float(tmin),
-                            periapsis_radius(float(apo), float(e2)), float(lmax))
+    minimum against the case's tension floor, the longest length, the payload's orbit from its e2
+    and apoapsis)."""
+    validity = replace(run_validity(fb, float(f_rel), data.heliocentric(case["planet"]), float(tmin),
+                                    periapsis_radius(float(apo), float(e2)), float(lmax)),
+                       slack_threshold=floor_threshold(case))
     return judge(case["capture"], float(e2), validity, q, case["hill_fraction"], case["capture_eccentricity"])
 
 
@@ -242,6 +248,15 @@ def power_bound(ev: Evaluation) -> float:
 def within_power_cap(case: ControlCase, ev: Evaluation) -> bool:
     cap = case["reel_power_cap_w"]
     return cap <= 0.0 or power_bound(ev) <= cap * (1.0 + 1e-9)
+
+
+def floor_threshold(case: ControlCase) -> float:
+    """The least control tension (N) a profile may reach up to the release: the floor, FLOOR_TOLERANCE below."""
+    return case["tension_floor_n"] * (1.0 - FLOOR_TOLERANCE)
+
+
+def within_tension_floor(case: ControlCase, ev: Evaluation) -> bool:
+    return ev.tension_min >= floor_threshold(case)
 
 
 def within_length_cap(case: ControlCase, ev: Evaluation) -> bool:
@@ -323,7 +338,7 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
     def good(ev):
         return (ev is not None and ev.captured and ev.e2_at_release <= _eccentricity_target(case)
                 and within_length_cap(case, ev) and within_power_cap(case, ev)
-                and ev.tension_min >= case["tension_floor_n"])
+                and within_tension_floor(case, ev))
 
     def counted(x) -> Evaluation:
         """One simulation, counted against the budget; the best one is kept."""
@@ -569,7 +584,7 @@ def reel_report(case: ControlCase, ev: Evaluation) -> dict:
 
     out = {"tension_floor_n": case["tension_floor_n"], "reel_power_cap_w": case["reel_power_cap_w"] or None,
            "reel_power_bound_w": power_bound(ev), "within_power_cap": within_power_cap(case, ev),
-           "within_tension_floor": ev.tension_min >= case["tension_floor_n"]}
+           "within_tension_floor": within_tension_floor(case, ev)}
     if not ev.ok:
         return out
     sol = solve_between_nodes(case.flyby(ev.node_values))

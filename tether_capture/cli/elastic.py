@@ -28,22 +28,24 @@ def main(args):
     from ..core.elastic import Elasticity, simulate_elastic, size_elastic
     from ..core.lumped import simulate_lumped
 
-    if args.gravity != "second-order":     # the elastic model is eq (15)'s second-order gravity only
-        raise errors.InputError("gravity", args.gravity, "second-order (the elastic tether has no exact-gravity model)")
+    if args.gravity == "exact" and args.segments:     # the lumped chain flies the paper's gravity
+        raise errors.InputError("segments", args.segments, "0 with --gravity exact (the lumped-mass chain has the "
+                                                           "paper's second-order gravity)")
     flyby, ps, _ = flyby_from_args(args)
     el = Elasticity(args.young_gpa * 1e9, args.damping_ratio, args.tabulated, args.start)
     if args.tether_mass_kg is None:
-        r = size_elastic(flyby, ps.material, el, args.rtol, args.atol, integrator=args.integrator)
+        r = size_elastic(flyby, ps.material, el, args.rtol, args.atol, integrator=args.integrator,
+                         gravity=args.gravity)
     else:
         r = simulate_elastic(flyby, ps.material, el, args.tether_mass_kg, args.rtol, args.atol,
-                             integrator=args.integrator)
+                             integrator=args.integrator, gravity=args.gravity)
     from .. import data
-    from ..core import BODY_PAYLOAD, body_elements
-    from ..core.flyby import validity
-    payload = body_elements(r.solution, r.f_at_e2_min, BODY_PAYLOAD)
+    from ..core.elastic import released_payload
+    payload, validity = released_payload(r, data.heliocentric(args.planet))
     hill = hill_fields(args.planet, payload["apoapsis_m"])
-    v = verdict(args, r.e2_min, hill, validity(r.solution, r.f_at_e2_min, data.heliocentric(args.planet)), payload)
-    out = {"planet": args.planet.lower(), "integrator": args.integrator, "young_gpa": args.young_gpa,
+    v = verdict(args, r.e2_min, hill, validity, payload)
+    out = {"planet": args.planet.lower(), "integrator": args.integrator, "gravity": args.gravity,
+           "young_gpa": args.young_gpa,
            "damping_ratio": args.damping_ratio, "tabulated": args.tabulated, "start": args.start, "tether_mass_kg": r.tether_mass,
            "diameter_mm": r.diameter * 1e3, "sized": args.tether_mass_kg is None, "e2_min": r.e2_min,
            "f_at_e2_min_deg": math.degrees(r.f_at_e2_min), "tension_eq29_max_n": r.tension_max,
@@ -51,6 +53,7 @@ def main(args):
            "rest_length_m": r.rest_length, "start_length_m": r.length_start, "length_max_m": r.length_max,
            "strain_max": r.strain_max, **v.as_dict(), "capture": args.capture, **hill}
     text = (f"{args.planet.capitalize()} elastic tether, E = {args.young_gpa:g} GPa, {args.start} start, "
+            f"{'exact gravity (centre of mass free)' if args.gravity == 'exact' else 'second-order gravity'}, "
             f"tabulated length {args.tabulated}: mt = {r.tether_mass:.2f} kg\n"
             f"  rest length {r.rest_length / 1e3:.3f} km, start {r.length_start / 1e3:.3f} km, longest "
             f"{r.length_max / 1e3:.3f} km (strain {r.strain_max * 100:.2f} %)\n"

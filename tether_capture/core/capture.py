@@ -122,7 +122,9 @@ def run_verdict(release_eccentricity: float | None, threshold: float = DESIGN_MA
 #                 the centre of mass's lowest radius less the longest deployed length (whatever
 #                 the tether's orientation, so a libration or spin the model gets slightly wrong
 #                 cannot put it into the atmosphere);
-#   3. slack:     the tension stays >= 0 up to the release (a rigid tether cannot push);
+#   3. slack:     the tension stays >= 0 up to the release (a rigid tether cannot push), or at least
+#                 the run's slack threshold where it has one (a controlled capture's tension floor:
+#                 a rigid model of a tether slacker than that is a model of a slack tether);
 #   4. impact:    the released payload's orbit keeps its periapsis above surface plus margin;
 # and then applies the capture rule. ``Validity`` holds what a model measured of its run.
 @dataclass(frozen=True)
@@ -137,6 +139,7 @@ class Validity:
     tension_min: float            # the least tension up to the release, N
     f_slack: float | None         # rad: the first true anomaly with tension < 0 (None: never)
     payload_periapsis: float      # the released payload's periapsis radius, m (nan: not released)
+    slack_threshold: float = 0.0  # N: the least tension the run's model holds for taut (a tension floor)
 
     @property
     def lowest_tether_radius(self) -> float:
@@ -176,6 +179,9 @@ def violation(v: Validity):
     if v.f_slack is not None or not v.tension_min >= 0.0:
         where = "" if v.f_slack is None else f" at f = {math.degrees(v.f_slack):.3f} deg"
         return "slack", f"invalid: slack{where} (min tension {v.tension_min:.1f} N: a rigid tether cannot push)"
+    if not v.tension_min >= v.slack_threshold:
+        return "slack", (f"invalid: slack (min tension {v.tension_min:.2f} N below the {v.slack_threshold:g}-N floor "
+                         f"up to the release)")
     if math.isfinite(v.payload_periapsis) and v.payload_periapsis < v.clearance_radius:
         return "impact", (f"invalid: the payload's orbit impacts (periapsis {v.payload_periapsis / 1e3:,.1f} km "
                           f"< surface + margin {v.clearance_radius / 1e3:,.1f} km)")

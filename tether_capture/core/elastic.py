@@ -20,6 +20,14 @@ with A = mt / (rho L) following the tether mass. Parameters (``Elasticity``):
 The release (min e2 on the dense output), the tension (eq 29 at the current, stretched
 length; and the spring tension T itself) and the sizing (A <- F max(eq 29, T) / sigma_ut, each
 iteration re-integrated from a re-settled start) all follow the stretch.
+
+``gravity``: the paper's second-order model (eqs 13-15, the centre of mass on the conic), or
+"exact": the same tether, its length free and its tension the spring's, in the vector model of
+core/reeled_gravity.py with exact point-mass gravity on every element and the centre of mass free
+(the rod integrals of core/rod_gravity.py; the elastic length mode sets that model's Phi2, Phi3
+and axial mass). The start is settled, and the rest length found, in the paper's gravity: at the
+flyby's start (the sphere of influence) the two fields' tides differ by O(l/R), a few 1e-4 of a
+tension that is itself mostly the spin's.
 """
 from __future__ import annotations
 
@@ -32,6 +40,7 @@ import numpy as np
 from . import errors, kernels as K, schema
 from .dense_search import dense_extremum
 from .flyby import DEFAULT_TOLERANCE, Flyby, LengthControl, solve, summarize
+from .rod_gravity import EXACT_TOLERANCE, GRAVITY_EXACT, gravity_model
 from .sizing import SIZING_TOLERANCE, iterate_area, size_tether
 from .system import Material, diameter_from_area
 
@@ -157,7 +166,9 @@ class ElasticResult:
     converged: bool
     wall_s: float
     flyby: Flyby
-    solution: object
+    solution: object            # a kernels Solution (the paper's gravity) or a ReeledSolution (exact)
+    gravity: str = "second-order"
+    t_release: float = math.nan  # exact: the release (min e2) on the solution's clock
 
     @property
     def design_tension(self) -> float:
@@ -175,11 +186,16 @@ class ElasticResult:
 def simulate_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = Elasticity(),
                      tether_mass: float | None = None, rtol: float = DEFAULT_TOLERANCE,
                      atol: float = DEFAULT_TOLERANCE, iterations: int = 0, converged: bool = True,
-                     t_start: float | None = None, integrator: str = "compiled") -> ElasticResult:
+                     t_start: float | None = None, integrator: str = "compiled",
+                     gravity: str = "second-order") -> ElasticResult:
     """One flyby of the elastic tether through the solver seam (``integrator``: a name of
-    tether_capture/integrators.py)."""
+    tether_capture/integrators.py) under ``gravity`` (core/schema.py's GRAVITY_MODELS; exact:
+    rtol and atol at most EXACT_TOLERANCE, the rigid exact model's)."""
     t0 = time.perf_counter() if t_start is None else t_start
     fb, p = elastic_flyby(flyby, material, elasticity, tether_mass)
+    if gravity_model(gravity) == GRAVITY_EXACT:
+        return _simulate_exact(fb, p, material, min(rtol, EXACT_TOLERANCE), min(atol, EXACT_TOLERANCE), iterations,
+                               converged, t0, integrator)
     sol = solve(fb, integrator, rtol, atol, params=p)
     s = summarize(sol)
     tsmax, _ = sol.extremum(K.Q_CONTROL_TENSION, +1.0)
@@ -194,10 +210,48 @@ def simulate_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = 
                          time.perf_counter() - t0, fb, sol)
 
 
+def _simulate_exact(fb: Flyby, p, material: Material, rtol, atol, iterations, converged, t0,
+                    integrator) -> ElasticResult:
+    """simulate_elastic under exact gravity: core.reeled_gravity's vector model in the elastic
+    length mode; the true anomalies are the actual centre of mass's."""
+    from .reeled_gravity import solve_reeled
+
+    s = solve_reeled(fb, "exact", rtol, atol, integrator=integrator, params=p)
+    e2, te = s.extremum(s.eccentricity, -1.0)
+    tmax, tt = s.extremum(s.tension, +1.0)
+    tmin, _ = s.extremum(s.tension, -1.0)
+    tcm, _ = s.extremum(s.strained_tension, +1.0)
+    tsmax, _ = s.extremum(s.control_tension, +1.0)
+    tsmin, _ = s.extremum(s.control_tension, -1.0)
+    lmax, _ = s.extremum(s.length, +1.0)
+    mt = fb.system.tether_mass
+    area = mt / (material.density * fb.system.length)
+    return ElasticResult(e2, s.true_anomaly(te), tmax, s.true_anomaly(tt), tmin, tcm, tsmax, tsmin,
+                         fb.initial.length_ratio * fb.system.length, lmax, K.elastic_spring(p)[1], mt,
+                         diameter_from_area(area), material.strength * area, iterations, converged,
+                         time.perf_counter() - t0, fb, s, "exact", te)
+
+
+def released_payload(r: ElasticResult, helio):
+    """(the payload's elements at the release, min e2; core.capture.Validity of the run up to it) of
+    either gravity's ElasticResult, for core.capture.judge."""
+    from .flyby import run_validity, validity
+    from .kernels import BODY_PAYLOAD
+
+    sol = r.solution
+    if r.gravity != "exact":        # a kernels Solution
+        from . import body_elements
+        return body_elements(sol, r.f_at_e2_min, BODY_PAYLOAD), validity(sol, r.f_at_e2_min, helio)
+    payload = sol.body_elements(r.t_release, BODY_PAYLOAD)
+    longest, _ = sol.extremum(sol.length, +1.0, r.t_release)
+    tmin, _ = sol.extremum(sol.control_tension, -1.0, r.t_release)
+    return payload, run_validity(r.flyby, r.f_at_e2_min, helio, tmin, payload["periapsis_m"], longest)
+
+
 def size_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = Elasticity(),
                  rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE,
                  tolerance: float = SIZING_TOLERANCE, max_iterations: int = 60,
-                 integrator: str = "compiled") -> ElasticResult:
+                 integrator: str = "compiled", gravity: str = "second-order") -> ElasticResult:
     """Eqs (30)-(31) for the elastic tether (core.sizing.iterate_area), from the rigid sizing's
     cross-section (EA = 0 would hold nothing); every iteration re-settles the start and re-integrates."""
     t0 = time.perf_counter()
@@ -205,12 +259,12 @@ def size_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = Elas
 
     def peak_tension(area):
         return simulate_elastic(flyby, material, elasticity, material.density * area * L, rtol, atol,
-                                integrator=integrator).design_tension
+                                integrator=integrator, gravity=gravity).design_tension
 
     area, it, converged = iterate_area(peak_tension, material, size_tether(flyby, material, integrator).area,
                                        tolerance, max_iterations)
     return simulate_elastic(flyby, material, elasticity, material.density * area * L, rtol, atol, it, converged, t0,
-                            integrator)
+                            integrator, gravity)
 
 
 def elastic_stepper(flyby: Flyby, material: Material, elasticity: Elasticity, step_s: float,

@@ -10,8 +10,10 @@ G.u / l being the generalised force of gravity on l (every element at x = s l mo
 With the second-order F = -mu m R / R^3 and G = mu I (3 (u.R) R / R^2 - u) / R^3 this is eqs
 (13)-(15) (Phi2 m* = Phi4 M); with exact F and G it is the same deployment model under exact
 point-mass gravity, its centre of mass free. The tether's mass mt stays spread over l. T is the
-controller's: eq (43) on the nominal conic's true anomaly at the same time (the schedule the
-commanded length is written in), through kernels.control_input_from_free.
+length mode's (kernels.control_input_from_free on the nominal conic's true anomaly at the same
+time, the schedule the commanded length is written in): eq (43)'s law, a held tension, or the
+elastic tether's spring (MODE_ELASTIC, core/elastic.py: a tether strained in place, Phi2 = Phi4 = 1,
+Phi3 = 0 and M = m*, as kernels.set_tether_mass puts them into the parameter vector).
 State y = [R (3), V (3), u (3), w (3), l, dl/dt], nondimensional as core/exact_gravity.py's.
 """
 from __future__ import annotations
@@ -34,7 +36,8 @@ from .rod_gravity import EXACT_TOLERANCE, GL_POINTS, GRAVITY_EXACT, Units, _g, a
 
 RQ_MU, RQ_M1, RQ_M2, RQ_MT, RQ_MASS, RQ_MSTAR, RQ_PHI2, RQ_PHI3, RQ_MODEL = range(9)
 RQ_TIME_UNIT, RQ_LENGTH_UNIT, RQ_T_START, RQ_GL = 9, 10, 11, 12
-N_RQ = 13
+RQ_M_AXIAL = 13    # eq (15)'s axial mass M (kernels.P_AXIAL_MASS): m1 (m2 + mt) / m reeled from m1, m* strained
+N_RQ = 14
 
 
 @njit(cache=True)
@@ -77,7 +80,7 @@ def _reeled_terms(t, y, q, glx, glw, p, node_f, node_lambda):
     ld = y[13]
     w2 = y[9] * y[9] + y[10] * y[10] + y[11] * y[11]
     gu = Gx * y[6] + Gy * y[7] + Gz * y[8]
-    m_axial = q[RQ_M1] * (q[RQ_M2] + q[RQ_MT]) / q[RQ_MASS]
+    m_axial = q[RQ_M_AXIAL]
     free = -q[RQ_PHI3] * ld * ld / l + q[RQ_PHI2] * (q[RQ_MSTAR] * l * w2 + gu / l) / m_axial
     # eq (43) in SI on the nominal conic's clock: u0 makes lambda'' = 0 (in f), l'' = l' f''/f'
     tu = q[RQ_TIME_UNIT]
@@ -143,7 +146,7 @@ def _reeled_derivative(t, y, q, glx, glw, p, node_f, node_lambda, out):
     out[10] = (Gy - gu * uy) / I - w2 * uy - cor * wy
     out[11] = (Gz - gu * uz) / I - w2 * uz - cor * wz
     out[12] = ld
-    out[13] = free - tension * q[RQ_MASS] / (q[RQ_M1] * (q[RQ_M2] + q[RQ_MT]))
+    out[13] = free - tension / q[RQ_M_AXIAL]
 
 
 @njit(cache=True)
@@ -222,6 +225,16 @@ class ReeledSolution:
     def tension(self, t: float) -> float:
         return float(reeled_tension_cm(t, self.sol(t), *self._args())) * self.units.force()
 
+    def strained_tension(self, t: float) -> float:
+        """The tension at the centre of mass of a tether strained in place (N): ``tension`` (eq 29)
+        less the axial inertia (m1 r1 + rho A r1^2 / 2) l''/l of the segment m1 ... centre of mass,
+        as core.elastic.cm_tension for the paper's gravity."""
+        y = self.sol(t)
+        d = reeled_rhs(t, y, *self._args())
+        l, r1, _, rhoa, _ = _reeled_geometry(y, self.q)
+        axial = r1 * (self.q[RQ_M1] + 0.5 * rhoa * r1) * d[13] / l
+        return float(reeled_tension_cm(t, y, *self._args()) - axial) * self.units.force()
+
     def extremum(self, fun, sign: float, t_end: float | None = None):
         """Global (value, t) of fun over [0, t_end] (the whole span by default), dense output."""
         ts = self.ts if t_end is None else np.append(self.ts[self.ts < t_end], t_end)
@@ -230,26 +243,30 @@ class ReeledSolution:
 
 def solve_reeled(flyby: Flyby, gravity: str = "exact", rtol: float = EXACT_TOLERANCE,
                  atol: float = EXACT_TOLERANCE, gl_points: int = GL_POINTS,
-                 integrator: str = "compiled") -> ReeledSolution:
-    """The flyby with its length mode (eq 43's law, a held tension or none) under ``gravity``,
-    from f_start to the time of f_end on the nominal conic, through the solver seam."""
+                 integrator: str = "compiled", params=None) -> ReeledSolution:
+    """The flyby with its length mode (eq 43's law, a held tension, none, or the elastic spring)
+    under ``gravity``, from f_start to the time of f_end on the nominal conic, through the solver
+    seam; ``params``: the kernel parameter vector when the flyby's own (``flyby.params()``) is not
+    it (core.elastic.elastic_flyby's)."""
     from .flyby import MAX_STEPS, IntegrationError
-    from .kernels import mass_parameters
+    from .kernels import P_AXIAL_MASS, P_PHI2, P_PHI3, mass_parameters
 
     ode.check_args(integrator, rtol, atol)
     model = gravity_model(gravity)
     conic = flyby.conic
     units = Units.of(conic)
     s = flyby.system
-    m, mstar, _, phi2, phi3, _ = mass_parameters(s.main_mass, s.payload_mass, s.tether_mass)
+    m, mstar, _, _, _, _ = mass_parameters(s.main_mass, s.payload_mass, s.tether_mass)
+    p = flyby.params() if params is None else params
+    phi2, phi3 = p[P_PHI2], p[P_PHI3]
     q = np.zeros(N_RQ)
     q[RQ_MU], q[RQ_M1], q[RQ_M2], q[RQ_MT], q[RQ_MASS], q[RQ_MSTAR] = 1.0, s.main_mass, s.payload_mass, \
         s.tether_mass, m, mstar
     q[RQ_PHI2], q[RQ_PHI3], q[RQ_MODEL] = phi2, phi3, model
     q[RQ_TIME_UNIT], q[RQ_LENGTH_UNIT] = units.time, units.length
     q[RQ_T_START], q[RQ_GL] = conic.time_from_periapsis(flyby.f_start), gl_points
+    q[RQ_M_AXIAL] = p[P_AXIAL_MASS]
     glx, glw = gauss_legendre(gl_points)
-    p = flyby.params()
     nf, nl = flyby.nodes()
     ic = flyby.initial
     y0 = np.concatenate([attitude_state(flyby, units),
