@@ -605,6 +605,27 @@ def reel_report(case: ControlCase, ev: Evaluation) -> dict:
     return out
 
 
+def chain_replay(case: ControlCase, ev: Evaluation, segments: int = 8) -> dict:
+    """The profile flown through the lumped-mass chain (core.lumped.replay_lumped: the design
+    material at the default E, the case's tether, the rest length following the rigid model's
+    length) and judged by the one verdict: a segment that goes slack is "invalid: slack"."""
+    from ..core.elastic import Elasticity
+    from ..core.lumped import replay_lumped, replay_validity
+
+    fb = case.flyby(ev.node_values)
+    el = Elasticity()
+    r = replay_lumped(fb, data.paper_system().material, el, segments)
+    apo = r.payload["apoapsis_m"]
+    q = apoapsis_over_hill(math.inf if apo is None else apo, data.hill_radius(case["planet"]))
+    v = judge(case["capture"], r.e2_min, replay_validity(r, fb, data.heliocentric(case["planet"])), q,
+              case["hill_fraction"], case["capture_eccentricity"])
+    return {"segments": r.segments, "young_gpa": el.young_pa / 1e9, "e2_min": r.e2_min,
+            "release_true_anomaly_deg": math.degrees(r.f_release), "tension_min_n": r.tension_min,
+            "tension_max_n": r.tension_max,
+            "slack_true_anomaly_deg": None if r.f_slack is None else math.degrees(r.f_slack),
+            "slack_segment": r.slack_segment, "wall_s": r.wall_s, **v.as_dict()}
+
+
 def histories(case: ControlCase, node_values, samples: int = 1201) -> dict:
     """Payload eccentricity, control tension, length and reel rate against true anomaly,
     with the control (node_values) and without it (rigid length)."""

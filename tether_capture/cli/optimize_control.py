@@ -24,6 +24,9 @@ def add_arguments(oc):
                     help="least control tension up to release, the slack threshold (default: the case file's, 2 N)")
     oc.add_argument("--reel-power-cap-w", type=float, default=None,
                     help="cap on T_max x J up to release in W, 0 for none (default: the case file's, 5000 W)")
+    oc.add_argument("--replay-segments", type=int, default=0,
+                    help="also fly the optimum through the lumped-mass elastic chain with N segments, 1..64 "
+                         "(default 0: no replay); a slack segment makes the result invalid (exit 1)")
     oc.add_argument("--out", default=None, help="output directory (default out/control_<case>)")
     oc.add_argument("--no-progress", action="store_true")
     oc.add_argument("--json", action="store_true")
@@ -44,6 +47,8 @@ def main(args):
     from ..outputs import ensure_writable_dir, write_json
 
     case = C.load_case(args.case)
+    if args.replay_segments:
+        schema.ARGUMENTS["segments"].within(args.replay_segments)
     # the options that replace a case value of the same name, when given
     changes = {name: getattr(args, name) for name in ("optimizer", "seed", "max_evaluations", "tension_floor_n",
                                                       "reel_power_cap_w", "capture", "hill_fraction", "gravity")
@@ -87,6 +92,8 @@ def main(args):
     reel = C.reel_report(case, ev)
     result = ev.as_dict()
     result["reel"] = reel
+    replay = C.chain_replay(case, ev, args.replay_segments) if args.replay_segments and ev.ok else None
+    result["chain_replay"] = replay
     result.update({"tether_mass_kg": sized["tether_mass_kg"], "diameter_mm": sized["diameter_mm"],
                    "tether_mass_line_density_kg": sized["line_density_mass_kg"], "m_prop_kg": m_prop,
                    "tether_mass_pct_of_propellant": 100.0 * sized["tether_mass_kg"] / m_prop,
@@ -107,6 +114,7 @@ def main(args):
             f"length {ev.length_min / 1e3:.2f} .. {ev.length_max / 1e3:.2f} km; "
             f"control tension {ev.tension_min:.1f} .. {ev.tension_max:.1f} N\n"
             f"  {reel_text(reel)}\n"
+            f"{replay_text(replay)}"
             f"  tether sized for this manoeuvre: {sized['tether_mass_kg']:.1f} kg "
             f"({result['tether_mass_pct_of_propellant']:.0f} % of {m_prop:.1f} kg of propellant); "
             f"{res.evaluations} simulations in {res.wall_s:.1f} s\n"
@@ -118,7 +126,15 @@ def main(args):
     if stop.signum is not None:
         return 128 + stop.signum
     return EXIT_OK if ev.captured and result["within_length_cap"] and reel["within_power_cap"] \
-        and reel["within_tension_floor"] else EXIT_FAILED
+        and reel["within_tension_floor"] and (replay is None or replay["physically_valid"]) else EXIT_FAILED
+
+
+def replay_text(r) -> str:
+    """The lumped-chain replay's line (empty without one)."""
+    if r is None:
+        return ""
+    return (f"  lumped-chain replay, {r['segments']} segments at {r['young_gpa']:g} GPa: {r['verdict']}; min e2 "
+            f"{r['e2_min']:.6f}, segment tension {r['tension_min_n']:.1f} .. {r['tension_max_n']:.1f} N\n")
 
 
 def reel_text(r: dict) -> str:
