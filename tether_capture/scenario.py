@@ -220,12 +220,12 @@ def make_stepper(scen: Scenario):
     from .core.stepper import FlybyStepper
     if scen["tether_model"] == "elastic":
         from .core.elastic import Elasticity, elastic_stepper
-        if scen["controller"] or scen["gravity"] == "exact":
-            raise InputError("tether_model", "elastic", "with controller: false and gravity: second-order")
+        if scen["controller"]:
+            raise InputError("tether_model", "elastic", "with controller: false")
         el = Elasticity(scen["young_modulus_pa"], scen["damping_ratio"], scen["tabulated_length"],
                         scen["elastic_start"])
         return elastic_stepper(scen.flyby(), data.paper_system().material, el, scen["step_s"], scen["rtol"],
-                               scen["atol"])
+                               scen["atol"], scen["gravity"])
     if scen["gravity"] == "exact":
         from .core.exact_stepper import ExactFlybyStepper
         return ExactFlybyStepper(scen.flyby(), scen["step_s"], scen["controller"], scen["rtol"], scen["atol"])

@@ -141,3 +141,18 @@ def test_the_exact_elastic_command_refuses_a_chain_it_has_no_gravity_for(capsys)
                      "--gravity", "exact", "--segments", "4", "--tether-mass-kg", str(MT)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("tether-capture: error: segments = 4 is invalid: allowed 0")
+
+
+def test_scenario_runs_the_elastic_tether_under_exact_gravity(venus, material):
+    """tether_model: elastic with gravity: exact in the in-core runner (the node suite's stepper): the
+    release at 1-s steps is the dense solution's minimum, stretched, and captured at 50 GPa."""
+    from suite_helpers import scenario
+    from tether_capture.incore import run_in_core
+
+    scen = scenario("table3_venus", tether_mass_kg=MT, tether_model="elastic", gravity="exact",
+                    young_modulus_pa=50e9)
+    r = run_in_core(scen)
+    d = simulate_elastic(venus, material, Elasticity(50e9), tether_mass=MT, gravity="exact")
+    assert r.captured and r.fault == 0
+    assert r.release.payload.eccentricity == pytest.approx(d.e2_min, abs=2e-6)   # 1-s steps vs dense minimum
+    assert r.release.length > d.rest_length

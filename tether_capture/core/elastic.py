@@ -268,20 +268,16 @@ def size_elastic(flyby: Flyby, material: Material, elasticity: Elasticity = Elas
 
 
 def elastic_stepper(flyby: Flyby, material: Material, elasticity: Elasticity, step_s: float,
-                    rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE):
+                    rtol: float = DEFAULT_TOLERANCE, atol: float = DEFAULT_TOLERANCE, gravity: str = "second-order"):
     """A FlybyStepper (what the dynamics node runs) on the elastic tether: nobody commands the
-    tension, the spring law sets it; a slack tether is allowed (tension only), not a fault."""
+    tension, the spring law sets it; a slack tether is allowed (tension only), not a fault. Under
+    exact gravity the whole flyby is integrated once (core.exact_stepper's way: nothing commands
+    it) and each step reads the dense solution."""
     from .stepper import FAULT_NONE, FAULT_SLACK_TETHER, FlybyStepper
 
     fb, p = elastic_flyby(flyby, material, elasticity)
 
-    class ElasticFlybyStepper(FlybyStepper):
-        def __init__(self):
-            super().__init__(fb, step_s, False, rtol, atol)
-            self.p = p.copy()
-            self.y = fb.initial_state()
-            self.applied_tension = float(K.elastic_tension(self.f, self.y, self.p))
-
+    class SlackIsNoFault:
         def advance(self, tension=None):
             st = super().advance(None)
             if self.fault == FAULT_SLACK_TETHER:
@@ -289,4 +285,51 @@ def elastic_stepper(flyby: Flyby, material: Material, elasticity: Elasticity, st
                 st = self.state()
             return st
 
+    if gravity_model(gravity) == GRAVITY_EXACT:
+        return _exact_stepper(fb, p, step_s, rtol, atol, SlackIsNoFault)
+
+    class ElasticFlybyStepper(SlackIsNoFault, FlybyStepper):
+        def __init__(self):
+            super().__init__(fb, step_s, False, rtol, atol)
+            self.p = p.copy()
+            self.y = fb.initial_state()
+            self.applied_tension = float(K.elastic_tension(self.f, self.y, self.p))
+
     return ElasticFlybyStepper()
+
+
+def _exact_stepper(fb: Flyby, p, step_s, rtol, atol, slack_is_no_fault):
+    """elastic_stepper under exact gravity: core.exact_stepper.ExactFlybyStepper on the elastic
+    tether's vector solution (core.reeled_gravity), its length and the spring's tension."""
+    from .exact_stepper import ExactFlybyStepper
+    from .kernels import BODY_MAIN, BODY_PAYLOAD
+    from .reeled_gravity import reeled_body, solve_reeled
+
+    sol = solve_reeled(fb, "exact", min(rtol, EXACT_TOLERANCE), min(atol, EXACT_TOLERANCE), params=p)
+
+    class ElasticExactStepper(slack_is_no_fault, ExactFlybyStepper):
+        def __init__(self):
+            super().__init__(fb, step_s, False, rtol, atol, solution=sol)
+            self.p = p.copy()
+
+        def _bodies_at(self, t: float):
+            s = self.exact
+            y = s.sol(self._tau(t))
+            L, V = s.units.length, s.units.velocity
+            pos2, vel2 = reeled_body(y, s.q, BODY_PAYLOAD)
+            pos1, vel1 = reeled_body(y, s.q, BODY_MAIN)
+            return (pos2 * L, vel2 * V), (pos1 * L, vel1 * V), y
+
+        def _tension_cm(self, y) -> float:
+            return self.exact.strained_tension(self._tau(self.sim_time()))
+
+        def _end_tension(self, y) -> float:
+            return self.exact.control_tension(self._tau(self.sim_time()))
+
+        def _length(self, y, fd: float):
+            u = self.exact.units
+            L = fb.system.length
+            length, rate = float(y[12]) * u.length, float(y[13]) * u.velocity
+            return length, rate, length / L, rate / (L * fd)
+
+    return ElasticExactStepper()

@@ -17,7 +17,7 @@ from .exact_dumbbell import (N_Q, Q_GL, Q_INERTIA, Q_M1, Q_M2, Q_MASS, Q_MODEL, 
 from .flyby import MAX_STEPS, Flyby, IntegrationError, point_elements, solve_args
 from .kernels import BODY_MAIN, BODY_PAYLOAD
 from .rod_gravity import (EXACT_TOLERANCE, GL_POINTS, GRAVITY_EXACT, GRAVITY_MODELS,  # noqa: F401
-                          GRAVITY_SECOND_ORDER, Units, _g, gauss_legendre, gravity_model)
+                          GRAVITY_SECOND_ORDER, Units, _g, gauss_legendre, gravity_model, libration_of)
 from .sizing import SIZING_TOLERANCE, iterate_area
 from .system import Material, diameter_from_area
 
@@ -75,10 +75,7 @@ class ExactSolution:
 
     def libration(self, t: float):
         """(theta, phi) of the tether against the local vertical of the actual centre of mass."""
-        y = self.sol(t)
-        f = math.atan2(y[1], y[0])
-        phi = math.asin(max(-1.0, min(1.0, y[8])))
-        return math.remainder(math.atan2(y[7], y[6]) - f, 2.0 * math.pi), phi
+        return libration_of(self.sol(t))
 
     def extremum(self, fun, sign: float):
         """Global (value, t) of max (sign=+1) / min (-1) of fun(t) over the span, on the dense output."""

@@ -30,12 +30,14 @@ class ExactFlybyStepper(FlybyStepper):
     """FlybyStepper on the exact-gravity rigid dumbbell."""
 
     def __init__(self, flyby: Flyby, step_s: float, tension_controlled: bool,
-                 rtol: float = EXACT_TOLERANCE, atol: float = EXACT_TOLERANCE):
+                 rtol: float = EXACT_TOLERANCE, atol: float = EXACT_TOLERANCE, solution=None):
+        """``solution``: the flyby's dense solution when it is another vector model's (the elastic
+        tether's, core.elastic.elastic_stepper), else the rigid dumbbell is solved here."""
         if tension_controlled:
             raise errors.InputError("gravity", "exact", "with controller: false (the exact model is rigid)")
         super().__init__(flyby, step_s, False, rtol, atol)
-        self.exact = solve_exact(flyby, gravity="exact", rtol=min(rtol, EXACT_TOLERANCE),
-                                 atol=min(atol, EXACT_TOLERANCE))
+        self.exact = solution if solution is not None else solve_exact(
+            flyby, gravity="exact", rtol=min(rtol, EXACT_TOLERANCE), atol=min(atol, EXACT_TOLERANCE))
         self.rhs_evaluations = self.exact.nfev
         self._cut = None
         self._theta_prev = flyby.initial.theta
@@ -71,7 +73,7 @@ class ExactFlybyStepper(FlybyStepper):
             (p2, v2), (p1, v1), y = self._bodies_at(t)
             payload = _body(p2, v2, mu)
             main = _body(p1, v1, mu)
-            tension = float(tension_cm(0.0, y, s.q, s.glx, s.glw)) * s.units.force()
+            tension = self._tension_cm(y)
             end_tension = self._end_tension(y)
         R = float(np.linalg.norm(y[0:3])) * s.units.length
         rdot = float(np.dot(y[0:3], y[3:6]) / np.linalg.norm(y[0:3])) * s.units.velocity
@@ -83,17 +85,27 @@ class ExactFlybyStepper(FlybyStepper):
         self._theta_prev = theta
         a_rate = float((y[6] * y[10] - y[7] * y[9]) / max(y[6] ** 2 + y[7] ** 2, 1e-300)) / s.units.time
         phi_rate = float(y[11] / max(math.cos(phi), 1e-300)) / s.units.time
-        length = self.flyby.system.length * self.flyby.initial.length_ratio
+        length, length_rate, lam, lam_rate = self._length(y, fd)
         return StepState(
             step=self.k, sim_time=t, true_anomaly=f, time_from_periapsis=self.t_start + t, radius=R,
             radial_rate=rdot, true_anomaly_rate=fd, theta=theta, theta_rate=a_rate - fd, phi=phi,
-            phi_rate=phi_rate, length=length, length_rate=0.0, nominal_length=self.flyby.system.length,
+            phi_rate=phi_rate, length=length, length_rate=length_rate, nominal_length=self.flyby.system.length,
             control_tension=end_tension, tension_cm=tension, zero_acceleration_tension=end_tension,
             tension_per_unit_u=float(K.tension_scale(f, self.p)), payload=payload, main_spacecraft=main,
             released=self.released, tension_controlled=False, fault=self.fault,
             stale_commands=self.stale_commands, rejected_commands=self.rejected_commands,
             finished=self.done, nondimensional=(theta, (a_rate - fd) / fd, phi, phi_rate / fd,
-                                                self.flyby.initial.length_ratio, 0.0))
+                                                lam, lam_rate))
+
+    def _tension_cm(self, y) -> float:
+        """Tension at the centre of mass (N)."""
+        s = self.exact
+        return float(tension_cm(0.0, y, s.q, s.glx, s.glw)) * s.units.force()
+
+    def _length(self, y, fd: float):
+        """(length, its rate, lambda = l / L, d lambda / df) of the tether (m, m/s; ``fd`` df/dt): the
+        rigid dumbbell's, fixed."""
+        return self.flyby.system.length * self.flyby.initial.length_ratio, 0.0, self.flyby.initial.length_ratio, 0.0
 
     def _end_tension(self, y) -> float:
         """Tension at m1's attachment: m1 (dV/dt + r1 |w|^2 u - g1) . u (N)."""

@@ -32,7 +32,7 @@ from .flyby import Flyby
 from .kernels import (BODY_MAIN, BODY_PAYLOAD, conic_anomaly_rate, conic_of, control_input_from_free,
                       distances_from_masses, eccentricity_vector, nominal_length, tension_scale)
 from .rod_gravity import EXACT_TOLERANCE, GL_POINTS, GRAVITY_EXACT, Units, _g, attitude_state, gauss_legendre, \
-    gravity_model, rod_moments
+    gravity_model, libration_of, rod_moments
 
 RQ_MU, RQ_M1, RQ_M2, RQ_MT, RQ_MASS, RQ_MSTAR, RQ_PHI2, RQ_PHI3, RQ_MODEL = range(9)
 RQ_TIME_UNIT, RQ_LENGTH_UNIT, RQ_T_START, RQ_GL = 9, 10, 11, 12
@@ -212,6 +212,10 @@ class ReeledSolution:
         pos, vel = reeled_body(self.sol(t), self.q, body)
         ex, ey, ez = eccentricity_vector(pos[0], pos[1], pos[2], vel[0], vel[1], vel[2], self.q[RQ_MU])
         return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+    def libration(self, t: float):
+        """(theta, phi) of the tether against the local vertical of the actual centre of mass."""
+        return libration_of(self.sol(t))
 
     def length(self, t: float) -> float:
         return float(self.sol(t)[12]) * self.units.length

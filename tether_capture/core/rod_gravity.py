@@ -92,6 +92,14 @@ class Units:
         return cls(conic.periapsis_radius, math.sqrt(conic.periapsis_radius ** 3 / conic.mu), conic.mu)
 
 
+def libration_of(y):
+    """(theta, phi) of the tether direction u = y[6:9] against the local vertical of the centre of
+    mass at y[0:3] (the vector models' state [R, V, u, w, ...])."""
+    f = math.atan2(y[1], y[0])
+    phi = math.asin(max(-1.0, min(1.0, y[8])))
+    return math.remainder(math.atan2(y[7], y[6]) - f, 2.0 * math.pi), phi
+
+
 def attitude_state(flyby, units: Units) -> np.ndarray:
     """[R, V, u, w] at f_start: the centre of mass on the conic, u and du/dt from (theta, phi)."""
     f0 = flyby.f_start
