@@ -15,7 +15,9 @@ the reel power cap (reel_power_cap_w), without the cap clearance (LENGTH_CAP_CLE
 without the design margin on e2 (the paper's e2 <= 0.995 itself), each J beside the case's.
 
 Run: .venv/bin/python benchmarks/check_capped_case2.py [--evaluations N] [--seed S]
-     [--nodes N] [--bounds LO HI] [--margin M] [--figure DIR] [--costs]
+     [--nodes N] [--bounds LO HI] [--margin M] [--tension-floor-n T] [--reel-power-cap-w P]
+     [--figure DIR] [--costs]
+(the paper's problem, as docs/reproducing.md prices it: --tension-floor-n 0.1 --reel-power-cap-w 0)
 Prints one line per search; the machine's load is printed (the wall times scale with it).
 """
 from __future__ import annotations
@@ -53,6 +55,10 @@ def main():
     ap.add_argument("--nodes", type=int, default=0, help="also polish this many nodes (0: skip)")
     ap.add_argument("--bounds", type=float, nargs=2, default=None, help="node box (default: the case file's)")
     ap.add_argument("--margin", type=float, default=None, help="design margin on e2 (default: the case file's)")
+    ap.add_argument("--tension-floor-n", type=float, default=None, help="the case's tension_floor_n (default 2 N; "
+                                                                       "the paper's T > 0: 0.1)")
+    ap.add_argument("--reel-power-cap-w", type=float, default=None, help="the case's reel_power_cap_w (default "
+                                                                        "5000 W; the paper's problem: 0, none)")
     ap.add_argument("--figure", default=None, help="write capped_case2_constraints.png into this directory")
     ap.add_argument("--costs", action="store_true", help="the polish with each of our own constraints relaxed")
     a = ap.parse_args()
@@ -62,6 +68,10 @@ def main():
         changes["node_bounds"] = list(a.bounds)
     if a.margin is not None:
         changes["design_margin"] = a.margin
+    if a.tension_floor_n is not None:
+        changes["tension_floor_n"] = a.tension_floor_n
+    if a.reel_power_cap_w is not None:
+        changes["reel_power_cap_w"] = a.reel_power_cap_w
     case = C.case_from_dict(dict(base.values, **changes), base.source)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; node box {case.bounds}, "
           f"design margin {case['design_margin']:g}, seed {a.seed}")

@@ -53,8 +53,7 @@ def main(args):
            "rest_length_m": r.rest_length, "start_length_m": r.length_start, "length_max_m": r.length_max,
            "strain_max": r.strain_max, **v.as_dict(), "capture": args.capture, **hill}
     text = (f"{args.planet.capitalize()} elastic tether, E = {args.young_gpa:g} GPa, {args.start} start, "
-            f"{'exact gravity (centre of mass free)' if args.gravity == 'exact' else 'second-order gravity'}, "
-            f"tabulated length {args.tabulated}: mt = {r.tether_mass:.2f} kg\n"
+            f"{'exact gravity (centre of mass free), ' if args.gravity == 'exact' else ''}tabulated length {args.tabulated}: mt = {r.tether_mass:.2f} kg\n"
             f"  rest length {r.rest_length / 1e3:.3f} km, start {r.length_start / 1e3:.3f} km, longest "
             f"{r.length_max / 1e3:.3f} km (strain {r.strain_max * 100:.2f} %)\n"
             f"  min e2 = {r.e2_min:.6f} ({v.reason}: --capture {args.capture}); "
