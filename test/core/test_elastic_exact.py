@@ -9,22 +9,10 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from suite_helpers import paper_flyby
-from tether_capture import data
 from tether_capture.core.elastic import Elasticity, simulate_elastic
+from test_elastic import MT, material, venus  # noqa: F401  (the Venus Table 3 tether and its fixtures)
 
-MT = 37.124        # the rigid sizing's tether at the Venus optimum (Table 3), kg
 SEGMENTS = 4
-
-
-@pytest.fixture(scope="module")
-def venus():
-    return paper_flyby("venus", 95, 0.16, tether_mass=MT)
-
-
-@pytest.fixture(scope="module")
-def material():
-    return data.paper_system().material
 
 
 def chain_min_e2(fb, young_pa, density, rest_length, damping_ratio, n=SEGMENTS):

@@ -70,3 +70,16 @@ def test_bad_floor_or_cap_is_refused_naming_it(key, value):
     case = C.load_case(CASES / "table4_case1.yaml")
     with pytest.raises(ValueError, match=key):
         C.case_from_dict(dict(case.values, **{key: value}))
+
+
+def test_a_profile_below_the_floor_is_invalid_slack_by_the_one_verdict():
+    """The floor is the verdict's slack threshold: the same profile is captured under a floor below its
+    least tension and "invalid: slack" under one above it (not a clean capture, whatever its e2)."""
+    case = C.load_case(CASES / "table4_case1.yaml")
+    low = C.evaluate(C.case_from_dict(dict(case.values, tension_floor_n=0.1)), np.ones(13))
+    high_floor = 2.0 * low.tension_min
+    high = C.evaluate(C.case_from_dict(dict(case.values, tension_floor_n=high_floor)), np.ones(13))
+    assert low.e2_at_release == high.e2_at_release and low.tension_min > 0.1
+    assert low.physically_valid and high.verdict.startswith("invalid: slack")
+    assert not high.captured and not high.physically_valid
+    assert f"below the {high_floor:g}-N floor" in high.verdict

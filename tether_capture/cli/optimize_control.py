@@ -105,11 +105,15 @@ def main(args):
                    "scenario_file": str(scen_path), "figures": figures,
                    "interrupted": stop.signum is not None})
     write_json(out / f"{tag}_result.json", result)
-    text = (f"{name}: {ev.verdict.upper() if ev.captured else ev.verdict}, max |dl/dt| = {ev.max_reel_rate:.3f} m/s "
+    broken = [what for what, ok in (("BREAKING the length cap", result["within_length_cap"]),
+                                    ("BELOW the tension floor", reel["within_tension_floor"]),
+                                    ("ABOVE the reel power cap", reel["within_power_cap"])) if not ok]
+    # a profile that meets the e2 rule but breaks a constraint is not a capture the case allows
+    head = ev.verdict if not ev.captured else ("CAPTURED" if not broken else
+                                               "NO CAPTURE within the case's constraints (e2 met)")
+    text = (f"{name}: {head}, max |dl/dt| = {ev.max_reel_rate:.3f} m/s "
             f"up to release (paper: {result['paper_max_reel_rate_m_s'] or 'n/a'} m/s)"
-            f"{'' if result['within_length_cap'] else ', BREAKING the length cap'}"
-            f"{'' if reel['within_tension_floor'] else ', BELOW the tension floor'}"
-            f"{'' if reel['within_power_cap'] else ', ABOVE the reel power cap'}; "
+            f"{''.join(', ' + b for b in broken)}; "
             f"without control min e2 = {uncontrolled.e2_at_release:.5f}\n"
             f"  release at f = {result['release_true_anomaly_deg']:.2f} deg with e2 = {ev.e2_at_release:.6f}; "
             f"length {ev.length_min / 1e3:.2f} .. {ev.length_max / 1e3:.2f} km; "
