@@ -329,6 +329,7 @@ def optimize(case: ControlCase, method: str | None = None, progress=None, interr
         raise InputError("optimizer", method, "one of " + ", ".join(OPTIMIZERS))
     n = case["nodes"]
     lo, hi = case.bounds
+    evaluate(case, np.ones(n))   # compiled first (minutes on a cold cache): the time limit is the search's
     t0 = time.perf_counter()
     state = {"n": 0, "best": None, "best_val": math.inf, "limit": case["max_evaluations"]}
     history = []
