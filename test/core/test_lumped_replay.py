@@ -31,11 +31,11 @@ def test_a_constant_profile_replays_as_the_fixed_chain(material):
 
 
 def test_paying_out_faster_than_the_tether_falls_slackens_the_chain(material):
-    """Table 4 case 2's tether hangs at rest at 2.3 N of tide: a profile that pays out 5 % at once
-    needs the rigid model to push (its control tension < 0), which a tether cannot; the chain goes
-    slack and the one verdict says so."""
+    """Table 4 case 2's tether hangs at rest at 2.3 N of tide: a profile that pays out 30 % over the
+    first node span (45 km in some 400 s) needs the rigid model to push (its control tension < 0),
+    which a tether cannot; the chain goes slack and the one verdict says so."""
     case = C.load_case(CASES / "table4_case2.yaml")
-    nodes = np.full(case["nodes"], 1.05)
+    nodes = np.full(case["nodes"], 1.3)
     nodes[0] = 1.0
     ev = C.evaluate(case, nodes)
     assert ev.tension_min < 0.0
