@@ -82,4 +82,4 @@ def test_a_profile_below_the_floor_is_invalid_slack_by_the_one_verdict():
     assert low.e2_at_release == high.e2_at_release and low.tension_min > 0.1
     assert low.physically_valid and high.verdict.startswith("invalid: slack")
     assert not high.captured and not high.physically_valid
-    assert f"below the {high_floor:g}-N floor" in high.verdict
+    assert f"below the {high_floor:.4g}-N floor" in high.verdict

@@ -180,7 +180,7 @@ def violation(v: Validity):
         where = "" if v.f_slack is None else f" at f = {math.degrees(v.f_slack):.3f} deg"
         return "slack", f"invalid: slack{where} (min tension {v.tension_min:.1f} N: a rigid tether cannot push)"
     if not v.tension_min >= v.slack_threshold:
-        return "slack", (f"invalid: slack (min tension {v.tension_min:.2f} N below the {v.slack_threshold:g}-N floor "
+        return "slack", (f"invalid: slack (min tension {v.tension_min:.2f} N below the {v.slack_threshold:.4g}-N floor "
                          f"up to the release)")
     if math.isfinite(v.payload_periapsis) and v.payload_periapsis < v.clearance_radius:
         return "impact", (f"invalid: the payload's orbit impacts (periapsis {v.payload_periapsis / 1e3:,.1f} km "
