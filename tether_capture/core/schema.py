@@ -192,7 +192,7 @@ SCENARIO = _table(
     F("max_stale_steps", 10, 0, 10**9, kind=int,
       description="consecutive steps on a held command before the watchdog faults"),
     C("gravity", "second-order", GRAVITY_MODELS,
-      "eqs (13)-(15), or exact point-mass gravity with the centre of mass free (rigid only)"),
+      "eqs (13)-(15), or exact point-mass gravity with the centre of mass free (rigid or elastic, controller: false)"),
     C("tether_model", "rigid", TETHER_MODELS,
       "rigid (eqs 13-15), or elastic: T = EA (l/l0 - 1) + damping (core/elastic.py)"),
     F("young_modulus_pa", 100e9, 0.0, 1e13, True, unit="Pa", description="elastic: Young's modulus E"),
