@@ -36,7 +36,7 @@ from .rod_gravity import EXACT_TOLERANCE, GL_POINTS, GRAVITY_EXACT, Units, _g, a
 
 RQ_MU, RQ_M1, RQ_M2, RQ_MT, RQ_MASS, RQ_MSTAR, RQ_PHI2, RQ_PHI3, RQ_MODEL = range(9)
 RQ_TIME_UNIT, RQ_LENGTH_UNIT, RQ_T_START, RQ_GL = 9, 10, 11, 12
-RQ_M_AXIAL = 13    # eq (15)'s axial mass M (kernels.P_AXIAL_MASS): m1 (m2 + mt) / m reeled from m1, m* strained
+RQ_M_AXIAL = 13    # eq (15)'s axial mass M (kernels.set_tether_mass's): m1 (m2 + mt) / m reeled from m1, m* strained
 N_RQ = 14
 
 
@@ -253,23 +253,25 @@ def solve_reeled(flyby: Flyby, gravity: str = "exact", rtol: float = EXACT_TOLER
     seam; ``params``: the kernel parameter vector when the flyby's own (``flyby.params()``) is not
     it (core.elastic.elastic_flyby's)."""
     from .flyby import MAX_STEPS, IntegrationError
-    from .kernels import P_AXIAL_MASS, P_PHI2, P_PHI3, mass_parameters
+    from .kernels import MODE_ELASTIC, mass_parameters
 
     ode.check_args(integrator, rtol, atol)
     model = gravity_model(gravity)
     conic = flyby.conic
     units = Units.of(conic)
     s = flyby.system
-    m, mstar, _, _, _, _ = mass_parameters(s.main_mass, s.payload_mass, s.tether_mass)
+    m, mstar, _, phi2, phi3, _ = mass_parameters(s.main_mass, s.payload_mass, s.tether_mass)
+    m_axial = s.main_mass * (s.payload_mass + s.tether_mass) / m
+    if flyby.control.mode == MODE_ELASTIC:   # strained in place: kernels.set_tether_mass's coefficients
+        phi2, phi3, m_axial = 1.0, 0.0, mstar
     p = flyby.params() if params is None else params
-    phi2, phi3 = p[P_PHI2], p[P_PHI3]
     q = np.zeros(N_RQ)
     q[RQ_MU], q[RQ_M1], q[RQ_M2], q[RQ_MT], q[RQ_MASS], q[RQ_MSTAR] = 1.0, s.main_mass, s.payload_mass, \
         s.tether_mass, m, mstar
     q[RQ_PHI2], q[RQ_PHI3], q[RQ_MODEL] = phi2, phi3, model
     q[RQ_TIME_UNIT], q[RQ_LENGTH_UNIT] = units.time, units.length
     q[RQ_T_START], q[RQ_GL] = conic.time_from_periapsis(flyby.f_start), gl_points
-    q[RQ_M_AXIAL] = p[P_AXIAL_MASS]
+    q[RQ_M_AXIAL] = m_axial
     glx, glw = gauss_legendre(gl_points)
     nf, nl = flyby.nodes()
     ic = flyby.initial
