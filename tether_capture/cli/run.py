@@ -170,7 +170,9 @@ def main(args):
         lines.append(f"  FAULT: {result.fault_name}")
     if out.get("free_run"):
         lines.append("  " + free_run_text(out["free_run"]))
-    lines.append("  CAPTURED" if result.captured else f"  NOT captured ({result.verdict})")
+    # what the verdict covers, said with it: the two-body margin at the release, not the Sun's tide
+    lines.append(f"  CAPTURED: e2 < {scen['capture_eccentricity']:g} at the release (two-body; the Sun is not judged: "
+                 "tether-capture threebody)" if result.captured else f"  NOT captured ({result.verdict})")
     emit(args, out, "\n".join(lines))
     return EXIT_OK if result.captured else EXIT_FAILED
 
