@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 
 from .core.stepper import StepState
 from .lockstep import Lockstep
-from .scenario import Scenario, commanded_length_ratio, make_release_monitor, make_stepper, make_tension_law
+from .scenario import (Scenario, commanded_length_ratio, make_release_monitor, make_sensor, make_stepper,
+                       make_tension_law)
 from .data import heliocentric
 
 
@@ -29,6 +30,9 @@ class RunResult:
     fault: int
     states: list = field(default_factory=list, repr=False)
     verdict: str = ""   # core.capture's reason: "captured", "not captured: ...", "invalid: ..."
+    faults_fired: list = field(default_factory=list)   # {"kind", "t_s", "step"} of each fault (core/faults.py)
+    release_kind: str | None = None   # commanded, delayed, failed (never cut), severed; None: no decision
+    dropped_measurements: int = 0     # states the sensor model lost (the controller never saw them)
 
 
 def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
@@ -40,6 +44,7 @@ def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
     # the lockstep protocol of the suite (tether_capture/lockstep.py), the release monitor its one
     # participant and the law its tension source, answering each state at once
     steps = Lockstep(stepper, (MONITOR,))
+    sensor = make_sensor(scen)     # what the law reads (core/sensor.py); None: the truth
     state = stepper.state()
     states = [state] if keep_states else []
     while not stepper.done:
@@ -48,11 +53,17 @@ def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
         else:
             steps.offer_ack(MONITOR, state.step)
             if law is not None and steps.expects_tension:
-                steps.offer_tension(state.step, law.decide(state.true_anomaly, state.nondimensional,
-                                                           commanded_length_ratio(profile, state.true_anomaly)).tension)
+                seen = state if sensor is None else sensor.measure(state)
+                if seen is None:
+                    steps.drop_measurement()
+                else:
+                    steps.offer_tension(seen.step, law.decide(seen.true_anomaly, seen.nondimensional,
+                                                              commanded_length_ratio(profile, state.true_anomaly)).tension)
         state = steps.advance(steps.tension())
         if keep_states:
             states.append(state)
     release = steps.release_state
     v = stepper.verdict(scen["capture_eccentricity"], heliocentric(scen["planet"]), release)
-    return RunResult(v.captured, stepper.k, time.perf_counter() - t0, release, state, stepper.fault, states, v.reason)
+    f = stepper.faults.summary()
+    return RunResult(v.captured, stepper.k, time.perf_counter() - t0, release, state, stepper.fault, states, v.reason,
+                     f["faults_fired"], f["release_kind"], 0 if sensor is None else sensor.dropped)

@@ -48,6 +48,7 @@ class Lockstep:
         self.saturated_steps = 0           # steps integrated with a command flagged saturated
         self.unanswered_steps = 0          # steps the watchdog integrated without every answer
         self.wrong_length_commands = 0     # tensions refused: computed from another step's length command
+        self.dropped = False               # the sensor model lost this step's measurement (core/sensor.py)
 
     @property
     def expects_tension(self) -> bool:
@@ -92,7 +93,8 @@ class Lockstep:
         if self.lockstep and step != self.stepper.k:
             self.stepper.reject()
             return False
-        self.release_state = self.stepper.release()
+        # the cutter: now, later (a delay) or never (a failure), core/faults.py
+        self.release_state = self.stepper.faults.request_release(self.stepper)
         self.acks |= self.participants & set(publishers)
         return True
 
@@ -116,7 +118,7 @@ class Lockstep:
     def tension(self):
         """Lockstep: the tension to integrate the next step on (None: no tension command), once
         the current step is answered; ``NOT_YET`` before."""
-        if self.expects_tension:
+        if self.expects_tension and not self.dropped:
             if self.command is None:
                 return NOT_YET
             mismatch = self._length_mismatch(self.stepper.k, self.command[2])
@@ -127,11 +129,16 @@ class Lockstep:
                 return NOT_YET
         if not self.participants <= self.acks:
             return NOT_YET
-        return self.command[0] if self.expects_tension else None
+        return self.command[0] if self.expects_tension and not self.dropped else None
+
+    def drop_measurement(self):
+        """The controller never saw the current state (its measurement was lost): the step goes on
+        the tension held from the step before once the participants have answered."""
+        self.dropped = True
 
     def answered(self) -> bool:
         """Free run: the current state has its tension command (if one is expected) and every ack."""
-        if self.expects_tension and (self.latest is None or self.latest[0] < self.stepper.k):
+        if self.expects_tension and not self.dropped and (self.latest is None or self.latest[0] < self.stepper.k):
             return False
         return self.participants <= self.acks
 
@@ -144,9 +151,15 @@ class Lockstep:
                 self.saturated_steps += 1
         self.acks.clear()
         self.command = None
+        self.dropped = False
         if self.lengths:
             self.lengths = {k: v for k, v in self.lengths.items() if k > self.stepper.k}
-        return self.stepper.advance(tension)
+        faults = self.stepper.faults
+        faults.before_step(self.stepper)      # a delayed cut due, the faults that fire (core/faults.py)
+        state = self.stepper.advance(tension)
+        if self.release_state is None:
+            self.release_state = faults.cut_state
+        return state
 
     def stale(self) -> bool:
         """A step goes without every answer: counted; True when that is more than
@@ -177,7 +190,7 @@ class Lockstep:
         step finds its command missing past ``max_stale_steps`` (the watchdog ends the run)."""
         tension, answered = None, True
         if self.expects_tension:
-            if self.latest is None or self.latest[0] < self.stepper.k:
+            if (self.latest is None or self.latest[0] < self.stepper.k) and not self.dropped:
                 if self.stale():
                     return None
                 self.stepper.stale_commands += 1

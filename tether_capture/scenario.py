@@ -34,6 +34,10 @@ RUN_SCHEMA = schema.RUN
 ALL_SCHEMA = {**SCHEMA, **RUN_SCHEMA}
 
 _SYSTEM = ("planet", "tether_length_m", "tether_mass_kg", "main_spacecraft_mass_kg", "payload_mass_kg")
+# the tension actuator (core/actuator.py) and the cutter's delay: the Monte Carlo's dispersions' names
+ACTUATOR = ("tension_bias_n", "tension_lag_s", "tension_noise_n", "tension_saturation_n", "release_time_s")
+# what no ROS parameter holds as it is written (a list of mappings, a mapping): JSON text for the nodes
+STRUCTURED = ("faults", "sensor")
 _FLYBY = _SYSTEM + ("theta0_deg", "theta_rate0_deg_s", "phi0_deg", "phi_rate0_deg_s", "asymptote_margin_deg")
 
 # What each node declares: only the parameters it uses.
@@ -43,8 +47,8 @@ NODE_PARAMETERS = {
                                  "tension_max_n",
                                  "command_timeout_s", "max_stale_steps", "rtol", "atol",
                                  "start_timeout_s", "lockstep_participants", "min_state_subscribers",
-                                 "start_paused"),
-    "tether_controller": _SYSTEM + ("controller_law", "k1", "k2", "tension_min_n", "tension_max_n"),
+                                 "start_paused") + ACTUATOR + ("faults", "sensor", "noise_seed"),
+    "tether_controller": _SYSTEM + ("controller_law", "k1", "k2", "tension_min_n", "tension_max_n", "sensor"),
     "length_profile": ("planet", "asymptote_margin_deg", "step_s", "tether_length_m", "length_profile"),
     "release_monitor": ("release_policy", "capture_eccentricity", "release_true_anomaly_deg"),
 }
@@ -52,6 +56,20 @@ NODE_PARAMETERS = {
 LIVE_PARAMETERS = {"tether_controller": ("k1", "k2", "tension_min_n", "tension_max_n")}
 # Parameters every ROS node has (a params file may set them).
 ROS_BUILTIN_PARAMETERS = ("use_sim_time",)
+
+
+def ros_parameters(values: dict) -> dict:
+    """``values`` as ROS parameters take them: ``faults:`` and ``sensor:`` as JSON text (left out
+    when empty: a node's default is none)."""
+    import json
+    out = {}
+    for name, value in values.items():
+        if name in STRUCTURED:
+            if value:
+                out[name] = value if isinstance(value, str) else json.dumps(value)
+        else:
+            out[name] = value
+    return out
 
 
 def check_value(name, value, table=None):
@@ -71,7 +89,9 @@ class Scenario:
         return self.values[key]
 
     def as_params_file(self) -> dict:
-        return {"/**": {"ros__parameters": dict(self.values)}}
+        """The params file of the scenario; ``faults:`` and ``sensor:`` as JSON text, left out when
+        there are none."""
+        return {"/**": {"ros__parameters": ros_parameters(self.values)}}
 
     def get(self, name):
         """A parameter's value; one this scenario does not hold (a node's partial view) is its default."""
@@ -224,12 +244,39 @@ def make_stepper(scen: Scenario):
             raise InputError("tether_model", "elastic", "with controller: false and gravity: second-order")
         el = Elasticity(scen["young_modulus_pa"], scen["damping_ratio"], scen["tabulated_length"],
                         scen["elastic_start"])
-        return elastic_stepper(scen.flyby(), data.paper_system().material, el, scen["step_s"], scen["rtol"],
-                               scen["atol"])
+        return with_faults(elastic_stepper(scen.flyby(), data.paper_system().material, el, scen["step_s"],
+                                           scen["rtol"], scen["atol"]), scen)
     if scen["gravity"] == "exact":
         from .core.exact_stepper import ExactFlybyStepper
-        return ExactFlybyStepper(scen.flyby(), scen["step_s"], scen["controller"], scen["rtol"], scen["atol"])
-    return FlybyStepper(scen.flyby(), scen["step_s"], scen["controller"], scen["rtol"], scen["atol"])
+        return with_faults(ExactFlybyStepper(scen.flyby(), scen["step_s"], scen["controller"], scen["rtol"],
+                                             scen["atol"]), scen)
+    return with_faults(FlybyStepper(scen.flyby(), scen["step_s"], scen["controller"], scen["rtol"], scen["atol"]),
+                       scen)
+
+
+def with_faults(stepper, scen: Scenario):
+    """``stepper`` with the scenario's actuator (core/actuator.py) and faults (core/faults.py)."""
+    from .core.actuator import Actuator
+    from .core.faults import FaultSchedule, break_load
+    def get(name):
+        return check_value(name, scen.get(name))   # a node's partial view: its defaults, checked
+    stepper.actuator = Actuator.from_values({k: get(k) for k in ACTUATOR + ("noise_seed",)}, stepper.step_s,
+                                            stepper.n_steps)
+    faults = get("faults")
+    load = 0.0
+    if any("tension_above_break_fraction" in f for f in faults):
+        load = break_load(data.paper_system().material, get("tether_mass_kg"), get("tether_length_m"))
+    stepper.faults = FaultSchedule(faults, stepper.step_s, get("release_time_s"),
+                                   {"mode": get("mode"), "noise_seed": get("noise_seed")}, load)
+    return stepper
+
+
+def make_sensor(scen):
+    """The sensor model (core/sensor.py) of the scenario's ``sensor:``, or None (the controller reads
+    the truth)."""
+    from .core.sensor import SensorModel
+    values = scen.get("sensor")
+    return SensorModel(values) if values else None
 
 
 def commanded_length_ratio(scen_profile, f: float) -> float:

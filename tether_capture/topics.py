@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-TOPIC_STATE = "tether_state"
+TOPIC_STATE = "tether_state"                    # the truth (what is scored and recorded)
+TOPIC_STATE_MEASURED = "tether_state/measured"  # what the controller reads, with a sensor model (core/sensor.py)
 TOPIC_TENSION = "tension_command"
 TOPIC_LENGTH = "length_command"
 TOPIC_RELEASE = "release_event"
@@ -40,6 +41,7 @@ class Topic(NamedTuple):
 TOPICS = (
     Topic(TOPIC_CLOCK, "rosgraph_msgs/msg/Clock", "CLOCK", "CLOCK"),
     Topic(TOPIC_STATE, "tether_capture_msgs/msg/TetherState", "STREAM", "STREAM"),
+    Topic(TOPIC_STATE_MEASURED, "tether_capture_msgs/msg/TetherState", "STREAM", "STREAM"),
     Topic(TOPIC_LENGTH, "tether_capture_msgs/msg/LengthCommand", "STREAM", "STREAM"),
     Topic(TOPIC_TENSION, "tether_capture_msgs/msg/TensionCommand", "STREAM", "STREAM"),
     Topic(TOPIC_ACK, "tether_capture_msgs/msg/StepAck", "STREAM", "STREAM"),

@@ -13,8 +13,11 @@ Every run that flies a law step by step is this loop:
   (``incore.run_in_core``) runs the three in one process through the same lockstep coordinator
   (tether_capture/lockstep.py).
 - ``run_steps`` is the same step compiled over many steps, the law called through its compiled
-  kernel and passed through an actuator model (bias, first-order lag, noise) on its way to the
-  hold; ``fly_sampled`` feeds the monitor from it (the Monte Carlo's closed loop). Compiled code
+  kernel; ``fly_sampled`` feeds the monitor from it (the Monte Carlo's closed loop).
+
+Both pass the law's tension through the one actuator model (core/actuator.py: bias, first-order
+lag, saturation, dropout, noise) on its way to the hold, and both cut the tether the release
+time after the monitor's decision (``release.delay_steps``). Compiled code
   cannot call back into the seam's Python, so its span is ``dop853.integrate``, the call
   ``ode.integrate_span`` makes for the compiled integrator; with no actuator error it is
   the in-core run step for step.
@@ -35,6 +38,8 @@ import numpy as np
 from numba import njit
 
 from . import dop853, errors, kernels as K
+from . import actuator as A
+from .actuator import actuate
 from .conic import true_anomaly_at
 from .jitarg import CompiledFunction, call_quantity
 
@@ -158,12 +163,12 @@ def apoapsis_at(f, y, p):
 
 @njit(cache=True)
 def run_steps(fun, law, k0, k_stop, stop_below, threshold, seen_noise, fs, timing, y, state, p_hold, p_law,
-              g_law, prof_f, prof_l, rtol, atol, tension_min, tension_max, bias, lag_alpha, noise, e2_out, tcm_out,
+              g_law, prof_f, prof_l, rtol, atol, tension_min, tension_max, act, noise, e2_out, tcm_out,
               length_out, ys_out):
     """Steps k0 .. k_stop of the loop: the law's kernel ``law`` (on ``p_law``, gains ``g_law``) evaluated
     on the state of every step for the commanded length (prof_f, prof_l), clamped, through the
-    actuator (bias, first-order lag with lag_alpha = 1 - exp(-step/tau), additive noise) and held
-    over the step (``fun`` on ``p_hold``). ``y`` and ``state`` = [h, actuator output] carry the
+    actuator (core/actuator.py's ``actuate`` on its vector ``act``, ``noise[k]`` N at step k) and
+    held over the step (``fun`` on ``p_hold``). ``y`` and ``state`` = [h, actuator output] carry the
     loop from one call to the next. Records e2, the tension at the centre of mass (eq 29) and the
     length at every step; with ``stop_below`` it stops at the first step whose e2 + seen_noise is
     below ``threshold``. The step anomalies ``fs`` are filled as the loop reaches them
@@ -183,11 +188,7 @@ def run_steps(fun, law, k0, k_stop, stop_below, threshold, seen_noise, fs, timin
         if not math.isfinite(t):
             t = tension_min
         t = min(max(t, tension_min), tension_max)
-        if k == 0:
-            state[1] = t + bias
-        else:
-            state[1] += lag_alpha * (t + bias - state[1])
-        applied = state[1] + noise[k]
+        applied = actuate(act, state, k, t, noise[k])
         if not applied > 0.0:
             return k, LOOP_SLACK
         K.set_held_tension(p_hold, applied)
@@ -245,13 +246,12 @@ class SampledRun:
 
 
 def fly_sampled(flyby, law: TensionLaw, monitor, step_s: float, profile, rtol: float, atol: float,
-                bias: float = 0.0, lag_alpha: float = 1.0, noise=None, seen_noise=None,
-                delay_steps: int = 0) -> SampledRun:
+                act=None, noise=None, seen_noise=None, delay_steps: int = 0) -> SampledRun:
     """``flyby`` flown by ``law`` in steps of ``step_s`` (the compiled loop, ``run_steps``) until
     ``monitor`` (a core.release.ReleaseMonitor) fires on the e2 samples (plus ``seen_noise``, a
     noisy estimate), the cut ``delay_steps`` after it; ``profile`` = (node anomalies, node l_c/L)
-    (Scenario.length_profile); the actuator's bias (N), lag and noise (N per step) between the law
-    and the hold."""
+    (Scenario.length_profile); the actuator's vector ``act`` (core/actuator.py; None: none) and its
+    noise (N per step) between the law and the hold."""
     t_start, duration, n = step_timing(flyby, step_s)
     c = flyby.conic
     timing = np.array([t_start, duration, step_s, c.eccentricity, c.mu, c.semi_latus_rectum])
@@ -260,6 +260,7 @@ def fly_sampled(flyby, law: TensionLaw, monitor, step_s: float, profile, rtol: f
     K.set_mode(p_hold, K.MODE_HELD_TENSION)
     prof_f, prof_l = (np.asarray(a, dtype=float) for a in profile)
     noise = np.zeros(n) if noise is None else noise
+    act = A.vector() if act is None else act
     seen_noise = np.zeros(n + 1) if seen_noise is None else seen_noise
     e2 = np.full(n + 1, np.nan)
     tcm = np.full(n + 1, np.nan)
@@ -272,8 +273,8 @@ def fly_sampled(flyby, law: TensionLaw, monitor, step_s: float, profile, rtol: f
 
     def advance(k0, k_stop, stop_below):
         return run_steps(K.RHS_HELD_TENSION, law.kernel, k0, k_stop, stop_below, threshold, seen_noise, fs, timing,
-                         y, state, p_hold, law.p, law.gains, prof_f, prof_l, rtol, atol, law.tension_min, law.tension_max, bias,
-                         lag_alpha, noise, e2, tcm, length, ys)
+                         y, state, p_hold, law.p, law.gains, prof_f, prof_l, rtol, atol, law.tension_min, law.tension_max, act,
+                         noise, e2, tcm, length, ys)
 
     # up to the first sample the monitor could act on (the whole flyby for a release by true anomaly);
     # the monitor remembers three samples: it is fed from two samples before that

@@ -9,6 +9,12 @@ from .capture import DESIGN_MARGIN_ECCENTRICITY
 POLICIES = schema.RELEASE_POLICIES
 
 
+def delay_steps(delay_s: float, step_s: float) -> int:
+    """The cutter's delay after the monitor's decision in whole steps (the nearest): the scenario's
+    release_time_s, a release_delay fault, the Monte Carlo's release time error."""
+    return int(round(delay_s / step_s))
+
+
 class ReleaseMonitor:
     """Feed it one (step, true anomaly, payload eccentricity) per step; it says when to release.
 

@@ -7,6 +7,8 @@ default and description. The tables below are what each kind of input is checked
   node takes part in a run (scenario.py, the nodes' descriptors);
 - ``CASE``: a control case file (analysis/control.py);
 - ``DISPERSION``: the top-level numbers of a dispersion file (analysis/montecarlo.py);
+- ``FAULT`` and ``SENSOR``: a scenario's ``faults:`` entries (their kinds, triggers and values)
+  and its ``sensor:`` mapping (``check_faults``, ``check_sensor``);
 - ``ARGUMENTS``: the ranges of the command line's own options and of the core's and the analyses'
   function arguments that no file holds (cli/_common.py's ``OPTION_RANGES`` is a view of these
   tables: each option names its entry).
@@ -44,6 +46,10 @@ ELASTIC_STARTS = ("settled", "slack")
 OPTIMIZERS = ("dual_annealing", "differential_evolution", "polish")
 TRAJECTORY_FORMATS = ("csv", "npz")
 BAG_STORAGES = ("mcap", "sqlite3")
+# a scenario's faults (core/faults.py): what breaks, and the value each kind takes
+FAULT_KINDS = ("tether_severed", "reel_jam", "tension_bias", "tension_lag", "tension_saturation",
+               "tension_dropout", "release_delay", "release_failure", "clock_jitter")
+FAULT_TRIGGERS = ("at_s", "tension_above_n", "tension_above_break_fraction")
 
 MAX_MASS_KG = 1e12   # far above any spacecraft; 1e308 kg made the first derivative non-finite
 
@@ -103,6 +109,10 @@ class Entry:
         """``value`` as this input takes it (type converted, in range, one of the choices), or
         InputError (one line naming the parameter and what is allowed)."""
         name, kind = self.name, self.kind
+        if kind == "faults":
+            return check_faults(value)
+        if kind == "sensor":
+            return check_sensor(value)
         if kind == "names":
             if value is None:
                 return []
@@ -202,6 +212,49 @@ SCENARIO = _table(
     C("elastic_start", "settled", ELASTIC_STARTS, "elastic: pre-stretched or slack start"),
     F("rtol", 1e-9, 1e-14, 1e-2, description="integrator relative tolerance"),
     F("atol", 1e-9, 1e-16, 1e-2, description="integrator absolute tolerance"),
+    # the tension actuator between the law and the held tension (core/actuator.py), and the cutter:
+    # the Monte Carlo's dispersions of the same names set these per sample
+    F("tension_bias_n", 0.0, -1e9, 1e9, unit="N", description="actuator: bias added to the commanded tension"),
+    F("tension_lag_s", 0.0, 0.0, 3600.0, unit="s", description="actuator: first-order lag time constant (0: none)"),
+    F("tension_noise_n", 0.0, 0.0, 1e9, unit="N", description="actuator: standard deviation of the noise per step"),
+    F("tension_saturation_n", 0.0, 0.0, 1e9, unit="N",
+      description="actuator: the most tension it delivers (0: no limit beyond the law's clamp)"),
+    F("release_time_s", 0.0, 0.0, 3600.0, unit="s",
+      description="the cut this long after the release monitor's decision (whole steps)"),
+    F("noise_seed", 1, 0, 2**63 - 1, kind=int, description="seed of the actuator's and the sensor's noise"),
+    Entry("faults", "faults", "", description="faults injected into the run (docs/scenarios.md): a list of "
+                                              "{kind, a trigger, its value}"),
+    Entry("sensor", "sensor", "", description="the sensor model between the truth and the controller "
+                                              "(docs/scenarios.md): a mapping of SENSOR's entries"),
+)
+
+# --- a scenario's ``faults:`` entries: the trigger (exactly one) and each kind's value ---------------
+FAULT = _table(
+    F("at_s", None, 0.0, 1e9, unit="s", description="trigger: from this simulation time"),
+    F("tension_above_n", None, 0.0, 1e9, True, unit="N", description="trigger: the tension at the centre of mass above this"),
+    F("tension_above_break_fraction", None, 0.0, 10.0, True,
+      description="trigger: the tension above this fraction of the break load (sigma_ut A)"),
+    F("bias_n", None, -1e9, 1e9, unit="N", description="tension_bias: the bias from the trigger on"),
+    F("lag_s", None, 0.0, 3600.0, True, unit="s", description="tension_lag: the time constant from the trigger on"),
+    F("saturation_n", None, 0.0, 1e9, True, unit="N", description="tension_saturation: the most tension delivered"),
+    F("delay_s", None, 0.0, 3600.0, True, unit="s", description="release_delay: the cutter fires this long after the decision"),
+    F("sigma_s", None, 0.0, 10.0, True, unit="s", description="clock_jitter: standard deviation of each step's wall-time jitter"),
+)
+# the value each kind needs (none: the kind alone says what breaks)
+FAULT_VALUES = {"tension_bias": "bias_n", "tension_lag": "lag_s", "tension_saturation": "saturation_n",
+                "release_delay": "delay_s", "clock_jitter": "sigma_s"}
+
+# --- a scenario's ``sensor:`` mapping: what the controller reads instead of the truth --------------
+SENSOR = _table(
+    F("angle_noise_rad", 0.0, 0.0, 1.0, unit="rad", description="noise (standard deviation) of theta and phi"),
+    F("angle_rate_noise_rad_s", 0.0, 0.0, 1.0, unit="rad/s", description="noise of theta and phi rates"),
+    F("length_noise_m", 0.0, 0.0, 1e6, unit="m", description="noise of the length"),
+    F("length_rate_noise_m_s", 0.0, 0.0, 1e3, unit="m/s", description="noise of the length rate"),
+    F("angle_bias_rad", 0.0, -1.0, 1.0, unit="rad", description="bias of theta and phi"),
+    F("length_bias_m", 0.0, -1e6, 1e6, unit="m", description="bias of the length"),
+    F("delay_steps", 0, 0, 1000, kind=int, description="the controller reads the state of this many steps before"),
+    F("drop_probability", 0.0, 0.0, 1.0, hi_open=True, description="the chance each measurement is lost"),
+    F("seed", 1, 0, 2**63 - 1, kind=int, description="seed of the noise and the drops"),
 )
 
 # How a node takes part in a run (not the physics); in params files too.
@@ -299,6 +352,60 @@ ARGUMENTS = _table(
 )
 
 
+def _structured(name: str, value, want: type, allowed: str):
+    """A ``faults:``/``sensor:`` value: as written (a list, a mapping) or as the nodes receive it, the
+    same as JSON text (a ROS parameter holds no list of mappings); empty text or None: none."""
+    if value is None or (isinstance(value, str) and not value.strip()):
+        return want()
+    if isinstance(value, str):
+        import json
+        try:
+            value = json.loads(value)
+        except ValueError:
+            raise InputError(name, value, allowed) from None
+    if not isinstance(value, want):
+        raise InputError(name, value, allowed)
+    return value
+
+
+def check_faults(value) -> list:
+    """A scenario's ``faults:``: a list of mappings, each a ``kind`` of FAULT_KINDS, exactly one
+    trigger of FAULT_TRIGGERS and the kind's value (FAULT_VALUES), all in FAULT's ranges; or
+    InputError naming the entry (``faults[1].at_s``) and what it allows."""
+    items = _structured("faults", value, list, "a list of {kind, trigger, value} mappings")
+    out = []
+    for i, item in enumerate(items):
+        where = f"faults[{i}]"
+        if not isinstance(item, dict):
+            raise InputError(where, item, "a mapping with kind and a trigger")
+        kind = C(f"{where}.kind", None, FAULT_KINDS).check(item.get("kind"))
+        checked = {"kind": kind}
+        triggers = [t for t in FAULT_TRIGGERS if t in item]
+        if len(triggers) != 1:
+            raise InputError(where, item, "exactly one trigger: " + ", ".join(FAULT_TRIGGERS))
+        wanted = FAULT_VALUES.get(kind)
+        for key, v in item.items():
+            if key == "kind":
+                continue
+            if key not in FAULT or (key not in FAULT_TRIGGERS and key != wanted):
+                raise InputError(f"{where}.{key}", v, f"a trigger or {wanted}" if wanted else "a trigger")
+            checked[key] = replace(FAULT[key], name=f"{where}.{key}").check(v)
+        if wanted is not None and wanted not in checked:
+            raise InputError(f"{where}.{wanted}", None, f"present ({kind} needs it)")
+        out.append(checked)
+    return out
+
+
+def check_sensor(value) -> dict:
+    """A scenario's ``sensor:``: a mapping of SENSOR's entries (defaults filled in), or {} (none)."""
+    raw = _structured("sensor", value, dict, "a mapping of " + ", ".join(SENSOR))
+    if not raw:
+        return {}
+    table = {f"sensor.{k}": replace(e, name=f"sensor.{k}") for k, e in SENSOR.items()}
+    values = checked_values({f"sensor.{k}": v for k, v in raw.items()}, table, "sensor", "one of " + ", ".join(SENSOR))
+    return {k.split(".", 1)[1]: v for k, v in values.items()}
+
+
 def view(table: dict, **changes) -> dict:
     """``table`` with fields of some entries given by the module that holds them:
     ``view(SCENARIO, planet={"choices": data.planet_names})``."""
@@ -332,6 +439,8 @@ def checked_values(params, schema: dict, what: str = "ros__parameters",
             values[name] = entry.check(params[name])
         elif default is None:
             raise InputError(name, None, "present (required)")
+        elif entry.kind in ("faults", "sensor"):
+            values[name] = entry.check(default)         # none: [] and {}
         else:
             values[name] = list(default) if isinstance(default, list) else default
     return values

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field, make_dataclass
 import numpy as np
 
 from . import errors, kernels as K, ode, schema
+from .actuator import Actuator
+from .faults import FaultSchedule
 from .loop import MAX_STEPS_PER_INTERVAL, span_accepted, step_timing
 from .conic import KeplerBody, true_anomaly_at
 from . import msgdefs
@@ -132,6 +134,9 @@ class FlybyStepper:
         # before any command, the tension that holds the length
         self.applied_tension = float(K.length_acceleration_free(self.f, self.y, self.p)
                                      * K.tension_scale(self.f, self.p))
+        self.commanded_tension = self.applied_tension   # the law's, held until the next command
+        self.actuator = Actuator()          # between the command and the held tension (core/actuator.py)
+        self.faults = FaultSchedule(step_s=self.step_s)   # none; scenario.make_stepper sets the scenario's
 
     # --- time ---------------------------------------------------------------
     def sim_time(self, k: int | None = None) -> float:
@@ -210,7 +215,11 @@ class FlybyStepper:
         if not self.released:
             if self.tension_controlled:
                 if tension is not None:
-                    self.applied_tension = self.check_tension(tension)
+                    self.commanded_tension = self.check_tension(tension)
+                self.applied_tension = self.actuator.deliver(self.k, self.commanded_tension)
+                if not self.applied_tension > 0.0:
+                    self.fault = FAULT_SLACK_TETHER   # the actuator delivers no tension (as run_steps)
+                    return self.state()
                 K.set_held_tension(self.p, self.applied_tension)
             ts, ys, nfev, status, h = ode.integrate_span(self.integrator, K.rhs_for(self.p), self.f, f_next, self.y,
                                                          (self.p, self.nf, self.nl), self.rtol, self.atol, self._h,

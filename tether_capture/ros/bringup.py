@@ -42,6 +42,9 @@ class SuiteResult:
     states: list = field(default_factory=list, repr=False)
     extra: dict = field(default_factory=dict, repr=False)
     verdict: str = ""   # core.capture's reason: "captured", "not captured: ...", "invalid: ..."
+    faults_fired: list = field(default_factory=list)   # {"kind", "t_s", "step"} of each fault (core/faults.py)
+    release_kind: str | None = None   # commanded, delayed, failed (never cut), severed; None: no decision
+    dropped_measurements: int = 0     # states the sensor model lost (the controller never saw them)
 
     @property
     def fault_name(self) -> str:
@@ -92,9 +95,10 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
     if namespace == "auto":
         namespace = guards.run_namespace() if self_contained and not own_names(ros_args) else None
     tmp = None
-    if params_file is not None and namespace:
-        # node-keyed blocks name the nodes without a namespace: let them match in the run's own
-        tmp = _params_in_any_namespace(params_file)
+    if params_file is not None:
+        # node-keyed blocks name the nodes without a namespace: let them match in the run's own;
+        # faults: and sensor: as the nodes' parameters hold them (JSON text)
+        tmp = _params_in_any_namespace(params_file, bool(namespace))
         params_file = tmp.name
     if params_file is None:
         if scen is None:
@@ -199,7 +203,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                                                        if control is not None and control.meter else None,
                                                        "simulation_control": control.summary()
                                                        if sim_control and control is not None else None},
-                             verdict.reason)
+                             verdict.reason, *_faults_of(dynamics))
     finally:
         for peer in peers:
             peer.finish(nodes)
@@ -244,15 +248,20 @@ def refuse_a_second_plain_suite(dynamics) -> None:
         time.sleep(0.05)
 
 
-def _params_in_any_namespace(path):
+def _params_in_any_namespace(path, any_namespace: bool = True):
     """A copy of the params file whose node-keyed blocks (``tether_dynamics:``) match those nodes
-    in any namespace (``/**/tether_dynamics:``); a temporary file the caller deletes."""
+    in any namespace (``/**/tether_dynamics:``; ``any_namespace``) and whose ``faults:`` and
+    ``sensor:`` are JSON text (scenario.ros_parameters); a temporary file the caller deletes."""
     from pathlib import Path
 
     from ..data import load_yaml
+    from ..scenario import ros_parameters
     raw = load_yaml(Path(path), "scenario_file")
     if isinstance(raw, dict):
-        raw = {(k if str(k).startswith("/") else "/**/" + str(k)): v for k, v in raw.items()}
+        raw = {(k if str(k).startswith("/") or not any_namespace else "/**/" + str(k)): v for k, v in raw.items()}
+        for block in raw.values():
+            if isinstance(block, dict) and isinstance(block.get("ros__parameters"), dict):
+                block["ros__parameters"] = ros_parameters(block["ros__parameters"])
     tmp = tempfile.NamedTemporaryFile("w", suffix=".yaml", prefix="tether_capture_params_", delete=False)
     with tmp:
         yaml.safe_dump(raw, tmp, sort_keys=False)
@@ -269,6 +278,12 @@ def _drain(executor, quiet_s: float = 0.05, limit_s: float = 2.0):
             return   # nothing arrived for a while
 
 
+def _faults_of(dynamics) -> tuple:
+    """(faults_fired, release_kind, dropped_measurements) of the dynamics node's run."""
+    f = dynamics.stepper.faults.summary()
+    return f["faults_fired"], f["release_kind"], 0 if dynamics.sensor is None else dynamics.sensor.dropped
+
+
 def summary_dict(result: SuiteResult) -> dict:
     rel = result.release
     out = {"captured": result.captured, "verdict": result.verdict, "steps": result.steps, "wall_s": result.wall_s,
@@ -281,6 +296,10 @@ def summary_dict(result: SuiteResult) -> dict:
                           "time_s": rel.sim_time, "time_from_periapsis_s": rel.time_from_periapsis,
                           "tension_cm_n": rel.tension_cm, "payload": rel.payload.as_dict(),
                           "main": rel.main_spacecraft.as_dict()}
+    if result.faults_fired or result.release_kind not in (None, "commanded") or result.dropped_measurements:
+        # only runs with faults or a sensor model that lost states (the JSON of any other run is unchanged)
+        out.update(faults_fired=result.faults_fired, release_kind=result.release_kind,
+                   dropped_measurements=result.dropped_measurements)
     for key in ("free_run", "simulation_control"):     # only runs that have them (the lockstep JSON is unchanged)
         if result.extra.get(key) is not None:
             out[key] = result.extra[key]

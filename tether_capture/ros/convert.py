@@ -9,6 +9,7 @@ from builtin_interfaces.msg import Time
 from tether_capture_msgs.msg import OrbitalElements, TetherState
 
 from ..core import msgdefs
+from ..core.sensor import nondimensional_of
 
 if TYPE_CHECKING:   # annotations only: the stepper's module loads numba, which a release monitor does not need
     from ..core.stepper import BodyState, StepState
@@ -65,7 +66,6 @@ def state_msg(s: StepState, m: TetherState | None = None) -> TetherState:
 
 
 def nondimensional_state(m: TetherState) -> np.ndarray:
-    """(theta, theta', phi, phi', lambda, lambda') from a published state: ' is d/df."""
-    fd = m.true_anomaly_rate
-    L = m.nominal_length
-    return np.array([m.theta, m.theta_rate / fd, m.phi, m.phi_rate / fd, m.length / L, m.length_rate / (L * fd)])
+    """(theta, theta', phi, phi', lambda, lambda') from a published state: ' is d/df
+    (core.sensor.nondimensional_of)."""
+    return nondimensional_of(m)

@@ -20,7 +20,9 @@ from ... import data
 from ...core import Flyby, InputError, IntegrationError, Material, kernels as K, size_tether, summarize
 from ...core.flyby import body_elements, elements_of, run_validity, validity
 from ...core.capture import violation
+from ...core import actuator as A
 from ...core.loop import LOOP_INTEGRATION, LOOP_SLACK, apoapsis_at, fly_sampled, step_timing
+from ...core.release import delay_steps
 from ...scenario import Scenario, make_release_monitor, make_tension_law
 from .dispersions import (PARAMETERS, SCALARS, STREAM_E2_NOISE, STREAM_SCALARS, STREAM_TENSION_NOISE, Study,
                           _material, base_flyby, parse_study)
@@ -184,13 +186,14 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     if d is not None and d.sigma > 0.0:
         seen_noise = d.sigma * scales.get("release_e2_noise", 1.0) * sample_stream(
             study.seed, index, STREAM_E2_NOISE).standard_normal(n + 1)
-    tau = drawn.get("tension_lag_s", 0.0)
-    alpha = 1.0 if tau <= 0.0 else -math.expm1(-step / tau)
+    # the actuator's and the cutter's scenario entries, a sample's draw in place of each
+    actuator = {k: drawn.get(k, sc.get(k, 0.0)) for k in ("tension_bias_n", "tension_lag_s", "release_time_s")}
+    act = A.vector(actuator["tension_bias_n"], A.lag_alpha(step, actuator["tension_lag_s"]),
+                   sc.get("tension_saturation_n", 0.0))
     p_hold = fb.params()
     K.set_mode(p_hold, K.MODE_HELD_TENSION)
     r = fly_sampled(fb, make_tension_law(scen, p_hold), make_release_monitor(scen), step, scen.length_profile(fb),
-                    sc["rtol"], sc["atol"], drawn.get("tension_bias_n", 0.0), alpha, noise, seen_noise,
-                    int(round(drawn.get("release_time_s", 0.0) / step)))
+                    sc["rtol"], sc["atol"], act, noise, seen_noise, delay_steps(actuator["release_time_s"], step))
     upto = r.upto
     row.update(e2_min=float(np.min(r.e2[:upto + 1])), length_max_m=float(np.max(r.length[:upto + 1])),
                tension_max_n=float(np.max(r.tension_cm[:upto + 1])), tension_min_n=float(np.min(r.tension_cm[:upto + 1])))

@@ -21,12 +21,14 @@ from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, Tensio
 from ...core.stepper import (FAULT_BAD_COMMAND, FAULT_COMMAND_TIMEOUT, FAULT_START_TIMEOUT, BadCommand,
                             FlybyStepper, StepState)
 from ...lockstep import NOT_YET, Lockstep
-from ...scenario import make_stepper
+from ...scenario import make_sensor, make_stepper
+from ...topics import TOPIC_STATE_MEASURED
 from .. import guards, qos
 from .. import wire
 from ..parameters import declare_node_parameters
 from ..raw_tap import recordable
 from ..sim_control import SimControl
+from ..sim_control.control import FaultAnnouncer
 
 ROLE = "tether_dynamics"
 MIN_TIMER_NS = 1000           # free run: a step that is due already runs after this (the executor's other events first)
@@ -87,6 +89,12 @@ class DynamicsNode(Node):
         # recordable: an in-process recorder takes the bytes at the publisher (ros/raw_tap.py)
         self.state_pub = recordable(self, self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM))
         self.clock_pub = recordable(self, self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK))
+        # the sensor model (core/sensor.py): what the controller reads, on a topic of its own
+        self.sensor = make_sensor(self.scen)
+        self.measured_pub = None if self.sensor is None else recordable(
+            self, self.create_publisher(TetherState, TOPIC_STATE_MEASURED, qos.STREAM))
+        self._measured = (None, None)      # the last measured state published: (bytes, state)
+        self.faults = FaultAnnouncer(self) if self.scen["faults"] else None   # each fault on /diagnostics
         self.trusted = guards.TrustedInputs(self)   # filled by bringup when the nodes share a process
         self.wired_release = None                   # that release monitor's fully qualified name
         t = self.trusted
@@ -163,7 +171,12 @@ class DynamicsNode(Node):
             tension_nodes = qos.publisher_nodes(self, self.tension_sub.topic_name, qos.STREAM)
             if not tension_nodes:
                 missing.append(f"a controller (publisher on {self.tension_sub.topic_name})")
-            answerers |= tension_nodes
+            if self.measured_pub is None:
+                answerers |= tension_nodes
+            else:                           # a sensor model: the controller reads the measured states
+                measured = self.measured_pub.topic_name
+                for n in sorted(tension_nodes - qos.subscriber_nodes(self, measured, qos.STREAM)):
+                    missing.append(f"{n}'s subscription to {measured}")
             if self.tension_pin is not None and not self.tension_pin.matched(self.tension_sub):
                 missing.append(f"the source pin's subscription to {self.tension_sub.topic_name}")
             length_nodes = qos.publisher_nodes(self, self.length_sub.topic_name, qos.STREAM)
@@ -238,6 +251,10 @@ class DynamicsNode(Node):
         self._state_bytes = wire.state_bytes(s)
         self.state_pub.publish(self._state_bytes)
         self.published_states += 1
+        if self.faults is not None:
+            self.faults.announce(self.stepper.faults.fired)
+        if self.sensor is not None:
+            self._publish_measured(s)
         self._published_wall = time.monotonic()
         if self.on_state is not None:
             self.on_state(s)
@@ -246,9 +263,23 @@ class DynamicsNode(Node):
         if s.finished:
             self.end_run()
 
+    def _publish_measured(self, s: StepState):
+        """What the controller reads of ``s`` (core/sensor.py) on tether_state/measured; a lost
+        measurement is not published, and the step goes on the held tension (Lockstep.drop_measurement)."""
+        m = self.sensor.measure(s)
+        if m is None:
+            self.coordinator.drop_measurement()
+            return
+        raw = wire.state_bytes(m)
+        self._measured = (raw, m)
+        self.measured_pub.publish(raw)
+
     def restart(self):
         """ResetSimulation: the scenario's step 0 again, as if the run had just started."""
         self.stepper = make_stepper(self.scen)
+        self.sensor = make_sensor(self.scen)
+        if self.faults is not None:
+            self.faults.announced = 0
         self.coordinator.restart(self.stepper)
         self._publish(self.stepper.state())
 
@@ -263,6 +294,8 @@ class DynamicsNode(Node):
                                                          and not any(raw[len(mine):])))   # a transport may pad
         if same(self._state_bytes):
             return self.last_state
+        if same(self._measured[0]):
+            return self._measured[1]          # the measured state (a sensor model), for the controller
         if settled_too:
             mine, state = self._previous
             if state is not None and (state.released or state.finished) and same(mine):
@@ -402,6 +435,7 @@ class DynamicsNode(Node):
         self._catching_up = delay == 0.0
         if self._catching_up and not self.coordinator.answered():
             delay = max(meter.period_s, CATCH_UP_WAIT_S)
+        delay = max(0.0, delay + self.stepper.faults.jitter())    # a clock_jitter fault (core/faults.py)
         self._tick_timer.timer_period_ns = max(MIN_TIMER_NS, int(delay * 1e9))
         self._tick_timer.reset()
 

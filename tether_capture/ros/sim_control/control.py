@@ -6,6 +6,7 @@ this class at a few points (``may_advance``, ``may_tick``, ``holding``, ``publis
 ``holds_at_end``) and is driven through its public methods (``advance_if_answered``,
 ``resume``, ``restart``, ``reanchor``, ``end_run``). With no control and no free run the node
 has none. Free run: the ``FreeRunMeter`` (ros/sim_control/free_run.py) and /diagnostics.
+A run with faults announces each on /diagnostics when it fires (``FaultAnnouncer``).
 """
 from __future__ import annotations
 
@@ -13,12 +14,13 @@ import queue
 import time
 
 from .. import environment  # noqa: F401  (before rclpy)
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Empty
 from tether_capture_msgs.msg import Result
 from tether_capture_msgs.srv import SetSimulationState
 
 from .. import qos, wire
+from ..raw_tap import recordable
 from .endpoints import Endpoints, Request
 from .free_run import FreeRunMeter
 from .services import (DIAGNOSTICS_S, FINISH_GRACE_S, PAUSED, PLAYING, QUITTING, RESET_SCOPES, START_STATES,
@@ -298,3 +300,36 @@ class SimControl:
         if self.endpoints is not None:
             self.endpoints.close()
             self.endpoints = None
+
+
+# the faults that end the tether's part in the run (an error); the others degrade it (a warning)
+FAULTS_ENDING = ("tether_severed", "release_failure")
+
+
+class FaultAnnouncer:
+    """/diagnostics of the faults of tether_dynamics' run (core/faults.py): one DiagnosticStatus per
+    fault when it fires (name ``<node>: fault <kind>``; values kind, t_s, step), stamped with the
+    simulation time of the state it fired at, recorded as everything the suite publishes."""
+
+    def __init__(self, node):
+        self.node = node
+        self.pub = recordable(node, node.create_publisher(DiagnosticArray, qos.TOPIC_DIAGNOSTICS, qos.DIAGNOSTICS))
+        self.announced = 0
+
+    def announce(self, fired: list):
+        """Publish the entries of ``fired`` not announced yet."""
+        new = fired[self.announced:]
+        if not new:
+            return
+        self.announced = len(fired)
+        arr = DiagnosticArray()
+        arr.header.stamp.sec, arr.header.stamp.nanosec = wire.stamp_parts(new[-1]["t_s"])
+        for f in new:
+            st = DiagnosticStatus()
+            st.name = f"{self.node.get_name()}: fault {f['kind']}"
+            st.hardware_id = self.node.get_fully_qualified_name()
+            st.level = DiagnosticStatus.ERROR if f["kind"] in FAULTS_ENDING else DiagnosticStatus.WARN
+            st.message = f"{f['kind']} at t = {f['t_s']:g} s (step {f['step']})"
+            st.values = [KeyValue(key=k, value=repr(f[k])) for k in ("kind", "t_s", "step")]
+            arr.status.append(st)
+        self.pub.publish(arr)
