@@ -52,13 +52,13 @@ def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
             steps.offer_release(state.step, (MONITOR,))
         else:
             steps.offer_ack(MONITOR, state.step)
-            if law is not None and steps.expects_tension:
-                seen = state if sensor is None else sensor.measure(state)
-                if seen is None:
-                    steps.drop_measurement()
-                else:
-                    steps.offer_tension(seen.step, law.decide(seen.true_anomaly, seen.nondimensional,
-                                                              commanded_length_ratio(profile, state.true_anomaly)).tension)
+        if law is not None and steps.expects_tension:     # attached: answered (a cut delayed or failed too)
+            seen = state if sensor is None else sensor.measure(state)
+            if seen is None:
+                steps.drop_measurement()
+            else:
+                steps.offer_tension(seen.step, law.decide(seen.true_anomaly, seen.nondimensional,
+                                                          commanded_length_ratio(profile, state.true_anomaly)).tension)
         state = steps.advance(steps.tension())
         if keep_states:
             states.append(state)

@@ -262,6 +262,7 @@ def with_faults(stepper, scen: Scenario):
         return check_value(name, scen.get(name))   # a node's partial view: its defaults, checked
     stepper.actuator = Actuator.from_values({k: get(k) for k in ACTUATOR + ("noise_seed",)}, stepper.step_s,
                                             stepper.n_steps)
+    stepper.actuator.state[1] = stepper.applied_tension   # its output before the first command
     faults = get("faults")
     load = 0.0
     if any("tension_above_break_fraction" in f for f in faults):

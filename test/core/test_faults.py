@@ -22,11 +22,14 @@ from tether_capture.core.release import delay_steps  # noqa: E402
 from tether_capture.incore import run_in_core  # noqa: E402
 from tether_capture.scenario import make_release_monitor, make_stepper, make_tension_law, scenario_from_dict  # noqa: E402
 
-STEP = 10.0      # s: a cheap flyby (Table 4 case 1 in about 400 steps)
+STEP = 10.0      # s: a cheap flyby (Table 4 case 1 in 1128 steps)
+# Table 4 case 1's optimised length profile (config/montecarlo/table4_case1_controlled.yaml): captured
+PROFILE = [1.010279106981811, 1.0190351918487315, 1.0252003989626082, 1.028607285055371, 1.026965545974174,
+           1.0248894305076248, 1.0229585628779236, 0.9999999917943766, 1.0, 1.0, 1.0, 1.0, 1.0]
 
 
 def case1(**changes):
-    return scenario("table4_case1", step_s=STEP, **changes)
+    return scenario("table4_case1", step_s=STEP, length_profile=PROFILE, **changes)
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +72,9 @@ def test_severed_tether_bodies_fly_the_conics_of_their_states_at_the_cut(nominal
 
 
 def test_reel_jam_freezes_the_reeling_and_the_payload_is_not_captured(nominal):
-    """A jam at the start keeps the length rate the tether had (zero): the tether then flies as the
-    rigid tether of Table 4 case 1's own length, which the paper's Table 4 shows does not capture
-    (the controller's reeling is what lowers e2 below the threshold)."""
+    """A jam at the start keeps the length rate the tether had (zero): the tether then flies as a
+    rigid tether of Table 4 case 1's length, which does not capture (Table 4 needs the reeling of
+    the controlled length profile to bring e2 below the threshold at release)."""
     run = run_in_core(case1(faults=[{"kind": "reel_jam", "at_s": 0.0}]), keep_states=True)
     assert nominal.captured
     assert run.faults_fired == [{"kind": "reel_jam", "t_s": 0.0, "step": 0}]
@@ -85,8 +88,9 @@ def test_reel_jam_freezes_the_reeling_and_the_payload_is_not_captured(nominal):
 
 def test_actuator_dropout_holds_the_last_tension_and_the_tether_pays_out(nominal):
     """A dropout at the start holds the tension of step 0 (what holds the length there): near
-    periapsis the gravity gradient pulls harder than that tension (eq 29 grows as 1/r^3), so the
-    tether pays out past its length, where the law would have reeled it to l_c."""
+    periapsis the gravity gradient pulls far harder than that (eq 29's tension grows as 1/r^3),
+    so the tether pays out well past the profile's lengths (at most 1.03 L), and the payload's
+    e2 never comes down to the threshold: no release, not captured."""
     run = run_in_core(case1(faults=[{"kind": "tension_dropout", "at_s": 0.0}]), keep_states=True)
     assert run.faults_fired == [{"kind": "tension_dropout", "t_s": 0.0, "step": 0}]
     held = {s.control_tension for s in run.states[1:] if not s.released}
@@ -94,8 +98,8 @@ def test_actuator_dropout_holds_the_last_tension_and_the_tether_pays_out(nominal
     L = run.states[0].nominal_length
     longest = max(s.length for s in run.states if not s.released)
     assert longest > 1.01 * L
-    assert max(s.length for s in nominal.states if not s.released) < longest
-    assert not run.captured or run.release.payload.eccentricity != nominal.release.payload.eccentricity
+    assert max(s.length for s in nominal.states if not s.released) < 1.03 * L
+    assert nominal.captured and not run.captured and run.release is None and run.fault == 0
 
 
 def test_release_delay_and_failure(nominal):

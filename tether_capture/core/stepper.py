@@ -136,6 +136,7 @@ class FlybyStepper:
                                      * K.tension_scale(self.f, self.p))
         self.commanded_tension = self.applied_tension   # the law's, held until the next command
         self.actuator = Actuator()          # between the command and the held tension (core/actuator.py)
+        self.actuator.state[1] = self.applied_tension
         self.faults = FaultSchedule(step_s=self.step_s)   # none; scenario.make_stepper sets the scenario's
 
     # --- time ---------------------------------------------------------------
