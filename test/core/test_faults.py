@@ -136,20 +136,24 @@ def test_timed_actuator_faults_change_the_tension_from_their_time(nominal):
 
 def test_actuator_entries_give_the_monte_carlo_closed_loop_sample():
     """A run with the actuator's and the cutter's scenario entries is the compiled loop's sample with
-    the same actuator (the Monte Carlo's path, core.loop.fly_sampled): same release step, same e2."""
-    scen = case1(tension_bias_n=3.0, tension_lag_s=25.0, release_time_s=2 * STEP, tension_noise_n=0.5,
+    the same actuator (the Monte Carlo's path, core.loop.fly_sampled): the same release step, the
+    same e2 and tension at every step."""
+    scen = case1(tension_bias_n=-0.02, tension_lag_s=5.0, release_time_s=2 * STEP, tension_noise_n=0.01,
                  noise_seed=11)
     run = run_in_core(scen, keep_states=True)
     st = make_stepper(scen)
     fb = st.flyby
     law = make_tension_law(scen, st.p)
-    noise = 0.5 * np.random.default_rng(11).standard_normal(st.n_steps)
+    noise = 0.01 * np.random.default_rng(11).standard_normal(st.n_steps)
     r = fly_sampled(fb, law, make_release_monitor(scen), STEP, scen.length_profile(fb), scen["rtol"], scen["atol"],
-                    A.vector(3.0, A.lag_alpha(STEP, 25.0)), noise, None, delay_steps(2 * STEP, STEP))
-    assert r.release == run.release.step
-    assert float(r.e2[r.release]) == pytest.approx(run.release.payload.eccentricity, rel=1e-12, abs=1e-15)
-    for k in (1, 50, r.release):
-        assert float(r.tension_cm[k]) == pytest.approx(run.states[k].tension_cm, rel=1e-10)
+                    A.vector(-0.02, A.lag_alpha(STEP, 5.0)), noise, None, delay_steps(2 * STEP, STEP))
+    assert run.release is not None and r.release == run.release.step
+    plain = run_in_core(case1(), keep_states=True)
+    assert run.release.step >= plain.release.step + 2 and run.states[5] != plain.states[5]
+    for k in range(1, r.upto + 1):
+        s = run.states[k]
+        assert float(r.e2[k]) == pytest.approx(s.payload.eccentricity, rel=1e-12, abs=1e-15), k
+        assert float(r.tension_cm[k]) == pytest.approx(s.tension_cm, rel=1e-10), k
 
 
 def test_zero_sensor_model_is_the_truth_bit_for_bit(nominal):
