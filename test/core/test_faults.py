@@ -206,3 +206,30 @@ def test_structured_entries_round_trip_as_the_nodes_read_them():
     node = node_scenario("tether_dynamics", params, "test")
     assert node["faults"] == scen["faults"] and node["sensor"] == scen["sensor"]
     assert "faults" not in ros_parameters(case1().values)
+
+
+def test_a_monte_carlo_sample_is_the_run_of_its_drawn_actuator_entries():
+    """A Monte Carlo sample with the actuator's and the cutter's dispersions is the in-core run of
+    the scenario with the drawn values in the entries of the same names, its noise from the
+    sample's own ``noise_seed``: the same release step, e2 and peak tension."""
+    from tether_capture.analysis import montecarlo as M
+    config = Path(__file__).resolve().parents[2] / "config" / "montecarlo"
+    raw = {"base": {"scenario": "../scenarios/table4_case1.yaml", "length_profile": PROFILE, "step_s": STEP},
+           "dispersions": {"tension_bias_n": {"dist": "normal", "sigma": 0.01},
+                           "tension_noise_n": {"dist": "normal", "sigma": 0.01},
+                           "tension_lag_s": {"dist": "normal", "mean": 5.0, "sigma": 1.0, "limits": [0.0, None]},
+                           "release_time_s": {"dist": "uniform", "range": [0.0, 40.0]}},
+           "samples": 4, "seed": 3}
+    study = M.study_from_dict(raw, "test", config)
+    for i in (0, 2):                     # released (cut 7.2 s and 23.4 s after the decision: 1 and 2 steps)
+        row = M.evaluate_sample(study, i)
+        drawn = M.draw(study, i)
+        scen = case1(tension_bias_n=drawn["tension_bias_n"], tension_lag_s=drawn["tension_lag_s"],
+                     release_time_s=drawn["release_time_s"], tension_noise_n=study.dispersions["tension_noise_n"].sigma,
+                     noise_seed=M.noise_seed(study.seed, i))
+        run = run_in_core(scen, keep_states=True)
+        assert run.release is not None and row["outcome"] in (M.OK, M.FAIL_IMPACT)
+        assert row["e2_release"] == pytest.approx(run.release.payload.eccentricity, rel=1e-12)
+        assert row["f_release_deg"] == pytest.approx(math.degrees(run.release.true_anomaly), rel=1e-12)
+        k = run.release.step
+        assert row["tension_max_n"] == pytest.approx(max(s.tension_cm for s in run.states[:k + 1]), rel=1e-10)

@@ -54,6 +54,15 @@ def actuate(a, state, k, command, noise_k):
     return out
 
 
+def step_noise(sigma_n: float, seed: int, n_steps: int) -> np.ndarray | None:
+    """The actuator's noise (N) of each of ``n_steps`` steps: normal, standard deviation ``sigma_n``,
+    from ``numpy.random.default_rng(seed)``; None for none. The scenario's (tension_noise_n,
+    noise_seed) and a Monte Carlo sample's (its own seed, analysis/montecarlo/sample.py) alike."""
+    if not sigma_n > 0.0:
+        return None
+    return sigma_n * np.random.default_rng(seed).standard_normal(n_steps)
+
+
 class Actuator:
     """``actuate`` for the suite's stepper: the vector, the carried state and the noise of each
     step (``noise``: an array of N per step, as the Monte Carlo draws it; None: none)."""
@@ -67,10 +76,7 @@ class Actuator:
     def from_values(cls, values, step_s: float, n_steps: int) -> "Actuator":
         """The actuator of a scenario's entries (tension_bias_n, tension_lag_s, tension_saturation_n,
         tension_noise_n drawn from noise_seed)."""
-        sigma = values["tension_noise_n"]
-        noise = None
-        if sigma > 0.0:
-            noise = sigma * np.random.default_rng(values["noise_seed"]).standard_normal(n_steps)
+        noise = step_noise(values["tension_noise_n"], values["noise_seed"], n_steps)
         return cls(vector(values["tension_bias_n"], lag_alpha(step_s, values["tension_lag_s"]),
                           values["tension_saturation_n"]), noise)
 

@@ -50,6 +50,8 @@ BAG_STORAGES = ("mcap", "sqlite3")
 FAULT_KINDS = ("tether_severed", "reel_jam", "tension_bias", "tension_lag", "tension_saturation",
                "tension_dropout", "release_delay", "release_failure", "clock_jitter")
 FAULT_TRIGGERS = ("at_s", "tension_above_n", "tension_above_break_fraction")
+# the faults that end the tether's part in the run (announced as errors; the others degrade it)
+FAULTS_ENDING = ("tether_severed", "release_failure")
 
 MAX_MASS_KG = 1e12   # far above any spacecraft; 1e308 kg made the first derivative non-finite
 

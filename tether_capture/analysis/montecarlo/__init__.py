@@ -39,7 +39,7 @@ from .dispersions import (BASE_POINT_KEYS, BASE_SCENARIO_KEYS, DEFAULT_RELIABILI
                           Distribution, Study, _material, base_flyby, check_cost, parse_study, variants)
 from .sample import (FAIL_CLEARANCE, FAIL_IMPACT, FAIL_INTEGRATION, FAIL_INVALID, FAIL_NO_RELEASE,  # noqa: F401
                      FAIL_SLACK, FAIL_SPHERE, FIELDS, INVALID_OUTCOMES, OK, REASONS, _si_values, draw,
-                     evaluate_sample, load_study, sample_stream, study_from_dict)
+                     evaluate_sample, load_study, noise_seed, sample_stream, study_from_dict)
 from .chunks import Progress, Result, chunk_specs, evaluate_chunk, run  # noqa: F401
 from .summary import (INTERVAL_METHOD, RULE_TEXT, Z95, captured_mask, influence, margin_mask,  # noqa: F401
                       mass_for_reliability, rule_mask, statistics, summary_text, wilson_interval)

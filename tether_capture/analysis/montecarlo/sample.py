@@ -90,6 +90,12 @@ def sample_stream(seed: int, index: int, stream: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, stream)))
 
 
+def noise_seed(seed: int, index: int) -> int:
+    """The actuator noise seed of sample ``index`` (the scenario's ``noise_seed`` that flies the
+    same noise, core.actuator.step_noise): drawn from the sample's own noise stream."""
+    return int(sample_stream(seed, index, STREAM_TENSION_NOISE).integers(0, 2**63 - 1))
+
+
 def draw(study: Study, index: int, scales: dict | None = None) -> dict:
     """The dispersed values of sample ``index`` in the file's units (deg, km, ...), scalars only."""
     u = sample_stream(study.seed, index, STREAM_SCALARS).random(len(SCALARS))
@@ -179,8 +185,8 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     noise = None
     d = study.dispersions.get("tension_noise_n")
     if d is not None and d.sigma > 0.0:
-        noise = d.sigma * scales.get("tension_noise_n", 1.0) * sample_stream(
-            study.seed, index, STREAM_TENSION_NOISE).standard_normal(n)
+        # the scenario's actuator noise (tension_noise_n, noise_seed) with the sample's own seed
+        noise = A.step_noise(d.sigma * scales.get("tension_noise_n", 1.0), noise_seed(study.seed, index), n)
     seen_noise = None
     d = study.dispersions.get("release_e2_noise")
     if d is not None and d.sigma > 0.0:

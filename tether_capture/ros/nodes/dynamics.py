@@ -469,11 +469,12 @@ def loaded_world_node(node: DynamicsNode):
     parameters and take the new step 0 as the start of a new run."""
     from rclpy.parameter import Parameter
 
-    from ...scenario import NODE_PARAMETERS, RUN_SCHEMA
+    from ...scenario import NODE_PARAMETERS, RUN_SCHEMA, ros_parameters
     world = node.control.loaded if node.control is not None else None
     if world is None:
         return None
-    overrides = [Parameter(name, value=world.get(name)) for name in NODE_PARAMETERS[ROLE] if name not in RUN_SCHEMA]
+    values = ros_parameters({name: world.get(name) for name in NODE_PARAMETERS[ROLE] if name not in RUN_SCHEMA})
+    overrides = [Parameter(name, value=v) for name, v in values.items()]
     context, name = node.context, node.get_name()
     return lambda: DynamicsNode(context=context, name=name, parameter_overrides=overrides,
                                 sim_control=True, start_state="stopped", loadable=True)

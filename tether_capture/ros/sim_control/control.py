@@ -19,6 +19,7 @@ from std_msgs.msg import Empty
 from tether_capture_msgs.msg import Result
 from tether_capture_msgs.srv import SetSimulationState
 
+from ...core.schema import FAULTS_ENDING
 from .. import qos, wire
 from ..raw_tap import recordable
 from .endpoints import Endpoints, Request
@@ -301,9 +302,6 @@ class SimControl:
             self.endpoints.close()
             self.endpoints = None
 
-
-# the faults that end the tether's part in the run (an error); the others degrade it (a warning)
-FAULTS_ENDING = ("tether_severed", "release_failure")
 
 
 class FaultAnnouncer:
