@@ -95,3 +95,22 @@ def test_lost_measurements_hold_the_tension_and_never_stall_the_lockstep():
     assert r.dropped_measurements == core.dropped_measurements > 0
     assert r.fault == 0 and r.stale_commands == 0
     _agree(r.states, core.states)
+
+
+def test_free_run_faults_and_clock_jitter_are_announced_too():
+    kinds = [{"kind": "clock_jitter", "at_s": 0.0, "sigma_s": 0.001},
+             {"kind": "tension_saturation", "at_s": 100.0, "saturation_n": 1e4},
+             {"kind": "tension_dropout", "at_s": 200.0},
+             {"kind": "release_delay", "at_s": 300.0, "delay_s": 20.0},
+             {"kind": "tether_severed", "at_s": 400.0}]
+    # a busy machine may fall behind the pace: the watchdog lets every stale step through
+    scen = scenario("table4_case1", step_s=STEP, mode="free_run", real_time_factor=2000.0, faults=kinds,
+                    max_stale_steps=10**6)
+    got = []
+    r = run_suite(scen, extra_nodes=[_listener(got)])
+    faults = [st for arr in got for st in arr.status if ": fault " in st.name]
+    assert [st.name.rsplit(" ", 1)[-1] for st in faults] == [f["kind"] for f in kinds]
+    assert [f["kind"] for f in r.faults_fired] == [f["kind"] for f in kinds]
+    assert [f["step"] for f in r.faults_fired] == [0, 10, 20, 30, 40]
+    assert r.release_kind == "severed" and r.release.step == 40
+    assert faults[-1].level == faults[-1].ERROR and faults[1].level == faults[1].WARN
