@@ -233,3 +233,21 @@ def test_a_monte_carlo_sample_is_the_run_of_its_drawn_actuator_entries():
         assert row["f_release_deg"] == pytest.approx(math.degrees(run.release.true_anomaly), rel=1e-12)
         k = run.release.step
         assert row["tension_max_n"] == pytest.approx(max(s.tension_cm for s in run.states[:k + 1]), rel=1e-10)
+
+
+def test_sever_at_a_fraction_of_the_break_load(nominal):
+    """The break load is sigma_ut A with A = m_t / (rho L) (config/system.yaml's material)."""
+    from tether_capture import data
+    raw = data.load_yaml(Path(__file__).resolve().parents[2] / "config" / "system.yaml", "system_file")
+    scen = case1()
+    area = scen["tether_mass_kg"] / (raw["tether_density_kg_m3"] * scen["tether_length_m"])
+    load = raw["tether_strength_pa"] * area
+    peak = max(s.tension_cm for s in nominal.states if not s.released)
+    fraction = 0.9 * peak / load
+    run = run_in_core(case1(faults=[{"kind": "tether_severed", "tension_above_break_fraction": fraction}]))
+    first = next(s for s in nominal.states if s.tension_cm > fraction * load)
+    assert run.faults_fired == [{"kind": "tether_severed", "t_s": first.sim_time, "step": first.step}]
+    with pytest.raises(InputError) as exc:
+        make_stepper(scenario("table3_venus", tether_mass_kg=0.0,
+                              faults=[{"kind": "tether_severed", "tension_above_break_fraction": 0.8}]))
+    assert exc.value.parameter == "faults[0].tension_above_break_fraction"
