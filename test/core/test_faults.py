@@ -3,10 +3,8 @@ core/actuator.py, core/sensor.py), flown by the in-core runner (the suite's lock
 and stepper without ROS; test/ros/test_faults_suite.py flies the node suite)."""
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
