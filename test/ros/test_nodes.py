@@ -13,7 +13,7 @@ from tether_capture_msgs.msg import LengthCommand, ReleaseEvent, StepAck, Tensio
 
 from suite_helpers import scenario
 from tether_capture.incore import run_in_core
-from tether_capture.scenario import NODE_PARAMETERS, make_stepper
+from tether_capture.scenario import NODE_PARAMETERS, make_stepper, ros_parameters
 
 
 @pytest.fixture
@@ -28,6 +28,7 @@ def overrides(scen, role, **extra):
     """The node's parameters of ``scen`` as parameter overrides (what a params file would give it)."""
     values = {n: scen.get(n) for n in NODE_PARAMETERS[role] if n != "lockstep_participants"}
     values.update(extra)
+    values = ros_parameters(values)      # faults: and sensor: as the nodes take them (JSON text)
     return [Parameter(n, value=v) for n, v in values.items() if not (isinstance(v, list) and not v)]
 
 
