@@ -47,7 +47,7 @@ _WHERE = {
     **dict.fromkeys(("load_study", "study_from_dict"), ".study"),
     **dict.fromkeys(("FAIL_CLEARANCE", "FAIL_IMPACT", "FAIL_INTEGRATION", "FAIL_INVALID", "FAIL_NO_RELEASE",
                      "FAIL_SLACK", "FAIL_SPHERE", "FIELDS", "INVALID_OUTCOMES", "OK", "REASONS", "_si_values",
-                     "draw", "evaluate_sample", "sample_stream"), ".sample"),
+                     "draw", "evaluate_sample", "noise_seed", "sample_stream"), ".sample"),
     **dict.fromkeys(("Progress", "Result", "chunk_specs", "evaluate_chunk", "run"), ".chunks"),
     **dict.fromkeys(("INTERVAL_METHOD", "RULE_TEXT", "Z95", "captured_mask", "influence", "margin_mask",
                      "mass_for_reliability", "rule_mask", "statistics", "summary_text", "wilson_interval"),

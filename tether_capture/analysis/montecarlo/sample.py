@@ -18,7 +18,9 @@ from ... import data
 from ...core import Flyby, InputError, IntegrationError, Material, kernels as K, size_tether, summarize
 from ...core.flyby import body_elements, elements_of, run_validity, validity
 from ...core.capture import violation
+from ...core import actuator as A
 from ...core.loop import LOOP_INTEGRATION, LOOP_SLACK, apoapsis_at, fly_sampled, step_timing
+from ...core.release import delay_steps
 from ...scenario import Scenario, make_release_monitor, make_tension_law
 from .dispersions import (PARAMETERS, SCALARS, STREAM_E2_NOISE, STREAM_SCALARS, STREAM_TENSION_NOISE, Study,
                           _material, base_flyby)
@@ -68,6 +70,12 @@ FIELDS = ("sample", "outcome", "e2_release", "e2_min", "f_release_deg", "tension
 def sample_stream(seed: int, index: int, stream: int) -> np.random.Generator:
     """Sample ``index``'s own generator: SeedSequence(seed).spawn(...)[index], child ``stream``."""
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index, stream)))
+
+
+def noise_seed(seed: int, index: int) -> int:
+    """The actuator noise seed of sample ``index`` (the scenario's ``noise_seed`` that flies the
+    same noise, core.actuator.step_noise): drawn from the sample's own noise stream."""
+    return int(sample_stream(seed, index, STREAM_TENSION_NOISE).integers(0, 2**63 - 1))
 
 
 def draw(study: Study, index: int, scales: dict | None = None) -> dict:
@@ -159,20 +167,21 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     noise = None
     d = study.dispersions.get("tension_noise_n")
     if d is not None and d.sigma > 0.0:
-        noise = d.sigma * scales.get("tension_noise_n", 1.0) * sample_stream(
-            study.seed, index, STREAM_TENSION_NOISE).standard_normal(n)
+        # the scenario's actuator noise (tension_noise_n, noise_seed) with the sample's own seed
+        noise = A.step_noise(d.sigma * scales.get("tension_noise_n", 1.0), noise_seed(study.seed, index), n)
     seen_noise = None
     d = study.dispersions.get("release_e2_noise")
     if d is not None and d.sigma > 0.0:
         seen_noise = d.sigma * scales.get("release_e2_noise", 1.0) * sample_stream(
             study.seed, index, STREAM_E2_NOISE).standard_normal(n + 1)
-    tau = drawn.get("tension_lag_s", 0.0)
-    alpha = 1.0 if tau <= 0.0 else -math.expm1(-step / tau)
+    # the actuator's and the cutter's scenario entries, a sample's draw in place of each
+    actuator = {k: drawn.get(k, sc.get(k, 0.0)) for k in ("tension_bias_n", "tension_lag_s", "release_time_s")}
+    act = A.vector(actuator["tension_bias_n"], A.lag_alpha(step, actuator["tension_lag_s"]),
+                   sc.get("tension_saturation_n", 0.0))
     p_hold = fb.params()
     K.set_mode(p_hold, K.MODE_HELD_TENSION)
     r = fly_sampled(fb, make_tension_law(scen, p_hold), make_release_monitor(scen), step, scen.length_profile(fb),
-                    sc["rtol"], sc["atol"], drawn.get("tension_bias_n", 0.0), alpha, noise, seen_noise,
-                    int(round(drawn.get("release_time_s", 0.0) / step)))
+                    sc["rtol"], sc["atol"], act, noise, seen_noise, delay_steps(actuator["release_time_s"], step))
     upto = r.upto
     row.update(e2_min=float(np.min(r.e2[:upto + 1])), length_max_m=float(np.max(r.length[:upto + 1])),
                tension_max_n=float(np.max(r.tension_cm[:upto + 1])), tension_min_n=float(np.min(r.tension_cm[:upto + 1])))
