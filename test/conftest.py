@@ -14,7 +14,7 @@ os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN + (int(_WORKER[2:]) if _WORKER el
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="tether_capture_test_roslog_")
 
-from suite_helpers import paper_flyby  # noqa: E402  (after the ROS environment above)
+from suite_helpers import COMPILED, paper_flyby, record_compiles  # noqa: E402  (after the ROS environment above)
 
 
 @pytest.fixture
@@ -28,42 +28,16 @@ def venus_optimum():
 # cache load) during a test is recorded; with TETHER_CAPTURE_NO_TEST_COMPILE=1 (set by `make
 # test`) a test not so marked that compiled fails, naming what it compiled, so a path missing from
 # the warm-up shows up as a failure and not as minutes of compiling inside the suite.
-_COMPILED = []     # the outermost function of each compilation, in order
-
-
-def _record_compiles():
-    """Register (once) a numba listener that appends to _COMPILED."""
-    from numba.core import event
-
-    if getattr(_record_compiles, "done", False):
-        return
-
-    class Recorder(event.Listener):
-        depth = 0
-
-        def on_start(self, ev):
-            if self.depth == 0:
-                f = ev.data["dispatcher"].py_func
-                _COMPILED.append(f"{f.__module__}.{f.__qualname__}")
-            self.depth += 1
-
-        def on_end(self, ev):
-            self.depth -= 1
-
-    event.register("numba:compile", Recorder())
-    _record_compiles.done = True
-
-
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
-    _record_compiles()
-    item._compiled_before = len(_COMPILED)     # before the test's fixtures: they count too
+    record_compiles()
+    item._compiled_before = len(COMPILED)     # before the test's fixtures: they count too
 
 
 @pytest.fixture(autouse=True)
 def _no_compile_at_test_time(request):
     yield
-    compiled = _COMPILED[getattr(request.node, "_compiled_before", len(_COMPILED)):]
+    compiled = COMPILED[getattr(request.node, "_compiled_before", len(COMPILED)):]
     if compiled and request.node.get_closest_marker("compiles") is None \
             and os.environ.get("TETHER_CAPTURE_NO_TEST_COMPILE") == "1":
         pytest.fail("compiled at test time (missing from tether_capture/warmup.py's paths, or mark the test "

@@ -137,3 +137,30 @@ def run_copied(root, args, timeout=None, **kw):
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""), **kw.pop("env", {}))
     return subprocess.run([sys.executable, *args], cwd=root, env=env, capture_output=True, text=True,
                           timeout=timeout, **kw)
+
+
+# --- what compiles at test time (test/conftest.py fails a test that compiled unannounced) ---
+COMPILED = []     # the outermost function of each compilation, in order
+
+
+def record_compiles():
+    """Register (once) a numba listener that appends to COMPILED."""
+    from numba.core import event
+
+    if getattr(record_compiles, "done", False):
+        return
+
+    class Recorder(event.Listener):
+        depth = 0
+
+        def on_start(self, ev):
+            if self.depth == 0:
+                f = ev.data["dispatcher"].py_func
+                COMPILED.append(f"{f.__module__}.{f.__qualname__}")
+            self.depth += 1
+
+        def on_end(self, ev):
+            self.depth -= 1
+
+    event.register("numba:compile", Recorder())
+    record_compiles.done = True
