@@ -20,7 +20,7 @@ import os
 import signal
 import sys
 
-from . import (arrival, bag, elastic, map, montecarlo, optimize_control, replay, report, run, search,
+from . import (arrival, bag, campaign, elastic, map, montecarlo, optimize_control, replay, report, run, search,
                simulate, size, sweep_length, threebody)
 from ._common import (EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_NOT_STARTED, EXIT_OK,
                       Interrupted, Parser, UsageError, fail, json_safe, strict_number)
@@ -32,7 +32,7 @@ __all__ = ["main", "build_parser", "COMMANDS", "COMMAND_MODULES", "EXIT_OK", "EX
 
 # The order `tether-capture --help` lists them in.
 COMMAND_MODULES = (arrival, simulate, size, run, bag, search, sweep_length, map, optimize_control, elastic,
-                   threebody, montecarlo, report, replay)
+                   threebody, montecarlo, campaign, report, replay)
 
 # command name -> handler(args) -> exit status (tests replace entries)
 COMMANDS = {mod.NAME: mod.main for mod in COMMAND_MODULES}

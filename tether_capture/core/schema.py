@@ -7,6 +7,7 @@ default and description. The tables below are what each kind of input is checked
   node takes part in a run (scenario.py, the nodes' descriptors);
 - ``CASE``: a control case file (analysis/control.py);
 - ``DISPERSION``: the top-level numbers of a dispersion file (analysis/montecarlo.py);
+- ``CAMPAIGN``: a campaign file's own keys (analysis/campaign/);
 - ``ARGUMENTS``: the ranges of the command line's own options and of the core's and the analyses'
   function arguments that no file holds (cli/_common.py's ``OPTION_RANGES`` is a view of these
   tables: each option names its entry).
@@ -254,6 +255,15 @@ DISPERSION = _table(
     F("reliability", None, 0.0, 1.0, True, True, description="the share of samples the design mass covers"),
     CASE["hill_fraction"],
     C("capture", "bound", CAPTURE_RULES_UNPROPAGATED, "core/capture.py: bound, margin, stable"),
+)
+
+# --- the numbers of a campaign file beside its dispersion-file keys (analysis/campaign) -------------
+CAMPAIGN = _table(
+    F("chunk", 5, 1, 10**6, kind=int, description="samples per chunk on disk (a rerun resumes by chunks)"),
+    F("bags", 2, 0, 100, kind=int, description="the worst samples of each controller kept as bags"),
+    F("max_bags", 10, 0, 1000, kind=int, description="bags of each controller in all (the worst, then failed ones)"),
+    F("start_timeout_s", 60.0, 0.0, 3600.0, True, unit="s",
+      description="wall time an outside controller has to appear in the graph, per sample"),
 )
 
 # --- options of the command line and arguments of the core and the analyses no file holds --------
