@@ -35,6 +35,7 @@ nav:
       - Simulation control: simulation_control.md
       - Bags, replay and the live view: bags.md
       - "The analyses: search, maps, control, Monte Carlo": analyses.md
+      - "Controller campaigns: dispersions and faults through the suite": campaigns.md
   - The physics:
       - Reproducing the paper: reproducing.md
       - The report: report/report.md

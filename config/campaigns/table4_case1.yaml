@@ -8,10 +8,18 @@ base:
   length_profile: [1.010279106981811, 1.0190351918487315, 1.0252003989626082, 1.028607285055371,
                    1.026965545974174, 1.0248894305076248, 1.0229585628779236, 0.9999999917943766,
                    1.0, 1.0, 1.0, 1.0, 1.0]
+# config/montecarlo/table4_case1_controlled.yaml's dispersions, each onto the scenario entry of
+# the same name and unit, with two differences: the cutter's delay after the monitor's decision
+# is a delay (the normal of sigma 10 s truncated at 0: a suite's cutter cannot fire before the
+# decision), and release_e2_noise is left out (the release monitor reads the truth; the sensor
+# model sits between the truth and the controller).
 dispersions:
-  # the Monte Carlo file's tether state at the start of the flyby
   theta0_deg: {dist: normal, sigma: 1.0}
   theta_rate0_deg_s: {dist: normal, sigma: 0.005}
+  release_time_s: {dist: normal, sigma: 10.0, mean: 0.0, limits: [0.0, null]}
+  tension_bias_n: {dist: normal, sigma: 0.5}
+  tension_noise_n: {dist: normal, sigma: 2.0}
+  tension_lag_s: {dist: normal, mean: 1.0, sigma: 0.3, limits: [0.0, null]}
 samples: 200
 seed: 1
 chunk: 5

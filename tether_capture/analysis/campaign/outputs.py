@@ -50,7 +50,8 @@ def keep_bags(res: Result, out_dir, storage: str = "mcap") -> list:
     for ctl in c.controllers:
         t = res.tables[ctl.name]
         order = worst_order(t)
-        chosen = list(order[:c.bags]) + [i for i in order if t["captured"][i] != 1.0]
+        flown = [i for i in order if t["invalid"][i] != 1.0]
+        chosen = flown[:c.bags] + [i for i in flown if t["captured"][i] != 1.0]
         chosen = list(dict.fromkeys(int(i) for i in chosen))[:c.max_bags]
         for i in chosen:
             index = int(t["sample"][i])

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ... import data
 from ...core import InputError, errors, schema
-from ..montecarlo import PARAMETERS, Study, draw, study_from_dict
+from ..montecarlo import PARAMETERS, STREAM_TENSION_NOISE, Study, draw, sample_stream, study_from_dict
 
 # the file's keys beside the dispersion file's (analysis/montecarlo's TOP_KEYS it passes on)
 STUDY_KEYS = ("base", "dispersions", "samples", "seed", "chunk")
@@ -59,9 +59,10 @@ class Campaign:
 
 # the dispersions the suite flies, onto the scenario parameter of the same name and unit
 def suite_parameters() -> dict:
-    """dispersion name -> scenario parameter: the scalars whose name the scenario takes as it is
-    (initial angles and rates in degrees; the actuator's tension_bias_n, tension_lag_s,
-    release_time_s where the scenario has them); ``strength_pa`` only enters the break load."""
+    """dispersion name -> scenario parameter: those whose name the scenario takes as it is (initial
+    angles and rates in degrees; the actuator's tension_bias_n, tension_lag_s, release_time_s, and
+    tension_noise_n, whose sigma the scenario's actuator draws from its noise_seed);
+    ``strength_pa`` only enters the break load."""
     return {name: name for name in PARAMETERS if name in schema.SCENARIO}
 
 
@@ -98,6 +99,12 @@ def campaign_from_dict(raw, source: str = "<dict>", source_dir: Path | None = No
         if k not in CAMPAIGN_KEYS:
             raise InputError(str(k), raw[k], "one of " + ", ".join(sorted(CAMPAIGN_KEYS)))
     source_dir = source_dir or Path.cwd()
+    controllers = _controllers(raw.get("controllers"), source_dir)     # checked before the study's nominal run
+    faults = raw.get("faults") or []
+    if not isinstance(faults, list):
+        raise InputError("faults", faults, "a list of fault entries (docs/scenarios.md)")
+    kept = {k: schema.CAMPAIGN[k].check(raw.get(k, schema.CAMPAIGN[k].default))
+            for k in ("bags", "max_bags", "start_timeout_s")}
     study_raw = {k: raw[k] for k in STUDY_KEYS if k in raw}
     study_raw.setdefault("chunk", schema.CAMPAIGN["chunk"].default)
     study_raw["scale_study"] = {"samples": 0}        # a campaign flies the main study only
@@ -110,16 +117,8 @@ def campaign_from_dict(raw, source: str = "<dict>", source_dir: Path | None = No
         if name not in flown and name != "strength_pa":
             raise InputError(f"dispersions.{name}", raw["dispersions"][name],
                              "a dispersion the node suite flies: one of " + ", ".join(sorted(flown) + ["strength_pa"]))
-    faults = raw.get("faults") or []
-    if not isinstance(faults, list):
-        raise InputError("faults", faults, "a list of fault entries (docs/scenarios.md)")
-    c = Campaign(study, _controllers(raw.get("controllers"), source_dir), tuple(faults),
-                 schema.CAMPAIGN["bags"].check(raw.get("bags", schema.CAMPAIGN["bags"].default)),
-                 schema.CAMPAIGN["max_bags"].check(raw.get("max_bags", schema.CAMPAIGN["max_bags"].default)),
-                 schema.CAMPAIGN["start_timeout_s"].check(raw.get("start_timeout_s",
-                                                                  schema.CAMPAIGN["start_timeout_s"].default)),
-                 source)
-    sample_scenario(c, 0)        # the base with the faults is a scenario (the one schema checks it)
+    c = Campaign(study, controllers, tuple(faults), kept["bags"], kept["max_bags"], kept["start_timeout_s"], source)
+    sample_scenario(c, None)     # the base with the faults is a scenario (the one schema checks it)
     return c
 
 
@@ -140,15 +139,25 @@ def with_samples(c: Campaign, samples: int | None = None, seed: int | None = Non
     return replace(c, study=study)
 
 
-def sample_scenario(c: Campaign, index: int):
+def sample_scenario(c: Campaign, index: int | None):
     """The scenario sample ``index`` flies: the base scenario with the sample's drawn values (the
-    Monte Carlo's draw: the same seed gives the same values) and the campaign's faults."""
+    Monte Carlo's draw: the same seed gives the same values) and the campaign's faults; ``None``:
+    the base with the faults, nothing drawn."""
     from ...scenario import scenario_from_dict
 
-    drawn = draw(c.study, index)
+    drawn = {} if index is None else draw(c.study, index)
+    for name, d in c.study.dispersions.items():
+        if index is not None and PARAMETERS[name][3] == "process":     # a white noise: its sigma, the draws the scenario's
+            drawn[name] = d.sigma
     flown = suite_parameters()
     values = dict(c.study.base["scenario"])
     values.update({flown[k]: v for k, v in drawn.items() if k in flown})
+    # the sample's own noise (actuator, clock jitter; a sensor's too), the same for every controller
+    # below 2**31: a larger integer reaches the nodes as text through the params file (rcl_yaml)
+    seed = int(sample_stream(c.study.seed, index or 0, STREAM_TENSION_NOISE).integers(0, 2**31 - 1))
+    values["noise_seed"] = seed
+    if values.get("sensor"):
+        values["sensor"] = dict(values["sensor"], seed=seed)
     if c.faults:
         values["faults"] = list(values.get("faults") or []) + list(c.faults)
     return scenario_from_dict(values, c.study.base["scenario_file"]), drawn

@@ -15,15 +15,14 @@ import numpy as np
 import yaml
 
 from ...core import InputError
-from ..montecarlo import PARAMETERS
+from ...core.schema import FAULT_KINDS
+from ..montecarlo import PARAMETERS, draw
 from .plan import PYTHON, Campaign, Controller, break_load, sample_scenario
 
-FAULT_KINDS = ("tether_severed", "reel_jam", "tension_bias", "tension_lag", "tension_saturation", "tension_dropout",
-               "release_delay", "release_failure", "clock_jitter")
-
-# a row of a sample: the run's outcome and what the scorecard reads; ``fired_<kind>`` the simulation
+# a row of a sample: the run's outcome and what the scorecard reads; ``invalid`` 1 where the scenario
+# refuses a drawn value (judged, not flown, as the Monte Carlo judges such a sample); ``fired_<kind>`` the simulation
 # time a fault of that kind first fired (NaN: it did not); ``x_<dispersion>`` the drawn values
-FIELDS = ("sample", "captured", "released", "release_step", "release_time_s", "release_timing_error_s",
+FIELDS = ("sample", "invalid", "captured", "released", "release_step", "release_time_s", "release_timing_error_s",
           "e2_release", "e2_min", "f_release_deg", "tension_max_n", "tension_min_n", "break_load_n",
           "reel_rate_j_m_s", "slack_time_s", "length_max_m", "apoapsis_m", "steps", "fault", "stale_commands",
           "rejected_commands", "saturated_steps", "deadline_misses", "start_failed", "wall_s") \
@@ -35,10 +34,8 @@ MATCH_POLL_S = 0.05
 
 def sample_row(c: Campaign, index: int, drawn: dict, scen, result) -> dict:
     """The row of sample ``index`` from its run (a SuiteResult with its states)."""
-    row = {k: math.nan for k in FIELDS}
-    row["sample"] = index
-    for name, x in drawn.items():
-        row[f"x_{name}"] = x
+    row = _drawn_row(index, drawn)
+    row["invalid"] = 0.0
     states = result.states
     rel = result.release
     upto = len(states) if rel is None else next((i + 1 for i, s in enumerate(states) if s.step == rel.step),
@@ -65,10 +62,18 @@ def sample_row(c: Campaign, index: int, drawn: dict, scen, result) -> dict:
             row.update(release_step=float(rel.step), release_time_s=rel.sim_time,
                        release_timing_error_s=rel.sim_time - t_min, e2_release=rel.payload.eccentricity,
                        f_release_deg=math.degrees(rel.true_anomaly), apoapsis_m=rel.payload.apoapsis_radius)
-    for f in getattr(result, "faults_fired", None) or result.extra.get("faults_fired") or []:
+    for f in result.faults_fired:
         key = f"fired_{f['kind']}"
         if key in row and not math.isfinite(row[key]):
             row[key] = float(f["t_s"])
+    return row
+
+
+def _drawn_row(index: int, drawn: dict) -> dict:
+    row = {k: math.nan for k in FIELDS}
+    row["sample"] = index
+    for name, x in drawn.items():
+        row[f"x_{name}"] = x
     return row
 
 
@@ -141,7 +146,12 @@ def run_sample(c: Campaign, index: int, controller: Controller, *, extra_nodes=(
     from ...ros import guards
     from ...ros.bringup import run_suite
 
-    scen, drawn = sample_scenario(c, index)
+    try:
+        scen, drawn = sample_scenario(c, index)
+    except InputError:             # a drawn value outside the scenario's range (core/schema.py)
+        row = _drawn_row(index, draw(c.study, index))
+        row.update(invalid=1.0, captured=0.0, released=0.0)
+        return (row, None) if keep_result else row
     ns = guards.run_namespace()
     tmp = tempfile.NamedTemporaryFile("w", suffix=".yaml", prefix="tether_capture_campaign_", delete=False)
     with tmp:

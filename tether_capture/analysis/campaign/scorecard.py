@@ -47,13 +47,13 @@ def scorecard(c, name: str, t: dict) -> dict:
         if code:
             end_faults[FAULT_NAMES.get(int(code), str(code))] = int(np.sum(t["fault"] == code))
     fired = {k: int(np.sum(np.isfinite(t[f"fired_{k}"]))) for k in FAULT_KINDS if np.isfinite(t[f"fired_{k}"]).any()}
-    failed = [int(s) for s in t["sample"][t["captured"] != 1.0]]
+    failed = [int(s) for s in t["sample"][(t["captured"] != 1.0) & (t["invalid"] != 1.0)]]
     return {
         "controller": name, "samples": n, "captured": cap, "captured_fraction": cap / n if n else None,
         "captured_ci95": wilson_interval(cap, n), "interval_method": "wilson",
         "capture_rule": f"e2 < capture_eccentricity = {c.study.base['scenario']['capture_eccentricity']:g} "
                         "at release, in a valid run (core.capture)",
-        "released": int(np.sum(t["released"] == 1.0)),
+        "released": int(np.sum(t["released"] == 1.0)), "invalid": int(np.sum(t["invalid"] == 1.0)),
         "reel_rate_j_m_s": _stat(t["reel_rate_j_m_s"]),
         "tension_max_n": _stat(t["tension_max_n"]), "break_load_n": _stat(t["break_load_n"]),
         "peak_over_break_load": _stat(ratio), "over_break_load": int(np.sum(ratio >= 1.0)),

@@ -1,0 +1,155 @@
+"""Campaigns through the node suite: a sample is a `tether-capture run`, an outside controller in
+another process flying the same law gives the built-in's results, faults are named, bad input is
+one line. Cheap: Table 4 case 1 at 10-s steps (1128 steps a sample; it captures at these steps too)."""
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from suite_helpers import ROOT, SCENARIOS
+
+from tether_capture import bag as bagmod
+from tether_capture import cli
+from tether_capture.analysis import campaign as C
+from tether_capture.analysis import montecarlo as M
+from tether_capture.replay import compare_rows
+from tether_capture.ros.convert import state_msg
+
+PROFILE = yaml.safe_load((ROOT / "config" / "campaigns" / "table4_case1.yaml").read_text())["base"]["length_profile"]
+BASE = {"scenario": str(SCENARIOS / "table4_case1.yaml"), "step_s": 10.0, "length_profile": PROFILE}
+OUTSIDE = {"name": "outside", "command": ["{python}", str(ROOT / "config" / "campaigns" / "outside_eq43.py")]}
+
+
+def campaign(**changes):
+    raw = {"base": BASE, "samples": 1, "seed": 3, "chunk": 1, "controllers": ["builtin"], "bags": 0, "max_bags": 0}
+    raw.update(changes)
+    return raw
+
+
+def rows_of(states):
+    return bagmod.state_rows([state_msg(s) for s in states])
+
+
+def test_an_undispersed_sample_is_the_run_and_the_monte_carlos_sample(tmp_path, capsys):
+    c = C.campaign_from_dict(campaign())
+    row, result = C.run_sample(c, 0, c.controllers[0], keep_result=True)
+    # `tether-capture run` on the same scenario, recorded: every state equal, field for field
+    scen_file = tmp_path / "case1.yaml"
+    scen_file.write_text(yaml.safe_dump(C.sample_scenario(c, 0)[0].as_params_file()))
+    bag = tmp_path / "run_bag"
+    assert cli.main(["run", str(scen_file), "--record", str(bag), "--no-progress", "--json"]) in (0, 1)
+    out = json.loads(capsys.readouterr().out)
+    assert out["release"] is not None, "the case releases at 10-s steps (a release to compare)"
+    assert row["release_step"] == out["release"]["step"]
+    assert row["e2_release"] == out["release"]["payload"]["e"]
+    recorded = bagmod.read_bag(bag).states
+    assert len(recorded) == len(result.states)
+    assert compare_rows(bagmod.state_rows(recorded), rows_of(result.states), 0.0, 0.0) is None
+    # the in-core Monte Carlo's sample of the same study (no dispersion): the same release, its
+    # numbers to rounding (the Monte Carlo reads the elements from its own state vector)
+    mc = M.evaluate_sample(M.study_from_dict({"base": BASE, "samples": 1, "seed": 3}, "<test>", SCENARIOS), 0)
+    assert mc["outcome"] == M.OK
+    assert row["f_release_deg"] == pytest.approx(mc["f_release_deg"], rel=1e-13, abs=1e-13)
+    for key in ("e2_release", "e2_min", "tension_max_n", "length_max_m"):
+        assert row[key] == pytest.approx(mc[key], rel=1e-12), key
+
+
+def test_an_outside_controller_flying_the_same_law_gives_the_builtins_samples(tmp_path, capsys):
+    path = tmp_path / "pair.yaml"
+    path.write_text(yaml.safe_dump(campaign(samples=3, dispersions={"theta0_deg": {"sigma": 1.0}},
+                                            controllers=["builtin", OUTSIDE], bags=1, max_bags=1)))
+    out_dir = tmp_path / "out"
+    code = cli.main(["campaign", str(path), "--out", str(out_dir), "--no-progress", "--json"])
+    obj = json.loads(capsys.readouterr().out)
+    assert code == 0, obj
+    pair = obj["paired"]
+    assert pair["release_step_differs"] == 0 and pair["verdict_differs"] == []
+    d = pair["differences"]
+    # the same law from the message fields: the same numbers to rounding (eq 43 evaluated in another order)
+    assert d["e2_release"]["max_abs"] <= 1e-12
+    assert d["release_time_s"]["max_abs"] == 0.0
+    assert d["tension_max_n"]["max_abs"] <= 1e-9 * obj["scorecards"]["builtin"]["tension_max_n"]["max"]
+    assert d["reel_rate_j_m_s"]["max_abs"] <= 1e-9
+    for name in ("builtin", "outside"):
+        card = obj["scorecards"][name]
+        assert card["samples"] == 3
+        assert card["captured_ci95"] == M.wilson_interval(card["captured"], 3)
+    # the different draws: three different samples, both controllers on the same ones
+    a = np.genfromtxt(out_dir / "samples_builtin.csv", delimiter=",", names=True)
+    b = np.genfromtxt(out_dir / "samples_outside.csv", delimiter=",", names=True)
+    assert len(set(a["x_theta0_deg"])) == 3 and np.array_equal(a["x_theta0_deg"], b["x_theta0_deg"])
+    # the worst sample of each kept as a bag that replay opens and agrees with
+    assert [k["same_as_table"] for k in obj["bags"]] == [True, True]
+    for kept in obj["bags"]:
+        assert cli.main(["replay", kept["bag"], "--no-progress", "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["identical_within_tolerance"]
+    for f in obj["files"]["figures"]:
+        assert f.endswith(".png") and (out_dir / f.split("/")[-1]).stat().st_size > 0
+
+
+def test_a_rerun_resumes_from_the_chunks_on_disk(tmp_path):
+    c = C.campaign_from_dict(campaign(samples=2, dispersions={"theta0_deg": {"sigma": 1.0}}))
+    first = C.run(c, tmp_path)
+    calls = []
+    again = C.run(c, tmp_path, progress=lambda done, total, resumed=False: calls.append((done, total, resumed)))
+    assert calls == [(2, 2, True)]          # nothing flown again
+    for k in C.FIELDS:
+        assert np.array_equal(first.tables["builtin"][k], again.tables["builtin"][k], equal_nan=True), k
+
+
+@pytest.mark.parametrize("fault", [{"kind": "reel_jam", "at_s": 2000.0}, {"kind": "tension_dropout", "at_s": 2000.0}])
+def test_a_fault_changes_the_outcome_and_is_named_in_the_scorecard(fault):
+    nominal = C.run_sample(C.campaign_from_dict(campaign()), 0, C.Controller("builtin"))
+    c = C.campaign_from_dict(campaign(faults=[fault]))
+    row = C.run_sample(c, 0, c.controllers[0])
+    assert row[f"fired_{fault['kind']}"] == pytest.approx(2000.0, abs=10.0)
+    changed = (row["captured"] != nominal["captured"] or row["fault"] != nominal["fault"]
+               or not row["e2_release"] == nominal["e2_release"])
+    assert changed, (row, nominal)
+    table = {k: np.array([row[k]]) for k in C.FIELDS}
+    card = C.scorecard(c, "builtin", table)
+    assert card["faults_fired"] == {fault["kind"]: 1}
+    assert "fired in 1" in C.summary_text({"builtin": card}, None, {"summary": "s.json"})
+
+
+@pytest.mark.parametrize("change, named", [
+    ({"controllers": ["builtin", "builtin"]}, "controllers"),
+    ({"controllers": [{"name": "Bad Name", "command": ["x"]}]}, "controllers[0].name"),
+    ({"controllers": [{"name": "x", "command": []}]}, "controllers[0].command"),
+    ({"controllers": ["builtin", OUTSIDE, OUTSIDE]}, "controllers"),
+    ({"scale_study": {"samples": 10}}, "scale_study"),
+    ({"bags": -1}, "bags"),
+    ({"start_timeout_s": 0.0}, "start_timeout_s"),
+    ({"faults": [{"kind": "no_such_fault", "at_s": 1.0}]}, "faults"),
+    ({"dispersions": {"v_inf_km_s": {"sigma": 0.1}}}, "dispersions.v_inf_km_s"),
+])
+def test_bad_campaign_files_are_one_line_naming_the_key(tmp_path, capsys, change, named):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(campaign(**change)))
+    assert cli.main(["campaign", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"tether-capture: error: {named}"), err
+
+
+def test_an_outside_controller_that_exits_is_named(tmp_path, capsys):
+    path = tmp_path / "dead.yaml"
+    path.write_text(yaml.safe_dump(campaign(controllers=[{"name": "dead", "command": ["{python}", "-c",
+                                                                                      "raise SystemExit(7)"]}])))
+    assert cli.main(["campaign", str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controllers.dead.command" in err[0] and "status 7" in err[0], err
+
+
+@pytest.mark.slow
+def test_a_dask_cluster_gives_the_same_table(tmp_path):
+    from distributed import Client, LocalCluster
+
+    c = C.campaign_from_dict(campaign(samples=2, dispersions={"theta0_deg": {"sigma": 1.0}}))
+    local = C.run(c, tmp_path / "local", workers=2)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True) as cluster, Client(cluster) as client:
+        dask = C.run(c, tmp_path / "dask", scheduler=client)
+    for k in C.FIELDS:
+        if k != "wall_s":
+            assert np.array_equal(local.tables["builtin"][k], dask.tables["builtin"][k], equal_nan=True), k
