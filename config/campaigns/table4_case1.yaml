@@ -1,6 +1,6 @@
 # Campaign: Table 4 case 1 (Venus, theta0 = 120 deg, 0.16 deg/s, 100 km, 37.1 kg) with the
 # optimised commanded-length profile of config/montecarlo/table4_case1_controlled.yaml, flown
-# through the node suite (lockstep, 1-s steps) by the built-in tether_controller and by an
+# through the node suite (lockstep) by the built-in tether_controller and by an
 # outside controller in a process of its own (outside_eq43.py: the same law, written from
 # docs/interfaces.md), on the same seeds: the paired difference is the two controllers' alone.
 base:
@@ -8,6 +8,10 @@ base:
   length_profile: [1.010279106981811, 1.0190351918487315, 1.0252003989626082, 1.028607285055371,
                    1.026965545974174, 1.0248894305076248, 1.0229585628779236, 0.9999999917943766,
                    1.0, 1.0, 1.0, 1.0, 1.0]
+  # 5-s steps (2255 a flyby): the undispersed case captures as at 1 s (e2 0.99486 against
+  # 0.99480), and a sample costs a fifth of a 1-s one (a 1-s sample is about 40 s of a shared
+  # 2-core machine's wall time). The actuator's white noise is drawn per step: 2 N a 5-s step.
+  step_s: 5.0
 # config/montecarlo/table4_case1_controlled.yaml's dispersions, each onto the scenario entry of
 # the same name and unit, with two differences: the cutter's delay after the monitor's decision
 # is a delay (the normal of sigma 10 s truncated at 0: a suite's cutter cannot fire before the

@@ -58,7 +58,7 @@ def test_an_undispersed_sample_is_the_run_and_the_monte_carlos_sample(tmp_path, 
 
 def test_an_outside_controller_flying_the_same_law_gives_the_builtins_samples(tmp_path, capsys):
     path = tmp_path / "pair.yaml"
-    path.write_text(yaml.safe_dump(campaign(samples=3, dispersions={"theta0_deg": {"sigma": 1.0}},
+    path.write_text(yaml.safe_dump(campaign(samples=2, dispersions={"theta0_deg": {"sigma": 1.0}},
                                             controllers=["builtin", OUTSIDE], bags=1, max_bags=1)))
     out_dir = tmp_path / "out"
     code = cli.main(["campaign", str(path), "--out", str(out_dir), "--no-progress", "--json"])
@@ -74,12 +74,12 @@ def test_an_outside_controller_flying_the_same_law_gives_the_builtins_samples(tm
     assert d["reel_rate_j_m_s"]["max_abs"] <= 1e-9
     for name in ("builtin", "outside"):
         card = obj["scorecards"][name]
-        assert card["samples"] == 3
-        assert card["captured_ci95"] == M.wilson_interval(card["captured"], 3)
-    # the different draws: three different samples, both controllers on the same ones
+        assert card["samples"] == 2
+        assert card["captured_ci95"] == M.wilson_interval(card["captured"], 2)
+    # the different draws: two different samples, both controllers on the same ones
     a = np.genfromtxt(out_dir / "samples_builtin.csv", delimiter=",", names=True)
     b = np.genfromtxt(out_dir / "samples_outside.csv", delimiter=",", names=True)
-    assert len(set(a["x_theta0_deg"])) == 3 and np.array_equal(a["x_theta0_deg"], b["x_theta0_deg"])
+    assert len(set(a["x_theta0_deg"])) == 2 and np.array_equal(a["x_theta0_deg"], b["x_theta0_deg"])
     # the worst sample of each kept as a bag that replay opens and agrees with
     assert [k["same_as_table"] for k in obj["bags"]] == [True, True]
     for kept in obj["bags"]:

@@ -320,8 +320,8 @@ def _thread_runner(workers, evaluate=evaluate_chunk, grace_s=None):
     return submit, _first_done, close
 
 
-def _local_runner(workers, evaluate=evaluate_chunk):
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+def _local_runner(workers, evaluate=evaluate_chunk, mp_context=None):
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, mp_context=mp_context)
 
     def submit(spec):
         return pool.submit(evaluate, spec)
@@ -391,12 +391,13 @@ def run_search(grid: Grid, out_dir, *, scheduler=None, workers=None, progress=No
 
 
 def run_chunks(specs: list, chunk_dir: Path, evaluate, fields, *, nan_ok: bool = False, scheduler=None,
-               workers=None, progress=None, interrupt=None, threads: bool = False) -> dict:
+               workers=None, progress=None, interrupt=None, threads: bool = False, mp_context=None) -> dict:
     """The resumable chunk loop: {key: arrays} for every spec, computing (locally or on Dask) only
     the chunks not yet in ``chunk_dir`` (checked as _load_chunk does). ``evaluate(spec)`` returns
     {"key", "arrays"}; a spec may carry "ident" (what its hash is of) and "size" (its length).
     Locally ``workers`` processes run the chunks, or with ``threads`` (for an ``evaluate`` that
-    releases the GIL and takes ``stop=threading.Event``) that many threads of this process."""
+    releases the GIL and takes ``stop=threading.Event``) that many threads of this process;
+    ``mp_context``: the processes' multiprocessing context (default: the platform's)."""
     results = {}
     todo = []
     for spec in specs:
@@ -411,8 +412,8 @@ def run_chunks(specs: list, chunk_dir: Path, evaluate, fields, *, nan_ok: bool =
         if scheduler is not None:
             submit, done, close = _dask_runner(scheduler, evaluate)
         else:
-            runner = _thread_runner if threads else _local_runner
-            submit, done, close = runner(workers or os.cpu_count() or 1, evaluate)
+            n = workers or os.cpu_count() or 1
+            submit, done, close = _thread_runner(n, evaluate) if threads else _local_runner(n, evaluate, mp_context)
         pending = {}
         queue = list(todo)
         limit = 4 * (workers or os.cpu_count() or 1) if scheduler is None else len(queue)

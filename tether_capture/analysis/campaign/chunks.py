@@ -5,6 +5,7 @@ one ROS domain never hear each other.
 """
 from __future__ import annotations
 
+import multiprocessing
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,8 +60,11 @@ def run(c: Campaign, out_dir, *, scheduler=None, workers=None, progress=None, in
         errors.cost("workers", workers, workers, S.MAX_WORKERS, "processes")
     chunk_dir = S._prepare_out(Path(out_dir), c, fresh)
     specs = chunk_specs(c)
+    # spawned workers: a process forked after this one started ROS inherits its logging's state
+    # without the thread behind it, and hangs in its first rclpy.init
     res = S.run_chunks(specs, chunk_dir, evaluate_chunk, FIELDS, nan_ok=True, scheduler=scheduler,
-                       workers=workers or 1, progress=progress, interrupt=interrupt)
+                       workers=workers or 1, progress=progress, interrupt=interrupt,
+                       mp_context=multiprocessing.get_context("spawn"))
     tables = {}
     for ctl in c.controllers:
         parts = [res[s["key"]] for s in specs if s["controller"] == ctl.name]
