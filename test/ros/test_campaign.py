@@ -25,7 +25,7 @@ OUTSIDE = {"name": "outside", "command": ["{python}", str(ROOT / "config" / "cam
 def campaign(**changes):
     raw = {"base": BASE, "samples": 1, "seed": 3, "chunk": 1, "controllers": ["builtin"], "bags": 0, "max_bags": 0}
     raw.update(changes)
-    return raw
+    return json.loads(json.dumps(raw))      # no shared objects (YAML aliases, which the loader refuses)
 
 
 def rows_of(states):
@@ -118,7 +118,7 @@ def test_a_fault_changes_the_outcome_and_is_named_in_the_scorecard(fault):
     ({"controllers": ["builtin", "builtin"]}, "controllers"),
     ({"controllers": [{"name": "Bad Name", "command": ["x"]}]}, "controllers[0].name"),
     ({"controllers": [{"name": "x", "command": []}]}, "controllers[0].command"),
-    ({"controllers": ["builtin", OUTSIDE, OUTSIDE]}, "controllers"),
+    ({"controllers": ["builtin", dict(OUTSIDE), dict(OUTSIDE, name="other")]}, "controllers"),
     ({"scale_study": {"samples": 10}}, "scale_study"),
     ({"bags": -1}, "bags"),
     ({"start_timeout_s": 0.0}, "start_timeout_s"),
