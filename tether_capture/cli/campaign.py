@@ -2,10 +2,9 @@
 dispersions and faults: scorecards, the paired comparison, bags of the worst samples."""
 from __future__ import annotations
 
-import signal
 from pathlib import Path
 
-from ._common import EXIT_OK, StopOnSignal, emit, fail
+from ._common import EXIT_OK, emit, with_search_errors
 
 NAME = "campaign"
 HELP = "controllers through the node suite over dispersions and faults: scorecards, paired differences"
@@ -34,24 +33,20 @@ def main(args):
     from ..analysis import campaign as C
     from ..analysis.campaign.plan import with_samples
     from ..analysis.montecarlo import Progress
-    from ..analysis.search import SearchInterrupted
 
     camp = with_samples(C.load_campaign(args.campaign), args.samples, args.seed)
     if args.bags is not None:
         camp = replace(camp, bags=args.bags, max_bags=max(camp.max_bags, args.bags) if args.bags else 0)
     out = Path(args.out) if args.out else Path("out") / f"campaign_{Path(args.campaign).stem}"
     bar = None if args.no_progress else Progress(C.chunk_specs(camp), label="campaign")
-    stop = StopOnSignal()
     try:
-        res = C.run(camp, out, scheduler=args.scheduler, workers=args.workers, progress=bar, interrupt=stop,
-                    fresh=args.fresh)
-    except SearchInterrupted as exc:
-        return fail(f"tether-capture: campaign stopped: {exc}; run the same command again to resume",
-                    128 + (stop.signum or signal.SIGINT), args.json, interrupted=True)
+        res = with_search_errors(lambda stop: C.run(camp, out, scheduler=args.scheduler, workers=args.workers,
+                                                    progress=bar, interrupt=stop, fresh=args.fresh), args)
     finally:
-        stop.restore()
         if bar:
             bar.close()
+    if res is None:        # stopped: the finished chunks are kept, a rerun resumes
+        return args.interrupted_status
     cards = C.scorecards(res)
     pair = C.paired(res)
     bags = C.keep_bags(res, out) if camp.max_bags > 0 else []

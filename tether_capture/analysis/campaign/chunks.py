@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...core import errors
+from ..montecarlo.chunks import check_workers
 from .plan import Campaign
 from .sample import FIELDS, run_sample
 
@@ -55,9 +55,7 @@ def run(c: Campaign, out_dir, *, scheduler=None, workers=None, progress=None, in
     from .. import search as S
 
     t0 = time.perf_counter()
-    if workers is not None:
-        errors.integer_at_least("workers", workers, 1)
-        errors.cost("workers", workers, workers, S.MAX_WORKERS, "processes")
+    check_workers(workers)
     chunk_dir = S._prepare_out(Path(out_dir), c, fresh)
     specs = chunk_specs(c)
     # spawned workers: a process forked after this one started ROS inherits its logging's state

@@ -63,6 +63,14 @@ class Progress:
             self.bar.close()
 
 
+def check_workers(workers) -> None:
+    """``workers`` None (the default) or a process count in range (search.MAX_WORKERS)."""
+    from .. import search as S
+    if workers is not None:
+        errors.integer_at_least("workers", workers, 1)
+        errors.cost("workers", workers, workers, S.MAX_WORKERS, "processes")
+
+
 @dataclass
 class Result:
     study: Study
@@ -77,9 +85,7 @@ def run(study: Study, out_dir, *, scheduler=None, workers=None, progress=None, i
     from .. import search as S
 
     t0 = time.perf_counter()
-    if workers is not None:
-        errors.integer_at_least("workers", workers, 1)
-        errors.cost("workers", workers, workers, S.MAX_WORKERS, "processes")
+    check_workers(workers)
     out_dir = Path(out_dir)
     chunk_dir = S._prepare_out(out_dir, study, fresh)
     specs = chunk_specs(study)
