@@ -31,3 +31,4 @@ controllers:
   - builtin
   - {name: outside, command: ["{python}", outside_eq43.py]}
 bags: 2
+max_bags: 4

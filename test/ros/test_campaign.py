@@ -85,6 +85,8 @@ def test_an_outside_controller_flying_the_same_law_gives_the_builtins_samples(tm
     for kept in obj["bags"]:
         assert cli.main(["replay", kept["bag"], "--no-progress", "--json"]) == 0
         assert json.loads(capsys.readouterr().out)["identical_within_tolerance"]
+    assert cli.main(["bag", "plot", obj["bags"][-1]["bag"], "--out", str(tmp_path / "plot"), "--json"]) == 0
+    assert all(f.endswith(".png") for f in json.loads(capsys.readouterr().out)["figures"])
     for f in obj["files"]["figures"]:
         assert f.endswith(".png") and (out_dir / f.split("/")[-1]).stat().st_size > 0
 
