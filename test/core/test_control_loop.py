@@ -196,6 +196,7 @@ def test_another_count_of_node_values_is_simulated_as_before():
     assert ev.ok and _summary_of(ev)[:9] == _by_solution_searches(case, x)
 
 
+@pytest.mark.compiles     # the general dispatch beside the call-free evaluators
 def test_the_closed_loops_call_free_evaluators_are_the_general_dispatch():
     """The reel rate, the control tension under eq (43) and the length, evaluated without
     extrema.value's dispatch: the same bits at every dense sample of a closed-loop flyby, and the

@@ -112,6 +112,7 @@ def test_bad_elastic_input():
         Elasticity(start="loose")
 
 
+@pytest.mark.compiles     # the elastic model's dense integration
 def test_scenario_parameter_runs_the_elastic_tether_in_core(venus, material):
     from suite_helpers import scenario
     from tether_capture.core import InputError

@@ -86,6 +86,7 @@ FAST_CASES = 120
 FULL_CASES = 2000
 
 
+@pytest.mark.compiles     # its own brute-force reference, compiled
 def test_random_initial_conditions_fast_subset():
     bad = {i: p for i, c in enumerate(random_cases(FAST_CASES)) if (p := check_case(c))}
     assert not bad

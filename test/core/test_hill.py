@@ -120,6 +120,7 @@ from tether_capture.core.conic import KeplerBody  # noqa: E402
 from tether_capture.core.threebody import crtbp_rhs, propagate  # noqa: E402
 
 
+@pytest.mark.compiles     # the right-hand side called from Python, a signature of its own
 def test_l1_point_is_an_equilibrium_of_the_rotating_frame_equations():
     h = data.heliocentric("venus")
     mu_p = data.arrival("venus").mu

@@ -100,6 +100,7 @@ def _compiled_oscillator(t, y, a, b, c, dy):
 OSCILLATOR = CompiledFunction(_compiled_oscillator)
 
 
+@pytest.mark.compiles     # a model of its own (an oscillator) through the compiled integrator
 def test_another_model_runs_on_the_same_compiled_integrator():
     """A model that is not the flyby's, passed in: the compiled DOP853 follows the exact solution
     (sin 2t) and takes the steps scipy's DOP853 takes on the same right-hand side."""
@@ -132,6 +133,7 @@ def _params_in_mode(mode):
     return p, nf, nl
 
 
+@pytest.mark.compiles     # the call-free right-hand sides called from Python
 @pytest.mark.parametrize("mode,name", [(K.MODE_RIGID, "rhs_rigid"), (K.MODE_HELD_TENSION, "rhs_held_tension"),
                                        (K.MODE_LENGTH_LAW, "rhs_length_law")])
 def test_each_call_free_right_hand_side_is_the_general_one_in_its_mode(mode, name):

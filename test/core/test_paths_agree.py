@@ -24,6 +24,7 @@ CASES = {
 }
 
 
+@pytest.mark.compiles     # the held-tension model's plain integration
 @pytest.mark.parametrize("name", list(CASES))
 def test_compiled_and_scipy_agree(name):
     fb = CASES[name]()

@@ -131,6 +131,7 @@ def test_rigid_tension_law_holds_length():
     assert np.max(np.abs(lam - 1.0)) < 1e-9
 
 
+@pytest.mark.compiles     # end_tensions called from Python on its own arrays
 def test_fixed_length_control_tension_matches_end_tension():
     # With a fixed length, eq (15)'s control tension is the tension needed to hold m1
     # on its circle: it agrees with eq (28) up to the linearised gravity gradient.

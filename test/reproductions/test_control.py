@@ -34,6 +34,7 @@ def test_case2_uncontrolled_scan():
     assert abs(theta - 156.0) <= 2.0
 
 
+@pytest.mark.compiles     # the reel-rate evaluators called from Python
 def test_reel_rate_is_linear_in_the_nodes():
     c = case("table4_case1")
     fb = c.flyby()
