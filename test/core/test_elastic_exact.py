@@ -10,7 +10,20 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
 from tether_capture.core.elastic import Elasticity, simulate_elastic
-from test_elastic import MT, material, venus  # noqa: F401  (the Venus Table 3 tether and its fixtures)
+from suite_helpers import paper_flyby
+from tether_capture import data
+
+MT = 37.124   # the rigid sizing's tether at the Venus optimum, kg (Table 3: 37.1)
+
+
+@pytest.fixture(scope="module")
+def venus():
+    return paper_flyby("venus", 95, 0.16, tether_mass=MT)
+
+
+@pytest.fixture(scope="module")
+def material():
+    return data.paper_system().material
 
 SEGMENTS = 4
 

@@ -1,5 +1,6 @@
 """The suite as ROS nodes: one executable per node, parameters from --ros-args and params files,
 separate processes, remaps, namespaces and renamed nodes (docs/interfaces.md)."""
+import copy
 import json
 import os
 import signal
@@ -153,7 +154,8 @@ def _node_keyed(tmp_path, scen_path, namespace_glob=False):
     out = {}
     for role, names in NODE_PARAMETERS.items():
         key = ("/**/" + role) if namespace_glob else role
-        out[key] = {"ros__parameters": {n: values[n] for n in names if n in values}}
+        # a copy each: one list in two blocks would be written as a YAML alias, which files may not hold
+        out[key] = {"ros__parameters": {n: copy.deepcopy(values[n]) for n in names if n in values}}
     path = tmp_path / f"keyed_{scen_path.stem}.yaml"
     path.write_text(yaml.safe_dump(out, sort_keys=False))
     return path

@@ -125,6 +125,7 @@ OPTION_RANGES = {
     ("campaign", "bags"): ("CAMPAIGN", "bags", 1.0, "bags"),
     ("optimize-control", "seed"): ("CASE", "seed", 1.0, "seed"),
     "segments": ("ARGUMENTS", "segments", 1.0, "segments"),
+    "replay_segments": ("ARGUMENTS", "segments", 1.0, "replay_segments"),
     "step_s": ("SCENARIO", "step_s", 1.0, "step_s"),
     "survival_orbits": ("ARGUMENTS", "orbits", 1.0, "survival_orbits"),
     ("optimize-control", "tension_floor_n"): ("CASE", "tension_floor_n", 1.0, "tension_floor_n"),

@@ -47,8 +47,6 @@ def main(args):
     from ..outputs import ensure_writable_dir, write_json
 
     case = C.load_case(args.case)
-    if args.replay_segments:
-        schema.ARGUMENTS["segments"].within(args.replay_segments)
     # the options that replace a case value of the same name, when given
     changes = {name: getattr(args, name) for name in ("optimizer", "seed", "max_evaluations", "tension_floor_n",
                                                       "reel_power_cap_w", "capture", "hill_fraction", "gravity")
