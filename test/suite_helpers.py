@@ -3,6 +3,8 @@ the paper's flyby and Table 3, the scenario files, probe nodes and fake controll
 import math
 from pathlib import Path
 
+import pytest
+
 from tether_capture.ros import environment  # noqa: F401
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -23,6 +25,20 @@ def paper_flyby(planet, theta0_deg, rate_deg_s, length_m=None, tether_mass=0.0, 
     """data.paper_flyby with the angles in degrees as the paper's tables give them."""
     return data.paper_flyby(planet, *map(math.radians, (theta0_deg, rate_deg_s, phi0_deg, phi_rate_deg_s)),
                             length=length_m, tether_mass=tether_mass, control=control)
+
+
+VENUS_SIZED_MT = 37.124   # the rigid sizing's tether at the Venus optimum, kg (Table 3: 37.1)
+
+
+@pytest.fixture(scope="module")
+def venus():
+    """The Venus optimum of Table 3 with its sized tether (the elastic tests' flyby)."""
+    return paper_flyby("venus", 95, 0.16, tether_mass=VENUS_SIZED_MT)
+
+
+@pytest.fixture(scope="module")
+def material():
+    return data.paper_system().material
 
 
 def scenario(name, **changes):

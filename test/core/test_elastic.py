@@ -3,24 +3,11 @@ import math
 
 import pytest
 
-from suite_helpers import paper_flyby
+from suite_helpers import VENUS_SIZED_MT as MT, material, venus  # noqa: F401  (fixtures)
 from tether_capture import data
 from tether_capture.core import Material, size_tether
 from tether_capture.core.elastic import Elasticity, simulate_elastic, size_elastic
 from tether_capture.core.lumped import simulate_lumped
-
-MT = 37.124   # the rigid sizing's tether at the Venus optimum, kg
-
-
-@pytest.fixture(scope="module")
-def venus():
-    return paper_flyby("venus", 95, 0.16, tether_mass=MT)
-
-
-@pytest.fixture(scope="module")
-def material():
-    return data.paper_system().material
-
 
 def test_massless_tether_dumbbell_and_chain_are_one_spring(venus, material):
     # with the tether's mass -> 0 (EA kept by a matching density) eq (15) and a one-segment chain

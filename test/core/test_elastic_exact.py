@@ -10,20 +10,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
 from tether_capture.core.elastic import Elasticity, simulate_elastic
-from suite_helpers import paper_flyby
-from tether_capture import data
-
-MT = 37.124   # the rigid sizing's tether at the Venus optimum, kg (Table 3: 37.1)
-
-
-@pytest.fixture(scope="module")
-def venus():
-    return paper_flyby("venus", 95, 0.16, tether_mass=MT)
-
-
-@pytest.fixture(scope="module")
-def material():
-    return data.paper_system().material
+from suite_helpers import VENUS_SIZED_MT as MT, material, venus  # noqa: F401  (fixtures)
 
 SEGMENTS = 4
 
