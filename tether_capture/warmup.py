@@ -126,6 +126,13 @@ def closed_loop():
     nf, nl = law.nodes()
     loop(law.f_start, law.f_end, law.initial_state(), law.params(), nf, nl, DEFAULT_TOLERANCE,
          DEFAULT_TOLERANCE, MAX_STEPS, EXTREMUM_XTOL, E.BOUND_SAFETY)
+    # the optimiser's reel-rate basis (analysis.control.reel_rate_basis) samples the same solution
+    import numpy as np
+    from .analysis.control import _reel_and_length
+    from .core.control import solve_between_nodes
+
+    sol = solve_between_nodes(law)
+    _reel_and_length(np.linspace(law.f_start, 0.0, 3), sol.ts, sol.ys, sol.Fs, sol.p, sol.node_f, sol.node_lambda)
 
 
 def exact_gravity():
