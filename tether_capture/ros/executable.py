@@ -164,6 +164,7 @@ def run_node(make, args=None, *, until_finished: bool = False, successor=None) -
             return EXIT_BAD_PARAMETER
         executor = events_executor(node.context)
         executor.add_node(node)
+        target = _spin_target(node, until_finished)
         try:
             while rclpy.ok(context=node.context):
                 if until_finished and node.finished:
@@ -175,7 +176,10 @@ def run_node(make, args=None, *, until_finished: bool = False, successor=None) -
                     node = None
                     node = build()
                     executor.add_node(node)
-                executor.spin_once(timeout_sec=0.1)
+                    target = _spin_target(node, until_finished)
+                # many events per call (spin_once returns to this loop after every message), until
+                # the node finishes; back here at least every SPIN_S
+                executor.spin_until_future_complete(target, timeout_sec=SPIN_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         executor.shutdown()
@@ -184,6 +188,21 @@ def run_node(make, args=None, *, until_finished: bool = False, successor=None) -
         if node is not None:
             _close(node)
         rclpy.try_shutdown()
+
+
+SPIN_S = 0.1
+
+
+def _spin_target(node, until_finished: bool):
+    """What run_node spins until: a future done when an ``until_finished`` node ends its run (the
+    executable's own node: its ``on_finished`` is nobody else's), else one never done."""
+    from rclpy.task import Future
+    fut = Future()
+    if until_finished:
+        node.on_finished = lambda _node: fut.done() or fut.set_result(True)
+        if node.finished:
+            fut.set_result(True)
+    return fut
 
 
 def _close(node):

@@ -9,13 +9,15 @@ tether_capture_msgs, same names and fields), under the dynamics node's name:
 How it is built. rclpy's EventsExecutor, which runs the suite, calls a service callback once
 and sends what it returns: it cannot wait for steps that need other nodes' answers (coroutine
 callbacks and guard conditions are not supported by it, and a timer reset from another thread
-blocks while it spins). So the endpoints live on a small helper node spun by its own
-MultiThreadedExecutor in a thread; a call there becomes a request in a queue and a message on
+blocks while it spins). So the endpoints live on helper nodes spun in threads of their own (the
+services on an EventsExecutor, one call at a time; the action on a MultiThreadedExecutor, which
+takes a cancel while a goal runs); a call there becomes a request in a queue and a message on
 the dynamics node's hidden ``<node>/_sim_control_wake`` topic, whose callback takes the request
 up in the dynamics node's thread at once (no polling), while the caller's thread waits for the
-answer. Everything that changes the run happens in the dynamics node's thread. The helper node
-takes no command-line arguments (``use_global_arguments=False``) and serves no parameters: a
-``-r __node:=NAME`` renames the dynamics node alone, the helper is ``NAME_sim_control`` beside it.
+answer. Everything that changes the run happens in the dynamics node's thread. The helper nodes
+take no command-line arguments (``use_global_arguments=False``) and serve no parameters: a
+``-r __node:=NAME`` renames the dynamics node alone, the helpers are ``NAME_sim_control`` and
+``NAME_sim_control_action`` beside it.
 
 ``FreeRunMeter`` is the free run's schedule and its account: step n after an anchor (the start,
 a resume, a reset) is due at anchor + n * step_s / real_time_factor, whenever the steps before

@@ -1,11 +1,19 @@
-"""The simulation-control endpoints: the services and the action on a helper node spun by its
-own MultiThreadedExecutor in a thread (rclpy's EventsExecutor, which runs the suite, cannot wait
-in a callback for steps that need other nodes' answers). A call there becomes a ``Request`` in
-the control's queue and a message on the dynamics node's hidden wake topic, whose callback takes
-it up in the dynamics node's thread (ros/sim_control/control.py), while the caller's thread
-waits for the answer. The helper node takes no command-line arguments
-(``use_global_arguments=False``) and serves no parameters: a ``-r __node:=NAME`` renames the
-dynamics node alone, the helper is ``NAME_sim_control`` beside it.
+"""The simulation-control endpoints, served from threads of their own (rclpy's EventsExecutor,
+which runs the suite, cannot wait in a callback for steps that need other nodes' answers). A call
+becomes a ``Request`` in the control's queue and a message on the dynamics node's hidden wake
+topic, whose callback takes it up in the dynamics node's thread (ros/sim_control/control.py),
+while the caller's thread waits for the answer.
+
+The services are on a helper node spun by an EventsExecutor of its own: a call waits for its
+answer in the callback, which holds nothing else up (the services answer one call at a time, in
+the order they came), and the executor wakes, takes the request and sends the answer in C++. A
+MultiThreadedExecutor there (its wait set rebuilt in Python on every wake-up, the callback
+handed to a worker thread, each competing for the interpreter with the dynamics node's thread)
+cost 0.5-1 ms a call. The SimulateSteps action needs an executor that takes a cancel request
+while its goal runs: it is on a second helper node, spun by a MultiThreadedExecutor. The helper
+nodes take no command-line arguments (``use_global_arguments=False``) and serve no parameters: a
+``-r __node:=NAME`` renames the dynamics node alone, the helpers are ``NAME_sim_control`` (the
+services) and ``NAME_sim_control_action`` beside it.
 """
 from __future__ import annotations
 
@@ -20,12 +28,14 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 from tether_capture_msgs.action import SimulateSteps
 from tether_capture_msgs.msg import Result, SimulatorFeatures, WorldResource
 from tether_capture_msgs.srv import LoadWorld
 
 from ...core import InputError
 from .. import qos
+from ..executable import SPIN_S, events_executor
 from .services import FEATURES, SERVICES, STOPPED, not_stopped, result_of
 
 
@@ -53,29 +63,47 @@ class Endpoints:
         self.closed = False
         node = control.node
         base = node.get_fully_qualified_name()
-        # named after the (renamed) dynamics node; the command line's remaps are not for it
-        self._helper = Node(node.get_name() + "_sim_control", namespace=node.get_namespace() or "/",
-                            context=node.context, use_global_arguments=False, start_parameter_services=False)
-        group = ReentrantCallbackGroup()
-        h = self._helper
+        # named after the (renamed) dynamics node; the command line's remaps are not for them
+        name, ns = node.get_name() + "_sim_control", node.get_namespace() or "/"
+        h = self._helper = Node(name, namespace=ns, context=node.context, use_global_arguments=False,
+                                start_parameter_services=False)
         self._wake_pub = h.create_publisher(Empty, wake, qos.WAKE)
         self._wake_msg = Empty()
         handlers = {"step_simulation": self._srv_step, "reset_simulation": self._srv_reset,
                     "get_simulation_state": self._srv_get_state, "set_simulation_state": self._srv_set_state,
                     "get_simulator_features": self._srv_features, "load_world": self._srv_load}
-        for name, srv in SERVICES:
-            h.create_service(srv, f"{base}/{name}", self._counted(name, handlers[name]), callback_group=group)
-        self._action = ActionServer(h, SimulateSteps, f"{base}/simulate_steps", self._act_execute,
+        for srv_name, srv in SERVICES:
+            h.create_service(srv, f"{base}/{srv_name}", self._counted(srv_name, handlers[srv_name]))
+        a = self._action_node = Node(name + "_action", namespace=ns, context=node.context,
+                                     use_global_arguments=False, start_parameter_services=False)
+        self._action = ActionServer(a, SimulateSteps, f"{base}/simulate_steps", self._act_execute,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
-                                    cancel_callback=lambda _goal: CancelResponse.ACCEPT, callback_group=group)
-        self._executor = MultiThreadedExecutor(num_threads=2, context=node.context)
+                                    cancel_callback=lambda _goal: CancelResponse.ACCEPT,
+                                    callback_group=ReentrantCallbackGroup())
+        self._executor = events_executor(node.context)
         self._executor.add_node(h)
-        self._thread = threading.Thread(target=self._spin, name="sim_control", daemon=True)
-        self._thread.start()
+        self._action_executor = MultiThreadedExecutor(num_threads=2, context=node.context)
+        self._action_executor.add_node(a)
+        self._threads = [threading.Thread(target=self._spin_services, name="sim_control", daemon=True),
+                         threading.Thread(target=self._spin, args=(self._action_executor,),
+                                          name="sim_control_action", daemon=True)]
+        for t in self._threads:
+            t.start()
 
-    def _spin(self):
+    def _spin_services(self):
+        """The services' EventsExecutor, SPIN_S at a time until closed (its ``spin()`` polls, taking
+        the interpreter from the dynamics node's thread every few milliseconds while idle)."""
+        never = Future()
         try:
-            self._executor.spin()
+            while not self.closed and self.control.node.context.ok():
+                self._executor.spin_until_future_complete(never, timeout_sec=SPIN_S)
+        except Exception:   # the context shut down under it
+            if not self.closed:
+                raise
+
+    def _spin(self, executor):
+        try:
+            executor.spin()
         except Exception:   # the context shut down under it
             if not self.closed:
                 raise
@@ -219,7 +247,10 @@ class Endpoints:
 
     def close(self):
         self.closed = True
-        self._executor.shutdown(timeout_sec=1.0)
-        self._thread.join(timeout=2.0)
+        self._action_executor.shutdown(timeout_sec=1.0)
+        for t in self._threads:
+            t.join(timeout=2.0)
+        self._executor.shutdown()
         self._action.destroy()
+        self._action_node.destroy_node()
         self._helper.destroy_node()
