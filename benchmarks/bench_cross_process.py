@@ -7,13 +7,20 @@ Three runs, each beside the same scenario in one process (``run_suite``, the ref
   ``release_monitor`` and ``tether_controller``, four processes;
 - Table 4 case 1 with an outside controller in the fourth process instead: the eq-43 law
   computed from the message fields as docs/interfaces.md gives it
-  (test/suite_helpers.py ScriptedController), which knows nothing of the suite's code.
-A probe here records when each state arrives; the figure is the states over the time from the
-first to the last. Each node's start: from its process's start to its publisher being seen
-in the graph (imports, parameters read, publishers up).
+  (test/suite_helpers.py ScriptedController: rclpy's decoding and its default executor), which
+  knows nothing of the suite's code;
+- the same with the outside controller that keeps up (``outside_fast``, docs/interfaces.md,
+  "A controller that keeps up"): the same law on the fields read from the serialized state by
+  one ``struct`` call, spun by rclpy's EventsExecutor.
+A probe here (a raw subscription on an EventsExecutor: it decodes nothing and, once every node
+is up, asks the graph nothing) records when each state arrives; the figure is the states over
+the time from the first to the last. Each node's start: from its process's start to its
+publisher being seen in the graph (imports, parameters read, publishers up).
 Then each node started alone, one after the other (``alone``): its start with nothing else
 starting beside it.
-Run: .venv/bin/python benchmarks/bench_cross_process.py [--runs venus,case1,outside,alone]
+``--quick``: Table 4 case 1 at 10-s steps (the same lockstep, a fifth of the steps) and each
+node alone once: about a minute and a half on the idle machine.
+Run: .venv/bin/python benchmarks/bench_cross_process.py [--quick] [--runs venus,case1,outside,outside_fast,alone]
 """
 from __future__ import annotations
 
@@ -33,12 +40,15 @@ ROOT = ros_environment(80)
 SCENARIOS = ROOT / "config" / "scenarios"
 RUNS = {"venus": ("table3_venus", ("tether_dynamics", "release_monitor")),
         "case1": ("table4_case1", ("tether_dynamics", "length_profile", "release_monitor", "tether_controller")),
-        "outside": ("table4_case1", ("tether_dynamics", "length_profile", "release_monitor", "outside_controller"))}
+        "outside": ("table4_case1", ("tether_dynamics", "length_profile", "release_monitor", "outside_controller")),
+        "outside_fast": ("table4_case1", ("tether_dynamics", "length_profile", "release_monitor",
+                                          "outside_fast_controller"))}
 MODULES = {"tether_dynamics": "tether_capture.ros.nodes.dynamics", "length_profile": "tether_capture.ros.nodes.length_profile",
            "release_monitor": "tether_capture.ros.nodes.release", "tether_controller": "tether_capture.ros.nodes.controller"}
 # the topic each node publishes: it is up when its publisher is seen in the graph
 PUBLISHES = {"tether_dynamics": "tether_state", "length_profile": "length_command", "release_monitor": "step_ack",
-             "tether_controller": "tension_command", "outside_controller": "tension_command"}
+             "tether_controller": "tension_command", "outside_controller": "tension_command",
+             "outside_fast_controller": "tension_command"}
 RUN_TIMEOUT_S = 900.0
 
 
@@ -58,10 +68,62 @@ def outside_controller(namespace: str, params: str):
         pass
 
 
+def outside_fast_controller(namespace: str, params: str):
+    """The fourth process of the ``outside_fast`` run: the same eq-43 law as ScriptedController,
+    on the fields read from the serialized state and length command (one ``struct`` call each,
+    ros/wire.py), the command written the same way, spun by rclpy's EventsExecutor."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.task import Future
+    from tether_capture.ros import qos, wire
+    from tether_capture.ros.executable import events_executor
+    from tether_capture.scenario import load_scenario
+    from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
+
+    scen = load_scenario(params)
+    k1, k2 = scen["k1"], scen["k2"]
+    rclpy.init(args=["--ros-args", "-r", f"__ns:={namespace}"])
+    node = rclpy.create_node("fast_controller")
+    read = wire.state_reader("s.step", "bool(s.released)", "bool(s.finished)", "s.length", "s.length_rate",
+                             "s.true_anomaly_rate", "s.nominal_length", "s.zero_acceleration_tension",
+                             "s.tension_per_unit_u")
+    pub = node.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
+    states, lengths = {}, {}
+
+    def go(k):
+        if k in states and k in lengths:
+            sec, nsec, _, _, _, length, rate, f_rate, L, t0, per_u = states.pop(k)
+            lc = lengths.pop(k)
+            u = k1 * (length - lc) / L + k2 * rate / (L * f_rate)
+            pub.publish(wire.tension_bytes(sec, nsec, k, t0 + per_u * u, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+
+    def on_state(data):
+        v = read(data)
+        if v is not None and not (v[3] or v[4]):
+            states[v[2]] = v
+            go(v[2])
+
+    def on_length(data):
+        f = wire.length_fields(data)
+        if f is not None:
+            lengths[f[0]] = f[1]
+            go(f[0])
+    node.create_subscription(TetherState, qos.TOPIC_STATE, on_state, qos.STREAM, raw=True)
+    node.create_subscription(LengthCommand, qos.TOPIC_LENGTH, on_length, qos.STREAM, raw=True)
+    executor = events_executor(node.context)
+    executor.add_node(node)
+    never = Future()
+    try:
+        while rclpy.ok():       # EventsExecutor.spin() polls: a future nobody completes instead
+            executor.spin_until_future_complete(never, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
 def _command(n: str, ns: str, params: str) -> list:
-    """The command line of node ``n`` (an executable of the suite, or the outside controller)."""
-    if n == "outside_controller":
-        return [sys.executable, __file__, "--outside-controller", ns, params]
+    """The command line of node ``n`` (an executable of the suite, or an outside controller)."""
+    if n in ("outside_controller", "outside_fast_controller"):
+        return [sys.executable, __file__, "--" + n.replace("_", "-"), ns, params]
     return [sys.executable, "-m", MODULES[n], "--ros-args", "--params-file", params, "-r", f"__ns:={ns}",
             *(["-p", "start_timeout_s:=300.0"] if n == "tether_dynamics" else [])]
 
@@ -99,38 +161,41 @@ def ready_alone(n: str) -> float:
         rclpy.shutdown(context=context)
 
 
-def cross_process(run: str) -> dict:
+def cross_process(run: str, params: str) -> dict:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rclpy.task import Future
     from tether_capture.ros import qos
+    from tether_capture.ros.executable import events_executor
     from tether_capture_msgs.msg import TetherState
 
-    name, nodes = RUNS[run]
-    params = str(SCENARIOS / f"{name}.yaml")
+    nodes = RUNS[run][1]
     ns = f"/bench_xp_{os.getpid()}_{run}"
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
     probe = Node("bench_probe", namespace=ns, context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = events_executor(context)
     executor.add_node(probe)
     arrivals = []
     probe.create_subscription(TetherState, qos.TOPIC_STATE, lambda _m: arrivals.append(time.perf_counter()),
                               qos.STREAM, raw=True)
     procs, started, up = {}, {}, {}
+    never = Future()
     try:
         for n in nodes:
             started[n] = time.perf_counter()
             procs[n] = subprocess.Popen(_command(n, ns, params), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=str(ROOT))
         end = time.monotonic() + RUN_TIMEOUT_S
         while procs["tether_dynamics"].poll() is None and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.01)
-            for n in nodes:
-                if n not in up and probe.count_publishers(f"{ns}/{PUBLISHES[n]}") > len(
-                        [m for m in up if PUBLISHES[m] == PUBLISHES[n]]):
-                    up[n] = time.perf_counter() - started[n]
-        for _ in range(50):                          # the last states in flight
-            executor.spin_once(timeout_sec=0.01)
+            if len(up) < len(nodes):            # starting: ask the graph every 5 ms
+                executor.spin_until_future_complete(never, timeout_sec=0.005)
+                for n in nodes:
+                    if n not in up and probe.count_publishers(f"{ns}/{PUBLISHES[n]}") > len(
+                            [m for m in up if PUBLISHES[m] == PUBLISHES[n]]):
+                        up[n] = time.perf_counter() - started[n]
+            else:                               # running: only the states, until the dynamics ends
+                executor.spin_until_future_complete(never, timeout_sec=0.2)
+        executor.spin_until_future_complete(never, timeout_sec=0.5)      # the last states in flight
         status = procs["tether_dynamics"].poll()
     finally:
         for p in procs.values():
@@ -149,32 +214,59 @@ def cross_process(run: str) -> dict:
     return {"steps": steps, "steps_per_s": steps / span if steps > 0 else 0.0, "exit": status, "ready_s": up}
 
 
-def in_process(run: str) -> dict:
-    from suite_helpers import scenario
+def in_process(params: str) -> dict:
     from tether_capture.ros.bringup import run_suite
-    r = run_suite(scenario(RUNS[run][0]))
+    from tether_capture.scenario import load_scenario
+    r = run_suite(load_scenario(params))
     return {"steps": r.steps, "steps_per_s": r.steps / r.wall_s}
+
+
+QUICK_STEP_S = 10.0       # --quick: Table 4 case 1 at 10-s steps
+
+
+def params_file(run: str, quick: bool) -> str:
+    """The scenario file of ``run`` (with --quick, Table 4 case 1 at QUICK_STEP_S steps, written once)."""
+    name = RUNS[run][0]
+    path = SCENARIOS / f"{name}.yaml"
+    if not quick or name != "table4_case1":
+        return str(path)
+    import tempfile
+
+    import yaml
+    data = yaml.safe_load(path.read_text())
+    data[next(iter(data))]["ros__parameters"]["step_s"] = QUICK_STEP_S
+    out = Path(tempfile.gettempdir()) / f"bench_xp_{os.getpid()}_{name}_quick.yaml"
+    out.write_text(yaml.safe_dump(data))
+    return str(out)
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", default="venus,case1,outside,alone")
+    ap.add_argument("--runs", default="venus,case1,outside,outside_fast,alone")
+    ap.add_argument("--quick", action="store_true", help=f"Table 4 case 1 at {QUICK_STEP_S:g}-s steps")
     ap.add_argument("--outside-controller", nargs=2, metavar=("NS", "PARAMS"), help=argparse.SUPPRESS)
+    ap.add_argument("--outside-fast-controller", nargs=2, metavar=("NS", "PARAMS"), help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.outside_controller:
         return outside_controller(*a.outside_controller)
+    if a.outside_fast_controller:
+        return outside_fast_controller(*a.outside_fast_controller)
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at the start")
     for run in a.runs.split(","):
         if run == "alone":
             ready = ", ".join(f"{n} {ready_alone(n):.1f} s" for n in MODULES)
-            print(f"each node started alone (Table 4 case 1's parameters), up after: {ready}")
+            print(f"each node started alone (Table 4 case 1's parameters), up after: {ready} "
+                  f"(load {os.getloadavg()[0]:.2f})")
             continue
-        ref = in_process(run)
-        xp = cross_process(run)
+        params = params_file(run, a.quick)
+        ref = in_process(params)
+        xp = cross_process(run, params)
         ready = ", ".join(f"{n} {t:.1f} s" for n, t in xp["ready_s"].items())
-        print(f"{run:8s} ({RUNS[run][0]}): one process {ref['steps_per_s']:6.0f} steps/s ({ref['steps']} steps); "
+        print(f"{run:12s} ({RUNS[run][0]}{', quick' if params != str(SCENARIOS / (RUNS[run][0] + '.yaml')) else ''}): "
+              f"one process {ref['steps_per_s']:6.0f} steps/s ({ref['steps']} steps); "
               f"{len(RUNS[run][1])} processes {xp['steps_per_s']:6.0f} steps/s ({xp['steps']} steps, "
-              f"exit {xp['exit']}), ratio {xp['steps_per_s'] / ref['steps_per_s']:.2f}; up after: {ready}")
+              f"exit {xp['exit']}), ratio {xp['steps_per_s'] / ref['steps_per_s']:.2f} "
+              f"(load {os.getloadavg()[0]:.2f}); up after: {ready}", flush=True)
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 

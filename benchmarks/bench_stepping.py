@@ -8,7 +8,8 @@ call answered once its step is published and acknowledged, and counts the calls.
 first in a thread of this process (a context of its own), then in a process of its own against
 a second suite. Beside them, for comparison in the same run: the same suite playing, the
 lockstep steps per second with nobody calling (the ceiling a caller could reach).
-Run: .venv/bin/python benchmarks/bench_stepping.py [--seconds S]
+``--quick``: 2-s runs of calls (about half a minute in all on the idle machine).
+Run: .venv/bin/python benchmarks/bench_stepping.py [--quick | --seconds S]
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from _common import machine, ros_environment  # noqa: E402
 ROOT = ros_environment(79)
 
 SECONDS = 5.0
+QUICK_SECONDS = 2.0
 WARMUP_CALLS = 20
 
 
@@ -69,9 +71,12 @@ def paused_suite(namespace: str, seconds: float):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seconds", type=float, default=SECONDS)
+    ap.add_argument("--seconds", type=float, default=None, help=f"each run of calls (default {SECONDS:g} s)")
+    ap.add_argument("--quick", action="store_true", help=f"{QUICK_SECONDS:g}-s runs of calls")
     ap.add_argument("--client", default=None, metavar="NS", help=argparse.SUPPRESS)   # the other process
     a = ap.parse_args()
+    if a.seconds is None:
+        a.seconds = QUICK_SECONDS if a.quick else SECONDS
     if a.client:
         print(json.dumps(stepping_client(a.client, a.seconds)), flush=True)
         return
@@ -87,7 +92,7 @@ def main():
     paused_suite(ns, a.seconds)
     t.join(60)
     print(f"one-step StepSimulation, rig in this process:    {got['calls_per_s']:8.0f} calls/s "
-          f"({got['calls']} calls in {got['wall_s']:.1f} s)")
+          f"({got['calls']} calls in {got['wall_s']:.1f} s; load {os.getloadavg()[0]:.2f})", flush=True)
     # cross-process: the rig in a process of its own
     ns = f"/bench_stepping_{os.getpid()}_out"
     proc = subprocess.Popen([sys.executable, __file__, "--client", ns, "--seconds", str(a.seconds)],
@@ -95,14 +100,14 @@ def main():
     paused_suite(ns, a.seconds)
     out = json.loads(proc.communicate(timeout=120)[0].strip().splitlines()[-1])
     print(f"one-step StepSimulation, rig in another process: {out['calls_per_s']:8.0f} calls/s "
-          f"({out['calls']} calls in {out['wall_s']:.1f} s)")
+          f"({out['calls']} calls in {out['wall_s']:.1f} s; load {os.getloadavg()[0]:.2f})", flush=True)
     # the ceiling: the same suite playing in lockstep, nobody calling
     scen = scenario("table3_venus")
     t0 = time.perf_counter()
     r = run_suite(scen)
     wall = time.perf_counter() - t0
     print(f"the same suite playing (lockstep, no calls):     {r.steps / r.wall_s:8.0f} steps/s "
-          f"({r.steps} steps, {wall:.1f} s with set-up)")
+          f"({r.steps} steps, {wall:.1f} s with set-up; load {os.getloadavg()[0]:.2f})")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
