@@ -410,8 +410,9 @@ def test_a_renamed_dynamics_node_is_one_node_answering_every_parameter_service(t
         assert ("dyn2_sim_control", ns) in names and ("tether_dynamics", ns) not in names
         services = dict(node.get_service_names_and_types())
         assert f"{ns}/dyn2/step_simulation" in services
-        helper = [s for s in services if s.startswith(f"{ns}/dyn2_sim_control/")]
-        assert not [s for s in helper if "parameter" in s], helper            # no parameters of its own
+        assert ("dyn2_sim_control_action", ns) in names                         # the action's helper
+        helper = [s for s in services if s.startswith((f"{ns}/dyn2_sim_control/", f"{ns}/dyn2_sim_control_action/"))]
+        assert not [s for s in helper if "parameter" in s], helper            # no parameters of their own
     finally:
         executor.shutdown()
         node.destroy_node()
