@@ -131,6 +131,7 @@ def _command(n: str, ns: str, params: str) -> list:
 def ready_alone(n: str) -> float:
     """Node ``n`` started alone (nothing else starting beside it): from its process's start to its
     publisher in the graph, s."""
+    from tether_capture.ros import environment  # noqa: F401  (before rclpy, as in every process of the suite)
     import rclpy
     from rclpy.node import Node
 
@@ -162,6 +163,7 @@ def ready_alone(n: str) -> float:
 
 
 def cross_process(run: str, params: str) -> dict:
+    from tether_capture.ros import environment  # noqa: F401  (before rclpy, as in every process of the suite)
     import rclpy
     from rclpy.node import Node
     from rclpy.task import Future
