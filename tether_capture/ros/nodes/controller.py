@@ -36,6 +36,9 @@ class ControllerNode(Node):
     def __init__(self, *, context=None, name: str = ROLE, parameter_overrides=None):
         super().__init__(name, context=context, parameter_overrides=parameter_overrides)
         self.scen = declare_node_parameters(self, ROLE)
+        # the publisher before the compiled law is loaded (peers discover the node meanwhile); the
+        # subscriptions after it, so that no state is answered before the law is ready
+        self.pub = recordable(self, self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM))
         flyby = self.scen.flyby(initial=False)
         self._law_params = flyby.params()
         self.law = self._make_law(self.scen.values)
@@ -55,7 +58,6 @@ class ControllerNode(Node):
         self._state_of = None              # the in-process link (use_direct_link): own states by their bytes
         self._direct_command = None        # ... and where the commands go besides the topic
         self.rejected_states = 0
-        self.pub = recordable(self, self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM))
         # raw: a wired controller takes the dynamics node's own state object and never decodes the bytes
         # with a sensor model (core/sensor.py) the law reads the measured states, not the truth
         state_topic = TOPIC_STATE_MEASURED if self.scen["sensor"] else qos.TOPIC_STATE

@@ -60,6 +60,12 @@ class DynamicsNode(Node):
         self.scen = declare_node_parameters(self, ROLE, defaults)
         if self.scen["start_paused"] and start_state == "playing":
             start_state, sim_control = "paused", True     # held: only the services can let it go on
+        # the publishers before the compiled core is loaded (make_stepper: numba's registries and the
+        # cache, about 0.3 s of CPU): peers discover the node while it loads; nothing is published,
+        # and no answer taken, before the stepper exists
+        # recordable: an in-process recorder takes the bytes at the publisher (ros/raw_tap.py)
+        self.state_pub = recordable(self, self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM))
+        self.clock_pub = recordable(self, self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK))
         self.stepper: FlybyStepper = make_stepper(self.scen)
         self.lockstep = self.scen["mode"] == "lockstep"
         self.coordinator = Lockstep(self.stepper, (self.resolve_node_name(p) for p in self.scen["lockstep_participants"]),
@@ -86,9 +92,6 @@ class DynamicsNode(Node):
         self._previous = (None, None)      # (bytes, state) published before it
         self.published_states = 0
 
-        # recordable: an in-process recorder takes the bytes at the publisher (ros/raw_tap.py)
-        self.state_pub = recordable(self, self.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM))
-        self.clock_pub = recordable(self, self.create_publisher(Clock, qos.TOPIC_CLOCK, qos.CLOCK))
         # the sensor model (core/sensor.py): what the controller reads, on a topic of its own
         self.sensor = make_sensor(self.scen)
         self.measured_pub = None if self.sensor is None else recordable(

@@ -26,13 +26,15 @@ class LengthProfileNode(Node):
     def __init__(self, *, context=None, name: str = ROLE, parameter_overrides=None):
         super().__init__(name, context=context, parameter_overrides=parameter_overrides)
         self.scen = declare_node_parameters(self, ROLE)
+        # the publisher before the compiled profile is loaded (peers discover the node meanwhile);
+        # the /clock subscription after it, so that no tick is answered before the profile is ready
+        self.pub = recordable(self, self.create_publisher(LengthCommand, qos.TOPIC_LENGTH, qos.STREAM))
         flyby = self.scen.flyby(initial=False)     # the conic and the time line: no libration state needed
         self.profile = self.scen.length_profile(flyby)
         self.timeline = FlybyStepper(flyby, self.scen["step_s"], False)
         commanded_length_ratio(self.profile, flyby.f_start)   # compiled code loaded before the topics exist
         self.nominal_length = self.scen["tether_length_m"]
         self.published_commands = 0
-        self.pub = recordable(self, self.create_publisher(LengthCommand, qos.TOPIC_LENGTH, qos.STREAM))
         # the suite's time line: a tick off it (the future included) is refused and counted
         self.clock_guard = guards.ClockGuard(self.timeline.step_s, self.timeline.duration)
         # raw both ways (ros/wire.py): a tick's stamp is read, and the command written, by one struct call
