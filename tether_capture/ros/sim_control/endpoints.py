@@ -9,9 +9,9 @@ answer in the callback, which holds nothing else up (the services answer one cal
 the order they came), and the executor wakes, takes the request and sends the answer in C++. A
 MultiThreadedExecutor there (its wait set rebuilt in Python on every wake-up, the callback
 handed to a worker thread, each competing for the interpreter with the dynamics node's thread)
-cost 0.5-1 ms a call. The SimulateSteps action needs an executor that takes a cancel request
-while its goal runs: it is on a second helper node, spun by a MultiThreadedExecutor. The helper
-nodes take no command-line arguments (``use_global_arguments=False``) and serve no parameters: a
+made a one-step call from the run's own process 1.7 times as long. The SimulateSteps action
+needs an executor that takes a cancel request while its goal runs: it is on a second helper
+node, spun by a MultiThreadedExecutor. The helper nodes take no command-line arguments (``use_global_arguments=False``) and serve no parameters: a
 ``-r __node:=NAME`` renames the dynamics node alone, the helpers are ``NAME_sim_control`` (the
 services) and ``NAME_sim_control_action`` beside it.
 """
