@@ -12,9 +12,9 @@ import pytest
 from numba import njit, typeof
 
 from tether_capture import data
-from tether_capture.core import Flyby, InitialConditions, kernels as K, ode
+from tether_capture.core import Flyby, InitialConditions, dop853, extrema as E, kernels as K, ode, solve
 from tether_capture.core.flyby import make_solver
-from tether_capture.core.jitarg import CompiledFunction
+from tether_capture.core.jitarg import RightHandSide
 
 
 def paper_flyby(planet, theta0_deg, rate_deg_s):
@@ -91,13 +91,13 @@ def test_parameter_vector_only_through_kernels():
 
 
 # --- the right-hand side passed in (the solver seam) --------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _compiled_oscillator(t, y, a, b, c, dy):
     dy[0] = y[1]
     dy[1] = -a[0] * y[0]
 
 
-OSCILLATOR = CompiledFunction(_compiled_oscillator)
+OSCILLATOR = RightHandSide(_compiled_oscillator)
 
 
 @pytest.mark.compiles     # a model of its own (an oscillator) through the compiled integrator
@@ -163,17 +163,47 @@ def test_the_right_hand_side_is_chosen_by_the_length_mode():
         assert K.rhs_for(p) is fun
 
 
-def test_a_passed_in_function_has_a_type_the_cache_finds_again():
+def test_every_right_hand_side_has_the_one_type_the_cache_finds_again():
     """numba's cache index holds pickled argument types and finds a compiled integrator again only
     if the type read back equals the live one: so it must not hold the process's dispatcher
-    object (which a new process does not have), only the function's name and its module's key."""
+    object (which a new process does not have). Every right-hand side has the same type (the
+    address of its compiled code is the value), so the integrator is compiled once for all."""
+    from tether_capture.core import crtbp, exact_dumbbell, lumped, reeled_gravity
+
     ty = typeof(K.RHS_RIGID)
     back = pickle.loads(pickle.dumps(ty))
     assert back == ty and hash(back) == hash(ty)
-    assert ty.key == ("tether_capture.core.kernels:rhs_rigid", K.RHS_RIGID.digest)
-    assert typeof(K.RHS) != ty
+    assert {typeof(f) for f in (K.RHS, K.RHS_HELD_TENSION, K.RHS_LENGTH_LAW, crtbp.RHS, exact_dumbbell.RHS,
+                                lumped.RHS, reeled_gravity.RHS, OSCILLATOR)} == {ty}
+    # a function the caller is specialised to (a search's quantity) is named by its module's key
+    q = typeof(E.PAYLOAD_ECCENTRICITY)
+    assert q.key == ("tether_capture.core.extrema:payload_eccentricity", E.PAYLOAD_ECCENTRICITY.digest)
+    assert pickle.loads(pickle.dumps(q)) == q
     # a plain dispatcher's type is not stable in this sense: it is the dispatcher object itself
     assert typeof(K.rhs_rigid).dispatcher is K.rhs_rigid
+
+
+@pytest.mark.compiles     # the oscillator of the test above, compiled on its own
+def test_one_integrator_is_compiled_for_every_right_hand_side():
+    """The flyby's and another model's right-hand sides run on the same compiled step loop: it has
+    one compiled version, whose right-hand side argument is the shared type."""
+    none = np.zeros(0)
+    ode.CompiledDOP853(OSCILLATOR, 0.0, [0.0, 2.0], 1.0, (np.array([4.0]), none, none), 1e-10, 1e-10).solve()
+    fb = paper_flyby("venus", 120.0, 0.16)
+    solve(fb)
+    assert [sig[0] for sig in dop853._steps.signatures] == [typeof(K.RHS_RIGID)]
+
+
+def test_a_right_hand_side_must_compile_as_the_integrator_runs_it():
+    """Called through its address, a right-hand side runs with its own compile options: the
+    integrator's (error_model="numpy": a division by zero gives inf; no reference counting)."""
+    def f(t, y, a, b, c, dy):
+        dy[0] = 1.0 / y[0]
+
+    with pytest.raises(TypeError, match="error_model='numpy' and _nrt=False"):
+        RightHandSide(njit(f))
+    with pytest.raises(TypeError, match="error_model='numpy' and _nrt=False"):
+        RightHandSide(njit(error_model="numpy")(f))
 
 
 def test_the_integrator_choices_are_one_list():

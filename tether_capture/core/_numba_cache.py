@@ -19,8 +19,10 @@ instead by what it means and by what it depends on:
 
 So a comment or a docstring compiles nothing; a real change to a module compiles again the
 functions of the modules that import it (directly or not) and no other. A compiled function
-passed as an argument (core/jitarg.py) carries its module's key in its numba type, so an
-integrator specialised for a right-hand side follows that right-hand side's module.
+passed as an argument to code specialised for it (core/jitarg.py's CompiledFunction: the
+searches' quantities) carries its module's key in its numba type, so that code follows the
+function's module. A right-hand side (jitarg.RightHandSide) is passed as the address of its
+own compiled code: the integrator does not depend on it and is compiled once for all.
 
 The root is ``$XDG_CACHE_HOME/tether_capture/numba-<numba's install>`` (a NUMBA_CACHE_DIR set
 by the user wins). Each module version leaves a directory (up to a few MB), so a version seen

@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .jitarg import CompiledFunction
+from .jitarg import RightHandSide
 
 # parameter vector (nondimensional)
 _N = 0      # rotation rate n
@@ -27,7 +27,7 @@ def crtbp_rhs(t, y, q):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def crtbp_rhs_into(t, y, q, unused_b, unused_c, out):
     """``crtbp_rhs`` written into ``out``: the right-hand side the solver seam integrates (args q
     and two unused)."""
@@ -49,7 +49,7 @@ def crtbp_rhs_into(t, y, q, unused_b, unused_c, out):
     out[5] = -mup * z / r3 - mus * z / s3
 
 
-RHS = CompiledFunction(crtbp_rhs_into)
+RHS = RightHandSide(crtbp_rhs_into)
 
 
 @njit(cache=True)

@@ -1,8 +1,11 @@
 """Compiled DOP853 (Dormand-Prince 8(5,3)) with 7th-order dense output.
 
 The same algorithm and step-size control as ``scipy.integrate.DOP853`` (Hairer,
-Norsett & Wanner, Sec. II), compiled with numba and specialised to the model's
-right-hand side, so that a whole flyby costs well under a millisecond.
+Norsett & Wanner, Sec. II), compiled with numba, so that a whole flyby costs well under
+a millisecond. The model's right-hand side comes in as an argument: a
+``jitarg.RightHandSide`` is called through the address of its compiled code, so the
+integrator is compiled once for every model (a ``jitarg.CompiledFunction`` would be inlined
+into an integrator specialised to it: core/jitarg.py).
 
 ``integrate`` returns the accepted steps (ts, ys) (what the stepper needs);
 ``integrate_dense`` also keeps every step's dense-output coefficients, built from
@@ -322,9 +325,9 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
 
 # compiled without numba's reference counting (NRT): the loop allocates nothing and every array
 # it touches belongs to the caller, which holds it for the whole call. With NRT, numba keeps a
-# count on each array argument of each inlined helper (and of the inlined right-hand side) at
-# every stage (atomic adds: about a quarter of the integration's time). A right-hand
-# side that allocated would fail to compile here ("NRT required") rather than leak.
+# count on each array argument of each inlined helper at every stage (atomic adds: about a
+# quarter of the integration's time). The right-hand side is compiled without NRT too
+# (jitarg.RightHandSide): one that allocated would fail to compile rather than leak.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl, rtol, atol, max_steps, dense,
            ts, ys, Fs, K, y, y_new, tmp, fy, kout, F):

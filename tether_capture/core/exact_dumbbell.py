@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from . import errors
-from .jitarg import CompiledFunction
+from .jitarg import RightHandSide
 from .kernels import BODY_MAIN, distances_from_masses, eccentricity_vector
 from .rod_gravity import GL_POINTS, GRAVITY_EXACT, Units, _g, attitude_state, rod_moments
 
@@ -75,7 +75,7 @@ def rhs(t, y, q, glx, glw):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rhs_into(t, y, q, glx, glw, out):
     """``rhs`` written into ``out``: the right-hand side the solver seam integrates (args q, glx, glw)."""
     mu = q[Q_MU]
@@ -126,7 +126,7 @@ def rhs_into(t, y, q, glx, glw, out):
     out[11] = (Gz - gu * uz) / I - w2 * uz
 
 
-RHS = CompiledFunction(rhs_into)
+RHS = RightHandSide(rhs_into)
 
 
 @njit(cache=True)

@@ -1,20 +1,30 @@
-"""A compiled function as an argument of compiled code, that numba's cache can keep.
+"""Compiled functions as arguments of compiled code, that numba's cache can keep.
 
 The solver seam (core/ode.py) hands the integrator the model's right-hand side as an
-argument, so that one compiled DOP853 serves any model. numba specialises a function on
-the type of each argument; passed as is, a jitted function's type is its dispatcher
-object, which is different in every process, so an integrator compiled for it is never
-found in the cache again (measured, numba 0.68: recompiled in every process), and a
-compiled caller that passes it cannot be cached at all ("dynamic globals").
+argument. numba specialises a function on the type of each argument; passed as is, a jitted
+function's type is its dispatcher object, which is different in every process, so an
+integrator compiled for it is never found in the cache again (measured, numba 0.68:
+recompiled in every process), and a compiled caller that passes it cannot be cached at all
+("dynamic globals"). Two wrappers give it a type that is the same in every process:
 
-``CompiledFunction(fn)`` wraps the jitted ``fn`` in a numba type named after the function
-(module and qualified name) and the key of the module defining it (its syntax tree and those
-of the package modules it imports: core/_numba_cache.py): the same in every process until
-that module or one it depends on changes in more than comments, so the specialised integrator is
-cached like any other, and a compiled caller holding one as a global stays cacheable (the
-value carries no data: what is called is fixed by the type). In compiled code
-``call(fun, t, y, a, b, c, out)`` calls it; numba inlines the function where it is ``inline="always"``,
-so passing the right-hand side in costs nothing against calling it by name.
+- ``RightHandSide(fn)``, a model's right-hand side ``fn(t, y, a, b, c, out)`` (``RHS_SIGNATURE``:
+  float64 and five contiguous float64 vectors): passed as the address of its compiled code,
+  with one numba type for every right-hand side, so that the integrator (core/dop853.py) and
+  the compiled loops around it are compiled once for all models instead of once per model. In
+  compiled code ``call(fun, t, y, a, b, c, out)`` calls it through that address, with numba's
+  own calling convention (the call a jitted function makes to another, through a pointer). It
+  costs what a call costs: the right-hand side is not inlined into the stage loop (measured in
+  benchmarks/bench_core.py, docs/performance.md). ``fn`` is compiled with
+  ``error_model="numpy"`` and without reference counting (``_nrt=False``), as it ran when it was
+  inlined into the integrator: a division by zero gives inf, and an allocation fails to compile.
+- ``CompiledFunction(fn)``, any other signature (the searches' quantities): a numba type named
+  after the function (module and qualified name) and the key of the module defining it (its
+  syntax tree and those of the package modules it imports: core/_numba_cache.py), the same in
+  every process until that module or one it depends on changes in more than comments. The
+  caller is specialised to it and ``call_quantity(fun, q, t, y, a, b, c)`` inlines it where it is
+  ``inline="always"``, so passing it in costs nothing against calling it by name. A compiled
+  caller holding one as a global stays cacheable (the value carries no data: what is called is
+  fixed by the type).
 """
 from __future__ import annotations
 
@@ -26,10 +36,11 @@ import warnings
 from pathlib import Path
 
 from numba import types
+from numba.core import cgutils
 from numba.core.dispatcher import Dispatcher
-from numba.core.errors import NumbaIRAssumptionWarning
+from numba.core.errors import NumbaIRAssumptionWarning, TypingError
 from numba.core.imputils import lower_constant
-from numba.extending import NativeValue, models, overload, register_model, typeof_impl, unbox
+from numba.extending import NativeValue, intrinsic, models, overload, register_model, typeof_impl, unbox
 
 
 class CompiledFunction:
@@ -56,6 +67,50 @@ class CompiledFunction:
 
     def __repr__(self):
         return f"CompiledFunction({self.name})"
+
+
+# t, y, a, b, c, out: what every right-hand side takes (core/ode.py)
+RHS_ARGUMENTS = (types.float64,) + (types.Array(types.float64, 1, "C"),) * 5
+RHS_SIGNATURE = types.none(*RHS_ARGUMENTS)
+
+
+class RightHandSideType(types.Opaque):
+    """numba type of every RightHandSide: the address of compiled code with RHS_SIGNATURE."""
+
+    def __init__(self):
+        super().__init__(name="RightHandSide")
+
+
+RIGHT_HAND_SIDE = RightHandSideType()
+
+
+class RightHandSide(CompiledFunction):
+    """A model's right-hand side, passed to compiled code as the address of its compiled code
+    (one type for all of them: the integrator is compiled once)."""
+
+    def __init__(self, fn):
+        options = getattr(fn, "targetoptions", {})
+        if options.get("error_model") != "numpy" or options.get("_nrt") is not False:
+            raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' and _nrt=False "
+                            "(as the integrator runs it)")
+        super().__init__(fn)
+        self.numba_type = RIGHT_HAND_SIDE
+        self._address = None
+
+    def compile_result(self):
+        """numba's compilation of the function for RHS_SIGNATURE (from the cache if it is there)."""
+        return self.fn.get_compile_result(RHS_SIGNATURE)
+
+    @property
+    def address(self) -> int:
+        """The address of the compiled function (numba's calling convention), compiled at first use."""
+        if self._address is None:
+            cres = self.compile_result()
+            self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+        return self._address
+
+    def __repr__(self):
+        return f"RightHandSide({self.name})"
 
 
 _LIVE: dict = {}
@@ -124,10 +179,57 @@ def _unbox(typ, obj, c):
     return NativeValue(c.context.get_dummy_value())
 
 
+register_model(RightHandSideType)(models.OpaqueModel)
+
+
+@unbox(RightHandSideType)
+def _unbox_address(typ, obj, c):
+    """A RightHandSide from Python: its ``address`` (compiling the function at first use)."""
+    addr = c.pyapi.object_getattr_string(obj, "address")
+    failed = cgutils.is_null(c.builder, addr)
+    ptr = cgutils.alloca_once_value(c.builder, cgutils.voidptr_t(None))
+    with c.builder.if_then(c.builder.not_(failed), likely=True):
+        c.builder.store(c.pyapi.long_as_voidptr(addr), ptr)
+        c.pyapi.decref(addr)
+    return NativeValue(c.builder.load(ptr), is_error=failed)
+
+
+@lower_constant(RightHandSideType)
+def _address_constant(context, builder, ty, pyval):
+    """A RightHandSide named in compiled code: its function linked in, as a call by name links it
+    (no address of this process in the code, which stays cacheable)."""
+    cres = pyval.compile_result()
+    fn = context.declare_function(builder.module, cres.fndesc)
+    context.active_code_library.add_linking_library(cres.library)
+    return builder.bitcast(fn, cgutils.voidptr_t)
+
+
+@intrinsic
+def _call_address(typingctx, fun, t, y, a, b, c, out):
+    """``fun(t, y, a, b, c, out)`` through the address ``fun`` holds (numba's calling convention;
+    an exception raised in it propagates)."""
+    if not isinstance(fun, RightHandSideType):
+        return None
+    given = (t, y, a, b, c, out)
+    if any(typingctx.can_convert(have, want) is None for have, want in zip(given, RHS_ARGUMENTS)):
+        raise TypingError(f"a right-hand side takes {RHS_SIGNATURE.args}, not {given}")
+
+    def codegen(context, builder, sig, args):
+        vals = [context.cast(builder, v, have, want) for v, have, want in zip(args[1:], sig.args[1:], RHS_ARGUMENTS)]
+        fnty = context.call_conv.get_function_type(types.none, RHS_ARGUMENTS)
+        status, _ = context.call_conv.call_function(builder, builder.bitcast(args[0], fnty.as_pointer()), types.none,
+                                                    RHS_ARGUMENTS, vals)
+        with cgutils.if_unlikely(builder, status.is_error):
+            context.call_conv.return_status_propagate(builder, status)
+        return context.get_dummy_value()
+
+    return types.none(fun, *given), codegen
+
+
 def call(fun, t, y, a, b, c, out):
-    """``fun(t, y, a, b, c, out)`` for a CompiledFunction (the integrator's right-hand side
-    signature: state, three data arguments, the derivative written into ``out``), in compiled
-    code and in Python."""
+    """``fun(t, y, a, b, c, out)`` for a RightHandSide (the integrator's right-hand side
+    signature: state, three data arguments, the derivative written into ``out``: through its
+    address) or a CompiledFunction (inlined), in compiled code and in Python."""
     return fun(t, y, a, b, c, out)
 
 
@@ -144,10 +246,17 @@ def call_quantity(fun, q, t, y, a, b, c):
 warnings.filterwarnings("ignore", message=r"variable '.*impl.*' is not in scope", category=NumbaIRAssumptionWarning)
 
 
+def _through_address(fun, t, y, a, b, c, out):
+    return _call_address(fun, t, y, a, b, c, out)
+
+
 def _inline_caller(params: str):
-    """The typer of a ``call``-like function with these parameters (after ``fun``): its
-    implementation calls ``fun``'s jitted function with them (inlined)."""
+    """The typer of a ``call``-like function with these parameters (after ``fun``): for a
+    RightHandSide the call through its address, else an implementation that calls ``fun``'s
+    jitted function with them (inlined)."""
     def implementation(fun):
+        if isinstance(fun, RightHandSideType) and params == "t, y, a, b, c, out":
+            return _through_address
         if not isinstance(fun, CompiledFunctionType):
             return None
         # the function as a global of the implementation, not a closure variable: numba's inliner

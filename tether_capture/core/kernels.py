@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .jitarg import CompiledFunction
+from .jitarg import RightHandSide
 
 # --- layout of the parameter vector -------------------------------------------
 P_ECC = 0          # eccentricity of the centre of mass's conic
@@ -320,7 +320,7 @@ def elastic_tension(f, y, p):
 
 
 # --- equations of motion (13)-(15) -------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def rhs_rigid(f, y, p, node_f, node_lambda, dy):
     """Eqs (13)-(15) for a fixed length (lambda'' = 0), whatever the mode in p says; writes dy/df
     into ``dy``. Calls no function: a call (``rhs``'s length modes) makes numba keep reference
@@ -350,7 +350,7 @@ def rhs_rigid(f, y, p, node_f, node_lambda, dy):
     dy[5] = 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def rhs(f, y, p, node_f, node_lambda, dy):
     """Eqs (13)-(15) in true anomaly, in the length mode of ``p``; writes dy/df into ``dy``
     (in MODE_RIGID exactly ``rhs_rigid``)."""
@@ -361,7 +361,7 @@ def rhs(f, y, p, node_f, node_lambda, dy):
         dy[5] = u0 - control_input_from_free(f, y, p, node_f, node_lambda, u0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def rhs_held_tension(f, y, p, node_f, node_lambda, dy):
     """``rhs`` in MODE_HELD_TENSION (the suite's and the Monte Carlo's controlled steps), the same
     operations without the mode dispatch: every callee is inlined, so numba keeps no reference
@@ -371,7 +371,7 @@ def rhs_held_tension(f, y, p, node_f, node_lambda, dy):
     dy[5] = u0 - held_tension_input(f, p)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def rhs_length_law(f, y, p, node_f, node_lambda, dy):
     """``rhs`` in MODE_LENGTH_LAW (eq 43 on the commanded length: the closed loop and the control
     optimiser), the same operations without the mode dispatch, every callee inlined."""
@@ -381,13 +381,13 @@ def rhs_length_law(f, y, p, node_f, node_lambda, dy):
 
 
 # The right-hand sides as arguments of the compiled integrator (core/jitarg.py, core/ode.py).
-RHS = CompiledFunction(rhs)
-RHS_RIGID = CompiledFunction(rhs_rigid)
-RHS_HELD_TENSION = CompiledFunction(rhs_held_tension)
-RHS_LENGTH_LAW = CompiledFunction(rhs_length_law)
+RHS = RightHandSide(rhs)
+RHS_RIGID = RightHandSide(rhs_rigid)
+RHS_HELD_TENSION = RightHandSide(rhs_held_tension)
+RHS_LENGTH_LAW = RightHandSide(rhs_length_law)
 
 
-def rhs_for_mode(mode) -> CompiledFunction:
+def rhs_for_mode(mode) -> RightHandSide:
     """The right-hand side to integrate a tether in length mode ``mode`` with."""
     mode = int(mode)
     if mode == MODE_RIGID:
@@ -397,7 +397,7 @@ def rhs_for_mode(mode) -> CompiledFunction:
     return RHS_LENGTH_LAW if mode == MODE_LENGTH_LAW else RHS
 
 
-def rhs_for(p) -> CompiledFunction:
+def rhs_for(p) -> RightHandSide:
     """The right-hand side to integrate the parameter vector ``p`` with (by its length mode)."""
     return rhs_for_mode(p[P_MODE])
 

@@ -31,7 +31,7 @@ from .conic import true_anomaly_at
 from .elastic import Elasticity, elastic_flyby
 from .dense_search import dense_extremum
 from .flyby import MAX_STEPS, Flyby, IntegrationError
-from .jitarg import CompiledFunction
+from .jitarg import RightHandSide
 from .system import Material
 
 # The cost guard on the chain: its stiff axial modes set the step (a segment N times shorter rings
@@ -75,7 +75,7 @@ def _spring_at(t, q, reel):
     return q[_KS] * q[_L0S] / l0s, q[_CS] * math.sqrt(q[_L0S] / l0s), l0s, rate
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def chain_rhs(t, y, q, masses, reel, out):
     """d/dt [rho_0..rho_N, rho'_0..rho'_N] (m, m/s) into ``out``, t in s from periapsis: the right-hand
     side the solver seam integrates (args q, masses and the reel table of _spring_at)."""
@@ -106,7 +106,7 @@ def chain_rhs(t, y, q, masses, reel, out):
         out[off + 3 * (i + 1) + 2] -= T * ez / masses[i + 1]
 
 
-RHS = CompiledFunction(chain_rhs)
+RHS = RightHandSide(chain_rhs)
 
 
 @njit(cache=True)

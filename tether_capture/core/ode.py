@@ -9,12 +9,12 @@ every step's coefficients Fs in scipy's DOP853 layout), which the extremum searc
 
 Every solver is made the same way, ``Solver(fun, t0, y0, t_bound, args, rtol, atol,
 max_steps)``: ``fun`` is the model's right-hand side, a compiled kernel with the signature
-``fun(t, y, a, b, c, dy)`` wrapped as a ``jitarg.CompiledFunction`` (kernels.RHS,
-kernels.RHS_RIGID, or another model's), ``args = (a, b, c)`` the model's data (the flyby
-model: p, nf, nl). Two solvers stand behind the seam:
+``fun(t, y, a, b, c, dy)`` (float64 and five contiguous float64 vectors) wrapped as a
+``jitarg.RightHandSide`` (kernels.RHS, kernels.RHS_RIGID, or another model's), ``args = (a,
+b, c)`` the model's data (the flyby model: p, nf, nl). Two solvers stand behind the seam:
 
-- ``CompiledDOP853``: core/dop853.py, compiled with numba and specialised to ``fun`` passed
-  in as an argument (cached per right-hand side like any compiled function: core/jitarg.py).
+- ``CompiledDOP853``: core/dop853.py, compiled with numba once for every model: ``fun`` is
+  passed in as the address of its own compiled code (core/jitarg.py).
 - ``ScipyDOP853``: ``scipy.integrate.DOP853`` on ``fun``'s Python source: the reference path.
 
 Every model integrates through here, by the integrator's name (``solver_class``,
@@ -223,7 +223,7 @@ class OdeSolver:
 
 
 class CompiledDOP853(OdeSolver):
-    """core/dop853.py behind the seam, specialised to the right-hand side ``fun``."""
+    """core/dop853.py behind the seam, on the right-hand side ``fun`` (a jitarg.RightHandSide)."""
 
     def __init__(self, fun, t0: float, y0, t_bound: float, args, rtol: float, atol: float,
                  max_steps: int = 1_000_000):

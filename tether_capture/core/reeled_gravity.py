@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from . import ode
-from .jitarg import CompiledFunction
+from .jitarg import RightHandSide
 from .conic import true_anomaly_at
 from .dense_search import dense_extremum
 from .flyby import Flyby
@@ -108,7 +108,7 @@ def reeled_rhs(t, y, q, glx, glw, p, node_f, node_lambda):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def reeled_rhs_into(t, y, packed, p, nodes, out):
     """``reeled_rhs`` into ``out`` with its data as the solver seam passes it: packed = [q, glx, glw]
     (q[RQ_GL] nodes each), p the flyby's kernel parameters, nodes = [node_f, node_lambda]."""
@@ -118,7 +118,7 @@ def reeled_rhs_into(t, y, packed, p, nodes, out):
                        nodes[m:], out)
 
 
-RHS = CompiledFunction(reeled_rhs_into)
+RHS = RightHandSide(reeled_rhs_into)
 
 
 @njit(cache=True)
