@@ -5,9 +5,16 @@ timed beside the step-point search it replaced (the best step point refined betw
 neighbours, emulated here with the same primitives: the samples are the step points, and
 only the sub-intervals next to the best one are refined).
 
+The right-hand side called through its address (core/jitarg.py's RightHandSide: one compiled
+integrator for every model) is timed beside the same right-hand side inlined into an integrator
+specialised to it (a CompiledFunction), on the paths that run it most: the rigid Venus flyby
+(integration, and with its summary's searches), the node suite's 1-s steps of the held-tension
+stepper and the closed loop's integration between the length law's nodes (``--rhs-only``: that
+part alone). The specialised integrators compile in this process first.
+
 Timings are CPU time of the benchmark process (time.process_time), fastest of several runs.
 
-Run: .venv/bin/python benchmarks/bench_core.py [--no-compile-cost]
+Run: .venv/bin/python benchmarks/bench_core.py [--no-compile-cost] [--rhs-only]
 """
 from __future__ import annotations
 
@@ -105,6 +112,73 @@ def random_flybys(n, seed=11):
     return out
 
 
+def rhs_call_cost(fb):
+    """Each right-hand side through its address against inlined: (label, address s, inlined s) per path."""
+    from tether_capture.core import LengthControl, ode, solve, summarize
+    from tether_capture.core import kernels as K
+    from tether_capture.core.control import integrate_between_nodes
+    from tether_capture.core.flyby import DEFAULT_TOLERANCE as TOL, MAX_STEPS
+    from tether_capture.core.jitarg import CompiledFunction
+
+    address = {"rigid": K.RHS_RIGID, "held": K.RHS_HELD_TENSION, "law": K.RHS_LENGTH_LAW}
+    inlined = {name: CompiledFunction(fun.fn) for name, fun in address.items()}
+    rows = []
+
+    def timed(label, run, repeat, number):
+        run(address), run(inlined)   # compile (or load) both before timing
+        # the two interleaved, repeat after repeat: the load on the other core changes what a CPU
+        # second buys from one moment to the next, alike for both
+        t_addr = t_inl = math.inf
+        for _ in range(repeat):
+            t_addr = min(t_addr, best_of(lambda: run(address), repeat=1, number=number))
+            t_inl = min(t_inl, best_of(lambda: run(inlined), repeat=1, number=number))
+        rows.append((label, t_addr, t_inl))
+
+    def flyby(funs, summary=False):
+        # solve() integrates with K.rhs_for(p): K.RHS_RIGID, swapped for the one timed
+        K.RHS_RIGID = funs["rigid"]
+        try:
+            sol = solve(fb, "compiled")
+            return summarize(sol) if summary else sol
+        finally:
+            K.RHS_RIGID = address["rigid"]
+
+    timed("rigid Venus flyby, integration", flyby, 40, 50)
+    timed("rigid Venus flyby, with its summary", lambda funs: flyby(funs, True), 40, 25)
+
+    # the held-tension stepper's 1-s steps (the node suite's controlled run), 200 spans one by one
+    p = fb.params()
+    K.set_held_tension(p, 40.0)
+    args = (p, *fb.nodes())
+    t0 = fb.conic.time_from_periapsis(fb.f_start)
+    fs = [fb.conic.true_anomaly_at(t0 + k) for k in range(201)]
+
+    def held(funs):
+        y, h = fb.initial_state(), 0.0
+        for k in range(200):
+            _, ys, _, _, h = ode.integrate_span("compiled", funs["held"], fs[k], fs[k + 1], y, args, TOL, TOL, h)
+            y = ys[-1]
+
+    timed("held-tension stepper, 200 steps of 1 s", held, 40, 2)
+
+    # the closed loop's integration between the nodes (Table 4's gains, a length profile)
+    law = fb.with_control(LengthControl.law(100.0, 10.0, fb.f_start, fb.f_end, [1.0, 1.01, 1.0]))
+    pl, (nf, nl), y0 = law.params(), law.nodes(), law.initial_state()
+
+    def loop(funs):
+        integrate_between_nodes(funs["law"], law.f_start, law.f_end, y0, pl, nf, nl, TOL, TOL, MAX_STEPS)
+
+    timed("closed loop's integration (length law)", loop, 40, 20)
+    return rows
+
+
+def print_rhs_call_cost(fb):
+    print("right-hand side through its address (one integrator) against inlined (specialised), CPU:")
+    for label, t_addr, t_inl in rhs_call_cost(fb):
+        print(f"  {label:42s} address {t_addr * 1e3:8.4f} ms   inlined {t_inl * 1e3:8.4f} ms   "
+              f"ratio {t_addr / t_inl:5.3f}")
+
+
 def main():
     from tether_capture import data
     from tether_capture.core import Flyby, InitialConditions, size_tether, solve, summarize
@@ -113,6 +187,10 @@ def main():
     fb = Flyby.hyperbolic(data.arrival("venus"), ps.system(tether_mass=37.1),
                           InitialConditions(math.radians(95), math.radians(0.16)), ps.asymptote_margin_rad)
     print(f"machine: {machine()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    if "--rhs-only" in sys.argv:
+        print_rhs_call_cost(fb)
+        print(f"load average {os.getloadavg()[0]:.1f} at the end")
+        return
     summarize(solve(fb, "compiled"))  # load the compiled code
     # integration alone (what the integrator costs) and integration + extrema (a summary)
     t_int_c = best_of(lambda: solve(fb, "compiled"), repeat=7, number=200)
@@ -155,6 +233,7 @@ def main():
           f"step points only {r_old * 1e3:.4f} ms (x{r_new / r_old:.2f})")
     print(f"  sizing: every step examined {s_new * 1e3:.4f} ms, step points only {s_old * 1e3:.4f} ms "
           f"(x{s_new / s_old:.2f})")
+    print_rhs_call_cost(fb)
     if "--no-compile-cost" in sys.argv:
         return
     cold, warm = compile_cost()

@@ -185,13 +185,13 @@ def test_every_right_hand_side_has_the_one_type_the_cache_finds_again():
 
 @pytest.mark.compiles     # the oscillator of the test above, compiled on its own
 def test_one_integrator_is_compiled_for_every_right_hand_side():
-    """The flyby's and another model's right-hand sides run on the same compiled step loop: it has
-    one compiled version, whose right-hand side argument is the shared type."""
+    """The flyby's and another model's right-hand sides run on the same compiled integrator: every
+    version of it compiled or loaded in this process takes the one shared type."""
     none = np.zeros(0)
     ode.CompiledDOP853(OSCILLATOR, 0.0, [0.0, 2.0], 1.0, (np.array([4.0]), none, none), 1e-10, 1e-10).solve()
     fb = paper_flyby("venus", 120.0, 0.16)
     solve(fb)
-    assert [sig[0] for sig in dop853._steps.signatures] == [typeof(K.RHS_RIGID)]
+    assert {sig[0] for sig in dop853.integrate_dense.signatures} == {typeof(K.RHS_RIGID)}
 
 
 def test_a_right_hand_side_must_compile_as_the_integrator_runs_it():
