@@ -194,6 +194,24 @@ def test_one_integrator_is_compiled_for_every_right_hand_side():
     assert {sig[0] for sig in dop853.integrate_dense.signatures} == {typeof(K.RHS_RIGID)}
 
 
+@njit(cache=False)
+def _integrate_rigid_by_name(f0, f1, y0, p, nf, nl):
+    ts, ys, _, status, _ = dop853.integrate(K.RHS_RIGID, f0, f1, y0, p, nf, nl, 1e-9, 1e-9, 0.0, 100000)
+    return ts, ys, status
+
+
+@pytest.mark.compiles     # a small caller of its own that names the right-hand side
+def test_a_right_hand_side_named_in_compiled_code_is_the_one_passed_from_python():
+    """Compiled code that names a RightHandSide (as the closed loop names the length law's) calls
+    the same function as Python passing it in: the same steps and states, bit for bit."""
+    fb = paper_flyby("venus", 120.0, 0.16)
+    p, (nf, nl), y0 = fb.params(), fb.nodes(), fb.initial_state()
+    ts, ys, status = _integrate_rigid_by_name(fb.f_start, fb.f_end, y0, p, nf, nl)
+    ts2, ys2, _, status2, _ = dop853.integrate(K.RHS_RIGID, fb.f_start, fb.f_end, y0, p, nf, nl, 1e-9, 1e-9, 0.0, 100000)
+    assert status == status2 == dop853.STATUS_OK and len(ts) > 10
+    assert ts.tobytes() == ts2.tobytes() and ys.tobytes() == ys2.tobytes()
+
+
 def test_a_right_hand_side_must_compile_as_the_integrator_runs_it():
     """Called through its address, a right-hand side runs with its own compile options: the
     integrator's (error_model="numpy": a division by zero gives inf; no reference counting)."""

@@ -74,8 +74,9 @@ RHS_ARGUMENTS = (types.float64,) + (types.Array(types.float64, 1, "C"),) * 5
 RHS_SIGNATURE = types.none(*RHS_ARGUMENTS)
 
 
-class RightHandSideType(types.Opaque):
-    """numba type of every RightHandSide: the address of compiled code with RHS_SIGNATURE."""
+class RightHandSideType(types.Type):
+    """numba type of every RightHandSide: the address of compiled code with RHS_SIGNATURE (not a
+    types.Opaque: numba lowers an Opaque constant as a null pointer before any lower_constant)."""
 
     def __init__(self):
         super().__init__(name="RightHandSide")
@@ -96,6 +97,7 @@ class RightHandSide(CompiledFunction):
         super().__init__(fn)
         self.numba_type = RIGHT_HAND_SIDE
         self._address = None
+        _RIGHT_HAND_SIDES[self.name] = self
 
     def compile_result(self):
         """numba's compilation of the function for RHS_SIGNATURE (from the cache if it is there)."""
@@ -114,6 +116,7 @@ class RightHandSide(CompiledFunction):
 
 
 _LIVE: dict = {}
+_RIGHT_HAND_SIDES: dict = {}
 
 
 def _source_digest(py_func) -> str:
@@ -196,12 +199,32 @@ def _unbox_address(typ, obj, c):
 
 @lower_constant(RightHandSideType)
 def _address_constant(context, builder, ty, pyval):
-    """A RightHandSide named in compiled code: its function linked in, as a call by name links it
-    (no address of this process in the code, which stays cacheable)."""
-    cres = pyval.compile_result()
-    fn = context.declare_function(builder.module, cres.fndesc)
-    context.active_code_library.add_linking_library(cres.library)
-    return builder.bitcast(fn, cgutils.voidptr_t)
+    """A RightHandSide named in compiled code: its address asked of ``address_of`` by name where the
+    name is used (a call into Python under the GIL, about a microsecond), so that the compiled
+    code holds no address of this process and stays cacheable."""
+    pyapi = context.get_python_api(builder)
+    gil = pyapi.gil_ensure()
+    module = pyapi.import_module(context.insert_const_string(builder.module, __name__))
+    lookup = pyapi.object_getattr_string(module, "address_of")
+    name = pyapi.string_from_string(context.insert_const_string(builder.module, pyval.name))
+    addr = pyapi.call_function_objargs(lookup, (name,))
+    for obj in (name, lookup, module):
+        pyapi.decref(obj)
+    failed = cgutils.is_null(builder, addr)
+    with builder.if_then(failed, likely=False):
+        pyapi.gil_release(gil)
+        context.call_conv.return_exc(builder)
+    ptr = pyapi.long_as_voidptr(addr)
+    pyapi.decref(addr)
+    pyapi.gil_release(gil)
+    return ptr
+
+
+def address_of(name: str) -> int:
+    """The address of the RightHandSide named ``module:qualname`` (its module imported if need be)."""
+    if name not in _RIGHT_HAND_SIDES:
+        _resolve(name)
+    return _RIGHT_HAND_SIDES[name].address
 
 
 @intrinsic
