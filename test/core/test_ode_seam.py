@@ -214,14 +214,15 @@ def test_a_right_hand_side_named_in_compiled_code_is_the_one_passed_from_python(
 
 def test_a_right_hand_side_must_compile_as_the_integrator_runs_it():
     """Called through its address, a right-hand side runs with its own compile options: the
-    integrator's (error_model="numpy": a division by zero gives inf; no reference counting)."""
+    integrator's error model (numpy's: a division by zero gives inf, as inlined into the loop)."""
     def f(t, y, a, b, c, dy):
         dy[0] = 1.0 / y[0]
 
-    with pytest.raises(TypeError, match="error_model='numpy' and _nrt=False"):
+    with pytest.raises(TypeError, match="error_model='numpy'"):
         RightHandSide(njit(f))
-    with pytest.raises(TypeError, match="error_model='numpy' and _nrt=False"):
-        RightHandSide(njit(error_model="numpy")(f))
+    with pytest.raises(TypeError, match="error_model='numpy'"):
+        RightHandSide(njit(error_model="python")(f))
+    assert RightHandSide(njit(error_model="numpy")(f)).name.endswith(f.__qualname__)
 
 
 def test_the_integrator_choices_are_one_list():

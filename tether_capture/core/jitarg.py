@@ -15,8 +15,9 @@ recompiled in every process), and a compiled caller that passes it cannot be cac
   own calling convention (the call a jitted function makes to another, through a pointer). It
   costs what a call costs: the right-hand side is not inlined into the stage loop (measured in
   benchmarks/bench_core.py, docs/performance.md). ``fn`` is compiled with
-  ``error_model="numpy"`` and without reference counting (``_nrt=False``), as it ran when it was
-  inlined into the integrator: a division by zero gives inf, and an allocation fails to compile.
+  ``error_model="numpy"``, as the integrator runs it (a division by zero gives inf), and, where
+  it calls nothing that allocates, without reference counting (``_nrt=False``: the flyby's
+  right-hand sides, which were inlined into the integrator's loop compiled so).
 - ``CompiledFunction(fn)``, any other signature (the searches' quantities): a numba type named
   after the function (module and qualified name) and the key of the module defining it (its
   syntax tree and those of the package modules it imports: core/_numba_cache.py), the same in
@@ -90,10 +91,8 @@ class RightHandSide(CompiledFunction):
     (one type for all of them: the integrator is compiled once)."""
 
     def __init__(self, fn):
-        options = getattr(fn, "targetoptions", {})
-        if options.get("error_model") != "numpy" or options.get("_nrt") is not False:
-            raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' and _nrt=False "
-                            "(as the integrator runs it)")
+        if getattr(fn, "targetoptions", {}).get("error_model") != "numpy":
+            raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' (as the integrator runs it)")
         super().__init__(fn)
         self.numba_type = RIGHT_HAND_SIDE
         self._address = None

@@ -108,7 +108,7 @@ def reeled_rhs(t, y, q, glx, glw, p, node_f, node_lambda):
     return out
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(cache=True, error_model="numpy")
 def reeled_rhs_into(t, y, packed, p, nodes, out):
     """``reeled_rhs`` into ``out`` with its data as the solver seam passes it: packed = [q, glx, glw]
     (q[RQ_GL] nodes each), p the flyby's kernel parameters, nodes = [node_f, node_lambda]."""
