@@ -190,16 +190,15 @@ def montecarlo_controlled():
 
 DEMO = "demo"     # compiled before the demo runs (make demo)
 SETUP = "setup"   # compiled by make setup, after the demo's
-# name: (function, group, lane). Paths that share compiled functions (the rigid right-hand
-# side's integrator and searches; the length law's) share a lane, so that two processes do not
-# compile the same function at once. The lanes are of about the same length: with an empty cache
-# (CPU s, load 12-18) demo 52, flyby summary 110, sizing 57, held tension 48, Monte Carlo rigid 3,
-# lumped 3, Monte Carlo controlled 31 (measured after the closed loop: in the first lane it comes
-# when the other lane has built the closed loop); length law 163, closed loop 103, elastic 42,
-# exact gravity 2 (without the reeled tether and the length law's tables, measured since only
-# against a cache that had them); three-body 39 (load 15-20). Lumped and exact gravity were measured
-# before they compiled an integrator of their own (the seam's compiled DOP853 for their right-hand
-# sides), which they now add.
+# name: (function, group, lane). Paths that share compiled functions (the flyby's searches; the
+# length law's) share a lane, so that two processes do not compile the same function at once;
+# the one integrator that every right-hand side runs on (core/jitarg.py's RightHandSide) is
+# needed by the first path of both (both build it at once: the one duplicate). The lanes are of
+# about the same length: with an empty cache (CPU s, AMD EPYC 2 cores, load 10-13) demo 32.9,
+# flyby summary 78.9, sizing 50.3, held tension 2.0, Monte Carlo rigid 2.5, lumped 3.3, three-body 0.9, Monte Carlo controlled 20.6
+# (191 in all); length law 108.4, its tables 3.0, closed loop 89.5, elastic 1.7, exact gravity
+# 6.8 (209). With an integrator specialised to each right-hand side (load 9-22) the same paths
+# took 50.2, 122.9, 53.5, 37.8, 2.4, 29.7, 26.8, 36.1 (359); 172.6, 3.0, 94.8, 42.2, 56.9 (370).
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
