@@ -207,7 +207,8 @@ def test_a_right_hand_side_named_in_compiled_code_is_the_one_passed_from_python(
     fb = paper_flyby("venus", 120.0, 0.16)
     p, (nf, nl), y0 = fb.params(), fb.nodes(), fb.initial_state()
     ts, ys, status = _integrate_rigid_by_name(fb.f_start, fb.f_end, y0, p, nf, nl)
-    ts2, ys2, _, status2, _ = dop853.integrate(K.RHS_RIGID, fb.f_start, fb.f_end, y0, p, nf, nl, 1e-9, 1e-9, 0.0, 100000)
+    ts2, ys2, _, status2, _ = dop853.integrate(K.RHS_RIGID, fb.f_start, fb.f_end, y0, p, nf, nl, 1e-9, 1e-9, 0.0,
+                                               100000)
     assert status == status2 == dop853.STATUS_OK and len(ts) > 10
     assert ts.tobytes() == ts2.tobytes() and ys.tobytes() == ys2.tobytes()
 

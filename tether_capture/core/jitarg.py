@@ -92,7 +92,8 @@ class RightHandSide(CompiledFunction):
 
     def __init__(self, fn):
         if getattr(fn, "targetoptions", {}).get("error_model") != "numpy":
-            raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' (as the integrator runs it)")
+            raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' "
+                            "(as the integrator runs it)")
         super().__init__(fn)
         self.numba_type = RIGHT_HAND_SIDE
         self._address = None
