@@ -1,20 +1,31 @@
-"""A compiled function as an argument of compiled code, that numba's cache can keep.
+"""Compiled functions as arguments of compiled code, that numba's cache can keep.
 
 The solver seam (core/ode.py) hands the integrator the model's right-hand side as an
-argument, so that one compiled DOP853 serves any model. numba specialises a function on
-the type of each argument; passed as is, a jitted function's type is its dispatcher
-object, which is different in every process, so an integrator compiled for it is never
-found in the cache again (measured, numba 0.68: recompiled in every process), and a
-compiled caller that passes it cannot be cached at all ("dynamic globals").
+argument. numba specialises a function on the type of each argument; passed as is, a jitted
+function's type is its dispatcher object, which is different in every process, so an
+integrator compiled for it is never found in the cache again (measured, numba 0.68:
+recompiled in every process), and a compiled caller that passes it cannot be cached at all
+("dynamic globals"). Two wrappers give it a type that is the same in every process:
 
-``CompiledFunction(fn)`` wraps the jitted ``fn`` in a numba type named after the function
-(module and qualified name) and the key of the module defining it (its syntax tree and those
-of the package modules it imports: core/_numba_cache.py): the same in every process until
-that module or one it depends on changes in more than comments, so the specialised integrator is
-cached like any other, and a compiled caller holding one as a global stays cacheable (the
-value carries no data: what is called is fixed by the type). In compiled code
-``call(fun, t, y, a, b, c, out)`` calls it; numba inlines the function where it is ``inline="always"``,
-so passing the right-hand side in costs nothing against calling it by name.
+- ``RightHandSide(fn)``, a model's right-hand side ``fn(t, y, a, b, c, out)`` (``RHS_SIGNATURE``:
+  float64 and five contiguous float64 vectors): passed as the address of its compiled code,
+  with one numba type for every right-hand side, so that the integrator (core/dop853.py) and
+  the compiled loops around it are compiled once for all models instead of once per model. In
+  compiled code ``call(fun, t, y, a, b, c, out)`` calls it through that address, with numba's
+  own calling convention (the call a jitted function makes to another, through a pointer). It
+  costs what a call costs: the right-hand side is not inlined into the stage loop (measured in
+  benchmarks/bench_core.py, docs/performance.md). ``fn`` is compiled with
+  ``error_model="numpy"``, as the integrator runs it (a division by zero gives inf), and, where
+  it calls nothing that allocates, without reference counting (``_nrt=False``: the flyby's
+  right-hand sides, which were inlined into the integrator's loop compiled so).
+- ``CompiledFunction(fn)``, any other signature (the searches' quantities): a numba type named
+  after the function (module and qualified name) and the key of the module defining it (its
+  syntax tree and those of the package modules it imports: core/_numba_cache.py), the same in
+  every process until that module or one it depends on changes in more than comments. The
+  caller is specialised to it and ``call_quantity(fun, q, t, y, a, b, c)`` inlines it where it is
+  ``inline="always"``, so passing it in costs nothing against calling it by name. A compiled
+  caller holding one as a global stays cacheable (the value carries no data: what is called is
+  fixed by the type).
 """
 from __future__ import annotations
 
@@ -26,10 +37,11 @@ import warnings
 from pathlib import Path
 
 from numba import types
+from numba.core import cgutils
 from numba.core.dispatcher import Dispatcher
-from numba.core.errors import NumbaIRAssumptionWarning
+from numba.core.errors import NumbaIRAssumptionWarning, TypingError
 from numba.core.imputils import lower_constant
-from numba.extending import NativeValue, models, overload, register_model, typeof_impl, unbox
+from numba.extending import NativeValue, intrinsic, models, overload, register_model, typeof_impl, unbox
 
 
 class CompiledFunction:
@@ -58,7 +70,53 @@ class CompiledFunction:
         return f"CompiledFunction({self.name})"
 
 
+# t, y, a, b, c, out: what every right-hand side takes (core/ode.py)
+RHS_ARGUMENTS = (types.float64,) + (types.Array(types.float64, 1, "C"),) * 5
+RHS_SIGNATURE = types.none(*RHS_ARGUMENTS)
+
+
+class RightHandSideType(types.Type):
+    """numba type of every RightHandSide: the address of compiled code with RHS_SIGNATURE (not a
+    types.Opaque: numba lowers an Opaque constant as a null pointer before any lower_constant)."""
+
+    def __init__(self):
+        super().__init__(name="RightHandSide")
+
+
+RIGHT_HAND_SIDE = RightHandSideType()
+
+
+class RightHandSide(CompiledFunction):
+    """A model's right-hand side, passed to compiled code as the address of its compiled code
+    (one type for all of them: the integrator is compiled once)."""
+
+    def __init__(self, fn):
+        if getattr(fn, "targetoptions", {}).get("error_model") != "numpy":
+            raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' "
+                            "(as the integrator runs it)")
+        super().__init__(fn)
+        self.numba_type = RIGHT_HAND_SIDE
+        self._address = None
+        _RIGHT_HAND_SIDES[self.name] = self
+
+    def compile_result(self):
+        """numba's compilation of the function for RHS_SIGNATURE (from the cache if it is there)."""
+        return self.fn.get_compile_result(RHS_SIGNATURE)
+
+    @property
+    def address(self) -> int:
+        """The address of the compiled function (numba's calling convention), compiled at first use."""
+        if self._address is None:
+            cres = self.compile_result()
+            self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+        return self._address
+
+    def __repr__(self):
+        return f"RightHandSide({self.name})"
+
+
 _LIVE: dict = {}
+_RIGHT_HAND_SIDES: dict = {}
 
 
 def _source_digest(py_func) -> str:
@@ -124,10 +182,77 @@ def _unbox(typ, obj, c):
     return NativeValue(c.context.get_dummy_value())
 
 
+register_model(RightHandSideType)(models.OpaqueModel)
+
+
+@unbox(RightHandSideType)
+def _unbox_address(typ, obj, c):
+    """A RightHandSide from Python: its ``address`` (compiling the function at first use)."""
+    addr = c.pyapi.object_getattr_string(obj, "address")
+    failed = cgutils.is_null(c.builder, addr)
+    ptr = cgutils.alloca_once_value(c.builder, cgutils.voidptr_t(None))
+    with c.builder.if_then(c.builder.not_(failed), likely=True):
+        c.builder.store(c.pyapi.long_as_voidptr(addr), ptr)
+        c.pyapi.decref(addr)
+    return NativeValue(c.builder.load(ptr), is_error=failed)
+
+
+@lower_constant(RightHandSideType)
+def _address_constant(context, builder, ty, pyval):
+    """A RightHandSide named in compiled code: its address asked of ``address_of`` by name where the
+    name is used (a call into Python under the GIL, about a microsecond), so that the compiled
+    code holds no address of this process and stays cacheable."""
+    pyapi = context.get_python_api(builder)
+    gil = pyapi.gil_ensure()
+    module = pyapi.import_module(context.insert_const_string(builder.module, __name__))
+    lookup = pyapi.object_getattr_string(module, "address_of")
+    name = pyapi.string_from_string(context.insert_const_string(builder.module, pyval.name))
+    addr = pyapi.call_function_objargs(lookup, (name,))
+    for obj in (name, lookup, module):
+        pyapi.decref(obj)
+    failed = cgutils.is_null(builder, addr)
+    with builder.if_then(failed, likely=False):
+        pyapi.gil_release(gil)
+        context.call_conv.return_exc(builder)
+    ptr = pyapi.long_as_voidptr(addr)
+    pyapi.decref(addr)
+    pyapi.gil_release(gil)
+    return ptr
+
+
+def address_of(name: str) -> int:
+    """The address of the RightHandSide named ``module:qualname`` (its module imported if need be)."""
+    if name not in _RIGHT_HAND_SIDES:
+        _resolve(name)
+    return _RIGHT_HAND_SIDES[name].address
+
+
+@intrinsic
+def _call_address(typingctx, fun, t, y, a, b, c, out):
+    """``fun(t, y, a, b, c, out)`` through the address ``fun`` holds (numba's calling convention;
+    an exception raised in it propagates)."""
+    if not isinstance(fun, RightHandSideType):
+        return None
+    given = (t, y, a, b, c, out)
+    if any(typingctx.can_convert(have, want) is None for have, want in zip(given, RHS_ARGUMENTS)):
+        raise TypingError(f"a right-hand side takes {RHS_SIGNATURE.args}, not {given}")
+
+    def codegen(context, builder, sig, args):
+        vals = [context.cast(builder, v, have, want) for v, have, want in zip(args[1:], sig.args[1:], RHS_ARGUMENTS)]
+        fnty = context.call_conv.get_function_type(types.none, RHS_ARGUMENTS)
+        status, _ = context.call_conv.call_function(builder, builder.bitcast(args[0], fnty.as_pointer()), types.none,
+                                                    RHS_ARGUMENTS, vals)
+        with cgutils.if_unlikely(builder, status.is_error):
+            context.call_conv.return_status_propagate(builder, status)
+        return context.get_dummy_value()
+
+    return types.none(fun, *given), codegen
+
+
 def call(fun, t, y, a, b, c, out):
-    """``fun(t, y, a, b, c, out)`` for a CompiledFunction (the integrator's right-hand side
-    signature: state, three data arguments, the derivative written into ``out``), in compiled
-    code and in Python."""
+    """``fun(t, y, a, b, c, out)`` for a RightHandSide (the integrator's right-hand side
+    signature: state, three data arguments, the derivative written into ``out``: through its
+    address) or a CompiledFunction (inlined), in compiled code and in Python."""
     return fun(t, y, a, b, c, out)
 
 
@@ -144,10 +269,17 @@ def call_quantity(fun, q, t, y, a, b, c):
 warnings.filterwarnings("ignore", message=r"variable '.*impl.*' is not in scope", category=NumbaIRAssumptionWarning)
 
 
+def _through_address(fun, t, y, a, b, c, out):
+    return _call_address(fun, t, y, a, b, c, out)
+
+
 def _inline_caller(params: str):
-    """The typer of a ``call``-like function with these parameters (after ``fun``): its
-    implementation calls ``fun``'s jitted function with them (inlined)."""
+    """The typer of a ``call``-like function with these parameters (after ``fun``): for a
+    RightHandSide the call through its address, else an implementation that calls ``fun``'s
+    jitted function with them (inlined)."""
     def implementation(fun):
+        if isinstance(fun, RightHandSideType) and params == "t, y, a, b, c, out":
+            return _through_address
         if not isinstance(fun, CompiledFunctionType):
             return None
         # the function as a global of the implementation, not a closure variable: numba's inliner
