@@ -48,7 +48,7 @@ def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
     state = stepper.state()
     states = [state] if keep_states else []
     while not stepper.done:
-        if not stepper.released and monitor.update(state.true_anomaly, state.payload.eccentricity):
+        if not stepper.released and monitor.update(state.true_anomaly, state.payload.eccentricity, state.step):
             steps.offer_release(state.step, (MONITOR,))
         else:
             steps.offer_ack(MONITOR, state.step)
@@ -57,8 +57,9 @@ def run_in_core(scen: Scenario, keep_states: bool = False) -> RunResult:
             if seen is None:
                 steps.drop_measurement()
             else:
-                steps.offer_tension(seen.step, law.decide(seen.true_anomaly, seen.nondimensional,
-                                                          commanded_length_ratio(profile, state.true_anomaly)).tension)
+                # the length command as the length_profile node publishes it, the law on the published fields
+                l_c = commanded_length_ratio(profile, state.true_anomaly) * scen["tether_length_m"]
+                steps.offer_tension(seen.step, law.command(seen, l_c).tension)
         state = steps.advance(steps.tension())
         if keep_states:
             states.append(state)

@@ -50,7 +50,8 @@ NODE_PARAMETERS = {
                                  "start_paused") + ACTUATOR + ("faults", "sensor", "noise_seed"),
     "tether_controller": _SYSTEM + ("controller_law", "k1", "k2", "tension_min_n", "tension_max_n", "sensor"),
     "length_profile": ("planet", "asymptote_margin_deg", "step_s", "tether_length_m", "length_profile"),
-    "release_monitor": ("release_policy", "capture_eccentricity", "release_true_anomaly_deg"),
+    "release_monitor": ("release_policy", "capture_eccentricity", "release_true_anomaly_deg", "release_e2_noise",
+                        "noise_seed"),
 }
 # Parameters a node accepts changes of while it runs (the others are read-only).
 LIVE_PARAMETERS = {"tether_controller": ("k1", "k2", "tension_min_n", "tension_max_n")}
@@ -223,7 +224,7 @@ def make_release_monitor(scen: Scenario):
     """The release policy (core/release.py) the release_monitor node and the in-core runner apply."""
     from .core.release import ReleaseMonitor
     return ReleaseMonitor(scen["release_policy"], scen["capture_eccentricity"],
-                          math.radians(scen["release_true_anomaly_deg"]))
+                          math.radians(scen["release_true_anomaly_deg"]), scen["release_e2_noise"], scen["noise_seed"])
 
 
 def make_tension_law(scen, params):
@@ -277,7 +278,7 @@ def make_sensor(scen):
     the truth)."""
     from .core.sensor import SensorModel
     values = scen.get("sensor")
-    return SensorModel(values) if values else None
+    return SensorModel(values, scen.flyby(initial=False).params()) if values else None
 
 
 def commanded_length_ratio(scen_profile, f: float) -> float:

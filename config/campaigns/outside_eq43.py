@@ -3,7 +3,8 @@ the eq-43 law of "The controller's recipe" computed from the message fields, cla
 
 The campaign starts it per sample as ``python outside_eq43.py --ros-args -r __ns:=NS
 -r /clock:=NS/clock --params-file SAMPLE.yaml`` (k1, k2 and the clamps come from the sample's
-scenario) and stops it with SIGINT. It imports rclpy and the message package only.
+scenario; with a sensor model also ``-r tether_state:=tether_state/measured``, the states the
+controller reads) and stops it with SIGINT. It imports rclpy and the message package only.
 """
 import sys
 
@@ -42,6 +43,7 @@ class Eq43Controller(Node):
         if k not in self.states or k not in self.lengths:
             return
         m, lc = self.states.pop(k), self.lengths.pop(k)
+        # the recipe's three lines, in its order (IEEE doubles): the built-in controller's bits
         L = m.nominal_length
         u = self.k1 * (m.length - lc) / L + self.k2 * m.length_rate / (L * m.true_anomaly_rate)
         t = m.zero_acceleration_tension + m.tension_per_unit_u * u

@@ -13,10 +13,9 @@ base:
   # 2-core machine's wall time). The actuator's white noise is drawn per step: 2 N a 5-s step.
   step_s: 5.0
 # config/montecarlo/table4_case1_controlled.yaml's dispersions, each onto the scenario entry of
-# the same name and unit, with two differences: the cutter's delay after the monitor's decision
-# is a delay (the normal of sigma 10 s truncated at 0: a suite's cutter cannot fire before the
-# decision), and release_e2_noise is left out (the release monitor reads the truth; the sensor
-# model sits between the truth and the controller).
+# the same name and unit, with one difference: the cutter's release time is a delay after the
+# monitor's decision (the normal of sigma 10 s truncated at 0: a cutter cannot fire before its
+# command; docs/campaigns.md).
 dispersions:
   theta0_deg: {dist: normal, sigma: 1.0}
   theta_rate0_deg_s: {dist: normal, sigma: 0.005}
@@ -24,6 +23,8 @@ dispersions:
   tension_bias_n: {dist: normal, sigma: 0.5}
   tension_noise_n: {dist: normal, sigma: 2.0}
   tension_lag_s: {dist: normal, mean: 1.0, sigma: 0.3, limits: [0.0, null]}
+  # the release monitor's e2 estimate from navigation (per sample of e2)
+  release_e2_noise: {dist: normal, sigma: 1.0e-5}
 samples: 200
 seed: 1
 chunk: 5

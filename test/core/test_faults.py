@@ -144,7 +144,7 @@ def test_actuator_entries_give_the_monte_carlo_closed_loop_sample():
     law = make_tension_law(scen, st.p)
     noise = 0.01 * np.random.default_rng(11).standard_normal(st.n_steps)
     r = fly_sampled(fb, law, make_release_monitor(scen), STEP, scen.length_profile(fb), scen["rtol"], scen["atol"],
-                    A.vector(-0.02, A.lag_alpha(STEP, 5.0)), noise, None, delay_steps(2 * STEP, STEP))
+                    A.vector(-0.02, A.lag_alpha(STEP, 5.0)), noise, delay_steps(2 * STEP, STEP))
     assert run.release is not None and r.release == run.release.step
     plain = run_in_core(case1(), keep_states=True)
     assert run.release.step >= plain.release.step + 2 and run.states[5] != plain.states[5]
@@ -152,6 +152,25 @@ def test_actuator_entries_give_the_monte_carlo_closed_loop_sample():
         s = run.states[k]
         assert float(r.e2[k]) == pytest.approx(s.payload.eccentricity, rel=1e-12, abs=1e-15), k
         assert float(r.tension_cm[k]) == pytest.approx(s.tension_cm, rel=1e-10), k
+
+
+def test_the_release_monitors_e2_noise_is_the_same_draw_in_core_and_in_the_compiled_loop(nominal):
+    """release_e2_noise moves the monitor's decision (it reads e2 plus a normal draw per step from
+    noise_seed): the in-core runner and the Monte Carlo's compiled loop decide on the same step."""
+    scen = case1(release_e2_noise=2e-4, noise_seed=7)
+    run = run_in_core(scen, keep_states=True)
+    st = make_stepper(scen)
+    r = fly_sampled(st.flyby, make_tension_law(scen, st.p), make_release_monitor(scen), STEP,
+                    scen.length_profile(st.flyby), scen["rtol"], scen["atol"])
+    assert run.release is not None and r.release == run.release.step
+    assert run.release.step != nominal.release.step          # the estimate, not e2, decided
+    # the draw of step k is the k-th of the seed's sequence, however the steps are fed
+    whole = make_release_monitor(scen).estimate_noise(300)
+    fed = make_release_monitor(scen)
+    assert np.array_equal(fed.estimate_noise(5), whole[:5]) and np.array_equal(fed.estimate_noise(300), whole)
+    assert np.array_equal(make_release_monitor(case1(release_e2_noise=2e-4, noise_seed=8)).estimate_noise(5) == whole[:5],
+                          np.zeros(5, bool))
+    assert not make_release_monitor(case1()).estimate_noise(5).any()
 
 
 def test_zero_sensor_model_is_the_truth_bit_for_bit(nominal):

@@ -1,6 +1,6 @@
 """Campaigns through the node suite: a sample is a `tether-capture run`, an outside controller in
-another process flying the same law gives the built-in's results, faults are named, bad input is
-one line. Cheap: Table 4 case 1 at 10-s steps (1128 steps a sample; it captures at these steps too)."""
+another process flying the same law gives the built-in's results bit for bit, faults are named,
+bad input is one line. Cheap: Table 4 case 1 at 10-s steps (1128 steps a sample; it captures at these steps too)."""
 import json
 import math
 
@@ -56,9 +56,20 @@ def test_an_undispersed_sample_is_the_run_and_the_monte_carlos_sample(tmp_path, 
         assert row[key] == pytest.approx(mc[key], rel=1e-12), key
 
 
-def test_an_outside_controller_flying_the_same_law_gives_the_builtins_samples(tmp_path, capsys):
+def test_an_outside_controller_from_the_recipe_gives_the_builtins_samples_bit_for_bit(tmp_path, capsys):
+    """Dispersed samples with a fault, actuator noise, a sensor model and the release monitor's e2
+    noise: the outside controller (docs/interfaces.md's recipe, in another process) sends the
+    built-in's tensions bit for bit, so every paired difference is exactly 0.0."""
+    values = yaml.safe_load((SCENARIOS / "table4_case1.yaml").read_text())
+    values["/**"]["ros__parameters"]["sensor"] = {"angle_noise_rad": 1e-4, "angle_rate_noise_rad_s": 1e-7,
+                                                  "length_noise_m": 0.5, "length_rate_noise_m_s": 1e-3}
+    scen_file = tmp_path / "case1_sensed.yaml"
+    scen_file.write_text(yaml.safe_dump(values))
+    dispersions = {"theta0_deg": {"sigma": 1.0}, "tension_bias_n": {"sigma": 0.5}, "tension_noise_n": {"sigma": 2.0},
+                   "release_time_s": {"sigma": 10.0, "limits": [0.0, None]}, "release_e2_noise": {"sigma": 1e-5}}
     path = tmp_path / "pair.yaml"
-    path.write_text(yaml.safe_dump(campaign(samples=2, dispersions={"theta0_deg": {"sigma": 1.0}},
+    path.write_text(yaml.safe_dump(campaign(base=dict(BASE, scenario=str(scen_file)), samples=3, dispersions=dispersions,
+                                            faults=[{"kind": "tension_bias", "at_s": 3000.0, "bias_n": 0.3}],
                                             controllers=["builtin", OUTSIDE], bags=1, max_bags=1)))
     out_dir = tmp_path / "out"
     code = cli.main(["campaign", str(path), "--out", str(out_dir), "--no-progress", "--json"])
@@ -66,29 +77,39 @@ def test_an_outside_controller_flying_the_same_law_gives_the_builtins_samples(tm
     assert code == 0, obj
     pair = obj["paired"]
     assert pair["release_step_differs"] == 0 and pair["verdict_differs"] == []
-    d = pair["differences"]
-    # the same law from the message fields: the same numbers to rounding (eq 43 evaluated in another order)
-    assert d["e2_release"]["max_abs"] <= 1e-12
-    assert d["release_time_s"]["max_abs"] == 0.0
-    assert d["tension_max_n"]["max_abs"] <= 1e-9 * obj["scorecards"]["builtin"]["tension_max_n"]["max"]
-    assert d["reel_rate_j_m_s"]["max_abs"] <= 1e-9
-    for name in ("builtin", "outside"):
-        card = obj["scorecards"][name]
-        assert card["samples"] == 2
-        assert card["captured_ci95"] == M.wilson_interval(card["captured"], 2)
-    # the different draws: two different samples, both controllers on the same ones
+    for name, d in pair["differences"].items():
+        assert d["one_side_only"] == 0 and d["zero_pairs"] == d["pairs"], (name, d)
+        assert d["pairs"] == 0 or d["max_abs"] == 0.0, (name, d)
     a = np.genfromtxt(out_dir / "samples_builtin.csv", delimiter=",", names=True)
     b = np.genfromtxt(out_dir / "samples_outside.csv", delimiter=",", names=True)
-    assert len(set(a["x_theta0_deg"])) == 2 and np.array_equal(a["x_theta0_deg"], b["x_theta0_deg"])
-    # the worst sample of each kept as a bag that replay opens and agrees with
+    for k in C.FIELDS:
+        if k != "wall_s":
+            assert np.array_equal(a[k], b[k], equal_nan=True), k
+    assert np.nansum(a["released"]) >= 1, "a release to compare"
+    assert a["fired_tension_bias"] == pytest.approx([3000.0] * 3, abs=10.0)
+    # three different draws, both controllers on the same ones
+    assert len(set(a["x_theta0_deg"])) == 3
+    for name in ("builtin", "outside"):
+        card = obj["scorecards"][name]
+        assert card["samples"] == 3
+        assert card["captured_ci95"] == M.wilson_interval(card["captured"], 3)
+    # the worst sample of each flown again into a bag: the table's run again
+    assert [k["same_as_table"] for k in obj["bags"]] == [True, True]
+    for f in obj["files"]["figures"]:
+        assert f.endswith(".png") and (out_dir / f.split("/")[-1]).stat().st_size > 0
+
+
+def test_the_worst_samples_bag_opens_in_replay_and_bag_plot(tmp_path, capsys):
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump(campaign(controllers=["builtin", OUTSIDE], bags=1, max_bags=1)))
+    assert cli.main(["campaign", str(path), "--out", str(tmp_path / "out"), "--no-progress", "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
     assert [k["same_as_table"] for k in obj["bags"]] == [True, True]
     for kept in obj["bags"]:
         assert cli.main(["replay", kept["bag"], "--no-progress", "--json"]) == 0
         assert json.loads(capsys.readouterr().out)["identical_within_tolerance"]
     assert cli.main(["bag", "plot", obj["bags"][-1]["bag"], "--out", str(tmp_path / "plot"), "--json"]) == 0
     assert all(f.endswith(".png") for f in json.loads(capsys.readouterr().out)["figures"])
-    for f in obj["files"]["figures"]:
-        assert f.endswith(".png") and (out_dir / f.split("/")[-1]).stat().st_size > 0
 
 
 def test_a_rerun_resumes_from_the_chunks_on_disk(tmp_path):
@@ -126,6 +147,7 @@ def test_a_fault_changes_the_outcome_and_is_named_in_the_scorecard(fault):
     ({"start_timeout_s": 0.0}, "start_timeout_s"),
     ({"faults": [{"kind": "no_such_fault", "at_s": 1.0}]}, "faults"),
     ({"dispersions": {"v_inf_km_s": {"sigma": 0.1}}}, "dispersions.v_inf_km_s"),
+    ({"dispersions": {"release_time_s": {"sigma": 10.0}}}, "dispersions.release_time_s"),
 ])
 def test_bad_campaign_files_are_one_line_naming_the_key(tmp_path, capsys, change, named):
     path = tmp_path / "bad.yaml"

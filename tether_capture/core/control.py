@@ -33,7 +33,18 @@ class LengthRateLaw(TensionLaw):
 
     def __init__(self, params: np.ndarray, k1: float, k2: float, tension_min: float, tension_max: float):
         super().__init__(params, tension_min, tension_max)
-        K.set_length_law(self.p, errors.positive("k1", k1), errors.positive("k2", k2))
+        self.k1 = float(errors.positive("k1", k1))
+        self.k2 = float(errors.positive("k2", k2))
+        K.set_length_law(self.p, self.k1, self.k2)
+
+    def published_tension(self, s, length_command: float) -> float:
+        """Eq (43) in SI terms on the published fields, in the order docs/interfaces.md's recipe
+        writes it (IEEE doubles, left to right): a controller written from the recipe sends these
+        bits. u0 N_u is the state's zero_acceleration_tension, N_u its tension_per_unit_u; lambda -
+        lambda_c = (l - l_c) / L and lambda' = (dl/dt) / (L df/dt)."""
+        L = s.nominal_length
+        u = self.k1 * (s.length - length_command) / L + self.k2 * s.length_rate / (L * s.true_anomaly_rate)
+        return s.zero_acceleration_tension + s.tension_per_unit_u * u
 
 
 # --- the closed loop integrated between the commanded length's nodes ----------------------

@@ -25,9 +25,14 @@ time after the monitor's decision (``release.delay_steps``). Compiled code
 A tension law is a ``TensionLaw``: a compiled kernel ``kernel(q, f, y, p, g, lc)`` returning the
 unclamped tension in N on the state (f, y) for the commanded length ratio ``lc[0]`` (``q`` unused:
 ``jitarg.call_quantity`` calls it), the model's parameter vector ``p`` (the law's own copy) and
-the law's gains ``g``, and the clamp. ``decide`` evaluates the kernel on a sampled state, so the controller
-node, the in-core runner and the compiled loop apply the same operations. The laws are named in
-core/laws.py (the scenario's ``controller_law``).
+the law's gains ``g``, and the clamp. ``command`` answers a published state (the controller node
+and the in-core runner: one call, so the two send the same bits): ``published_tension``, the
+kernel on the state the message carries unless the law states its tension as a formula of the
+published fields (eq 43: docs/interfaces.md's recipe, which an outside controller follows to
+the bit). ``decide`` evaluates the kernel on a nondimensional state, as the compiled loop does;
+for eq (43) the two forms round differently (by about 1e-16 of the tension), which the Monte
+Carlo's agreement with the suite allows for. The laws are named in core/laws.py (the scenario's
+``controller_law``).
 """
 from __future__ import annotations
 
@@ -42,6 +47,7 @@ from . import actuator as A
 from .actuator import actuate
 from .conic import true_anomaly_at
 from .jitarg import CompiledFunction, call_quantity
+from .sensor import nondimensional_of
 
 MAX_STEPS_PER_INTERVAL = 100_000
 RELEASE_LOOKAHEAD_STEPS = 32
@@ -84,10 +90,27 @@ class TensionLaw:
 
     def decide(self, true_anomaly: float, state: np.ndarray, length_ratio_c: float) -> TensionDecision:
         """The clamped tension (N) on the state (true anomaly, nondimensional state) for the
-        commanded length lambda_c = l_c / L."""
+        commanded length lambda_c = l_c / L: the kernel, as the compiled loop evaluates it."""
         self._lc[0] = length_ratio_c
         y = np.asarray(state, dtype=float)
-        t = float(self.kernel.fn(0, true_anomaly, y, self.p, self.gains, self._lc))
+        return self.clamp(float(self.kernel.fn(0, true_anomaly, y, self.p, self.gains, self._lc)))
+
+    def command(self, s, length_command: float) -> TensionDecision:
+        """The clamped tension (N) answering the published state ``s`` (a TetherState message or a
+        core StepState: SI fields) for the commanded length ``length_command`` (m): what the
+        controller node and the in-core runner send. ``published_tension`` gives the law's tension."""
+        return self.clamp(self.published_tension(s, length_command))
+
+    def published_tension(self, s, length_command: float) -> float:
+        """The unclamped tension (N) on a published state: the kernel on the state the message
+        carries (core.sensor.nondimensional_of), lambda_c = l_c / L. A law whose tension is a
+        formula of the published fields overrides this with it (LengthRateLaw)."""
+        self._lc[0] = length_command / s.nominal_length
+        y = nondimensional_of(s)
+        return float(self.kernel.fn(0, s.true_anomaly, y, self.p, self.gains, self._lc))
+
+    def clamp(self, t: float) -> TensionDecision:
+        """``t`` (N) clamped to [tension_min, tension_max]; a tension that is not finite is the floor."""
         if not math.isfinite(t):
             return TensionDecision(self.tension_min, t, True)
         clamped = min(max(t, self.tension_min), self.tension_max)
@@ -246,10 +269,10 @@ class SampledRun:
 
 
 def fly_sampled(flyby, law: TensionLaw, monitor, step_s: float, profile, rtol: float, atol: float,
-                act=None, noise=None, seen_noise=None, delay_steps: int = 0) -> SampledRun:
+                act=None, noise=None, delay_steps: int = 0) -> SampledRun:
     """``flyby`` flown by ``law`` in steps of ``step_s`` (the compiled loop, ``run_steps``) until
-    ``monitor`` (a core.release.ReleaseMonitor) fires on the e2 samples (plus ``seen_noise``, a
-    noisy estimate), the cut ``delay_steps`` after it; ``profile`` = (node anomalies, node l_c/L)
+    ``monitor`` (a core.release.ReleaseMonitor) fires on the e2 samples (its estimate: e2 plus its
+    noise, ``estimate_noise``), the cut ``delay_steps`` after it; ``profile`` = (node anomalies, node l_c/L)
     (Scenario.length_profile); the actuator's vector ``act`` (core/actuator.py; None: none) and its
     noise (N per step) between the law and the hold."""
     t_start, duration, n = step_timing(flyby, step_s)
@@ -261,7 +284,7 @@ def fly_sampled(flyby, law: TensionLaw, monitor, step_s: float, profile, rtol: f
     prof_f, prof_l = (np.asarray(a, dtype=float) for a in profile)
     noise = np.zeros(n) if noise is None else noise
     act = A.vector() if act is None else act
-    seen_noise = np.zeros(n + 1) if seen_noise is None else seen_noise
+    seen_noise = monitor.estimate_noise(n + 1)     # what the compiled loop's early stop adds, as the monitor does
     e2 = np.full(n + 1, np.nan)
     tcm = np.full(n + 1, np.nan)
     length = np.full(n + 1, np.nan)
@@ -283,7 +306,7 @@ def fly_sampled(flyby, law: TensionLaw, monitor, step_s: float, profile, rtol: f
     fed = max(0, done - 2) if by_threshold else 0
     while fired is None:
         for k in range(fed, done + 1):
-            if monitor.update(float(fs[k]), float(e2[k] + seen_noise[k])):
+            if monitor.update(float(fs[k]), float(e2[k]), k):
                 fired = k
                 break
         fed = done + 1

@@ -224,7 +224,10 @@ SCENARIO = _table(
       description="actuator: the most tension it delivers (0: no limit beyond the law's clamp)"),
     F("release_time_s", 0.0, 0.0, 3600.0, unit="s",
       description="the cut this long after the release monitor's decision (whole steps)"),
-    F("noise_seed", 1, 0, 2**63 - 1, kind=int, description="seed of the actuator's and the sensor's noise"),
+    F("release_e2_noise", 0.0, 0.0, 1.0,
+      description="the release monitor's e2 estimate: standard deviation of its noise per step (0: e2 itself)"),
+    F("noise_seed", 1, 0, 2**63 - 1, kind=int,
+      description="seed of the actuator's noise, the clock jitter and the release monitor's e2 estimate noise"),
     Entry("faults", "faults", "", description="faults injected into the run (docs/scenarios.md): a list of "
                                               "{kind, a trigger, its value}"),
     Entry("sensor", "sensor", "", description="the sensor model between the truth and the controller "

@@ -9,7 +9,10 @@ bias added; or None when the measurement of step k is lost. Every step draws the
 (six normals and one uniform) whether or not they are used, so a run's draws do not depend on
 its drops. With zero noise, bias and delay the measured state carries the true values as they
 are (x + 0.0 is x): the controller then flies the truth bit for bit. A perturbed state's
-nondimensional state (what the law reads) is computed from its measured SI values.
+nondimensional state and its ``zero_acceleration_tension`` (what the law reads besides the
+measured values: eq (15) without the tension, u0 N_u) are computed from its measured values, as
+the stepper computes them from the true ones (core.kernels.snapshot); N_u
+(``tension_per_unit_u``) depends on the true anomaly alone and is the state's.
 
 A lost measurement never reaches the controller, so step k gets no command: the lockstep
 coordinator is told of the drop (``Lockstep.drop_measurement``) and integrates the step on the
@@ -23,6 +26,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from . import kernels as K
+
 
 def nondimensional_of(s) -> np.ndarray:
     """(theta, theta', phi, phi', lambda, lambda') of a published state (a core StepState or its
@@ -33,10 +38,12 @@ def nondimensional_of(s) -> np.ndarray:
 
 
 class SensorModel:
-    """The measurement of each state (``values``: a checked ``sensor:`` mapping)."""
+    """The measurement of each state (``values``: a checked ``sensor:`` mapping; ``params``: the
+    model's parameter vector, for the measured state's zero-acceleration tension)."""
 
-    def __init__(self, values: dict):
+    def __init__(self, values: dict, params: np.ndarray):
         self.v = dict(values)
+        self.p = np.array(params, dtype=float)
         self.rng = np.random.default_rng(self.v["seed"])
         self.history: deque = deque(maxlen=self.v["delay_steps"] + 1)
         self.dropped = 0
@@ -65,5 +72,7 @@ class SensorModel:
         if d_th == d_thr == d_ph == d_phr == d_l == d_lr == 0.0:
             return m
         # the law's state from the measured values, as a controller reading the message computes
-        # it (ros/convert.py): the in-core runner and the suite agree
-        return replace(m, nondimensional=tuple(float(x) for x in nondimensional_of(m)))
+        # it (ros/convert.py), and u0 N_u on it: the in-core runner and the suite agree
+        y = nondimensional_of(m)
+        t0 = float(K.length_acceleration_free(m.true_anomaly, y, self.p)) * m.tension_per_unit_u
+        return replace(m, zero_acceleration_tension=t0, nondimensional=tuple(float(x) for x in y))

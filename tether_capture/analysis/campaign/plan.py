@@ -117,6 +117,13 @@ def campaign_from_dict(raw, source: str = "<dict>", source_dir: Path | None = No
         if name not in flown and name != "strength_pa":
             raise InputError(f"dispersions.{name}", raw["dispersions"][name],
                              "a dispersion the node suite flies: one of " + ", ".join(sorted(flown) + ["strength_pa"]))
+    d = study.dispersions.get("release_time_s")
+    if d is not None and d.lowest < 0.0:
+        # the suite's cutter fires release_time_s after the monitor's decision: an actuator cannot fire
+        # before its command, so the campaign's release timing error is a delay (an early cut is a
+        # release threshold of its own, not a timing error)
+        raise InputError("dispersions.release_time_s", raw["dispersions"]["release_time_s"],
+                         "a delay >= 0 s after the monitor's decision (limits: [0, null] for a normal)")
     c = Campaign(study, controllers, tuple(faults), kept["bags"], kept["max_bags"], kept["start_timeout_s"], source)
     sample_scenario(c, None)     # the base with the faults is a scenario (the one schema checks it)
     return c

@@ -16,6 +16,7 @@ import yaml
 
 from ...core import InputError
 from ...core.schema import FAULT_KINDS
+from ...topics import TOPIC_STATE, TOPIC_STATE_MEASURED
 from ..montecarlo import PARAMETERS, draw
 from .plan import PYTHON, Campaign, Controller, break_load, sample_scenario
 
@@ -90,12 +91,15 @@ class OutsideController:
     """An outside controller's process for one sample: started in the sample's namespace, matched
     (its tension_command publisher in the graph), stopped (SIGINT, then SIGKILL) and reaped."""
 
-    def __init__(self, controller: Controller, namespace: str, params_file: str, timeout_s: float):
+    def __init__(self, controller: Controller, namespace: str, params_file: str, timeout_s: float,
+                 measured: bool = False):
         self.controller = controller
         self.timeout_s = timeout_s
         cmd = [sys.executable if a == PYTHON else a for a in controller.command]
-        cmd += ["--ros-args", "-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock",
-                "--params-file", params_file]
+        cmd += ["--ros-args", "-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
+        if measured:     # with a sensor model the controller reads the measured states (docs/interfaces.md)
+            cmd += ["-r", f"{TOPIC_STATE}:={TOPIC_STATE_MEASURED}"]
+        cmd += ["--params-file", params_file]
         self.log = tempfile.TemporaryFile("w+")
         try:
             self.proc = subprocess.Popen(cmd, cwd=controller.cwd, stdin=subprocess.DEVNULL, stdout=self.log,
@@ -159,7 +163,7 @@ def run_sample(c: Campaign, index: int, controller: Controller, *, extra_nodes=(
     outside = None
     try:
         if not controller.builtin:
-            outside = OutsideController(controller, ns, tmp.name, c.start_timeout_s)
+            outside = OutsideController(controller, ns, tmp.name, c.start_timeout_s, bool(scen["sensor"]))
         result = run_suite(scen, params_file=tmp.name, builtin_controller=controller.builtin, keep_states=True,
                            namespace=ns, extra_nodes=extra_nodes,
                            start_timeout_s=c.start_timeout_s + 30.0 if outside else None,

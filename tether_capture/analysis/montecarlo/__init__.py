@@ -41,7 +41,7 @@ import importlib
 # scipy or the compiled core are imported, so a refusal answers at once.
 _WHERE = {
     **dict.fromkeys(("BASE_POINT_KEYS", "BASE_SCENARIO_KEYS", "DEFAULT_RELIABILITY", "DIST_KEYS", "MAX_SAMPLES",
-                     "PARAMETERS", "SCALARS", "STREAM_E2_NOISE", "STREAM_SCALARS", "STREAM_TENSION_NOISE",
+                     "PARAMETERS", "SCALARS", "STREAM_SCALARS", "STREAM_TENSION_NOISE",
                      "TOP_KEYS", "Distribution", "Study", "_material", "base_flyby", "check_cost", "parse_study",
                      "variants"), ".dispersions"),
     **dict.fromkeys(("load_study", "study_from_dict"), ".study"),

@@ -45,7 +45,7 @@ PARAMETERS = {
 SCALARS = [k for k, v in PARAMETERS.items() if v[3] == "scalar"]
 
 
-STREAM_SCALARS, STREAM_TENSION_NOISE, STREAM_E2_NOISE = 0, 1, 2
+STREAM_SCALARS, STREAM_TENSION_NOISE = 0, 1
 
 
 TOP_KEYS = {"base", "dispersions", "samples", "seed", "reliability", "chunk", "scale_study", "capture",
@@ -85,6 +85,12 @@ class Distribution:
             b = ndtr((self.high - self.center) / self.sigma) if math.isfinite(self.high) else 1.0
             x = self.center + self.sigma * float(ndtri(a + u * (b - a)))
         return x if scale == 1.0 else self.center + scale * (x - self.center)
+
+    @property
+    def lowest(self) -> float:
+        """The least value it draws (unscaled): the range's or the truncation's low end, the centre of
+        a normal of zero sigma."""
+        return self.center if self.kind == "normal" and self.sigma == 0.0 else self.low
 
     def as_dict(self) -> dict:
         d = {"dist": self.kind, "center": self.center}
@@ -279,7 +285,7 @@ def parse_study(raw, source: str = "<dict>", source_dir: Path | None = None) -> 
         d = _dist(name, spec)
         if math.isnan(d.center):
             d = Distribution(d.kind, base[key] / conv if key else 0.0, d.sigma, d.low, d.high)
-        if name == "tension_lag_s" and (d.low < 0.0 if d.kind == "uniform" else (d.sigma > 0 and d.low < 0.0)):
+        if name == "tension_lag_s" and d.lowest < 0.0:
             raise InputError("dispersions.tension_lag_s", spec, "a lag >= 0 s (limits: [0, null] for a normal)")
         dispersions[name] = d
     samples = errors.integer_at_least("samples", raw.get("samples", 1000), 1)

@@ -22,7 +22,7 @@ from ...core import actuator as A
 from ...core.loop import LOOP_INTEGRATION, LOOP_SLACK, apoapsis_at, fly_sampled, step_timing
 from ...core.release import delay_steps
 from ...scenario import Scenario, make_release_monitor, make_tension_law
-from .dispersions import (PARAMETERS, SCALARS, STREAM_E2_NOISE, STREAM_SCALARS, STREAM_TENSION_NOISE, Study,
+from .dispersions import (PARAMETERS, SCALARS, STREAM_SCALARS, STREAM_TENSION_NOISE, Study,
                           _material, base_flyby)
 
 
@@ -169,19 +169,20 @@ def _controlled_sample(study: Study, index: int, fb0: Flyby, material: Material,
     if d is not None and d.sigma > 0.0:
         # the scenario's actuator noise (tension_noise_n, noise_seed) with the sample's own seed
         noise = A.step_noise(d.sigma * scales.get("tension_noise_n", 1.0), noise_seed(study.seed, index), n)
-    seen_noise = None
+    # the release monitor's e2 estimate noise: the scenario's (release_e2_noise, noise_seed) with the
+    # sample's own seed, as the suite's release monitor draws it
     d = study.dispersions.get("release_e2_noise")
-    if d is not None and d.sigma > 0.0:
-        seen_noise = d.sigma * scales.get("release_e2_noise", 1.0) * sample_stream(
-            study.seed, index, STREAM_E2_NOISE).standard_normal(n + 1)
+    e2_noise = 0.0 if d is None else d.sigma * scales.get("release_e2_noise", 1.0)
+    monitor = make_release_monitor(Scenario(dict(scen.values, release_e2_noise=e2_noise,
+                                                  noise_seed=noise_seed(study.seed, index)), scen.source))
     # the actuator's and the cutter's scenario entries, a sample's draw in place of each
     actuator = {k: drawn.get(k, sc.get(k, 0.0)) for k in ("tension_bias_n", "tension_lag_s", "release_time_s")}
     act = A.vector(actuator["tension_bias_n"], A.lag_alpha(step, actuator["tension_lag_s"]),
                    sc.get("tension_saturation_n", 0.0))
     p_hold = fb.params()
     K.set_mode(p_hold, K.MODE_HELD_TENSION)
-    r = fly_sampled(fb, make_tension_law(scen, p_hold), make_release_monitor(scen), step, scen.length_profile(fb),
-                    sc["rtol"], sc["atol"], act, noise, seen_noise, delay_steps(actuator["release_time_s"], step))
+    r = fly_sampled(fb, make_tension_law(scen, p_hold), monitor, step, scen.length_profile(fb),
+                    sc["rtol"], sc["atol"], act, noise, delay_steps(actuator["release_time_s"], step))
     upto = r.upto
     row.update(e2_min=float(np.min(r.e2[:upto + 1])), length_max_m=float(np.max(r.length[:upto + 1])),
                tension_max_n=float(np.max(r.tension_cm[:upto + 1])), tension_min_n=float(np.min(r.tension_cm[:upto + 1])))

@@ -25,7 +25,7 @@ from ...core.control import TensionLaw
 from ...scenario import check_value, make_tension_law
 from ...topics import TOPIC_STATE_MEASURED
 from .. import guards, qos, wire
-from ..convert import FRAME_ID, nondimensional_state
+from ..convert import FRAME_ID
 from ..parameters import declare_node_parameters, live_update_check
 from ..raw_tap import recordable
 
@@ -168,8 +168,7 @@ class ControllerNode(Node):
         # forget what is older than this step: lockstep never goes back
         self._states = {k: v for k, v in self._states.items() if k > step}
         self._lengths = {k: v for k, v in self._lengths.items() if k > step}
-        st = state.state
-        d = self.law.decide(st.true_anomaly, nondimensional_state(st), length / st.nominal_length)
+        d = self.law.command(state.state, length)     # the published fields (docs/interfaces.md's recipe)
         if d.saturated:
             self.saturated_steps += 1
         v = self.scen.values
@@ -201,7 +200,7 @@ class ControllerNode(Node):
 
 
 # a state waiting for its length command: what the answer needs of it (``state``: the message or
-# the core StepState, both read by nondimensional_state)
+# the core StepState, both with the published fields the law reads)
 _Pending = namedtuple("_Pending", "step released finished sec nanosec frame_id state")
 
 

@@ -78,7 +78,7 @@ class ReleaseNode(Node):
         if seen.finished:
             return
         self._new_run(seen.step)
-        if not seen.released and self.monitor.update(seen.true_anomaly, seen.eccentricity):
+        if not seen.released and self.monitor.update(seen.true_anomaly, seen.eccentricity, seen.step):
             self._release(message())
             return
         self._ack(seen.sec, seen.nanosec, seen.step, seen.frame_id)
