@@ -14,6 +14,7 @@ from tether_capture import bag as bagmod
 from tether_capture import cli
 from tether_capture.analysis import campaign as C
 from tether_capture.analysis import montecarlo as M
+from tether_capture.incore import run_in_core
 from tether_capture.replay import compare_rows
 from tether_capture.ros.convert import state_msg
 
@@ -47,13 +48,12 @@ def test_an_undispersed_sample_is_the_run_and_the_monte_carlos_sample(tmp_path, 
     recorded = bagmod.read_bag(bag).states
     assert len(recorded) == len(result.states)
     assert compare_rows(bagmod.state_rows(recorded), rows_of(result.states), 0.0, 0.0) is None
-    # the in-core Monte Carlo's sample of the same study (no dispersion): the same release, its
-    # numbers to rounding (the Monte Carlo reads the elements from its own state vector)
+    # the in-core Monte Carlo's sample of the same study (no dispersion): its compiled loop holds
+    # the tension the controller node sends (the recipe's formula), so the same numbers, bit for bit
     mc = M.evaluate_sample(M.study_from_dict({"base": BASE, "samples": 1, "seed": 3}, "<test>", SCENARIOS), 0)
     assert mc["outcome"] == M.OK
-    assert row["f_release_deg"] == pytest.approx(mc["f_release_deg"], rel=1e-13, abs=1e-13)
-    for key in ("e2_release", "e2_min", "tension_max_n", "length_max_m"):
-        assert row[key] == pytest.approx(mc[key], rel=1e-12), key
+    for key in ("f_release_deg", "e2_release", "e2_min", "tension_max_n", "length_max_m"):
+        assert row[key] == mc[key], key
 
 
 def test_an_outside_controller_from_the_recipe_gives_the_builtins_samples_bit_for_bit(tmp_path, capsys):
@@ -110,6 +110,21 @@ def test_the_worst_samples_bag_opens_in_replay_and_bag_plot(tmp_path, capsys):
         assert json.loads(capsys.readouterr().out)["identical_within_tolerance"]
     assert cli.main(["bag", "plot", obj["bags"][-1]["bag"], "--out", str(tmp_path / "plot"), "--json"]) == 0
     assert all(f.endswith(".png") for f in json.loads(capsys.readouterr().out)["figures"])
+
+
+def test_the_shipped_campaigns_5_s_steps_give_the_verdict_of_1_s_steps():
+    """config/campaigns/table4_case1.yaml flies 5-s steps, the Monte Carlo file 1-s: undispersed,
+    the case captures at both (its optimised profile reaches e2 = 0.9948 against the 0.995 release
+    threshold), their release eccentricities within a tenth of their distance to 1. The in-core
+    runner is the suite's arithmetic bit for bit (the test above)."""
+    c = C.load_campaign(ROOT / "config" / "campaigns" / "table4_case1.yaml")
+    scen, drawn = C.sample_scenario(c, None)
+    assert scen["step_s"] == 5.0 and drawn == {}
+    coarse = run_in_core(scen)
+    fine = run_in_core(scen.with_values(step_s=1.0))
+    assert coarse.captured and fine.captured
+    e2 = (coarse.release.payload.eccentricity, fine.release.payload.eccentricity)
+    assert max(e2) < scen["capture_eccentricity"] and abs(e2[0] - e2[1]) < 0.1 * (1.0 - min(e2)), e2
 
 
 def test_a_rerun_resumes_from_the_chunks_on_disk(tmp_path):

@@ -14,14 +14,29 @@ from .jitarg import CompiledFunction
 from .loop import TensionDecision, TensionLaw  # noqa: F401  (the law's types, named here too)
 
 
-_ONE_NODE = np.zeros(1)   # the commanded length of a law is one node's value (lc)
+@njit(cache=True, inline="always")
+def published_eq43(k1, k2, nominal_length, length, length_command, length_rate, true_anomaly_rate,
+                   zero_acceleration_tension, tension_per_unit_u):
+    """Eq (43)'s unclamped tension (N) from a published state's fields (SI) and the length command
+    (m): docs/interfaces.md's recipe, its three lines in their order (IEEE doubles, no fused
+    operations), so that a controller written from the recipe sends the same bits."""
+    L = nominal_length
+    u = k1 * (length - length_command) / L + k2 * length_rate / (L * true_anomaly_rate)
+    return zero_acceleration_tension + tension_per_unit_u * u
 
 
 @njit(cache=True, inline="always")
 def length_rate_tension(q, f, y, p, g, lc):
     """Eq (43)'s unclamped tension (N) for the commanded length ratio lc[0] (core/loop.py's law
-    kernel; ``p`` in MODE_LENGTH_LAW with the gains, ``g`` unused)."""
-    return K.control_tension(f, y, p, _ONE_NODE, lc)
+    kernel; ``p`` in MODE_LENGTH_LAW with the gains, ``g`` unused): ``published_eq43`` on the fields
+    the stepper publishes for (f, y), computed by kernels.snapshot's operations, and the length
+    command as the length_profile node computes it (lambda_c L), so that the compiled loop holds
+    the tension the controller node sends."""
+    L = K.nominal_length(p)
+    fd = K.conic_anomaly_rate(f, p[K.P_ECC], p[K.P_MU], p[K.P_SLR])
+    scale = K.tension_scale(f, p)
+    return published_eq43(p[K.P_K1], p[K.P_K2], L, y[4] * L, lc[0] * L, y[5] * L * fd, fd,
+                          K.length_acceleration_free(f, y, p) * scale, scale)
 
 
 class LengthRateLaw(TensionLaw):
@@ -38,13 +53,11 @@ class LengthRateLaw(TensionLaw):
         K.set_length_law(self.p, self.k1, self.k2)
 
     def published_tension(self, s, length_command: float) -> float:
-        """Eq (43) in SI terms on the published fields, in the order docs/interfaces.md's recipe
-        writes it (IEEE doubles, left to right): a controller written from the recipe sends these
-        bits. u0 N_u is the state's zero_acceleration_tension, N_u its tension_per_unit_u; lambda -
-        lambda_c = (l - l_c) / L and lambda' = (dl/dt) / (L df/dt)."""
-        L = s.nominal_length
-        u = self.k1 * (s.length - length_command) / L + self.k2 * s.length_rate / (L * s.true_anomaly_rate)
-        return s.zero_acceleration_tension + s.tension_per_unit_u * u
+        """Eq (43) in SI terms on the published fields (``published_eq43``, the compiled loop's
+        formula too): u0 N_u is the state's zero_acceleration_tension, N_u its tension_per_unit_u;
+        lambda - lambda_c = (l - l_c) / L and lambda' = (dl/dt) / (L df/dt)."""
+        return float(published_eq43(self.k1, self.k2, s.nominal_length, s.length, length_command, s.length_rate,
+                                    s.true_anomaly_rate, s.zero_acceleration_tension, s.tension_per_unit_u))
 
 
 # --- the closed loop integrated between the commanded length's nodes ----------------------

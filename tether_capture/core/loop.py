@@ -30,9 +30,9 @@ and the in-core runner: one call, so the two send the same bits): ``published_te
 kernel on the state the message carries unless the law states its tension as a formula of the
 published fields (eq 43: docs/interfaces.md's recipe, which an outside controller follows to
 the bit). ``decide`` evaluates the kernel on a nondimensional state, as the compiled loop does;
-for eq (43) the two forms round differently (by about 1e-16 of the tension), which the Monte
-Carlo's agreement with the suite allows for. The laws are named in core/laws.py (the scenario's
-``controller_law``).
+eq (43)'s kernel evaluates the recipe's formula on the fields the state would publish, so the
+compiled loop, the suite and an outside controller hold the same tension to the bit. The laws
+are named in core/laws.py (the scenario's ``controller_law``).
 """
 from __future__ import annotations
 
