@@ -28,14 +28,15 @@ def published_eq43(k1, k2, nominal_length, length, length_command, length_rate, 
 @njit(cache=True, inline="always")
 def length_rate_tension(q, f, y, p, g, lc):
     """Eq (43)'s unclamped tension (N) for the commanded length ratio lc[0] (core/loop.py's law
-    kernel; ``p`` in MODE_LENGTH_LAW with the gains, ``g`` unused): ``published_eq43`` on the fields
+    kernel; ``g`` = (k1, k2)): ``published_eq43`` on the fields
     the stepper publishes for (f, y), computed by kernels.snapshot's operations, and the length
     command as the length_profile node computes it (lambda_c L), so that the compiled loop holds
     the tension the controller node sends."""
     L = K.nominal_length(p)
-    fd = K.conic_anomaly_rate(f, p[K.P_ECC], p[K.P_MU], p[K.P_SLR])
+    ecc, mu, slr = K.conic_of(p)
+    fd = K.conic_anomaly_rate(f, ecc, mu, slr)
     scale = K.tension_scale(f, p)
-    return published_eq43(p[K.P_K1], p[K.P_K2], L, y[4] * L, lc[0] * L, y[5] * L * fd, fd,
+    return published_eq43(g[0], g[1], L, y[4] * L, lc[0] * L, y[5] * L * fd, fd,
                           K.length_acceleration_free(f, y, p) * scale, scale)
 
 
@@ -50,6 +51,7 @@ class LengthRateLaw(TensionLaw):
         super().__init__(params, tension_min, tension_max)
         self.k1 = float(errors.positive("k1", k1))
         self.k2 = float(errors.positive("k2", k2))
+        self.gains = np.array([self.k1, self.k2])
         K.set_length_law(self.p, self.k1, self.k2)
 
     def published_tension(self, s, length_command: float) -> float:
