@@ -1,8 +1,6 @@
 """Faults and the sensor model through the node suite: each fault announced on /diagnostics and
-recorded, the suite's run equal to the in-core runner's (core/faults.py, core/sensor.py)."""
+recorded, the suite's run equal to the in-core runner's bit for bit (core/faults.py, core/sensor.py)."""
 from __future__ import annotations
-
-import pytest
 
 from suite_helpers import Probe, scenario
 from tether_capture import bag as bagmod
@@ -21,17 +19,6 @@ FAULTS = [{"kind": "release_failure", "at_s": 0.0},
 # Table 4 case 1's optimised length profile (config/montecarlo/table4_case1_controlled.yaml): captured
 PROFILE = [1.010279106981811, 1.0190351918487315, 1.0252003989626082, 1.028607285055371, 1.026965545974174,
            1.0248894305076248, 1.0229585628779236, 0.9999999917943766, 1.0, 1.0, 1.0, 1.0, 1.0]
-
-
-def _agree(suite, core):
-    """The suite's states are the in-core runner's, step for step (the controller node reads the
-    law's state from the message's SI values: rounding apart)."""
-    assert len(suite) == len(core)
-    for a, b in zip(suite, core):
-        assert (a.step, a.released, a.tension_controlled, a.fault) == (b.step, b.released, b.tension_controlled, b.fault)
-        assert a.length == pytest.approx(b.length, rel=1e-9)
-        assert a.control_tension == pytest.approx(b.control_tension, rel=1e-8)
-        assert a.payload.eccentricity == pytest.approx(b.payload.eccentricity, rel=1e-10)
 
 
 def _listener(got):
@@ -60,7 +47,7 @@ def test_each_fault_is_announced_on_diagnostics_recorded_and_listed(tmp_path):
     core = run_in_core(scen, keep_states=True)
     assert [f["kind"] for f in r.faults_fired] == [f["kind"] for f in FAULTS]
     assert r.faults_fired == core.faults_fired
-    _agree(r.states, core.states)
+    assert r.states == core.states      # the in-core runner's run, bit for bit
     assert r.release_kind == "failed" and r.release is None and not r.captured
     out = summary_dict(r)
     assert out["faults_fired"] == r.faults_fired and out["release_kind"] == "failed"
@@ -94,7 +81,9 @@ def test_lost_measurements_hold_the_tension_and_never_stall_the_lockstep():
     r = run_suite(scen, keep_states=True)
     assert r.dropped_measurements == core.dropped_measurements > 0
     assert r.fault == 0 and r.stale_commands == 0
-    _agree(r.states, core.states)
+    # the controller node and the in-core runner evaluate the law by one call on the measured
+    # state's fields: the same run, bit for bit
+    assert r.states == core.states
 
 
 def test_free_run_faults_and_clock_jitter_are_announced_too():
