@@ -1,7 +1,8 @@
 """Golden stream: what a lockstep run publishes is unchanged byte for byte by speed work.
 
-The reference, test/ros/data/golden_stream.json, was recorded from the code before the lockstep
-speed work (commit named in the file) with ``python test/ros/test_golden_stream.py --record``; it
+The reference, test/ros/data/golden_stream.json, was recorded from the commit named in the file
+with ``python test/ros/test_golden_stream.py --record`` (the controlled runs' tensions are the
+interfaces' recipe, core.control.published_eq43, evaluated on the published fields); it
 holds, per run and topic, the number of messages and a sha256 per block of BLOCK messages (each
 block's digest is over the sha256 of every serialized message in it, in order), and the numbers
 of the run's JSON summary (``run --json``) without the wall-clock ones. A fresh run must give the
