@@ -51,6 +51,25 @@ foreach(_t IN LISTS _imported)
   endif()
 endforeach()
 
+# What the node suite needs is the C messages, their type supports (introspection and Fast DDS) and
+# the Python bindings; the C++ messages and type supports are half of the build and serve only a
+# C++ node, which needs rclcpp (not among the PyPI wheels). They are built when rclcpp is found
+# (a ROS install with a C++ toolchain) or when asked for.
+if(NOT DEFINED TETHER_CAPTURE_MSGS_CPP)
+  find_package(rclcpp QUIET)
+  set(_cpp_default ${rclcpp_FOUND})
+else()
+  set(_cpp_default ${TETHER_CAPTURE_MSGS_CPP})
+endif()
+option(TETHER_CAPTURE_MSGS_CPP "also generate the C++ messages and type supports" ${_cpp_default})
+if(NOT TETHER_CAPTURE_MSGS_CPP)
+  # std_msgs and the others find the C++ generators for themselves (their exported dependencies),
+  # and each registers itself with rosidl_generate_interfaces: take them out again.
+  list(FILTER AMENT_EXTENSIONS_rosidl_generate_idl_interfaces EXCLUDE REGEX
+    "^rosidl_(generator_cpp|typesupport_cpp|typesupport_fastrtps_cpp|typesupport_introspection_cpp):")
+endif()
+message(STATUS "C++ messages and type supports (TETHER_CAPTURE_MSGS_CPP): ${TETHER_CAPTURE_MSGS_CPP}")
+
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/OrbitalElements.msg"
   "msg/TetherState.msg"
@@ -73,6 +92,19 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "action/SimulateSteps.action"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces action_msgs unique_identifier_msgs
 )
+
+# Each type support's generated sources compile as one translation unit (a unity build): their
+# headers (Fast CDR's C++ above all) are then parsed once a library instead of once a message.
+# The C messages' own library stays as it is: its type-description sources define the same static
+# names in every file.
+set(TETHER_CAPTURE_MSGS_UNITY
+  "__rosidl_typesupport_fastrtps_c;__rosidl_typesupport_introspection_c;__rosidl_typesupport_c;__rosidl_generator_py"
+  CACHE STRING "the generated libraries (target suffixes) built as one translation unit each")
+foreach(_suffix IN LISTS TETHER_CAPTURE_MSGS_UNITY)
+  if(TARGET ${PROJECT_NAME}${_suffix})
+    set_target_properties(${PROJECT_NAME}${_suffix} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+  endif()
+endforeach()
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()
