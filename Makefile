@@ -9,10 +9,15 @@ STAMP := $(VENV)/.installed
 MSGS := msg_defs/tether_capture_msgs
 MSG_SOURCES := $(wildcard $(MSGS)/msg/*.msg $(MSGS)/srv/*.srv $(MSGS)/action/*.action) $(MSGS)/CMakeLists.txt $(MSGS)/package.xml $(MSGS)/pyproject.toml
 
-# What the compiled core needs is installed first, so that the demo's paths compile while the
-# rest installs, which mostly waits on the registry and the message build. The rest leaves these
-# installed as they are (nothing pins them lower).
+# The install runs in three parts, so that the two long chains of work, the numba compile of the
+# demo's paths and the message package's C build, each start as soon as what they need is there:
+# first the compiled core's four packages (the warm-up then compiles beside everything else), then
+# what the message build needs (the section of requirements.txt so headed), then the message build
+# beside the rest of requirements.txt, `pip install -e .` and the venv's byte-compile. The later
+# parts leave the earlier ones' packages as they are: the rest is installed under a constraints file
+# of what is installed when it starts (so nothing the message build is using changes under it).
 CORE_REQUIREMENTS := $(shell grep -iE '^(numpy|scipy|numba|pyyaml)[<>=~! ]' requirements.txt | sed 's/ *\#.*//')
+MSG_BUILD_REQUIREMENTS := $(shell awk '/^\# building msg_defs/{f=1;next} /^\#/{f=0} f && NF{sub(/ *\#.*/,""); print}' requirements.txt)
 
 # What compiles beside the install: the demo's paths for `make demo` (its first result comes
 # sooner), every path for `make setup`/`make test` (they need them all: the compile then overlaps
@@ -25,9 +30,13 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q --no-compile $(foreach r,$(CORE_REQUIREMENTS),'$(r)')
 	PYTHONPATH=$(CURDIR) $(PY) -m tether_capture.warmup $(WARMUP_BESIDE_INSTALL) & warm=$$!; \
-	  $(PY) -m pip install -q --no-compile -r requirements.txt \
-	  && $(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS) \
-	  && $(PY) -m pip install -q --no-deps -e .; installed=$$?; \
+	  $(PY) -m pip install -q --no-compile $(foreach r,$(MSG_BUILD_REQUIREMENTS),'$(r)') \
+	  && { $(PY) -m pip install -q --no-build-isolation --force-reinstall --no-deps ./$(MSGS) & msgs=$$!; \
+	       $(PY) -m pip list -q --format=freeze --exclude-editable > $(VENV)/.constraints \
+	       && $(PY) -m pip install -q --no-compile -r requirements.txt -c $(VENV)/.constraints \
+	       && $(PY) -m pip install -q --no-deps -e . \
+	       && $(PY) -m compileall -q -j 0 $(VENV)/lib; rest=$$?; \
+	       wait $$msgs && exit $$rest; }; installed=$$?; \
 	  wait $$warm && exit $$installed
 	$(PY) -m compileall -q -j 0 $(VENV)/lib
 	touch $(STAMP)

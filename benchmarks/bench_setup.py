@@ -6,8 +6,10 @@
    arrives, and the processes are watched (every 0.2 s) for the message build, so the time to
    the demo's summary splits into:
      install   the venv and the packages (make's recipe lines up to the `touch` of the stamp,
-               less the message build);
-     messages  the message package's build and install (pip on msg_defs);
+               less the message build), and of it the part before the message build starts
+               (the core's four packages, then what the message build needs);
+     messages  the message package's build and install (pip on msg_defs), beside which the rest
+               of requirements.txt, `pip install -e .` and the venv's byte-compile run;
      compile   the demo's paths (tether_capture/warmup.py --demo), run beside the install: the part of it
                that the install did not hide is what it adds to the total;
      run       `tether-capture run` to its summary (nodes' start, the flyby, the summary).
@@ -98,8 +100,10 @@ def make_demo(clone: Path, env: dict, watch_messages: bool = False) -> dict:
     """`make demo` in ``clone``: wall to the summary and to the end, CPU of all it ran, and the
     time each recipe line (and the warm-up's report) appeared."""
     watch = _Watch("msg_defs/tether_capture_msgs", clone) if watch_messages else None
-    if watch:
-        watch.start()
+    rest = _Watch("-r\0requirements.txt", clone) if watch_messages else None
+    for w in (watch, rest):
+        if w:
+            w.start()
     marks = []
     cpu0 = _cpu_children()
     t0 = time.perf_counter()
@@ -116,15 +120,18 @@ def make_demo(clone: Path, env: dict, watch_messages: bool = False) -> dict:
     rc = proc.wait()
     end = time.perf_counter() - t0
     cpu = _cpu_children() - cpu0
-    if watch:
-        watch.stop = True
-        watch.join()
+    for w in (watch, rest):
+        if w:
+            w.stop = True
+            w.join()
     if rc != 0:
         print("\n".join(f"{t:7.1f}  {m}" for t, m in marks[-30:]))
         raise SystemExit(f"make demo failed ({rc})")
     res = {"summary": summary, "end": end, "cpu": cpu, "marks": marks}
     if watch and watch.first is not None:
         res["messages"] = (watch.first - t0, watch.last - t0)
+    if rest and rest.first is not None:
+        res["rest"] = (rest.first - t0, rest.last - t0)
     return res
 
 
@@ -157,9 +164,11 @@ def fresh(keep: bool) -> Path:
     print(f"  make demo to its summary: {res['summary']:.1f} s wall, {res['cpu']:.1f} s CPU "
           f"(all processes; to the end {res['end']:.1f} s); target {TARGETS['fresh']:.0f} s idle, 300 s busy")
     print(f"    install   {touched - msg_s:6.1f} s (venv, pip; the core's four packages first: {combined:.1f} s; "
-          f"all installed at {touched:.1f} s)")
-    print(f"    messages  {msg_s:6.1f} s (pip on msg_defs, seen {msg[0]:.1f}-{msg[1]:.1f} s)" if msg
-          else "    messages  (not seen)")
+          f"the message build started at {msg[0] if msg else float('nan'):.1f} s; all installed at {touched:.1f} s)")
+    rest = res.get("rest")
+    print(f"    messages  {msg_s:6.1f} s (pip on msg_defs, seen {msg[0]:.1f}-{msg[1]:.1f} s"
+          + (f"; beside it the rest of requirements.txt {rest[0]:.1f}-{rest[1]:.1f} s" if rest else "") + ")"
+          if msg else "    messages  (not seen)")
     print(f"    compile   {compile_s:6.1f} s (the demo's paths, beside the install from {combined:.1f} s; "
           f"{max(0.0, combined + compile_s - touched):.1f} s of it after the install)")
     print(f"    warm-up   {run_line - touched:6.1f} s (make demo's own `warmup --demo`: loads the cache)")
