@@ -38,10 +38,11 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	       && $(PY) -m compileall -q -j 0 $(VENV)/lib; rest=$$?; \
 	       wait $$msgs && exit $$rest; }; installed=$$?; \
 	  wait $$warm && exit $$installed
-	$(PY) -m compileall -q -j 0 $(VENV)/lib
+	$(PY) -m compileall -q -j 0 $(VENV)/lib/python*/site-packages/tether_capture_msgs
 	touch $(STAMP)
 
-# The install above byte-compiles the venv's modules once, and setup the package's own (pip's
+# The install above byte-compiles the venv's modules once (the message package's after its build,
+# which ends later), and setup the package's own (pip's
 # --no-compile saves that time while installing, and an environment with PYTHONDONTWRITEBYTECODE
 # never writes a .pyc on import): without it,
 # every process compiles numpy, numba, scipy and rclpy from source as it imports them, about
