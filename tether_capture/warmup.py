@@ -131,6 +131,10 @@ def closed_loop():
     from .analysis.control import _reel_and_length
     from .core.control import solve_between_nodes
 
+    # the controller node's and the in-core runner's eq 43, called from Python on a state's fields
+    from .core.control import published_eq43
+    published_eq43(100.0, 10.0, 1.0e5, 1.0e5, 1.0e5, 0.0, 1.0e-4, 1.0e3, 10.0)
+
     sol = solve_between_nodes(law)
     _reel_and_length(np.linspace(law.f_start, 0.0, 3), sol.ts, sol.ys, sol.Fs, sol.p, sol.node_f, sol.node_lambda)
 
