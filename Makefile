@@ -36,7 +36,7 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	       && $(PY) -m pip install -q --no-compile -r requirements.txt -c $(VENV)/.constraints \
 	       && $(PY) -m pip install -q --no-deps -e . \
 	       && $(PY) -m compileall -q -j 0 $(VENV)/lib; rest=$$?; \
-	       wait $$msgs && exit $$rest; }; installed=$$?; \
+	       wait $$msgs && test $$rest -eq 0; }; installed=$$?; \
 	  wait $$warm && exit $$installed
 	$(PY) -m compileall -q -j 0 $(VENV)/lib/python*/site-packages/tether_capture_msgs
 	touch $(STAMP)
