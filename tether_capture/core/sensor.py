@@ -72,7 +72,7 @@ class SensorModel:
         if d_th == d_thr == d_ph == d_phr == d_l == d_lr == 0.0:
             return m
         # the law's state from the measured values, as a controller reading the message computes
-        # it (ros/convert.py), and u0 N_u on it: the in-core runner and the suite agree
+        # it (nondimensional_of), and u0 N_u on it: the in-core runner and the suite agree
         y = nondimensional_of(m)
         t0 = float(K.length_acceleration_free(m.true_anomaly, y, self.p)) * m.tension_per_unit_u
         return replace(m, zero_acceleration_tension=t0, nondimensional=tuple(float(x) for x in y))

@@ -4,12 +4,10 @@ from __future__ import annotations
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from tether_capture_msgs.msg import OrbitalElements, TetherState
 
 from ..core import msgdefs
-from ..core.sensor import nondimensional_of
 
 if TYPE_CHECKING:   # annotations only: the stepper's module loads numba, which a release monitor does not need
     from ..core.stepper import BodyState, StepState
@@ -63,9 +61,3 @@ def elements_msg(b: BodyState, m: OrbitalElements | None = None) -> OrbitalEleme
 def state_msg(s: StepState, m: TetherState | None = None) -> TetherState:
     """The message of a state; refills ``m`` when given (cheaper than a new one)."""
     return _fill(TetherState() if m is None else m, s, "TetherState")
-
-
-def nondimensional_state(m: TetherState) -> np.ndarray:
-    """(theta, theta', phi, phi', lambda, lambda') from a published state: ' is d/df
-    (core.sensor.nondimensional_of)."""
-    return nondimensional_of(m)
