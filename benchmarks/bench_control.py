@@ -9,7 +9,8 @@ optimiser against its targets, over three seeds.
 - optimiser, each case with seeds 1, 2, 3 under a wall-time limit (the shared machine's wall
   clock: the figures scale with its load): case 1 for 15 s (targets: J <= 1.5 m/s within 5 s,
   its best, about 0.85 m/s, within 15 s), case 2 for 30 s (J <= 20 m/s within 30 s), case 2
-  with the length capped at 157.7 km for 60 s (J <= 30 m/s). The times to a J come from the
+  with the length capped at 157.7 km for 60 s (J <= 30 m/s), both as the paper poses them (a
+  tension floor of 0.1 N for its T > 0, no reel-power cap). The times to a J come from the
   optimiser's history (the wall time of every improvement).
 
 Run: .venv/bin/python benchmarks/bench_control.py [--closed-loop-only] [--skip-case2]
@@ -32,10 +33,15 @@ from _common import best_of as _best_of, machine  # noqa: E402
 best_of = partial(_best_of, clock=time.process_time)
 
 SEEDS = (1, 2, 3)
+# Case 2's targets are for the paper's problem (T > 0, no reel-power limit), as docs/reproducing.md
+# prices it: with the files' defaults (a 2-N floor, a 5-kW reel power cap) the capped case has no
+# capture within the cap, and the uncapped one a higher J.
+PAPERS_PROBLEM = {"tension_floor_n": 0.1, "reel_power_cap_w": 0.0}
 RUNS = (  # (label, case file, changes, wall limit s, J targets (m/s, within s))
     ("case 1", "table4_case1", {}, 15.0, ((1.5, 5.0),)),
-    ("case 2", "table4_case2", {}, 30.0, ((20.0, 30.0),)),
-    ("case 2 capped at 157.7 km", "table4_case2", {"length_cap_m": 157.7e3}, 60.0, ((30.0, 60.0),)),
+    ("case 2 (the paper's problem)", "table4_case2", PAPERS_PROBLEM, 30.0, ((20.0, 30.0),)),
+    ("case 2 capped at 157.7 km (the paper's problem)", "table4_case2",
+     dict(PAPERS_PROBLEM, length_cap_m=157.7e3), 60.0, ((30.0, 60.0),)),
 )
 
 
