@@ -21,6 +21,17 @@ MAX_LENGTHS_KEPT = 1000       # length commands remembered for the length check 
 NOT_YET = object()            # tension(): step k is not answered yet
 
 
+def length_steps_of_tick(k: int, last_step: int) -> tuple:
+    """The steps whose LengthCommand a length publisher sends when it sees the /clock tick of
+    step ``k`` (``last_step``: the run's last): one step ahead, steps 0 and 1 at tick 0, then
+    k+1, none beyond the last. The commanded length is a function of the time line alone, so the
+    command for step k+1 can go out while step k is being answered: the controller then holds it
+    when state k+1 arrives, and a controlled step waits for two crossings between processes (the
+    state, the tension) instead of three (the clock, the length, the tension)."""
+    first = k if k == 0 else k + 1
+    return tuple(range(first, min(k + 1, last_step) + 1))
+
+
 class Lockstep:
     """The answers to the stepper's current step. ``participants``: the names whose
     acknowledgement every step needs (fully qualified node names for the suite);

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from tether_capture.lockstep import NOT_YET, Lockstep
+from tether_capture.lockstep import NOT_YET, Lockstep, length_steps_of_tick
 from tether_capture.scenario import load_scenario, make_stepper
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "config" / "scenarios"
@@ -31,6 +31,15 @@ def test_a_step_waits_for_every_participant_and_its_tension():
     assert state.step == 1 and st.applied_tension == 120.0
     assert ls.saturated_steps == 1 and st.rejected_commands == 0
     assert ls.tension() is NOT_YET and ls.missing() == sorted((MONITOR, OTHER))   # step 1 starts over
+
+
+@pytest.mark.parametrize("last", [0, 1, 7])
+def test_every_steps_length_command_goes_once_and_before_its_state(last):
+    """Over the ticks of a run, each step's length command goes exactly once, in step order,
+    and never later than the tick of the step before it (a step ahead; step 0 with its own)."""
+    sent = [(tick, k) for tick in range(last + 1) for k in length_steps_of_tick(tick, last)]
+    assert [k for _, k in sent] == list(range(last + 1))
+    assert all(tick == k - 1 or tick == k == 0 for tick, k in sent)
 
 
 def test_stale_duplicate_and_future_answers_are_refused_and_counted():

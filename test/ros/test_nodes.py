@@ -152,6 +152,93 @@ def test_tension_law_node_answers_with_the_documented_law(ctx):
         b.close()
 
 
+def test_length_profile_answers_each_tick_with_the_next_steps_command(ctx):
+    """The commanded length follows from the time line alone: /clock k is answered with the
+    command of step k+1 (0 and 1 at tick 0, nothing beyond the last step), each stamped with its
+    own step's time and valued on the profile, linear in the true anomaly between its nodes.
+    At 1000-s steps the flyby's last step is a short one (0.27 of a step): its tick is its own."""
+    from rosgraph_msgs.msg import Clock
+    from tether_capture.ros import qos
+    from tether_capture.ros.nodes.length_profile import LengthProfileNode
+
+    scen = scenario("table4_case1", step_s=1000.0, length_profile=[1.0, 1.5])
+    line = make_stepper(scen)
+    last = line.n_steps
+    assert 0.0 < line.sim_time(last) - line.sim_time(last - 1) < 0.5 * line.step_s
+    node = LengthProfileNode(context=ctx, parameter_overrides=overrides(scen, "length_profile"))
+    b = Bench(ctx, node, [(qos.TOPIC_CLOCK, Clock, qos.CLOCK)], [(qos.TOPIC_LENGTH, LengthCommand, qos.STREAM)])
+    got = b.got[qos.TOPIC_LENGTH]
+
+    def tick(k):
+        t = line.sim_time(k)
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = divmod(int(round(t * 1e9)), 10**9)
+        b.pubs[qos.TOPIC_CLOCK].publish(c)
+
+    try:
+        for k, want in ((0, [0, 1]), (1, [2]), (2, [3]), (0, [0, 1])):     # then a reset's step 0
+            n = len(got)
+            tick(k)
+            assert b.until(lambda: len(got) >= n + len(want)), k
+            assert [m.step for m in got[n:]] == want
+        for k in range(1, last + 1):
+            tick(k)
+        assert b.until(lambda: got[-1].step == last)
+        assert not b.until(lambda: len(got) > 6 + last - 1, timeout=0.3)   # the last tick answers nothing
+        assert [m.step for m in got[6:]] == list(range(2, last + 1))
+        f0, f_end = line.true_anomaly_of_step(0), line.true_anomaly_of_step(last)
+        L = scen["tether_length_m"]
+        for m in got:
+            t = line.sim_time(m.step)
+            assert m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 == pytest.approx(t, abs=1e-9)
+            f = line.true_anomaly_of_step(m.step)
+            assert m.length == pytest.approx(L * (1.0 + 0.5 * (f - f0) / (f_end - f0)), rel=1e-12)
+    finally:
+        b.close()
+
+
+def test_controller_keeps_a_resets_length_commands_that_come_before_its_state(ctx):
+    """After a reset the length profile answers step 0 with the commands of steps 0 and 1; when
+    both come before state 0 the controller keeps them and answers states 0 and 1."""
+    from tether_capture.ros import qos
+    from tether_capture.ros.convert import state_msg
+    from tether_capture.ros.nodes.controller import ControllerNode
+
+    scen = scenario("table4_case1", step_s=50.0)
+    stepper = make_stepper(scen)
+    states = [state_msg(stepper.state())]
+    stepper.advance(stepper.state().zero_acceleration_tension)
+    states.append(state_msg(stepper.state()))
+    node = ControllerNode(context=ctx, parameter_overrides=overrides(scen, "tether_controller"))
+    b = Bench(ctx, node, [(qos.TOPIC_STATE, TetherState, qos.STREAM), (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM)],
+              [(qos.TOPIC_TENSION, TensionCommand, qos.STREAM)])
+    commands = b.got[qos.TOPIC_TENSION]
+    L = scen["tether_length_m"]
+
+    def length(k):
+        cmd = LengthCommand()
+        cmd.header = states[k].header
+        cmd.step, cmd.length = k, L * (1.0 + 0.01 * k)
+        b.pubs[qos.TOPIC_LENGTH].publish(cmd)
+
+    try:
+        for k in (0, 1):                      # a first run: lengths ahead of their states
+            length(k)
+        for k in (0, 1):
+            b.pubs[qos.TOPIC_STATE].publish(states[k])
+            assert b.until(lambda: len(commands) == k + 1), k
+        for k in (0, 1):                      # the reset: both lengths first, then the states
+            length(k)
+        b.until(lambda: False, timeout=0.3)
+        for k in (0, 1):
+            b.pubs[qos.TOPIC_STATE].publish(states[k])
+            assert b.until(lambda: len(commands) == 3 + k), k
+        assert [c.step for c in commands] == [0, 1, 0, 1]
+        assert [c.length_command for c in commands] == [L, L * 1.01, L, L * 1.01]
+    finally:
+        b.close()
+
+
 def test_stepper_node_alone_publishes_the_in_core_run(ctx):
     """tether_dynamics with no participant, free running: the states it publishes are the in-core
     runner's (the same stepper, no commands)."""

@@ -145,8 +145,13 @@ class FlybyStepper:
         return min(k * self.step_s, self.duration)
 
     def step_at_time(self, sim_time: float) -> int:
-        """The step index whose simulation time is ``sim_time`` (as published on /clock)."""
-        return min(int(round(sim_time / self.step_s)), self.n_steps)
+        """The step index whose simulation time is ``sim_time`` (as published on /clock): the
+        nearest step's, the last one (shorter when the duration is not a whole number of steps)
+        at the end of the flyby."""
+        k = min(int(round(sim_time / self.step_s)), self.n_steps)
+        if k < self.n_steps and abs(self.duration - sim_time) < abs(self.sim_time(k) - sim_time):
+            return self.n_steps
+        return k
 
     def true_anomaly_of_step(self, k: int) -> float:
         return true_anomaly_at(self.t_start + self.sim_time(k), self._ecc, self._mu, self._slr)

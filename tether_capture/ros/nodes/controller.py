@@ -52,7 +52,7 @@ class ControllerNode(Node):
         self.rejected_lengths = 0          # non-finite or out-of-range length commands, refused
         self._last_length = self.scen["tether_length_m"]
         self._answered = -1
-        self._reset_length = None           # a step-0 length command that came before its state
+        self._next_run = None               # a reset's length commands that came before its state 0
         self._states = {}
         self._lengths = {}
         self._state_of = None              # the in-process link (use_direct_link): own states by their bytes
@@ -145,9 +145,13 @@ class ControllerNode(Node):
             value = self._last_length
         self._last_length = value
         if step == 0 and self._answered >= 0:
-            self._reset_length = value   # for a reset's step 0, if its state comes (ResetSimulation)
+            self._next_run = {}          # a reset's step 0 (ResetSimulation): kept for when its state comes
+        kept = self._next_run is not None and len(self._next_run) <= 1000
+        if kept:
+            self._next_run[step] = value   # with the ones after it (the profile is a step ahead)
         if step <= self._answered or len(self._lengths) > 1000:
-            self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
+            if not kept:
+                self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
             return
         self._lengths[step] = value
         self._answer(step)
@@ -156,8 +160,8 @@ class ControllerNode(Node):
         """Step 0 again: the run was reset (ResetSimulation); answer it from scratch."""
         self._answered = -1
         self._states = {}
-        self._lengths = {} if self._reset_length is None else {0: self._reset_length}
-        self._reset_length = None
+        self._lengths = self._next_run or {}
+        self._next_run = None
 
     def _answer(self, step: int):
         state = self._states.get(step)

@@ -3,8 +3,10 @@
 The profile is linear between nodes spread evenly over the flyby's true anomaly
 (a single value is a constant length). It listens to /clock, not to the full
 state: the step index and the true anomaly of a step follow from the simulation
-time alone (the conic is known), so each step k is answered with l_c(f_k) as
-soon as its clock tick is out, and the state is decoded once fewer per step.
+time alone (the conic is known), and so does every step's l_c(f_k). The tick of step
+k is therefore answered with the command for step k+1 (steps 0 and 1 at tick 0, nothing
+beyond the last step: ``lockstep.length_steps_of_tick``), so that the controller holds
+it before state k+1 is out; the state is never decoded.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand
 
 from ...core.stepper import FlybyStepper
+from ...lockstep import length_steps_of_tick
 from ...scenario import commanded_length_ratio
 from .. import guards, qos, wire
 from ..parameters import declare_node_parameters
@@ -47,10 +50,11 @@ class LengthProfileNode(Node):
                 self.clock_guard.rejected += 1
             return   # not a clock message, or a negative or backwards tick (counted)
         sec, nanosec = stamp
-        k = self.timeline.step_at_time(sec + nanosec * 1e-9)
-        length = commanded_length_ratio(self.profile, self.timeline.true_anomaly_of_step(k)) * self.nominal_length
-        self.pub.publish(wire.length_bytes(sec, nanosec, k, length))
-        self.published_commands += 1
+        line = self.timeline
+        for k in length_steps_of_tick(line.step_at_time(sec + nanosec * 1e-9), line.n_steps):
+            length = commanded_length_ratio(self.profile, line.true_anomaly_of_step(k)) * self.nominal_length
+            self.pub.publish(wire.length_bytes(*wire.stamp_parts(line.sim_time(k)), k, length))
+            self.published_commands += 1
 
 
 def main(args=None):
