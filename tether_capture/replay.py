@@ -66,7 +66,7 @@ def replay(path, rtol: float = 1e-9, atol: float = 1e-12, progress=None, domain_
         from .ros.nodes.playback import TensionPlaybackNode
         commands = {m.step: (m.tension, m.saturated, m.unsaturated_tension)
                     for _, m in contents.messages.get("/tension_command", [])}
-        extra.append(lambda ctx: TensionPlaybackNode(commands, context=ctx))
+        extra.append(lambda ctx: TensionPlaybackNode(commands, sensor=scen["sensor"], context=ctx))
     result = run_suite(scen, keep_states=True, builtin_controller=builtin, extra_nodes=extra, progress=progress,
                        domain_id=domain_id)
     replayed = bagmod.state_rows([state_msg(s) for s in result.states])

@@ -22,6 +22,12 @@ TOPIC_DIAGNOSTICS = "/diagnostics"      # free run's timing (ros/sim_control/fre
 TOPIC_MARKERS = "tether_markers"        # the live view's 3-D markers (ros/nodes/markers.py, run --foxglove)
 
 
+def controller_state_topic(sensor) -> str:
+    """The states a controller (the built-in one, a bag's playback) answers: the measured ones
+    when the scenario has a sensor model, else the truth."""
+    return TOPIC_STATE_MEASURED if sensor else TOPIC_STATE
+
+
 class Topic(NamedTuple):
     name: str          # as the nodes use it: relative (it follows a namespace) or absolute (/clock)
     type: str          # the message type, package/msg/Name

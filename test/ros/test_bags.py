@@ -213,6 +213,28 @@ def test_open_loop_tension_replay(controlled_bag, tmp_path, capsys):
     assert out2["release"]["payload"]["e"] != pytest.approx(result.release.payload.eccentricity, abs=1e-9)
 
 
+def test_a_bag_of_an_outside_controller_with_a_sensor_model_plays_back_and_replays(tmp_path, capsys):
+    """With a sensor model a controller answers tether_state/measured, and the dynamics starts only
+    once the tension publisher reads it: the tension playback, standing in for the recorded
+    controller (run --tension-from, and replay of a bag recorded so), reads it too."""
+    scen = scenario("table3_venus", controller=True, step_s=20.0, sensor={"length_noise_m": 2.0, "seed": 5})
+    first = tmp_path / "builtin"
+    result = record(scen, first)
+    scen_file = tmp_path / "scen.yaml"
+    scen_file.write_text(bagmod.scenario_yaml_text(scen))
+    second = tmp_path / "played"
+    code = cli.main(["run", str(scen_file), "--tension-from", str(first), "--record", str(second),
+                     "--no-progress", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["stale_commands"] == 0
+    # the recorded commands, answered on the measured states: the recorded run's release exactly
+    assert out["release"]["payload"]["e"] == result.release.payload.eccentricity
+    assert bagmod.read_bag(second).run_options["builtin_controller"] is False
+    assert cli.main(["replay", str(second), "--json"]) == 0
+    replayed = json.loads(capsys.readouterr().out)
+    assert replayed["identical_within_tolerance"] and replayed["states_recorded"] == result.steps + 1
+
+
 def test_record_location_refused_before_the_run(tmp_path, capsys, monkeypatch):
     venus = str(SCENARIOS / "table3_venus.yaml")
     existing = tmp_path / "exists"

@@ -97,7 +97,7 @@ def main(args):
 
     if args.tension_from:
         from ..ros.nodes.playback import TensionPlaybackNode
-        extra.append(lambda ctx: TensionPlaybackNode(commands, context=ctx))
+        extra.append(lambda ctx: TensionPlaybackNode(commands, sensor=scen["sensor"], context=ctx))
     if args.length_from:
         from ..ros.nodes.playback import LengthPlaybackNode
         length_node = lambda ctx: LengthPlaybackNode(scen, lengths, context=ctx)  # noqa: E731

@@ -23,7 +23,7 @@ from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from ...core.control import TensionLaw
 from ...scenario import check_value, make_tension_law
-from ...topics import TOPIC_STATE_MEASURED
+from ...topics import controller_state_topic
 from .. import guards, qos, wire
 from ..convert import FRAME_ID
 from ..parameters import declare_node_parameters, live_update_check
@@ -60,8 +60,8 @@ class ControllerNode(Node):
         self.rejected_states = 0
         # raw: a wired controller takes the dynamics node's own state object and never decodes the bytes
         # with a sensor model (core/sensor.py) the law reads the measured states, not the truth
-        state_topic = TOPIC_STATE_MEASURED if self.scen["sensor"] else qos.TOPIC_STATE
-        self.create_subscription(TetherState, state_topic, self._on_raw_state, qos.STREAM, raw=True)
+        self.create_subscription(TetherState, controller_state_topic(self.scen["sensor"]), self._on_raw_state,
+                                 qos.STREAM, raw=True)
         self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length, qos.STREAM, raw=True)
         self.add_on_set_parameters_callback(live_update_check(self.scen, ROLE))
         self.add_post_set_parameters_callback(self._on_parameters_set)

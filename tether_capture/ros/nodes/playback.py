@@ -3,28 +3,35 @@
 Stands in for the live controller (``--tension-from BAG``) or the length profile
 (``--length-from BAG``): a recorded controller against a changed simulator.
 A step the bag has no command for is not answered (the watchdog then holds the
-last command, as for any silent controller).
+last command, as for any silent controller). Each answers what the node it stands in
+for answers: the tension playback the states a controller reads (the measured ones
+with a sensor model), the length playback each /clock tick with the command of the step
+after it, as the length profile does (``lockstep.length_steps_of_tick``).
 """
 from __future__ import annotations
 
 from .. import environment  # noqa: F401
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
+from ...lockstep import length_steps_of_tick
 from ...scenario import make_stepper
-from .. import guards, qos
+from ...topics import controller_state_topic
+from .. import guards, qos, wire
 from ..convert import FRAME_ID, stamp_seconds
 
 
 class TensionPlaybackNode(Node):
-    def __init__(self, commands: dict, *, context=None, name: str = "tension_playback"):
-        """``commands``: step -> (tension N, saturated, unsaturated N)."""
+    def __init__(self, commands: dict, *, sensor=None, context=None, name: str = "tension_playback"):
+        """``commands``: step -> (tension N, saturated, unsaturated N); ``sensor``: the scenario's
+        sensor model (the states are then read on tether_state/measured)."""
         super().__init__(name, context=context)
         self.commands = dict(commands)
         self.missing = 0
         self.pub = self.create_publisher(TensionCommand, qos.TOPIC_TENSION, qos.STREAM)
-        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_state, qos.STREAM)
+        self.create_subscription(TetherState, controller_state_topic(sensor), self._on_state, qos.STREAM)
 
     def _on_state(self, msg: TetherState):
         if msg.released or msg.finished or msg.length_mode != TetherState.LENGTH_MODE_TENSION:
@@ -53,12 +60,14 @@ class LengthPlaybackNode(Node):
     def _on_clock(self, msg: Clock):
         if not self.clock_guard.accept(msg):
             return   # a negative or backwards tick (counted)
-        k = self.timeline.step_at_time(stamp_seconds(msg.clock))
-        if k not in self.lengths:
-            return
-        cmd = LengthCommand()
-        cmd.header.stamp = msg.clock
-        cmd.header.frame_id = FRAME_ID
-        cmd.step = k
-        cmd.length = self.lengths[k]
-        self.pub.publish(cmd)
+        line = self.timeline
+        for k in length_steps_of_tick(line.step_at_time(stamp_seconds(msg.clock)), line.n_steps):
+            if k not in self.lengths:
+                continue
+            cmd = LengthCommand()
+            sec, nanosec = wire.stamp_parts(line.sim_time(k))
+            cmd.header.stamp = Time(sec=sec, nanosec=nanosec)
+            cmd.header.frame_id = FRAME_ID
+            cmd.step = k
+            cmd.length = self.lengths[k]
+            self.pub.publish(cmd)
