@@ -12,9 +12,12 @@ Three runs, each beside the same scenario in one process (``run_suite``, the ref
 - the same with the outside controller that keeps up (``outside_fast``, docs/interfaces.md,
   "A controller that keeps up"): the same law on the fields read from the serialized state by
   one ``struct`` call, spun by rclpy's EventsExecutor.
-A probe here (a raw subscription on an EventsExecutor: it decodes nothing and, once every node
-is up, asks the graph nothing) records when each state arrives; the figure is the states over
-the time from the first to the last. Each node's start: from its process's start to its
+A probe here (a raw subscription without an executor: it decodes nothing and, once every node
+is up, asks the graph nothing) counts the states and takes when each arrived from its message
+info (rmw's ``received_timestamp``); the figure is the states over the time from the first to the
+last. The probe takes what its reader holds every PROBE_DRAIN_S, and nothing in its process is
+woken by a state: an observer woken at every state takes CPU from the suite's processes on a
+2-core machine, which the one-process reference has no observer to pay. Each node's start: from its process's start to its
 publisher being seen in the graph (imports, parameters read, publishers up).
 Then each node started alone, one after the other (``alone``): its start with nothing else
 starting beside it.
@@ -50,6 +53,7 @@ PUBLISHES = {"tether_dynamics": "tether_state", "length_profile": "length_comman
              "tether_controller": "tension_command", "outside_controller": "tension_command",
              "outside_fast_controller": "tension_command"}
 RUN_TIMEOUT_S = 900.0
+PROBE_DRAIN_S = 0.05      # the states a run publishes in this time stay well within the reader's depth (1000)
 
 
 def outside_controller(namespace: str, params: str):
@@ -166,9 +170,7 @@ def cross_process(run: str, params: str) -> dict:
     from tether_capture.ros import environment  # noqa: F401  (before rclpy, as in every process of the suite)
     import rclpy
     from rclpy.node import Node
-    from rclpy.task import Future
     from tether_capture.ros import qos
-    from tether_capture.ros.executable import events_executor
     from tether_capture_msgs.msg import TetherState
 
     nodes = RUNS[run][1]
@@ -176,13 +178,17 @@ def cross_process(run: str, params: str) -> dict:
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
     probe = Node("bench_probe", namespace=ns, context=context)
-    executor = events_executor(context)
-    executor.add_node(probe)
-    arrivals = []
-    probe.create_subscription(TetherState, qos.TOPIC_STATE, lambda _m: arrivals.append(time.perf_counter()),
-                              qos.STREAM, raw=True)
+    # no executor: the states wait in the reader (its depth, 1000) and are taken with their message
+    # info every PROBE_DRAIN_S; nothing in this process is woken by a state
+    sub = probe.create_subscription(TetherState, qos.TOPIC_STATE, lambda _m: None, qos.STREAM, raw=True)
+    arrivals = []          # rmw's received_timestamp of each state, ns
+
+    def drain():
+        with sub.handle:
+            while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                arrivals.append(taken[1]["received_timestamp"])
+
     procs, started, up = {}, {}, {}
-    never = Future()
     try:
         for n in nodes:
             started[n] = time.perf_counter()
@@ -190,14 +196,16 @@ def cross_process(run: str, params: str) -> dict:
         end = time.monotonic() + RUN_TIMEOUT_S
         while procs["tether_dynamics"].poll() is None and time.monotonic() < end:
             if len(up) < len(nodes):            # starting: ask the graph every 5 ms
-                executor.spin_until_future_complete(never, timeout_sec=0.005)
+                time.sleep(0.005)
                 for n in nodes:
                     if n not in up and probe.count_publishers(f"{ns}/{PUBLISHES[n]}") > len(
                             [m for m in up if PUBLISHES[m] == PUBLISHES[n]]):
                         up[n] = time.perf_counter() - started[n]
-            else:                               # running: only the states, until the dynamics ends
-                executor.spin_until_future_complete(never, timeout_sec=0.2)
-        executor.spin_until_future_complete(never, timeout_sec=0.5)      # the last states in flight
+            else:                               # running: the states that came meanwhile, until the dynamics ends
+                time.sleep(PROBE_DRAIN_S)
+            drain()
+        time.sleep(0.5)                         # the last states in flight
+        drain()
         status = procs["tether_dynamics"].poll()
     finally:
         for p in procs.values():
@@ -208,11 +216,10 @@ def cross_process(run: str, params: str) -> dict:
                 p.communicate(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
-        executor.shutdown()
         probe.destroy_node()
         rclpy.shutdown(context=context)
     steps = len(arrivals) - 1
-    span = arrivals[-1] - arrivals[0] if steps > 0 else float("nan")
+    span = (arrivals[-1] - arrivals[0]) * 1e-9 if steps > 0 else float("nan")
     return {"steps": steps, "steps_per_s": steps / span if steps > 0 else 0.0, "exit": status, "ready_s": up}
 
 
