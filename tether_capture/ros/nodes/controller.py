@@ -23,7 +23,7 @@ from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from ...core.control import TensionLaw
 from ...scenario import check_value, make_tension_law
-from ...topics import TOPIC_STATE_MEASURED
+from ...topics import controller_state_topic
 from .. import guards, qos, wire
 from ..convert import FRAME_ID
 from ..parameters import declare_node_parameters, live_update_check
@@ -52,7 +52,7 @@ class ControllerNode(Node):
         self.rejected_lengths = 0          # non-finite or out-of-range length commands, refused
         self._last_length = self.scen["tether_length_m"]
         self._answered = -1
-        self._reset_length = None           # a step-0 length command that came before its state
+        self._next_run = None               # a reset's length commands that came before its state 0
         self._states = {}
         self._lengths = {}
         self._state_of = None              # the in-process link (use_direct_link): own states by their bytes
@@ -60,8 +60,8 @@ class ControllerNode(Node):
         self.rejected_states = 0
         # raw: a wired controller takes the dynamics node's own state object and never decodes the bytes
         # with a sensor model (core/sensor.py) the law reads the measured states, not the truth
-        state_topic = TOPIC_STATE_MEASURED if self.scen["sensor"] else qos.TOPIC_STATE
-        self.create_subscription(TetherState, state_topic, self._on_raw_state, qos.STREAM, raw=True)
+        self.create_subscription(TetherState, controller_state_topic(self.scen["sensor"]), self._on_raw_state,
+                                 qos.STREAM, raw=True)
         self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length, qos.STREAM, raw=True)
         self.add_on_set_parameters_callback(live_update_check(self.scen, ROLE))
         self.add_post_set_parameters_callback(self._on_parameters_set)
@@ -145,9 +145,13 @@ class ControllerNode(Node):
             value = self._last_length
         self._last_length = value
         if step == 0 and self._answered >= 0:
-            self._reset_length = value   # for a reset's step 0, if its state comes (ResetSimulation)
+            self._next_run = {}          # a reset's step 0 (ResetSimulation): kept for when its state comes
+        kept = self._next_run is not None and len(self._next_run) <= 1000
+        if kept:
+            self._next_run[step] = value   # with the ones after it (the profile is a step ahead)
         if step <= self._answered or len(self._lengths) > 1000:
-            self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
+            if not kept:
+                self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
             return
         self._lengths[step] = value
         self._answer(step)
@@ -156,8 +160,8 @@ class ControllerNode(Node):
         """Step 0 again: the run was reset (ResetSimulation); answer it from scratch."""
         self._answered = -1
         self._states = {}
-        self._lengths = {} if self._reset_length is None else {0: self._reset_length}
-        self._reset_length = None
+        self._lengths = self._next_run or {}
+        self._next_run = None
 
     def _answer(self, step: int):
         state = self._states.get(step)
