@@ -8,7 +8,10 @@ CPU time per step (every thread of this process, `time.process_time`): on a load
 wall clock counts the other processes' time too, the CPU time much less so. The issue-15 targets
 (10,000 rigid, 6,000 controlled steps/s) are absolute: the script says whether the measured wall
 rate meets them, and what the rate would be from the CPU time per step alone (1 / CPU time,
-the rate with a core to itself).
+the rate with a core to itself). The suite's cost against the in-core run is given both ways:
+by the wall rates and by the CPU times per step. On a loaded machine the wall ratio moves with
+whatever else runs (each rate is the best of its repeats, taken at different moments); the CPU
+ratio much less, and it is the one to compare between machines and loads.
 Run: .venv/bin/python benchmarks/bench_suite.py [--quick]
 """
 from __future__ import annotations
@@ -51,16 +54,17 @@ def main(quick: bool = False):
         for _ in range(2 if quick else 3):
             core.append(timed(lambda: run_in_core(scen)))
             suite.append(timed(lambda: run_suite(scen)))
+        load = os.getloadavg()[0]
         c, c_wall, c_cpu = min(core, key=lambda t: t[1])
         s, s_wall, s_cpu = min(suite, key=lambda t: t[1])
         steps = s.steps
         assert c.steps == steps, (c.steps, steps)
         rate, core_rate = steps / s.wall_s, steps / c.wall_s
-        cpu_us = s_cpu / steps * 1e6
-        print(f"{kind}: {steps} steps")
-        print(f"  in-core, no messages           {core_rate:8.0f} steps/s   CPU {c_cpu / steps * 1e6:6.1f} us/step")
+        cpu_us, core_cpu_us = s_cpu / steps * 1e6, c_cpu / steps * 1e6
+        print(f"{kind}: {steps} steps (load {load:.1f} at the end of the repeats)")
+        print(f"  in-core, no messages           {core_rate:8.0f} steps/s   CPU {core_cpu_us:6.1f} us/step")
         print(f"  suite, lockstep, EventsExecutor {rate:7.0f} steps/s   CPU {cpu_us:6.1f} us/step   "
-              f"messaging costs {core_rate / rate:.1f}x the in-core time")
+              f"messaging costs {core_rate / rate:.1f}x the in-core time (wall), {cpu_us / core_cpu_us:.1f}x (CPU)")
         if not quick:
             st = run_suite(scen.with_values(step_s=10.0), executor="single")
             st_rate = st.steps / st.wall_s
