@@ -12,9 +12,13 @@ recompiled in every process), and a compiled caller that passes it cannot be cac
   with one numba type for every right-hand side, so that the integrator (core/dop853.py) and
   the compiled loops around it are compiled once for all models instead of once per model. In
   compiled code ``call(fun, t, y, a, b, c, out)`` calls it through that address, with numba's
-  own calling convention (the call a jitted function makes to another, through a pointer). It
-  costs what a call costs: the right-hand side is not inlined into the stage loop (measured in
-  benchmarks/bench_core.py, docs/performance.md). ``fn`` is compiled with
+  own calling convention (the call a jitted function makes to another, through a pointer). The
+  address is that of a small entry compiled for ``fn`` (``_entry``) that takes each array as its
+  data pointer and its length (12 arguments) and rebuilds the arrays (``numba.carray``) around
+  ``fn``, inlined into it: passed as arrays, numba's convention spreads each of the five over seven
+  arguments (38 a call, 16 calls a step), and that was most of what the call cost against the
+  right-hand side inlined into the stage loop (measured in benchmarks/bench_core.py,
+  docs/performance.md). ``fn`` is compiled with
   ``error_model="numpy"``, as the integrator runs it (a division by zero gives inf), and, where
   it calls nothing that allocates, without reference counting (``_nrt=False``: the flyby's
   right-hand sides, which were inlined into the integrator's loop compiled so).
@@ -36,7 +40,7 @@ import types as pytypes
 import warnings
 from pathlib import Path
 
-from numba import types
+from numba import njit, types
 from numba.core import cgutils
 from numba.core.dispatcher import Dispatcher
 from numba.core.errors import NumbaIRAssumptionWarning, TypingError
@@ -73,6 +77,9 @@ class CompiledFunction:
 # t, y, a, b, c, out: what every right-hand side takes (core/ode.py)
 RHS_ARGUMENTS = (types.float64,) + (types.Array(types.float64, 1, "C"),) * 5
 RHS_SIGNATURE = types.none(*RHS_ARGUMENTS)
+# what the address takes (after the function's own placeholder): t, then each array's data and length
+_POINTER = types.CPointer(types.float64)
+ENTRY_ARGUMENTS = (types.float64,) + (_POINTER, types.intp) * 5
 
 
 class RightHandSideType(types.Type):
@@ -99,13 +106,17 @@ class RightHandSide(CompiledFunction):
         self._address = None
         _RIGHT_HAND_SIDES[self.name] = self
 
+        self.function_type = CompiledFunctionType(self.name, self.digest)
+
     def compile_result(self):
-        """numba's compilation of the function for RHS_SIGNATURE (from the cache if it is there)."""
-        return self.fn.get_compile_result(RHS_SIGNATURE)
+        """numba's compilation of the function's entry (``_entry`` specialised to it: the function
+        inlined; from the cache if it is there)."""
+        return _entry.get_compile_result(types.none(self.function_type, *ENTRY_ARGUMENTS))
 
     @property
     def address(self) -> int:
-        """The address of the compiled function (numba's calling convention), compiled at first use."""
+        """The address of the function's compiled entry (numba's calling convention), compiled at
+        first use."""
         if self._address is None:
             cres = self.compile_result()
             self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
@@ -239,9 +250,15 @@ def _call_address(typingctx, fun, t, y, a, b, c, out):
 
     def codegen(context, builder, sig, args):
         vals = [context.cast(builder, v, have, want) for v, have, want in zip(args[1:], sig.args[1:], RHS_ARGUMENTS)]
-        fnty = context.call_conv.get_function_type(types.none, RHS_ARGUMENTS)
+        flat = [vals[0]]
+        for v, ty in zip(vals[1:], RHS_ARGUMENTS[1:]):
+            ary = context.make_array(ty)(context, builder, value=v)
+            flat += [ary.data, cgutils.unpack_tuple(builder, ary.shape, 1)[0]]
+        # the entry's own first parameter (the function's placeholder, a pointer nobody reads)
+        argtys = (types.voidptr,) + ENTRY_ARGUMENTS
+        fnty = context.call_conv.get_function_type(types.none, argtys)
         status, _ = context.call_conv.call_function(builder, builder.bitcast(args[0], fnty.as_pointer()), types.none,
-                                                    RHS_ARGUMENTS, vals)
+                                                    argtys, [cgutils.voidptr_t(None)] + flat)
         with cgutils.if_unlikely(builder, status.is_error):
             context.call_conv.return_status_propagate(builder, status)
         return context.get_dummy_value()
@@ -294,6 +311,36 @@ def _inline_caller(params: str):
 
 overload(call, inline="always")(_inline_caller("t, y, a, b, c, out"))
 overload(call_quantity, inline="always")(_inline_caller("q, t, y, a, b, c"))
+
+
+@intrinsic
+def _vector_at(typingctx, data, n):
+    """The contiguous float64 vector of ``n`` elements at ``data``, owning nothing (``numba.carray``
+    without its call: a function that returns a new array does not compile without reference
+    counting)."""
+    if data != _POINTER:
+        return None
+    vector = types.Array(types.float64, 1, "C")
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(vector)(context, builder)
+        itemsize = context.get_constant(types.intp, 8)
+        context.populate_array(ary, data=args[0], shape=[args[1]], strides=[itemsize], itemsize=itemsize,
+                               meminfo=None)
+        return ary._getvalue()
+
+    return vector(data, types.intp), codegen
+
+
+# compiled without reference counting, as the integrator's step loop that calls it: the vectors it
+# makes own nothing; a right-hand side that allocates (compiled with reference counting) is
+# called from it, not inlined, and keeps its own
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _entry(fun, t, y, ny, a, na, b, nb, c, nc, out, nout):
+    """What a RightHandSide's address calls: ``fun`` (a CompiledFunction, inlined) on the vectors
+    rebuilt from their data pointers and lengths."""
+    call(fun, t, _vector_at(y, ny), _vector_at(a, na), _vector_at(b, nb), _vector_at(c, nc),
+         _vector_at(out, nout))
 
 
 def python_twin(fn):
