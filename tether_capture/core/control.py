@@ -174,21 +174,22 @@ def solve_between_nodes(flyby, integrator: str = "compiled", rtol: float | None 
 # --- what one closed-loop simulation is judged by, in one compiled call ---------------------
 # The searches evaluate their quantity through a CompiledFunction with extrema.value's signature
 # (core/extrema.py): these are value's quantities without its dispatch, every callee inlined, so
-# numba keeps no reference counts per evaluation (kernels.rhs_rigid explains why that matters).
-@njit(cache=True, inline="always")
+# numba keeps no reference counts per evaluation (kernels.rhs_rigid explains why that matters);
+# compiled once each, as the searches run them (core/extrema.py's payload_eccentricity).
+@njit(cache=True, error_model="numpy", _nrt=False)
 def reel_rate_value(q, f, y, p, nf, nl):
     """``extrema.value(Q_REEL_RATE, ...)`` without the dispatch (the same operations)."""
     return K.reel_rate(f, y, p)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def law_tension_value(q, f, y, p, nf, nl):
     """``extrema.value(Q_CONTROL_TENSION, ...)`` for a tether under eq (43)'s law (MODE_LENGTH_LAW),
     without the mode dispatch: kernels.control_tension's operations in that mode."""
     return K.length_law_input(f, y, p, nf, nl, K.length_acceleration_free(f, y, p)) * K.tension_scale(f, p)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def length_value(q, f, y, p, nf, nl):
     """``extrema.value(Q_LENGTH, ...)`` without the dispatch (the same operations)."""
     return K.tether_length(y, p)

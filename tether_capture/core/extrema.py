@@ -67,19 +67,23 @@ def value(q, f, y, p, nf, nl):
 
 
 # The searches below evaluate their scalar through a CompiledFunction ``qf`` with value's
-# signature (core/jitarg.py): passed in, it is inlined into the search's loops. ``value``
-# dispatches on q to functions it does not inline, and a call in a branch makes numba keep
-# reference counts on every array at every evaluation (as kernels.rhs_rigid explains); so the
-# general dispatch (VALUE) is itself called, not inlined (``value_called``), and the quantities
-# the flyby summary and the sizing search (min e2, eq 29) have call-free evaluations:
-# ``quantity`` with q fixed, every callee inlined. ``evaluator(q)`` picks one.
-@njit(cache=True, error_model="numpy", inline="always")
+# signature (core/jitarg.py), passed in: the search is specialised to it. ``value`` dispatches on
+# q to functions it does not inline, and a call in a branch makes numba keep reference counts on
+# every array at every evaluation (as kernels.rhs_rigid explains); so the general dispatch (VALUE)
+# is itself called (``value_called``), and the quantities the flyby summary and the sizing search
+# (min e2, eq 29) have call-free evaluations: ``quantity`` with q fixed, every callee inlined.
+# ``evaluator(q)`` picks one. Each is compiled once, as a function of its own (numba types its
+# body once, not again at each of the searches' call sites: about a third of the summary's
+# compile), and called from the search loops, which are compiled without reference counting;
+# LLVM inlines it there (it is linked into the search's code), so the loops run what they ran
+# with its body inlined by numba.
+@njit(cache=True, error_model="numpy", _nrt=False)
 def payload_eccentricity(q, f, y, p, nf, nl):
     """``value(Q_PAYLOAD_ECC, ...)`` without the dispatch (the same operations)."""
     return K.body_eccentricity(f, y, p, K.BODY_PAYLOAD)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def tension_at_cm(q, f, y, p, nf, nl):
     """``value(Q_TENSION_CM, ...)`` without the dispatch (the same operations)."""
     return K.tension_cm(f, y, p)
@@ -163,7 +167,9 @@ def _bracketed_max(qf, q, sign, a, sa, x, sx, b, sb, ts, ys, Fs, have, p, nf, nl
                        xtol, y)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+# called, not inlined by numba (LLVM inlines it into its two callers): its body is typed once a
+# quantity instead of once a caller
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _brent_from(qf, q, sign, a, b, x, fx, w, fw, v, fv, e, vrtol, ts, ys, Fs, p, nf, nl, xtol, y):
     """Brent's minimisation of -sign*q on [a, b] (scipy's fminbound) from the best point x and the
     two before it (w, v) with their values (-sign*q there), e the last two steps (0 at a cold start);
