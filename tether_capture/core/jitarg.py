@@ -112,7 +112,8 @@ class RightHandSide(CompiledFunction):
     def compile_result(self):
         """numba's compilation of the function's entry (``_entry`` specialised to it: the function
         inlined; from the cache if it is there)."""
-        return _entry.get_compile_result(types.none(self.function_type, *ENTRY_ARGUMENTS))
+        entry = _entry if self.fn.targetoptions.get("_nrt", True) is False else _entry_counted
+        return entry.get_compile_result(types.none(self.function_type, *ENTRY_ARGUMENTS))
 
     @property
     def address(self) -> int:
@@ -333,13 +334,21 @@ def _vector_at(typingctx, data, n):
     return vector(data, types.intp), codegen
 
 
-# compiled without reference counting, as the integrator's step loop that calls it: the vectors it
-# makes own nothing; a right-hand side that allocates (compiled with reference counting) is
-# called from it, not inlined, and keeps its own
+# compiled as the right-hand side it calls (which numba inlines into it): without reference
+# counting, as the integrator's step loop, for one compiled so (the vectors own nothing); with it
+# for one that allocates
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _entry(fun, t, y, ny, a, na, b, nb, c, nc, out, nout):
     """What a RightHandSide's address calls: ``fun`` (a CompiledFunction, inlined) on the vectors
     rebuilt from their data pointers and lengths."""
+    call(fun, t, _vector_at(y, ny), _vector_at(a, na), _vector_at(b, nb), _vector_at(c, nc),
+         _vector_at(out, nout))
+
+
+@njit(cache=True, error_model="numpy")
+def _entry_counted(fun, t, y, ny, a, na, b, nb, c, nc, out, nout):
+    """``_entry`` for a right-hand side compiled with reference counting (its body again: a call to
+    ``_entry`` would compile the function inlined into it with ``_entry``'s options)."""
     call(fun, t, _vector_at(y, ny), _vector_at(a, na), _vector_at(b, nb), _vector_at(c, nc),
          _vector_at(out, nout))
 
