@@ -205,11 +205,12 @@ SETUP = "setup"   # compiled by make setup, after the demo's
 # length law's) share a lane, so that two processes do not compile the same function at once;
 # the one integrator that every right-hand side runs on (core/jitarg.py's RightHandSide) is
 # needed by the first path of both (both build it at once: the one duplicate). The lanes are of
-# about the same length: with an empty cache (CPU s, AMD EPYC 2 cores, load 10-13) demo 32.9,
-# flyby summary 78.9, sizing 50.3, held tension 2.0, Monte Carlo rigid 2.5, lumped 3.3,
-# three-body 0.9, Monte Carlo controlled 20.6 (191 in all); length law 108.4, its tables 3.0,
-# closed loop 89.5, elastic 1.7, exact gravity 6.8 (209). With an integrator specialised to each right-hand side (load 9-22) the same paths
-# took 50.2, 122.9, 53.5, 37.8, 2.4, 29.7, 26.8, 36.1 (359); 172.6, 3.0, 94.8, 42.2, 56.9 (370).
+# about the same length: with an empty cache (CPU s, AMD EPYC 2 cores, load 4.8-11) demo 35.1,
+# flyby summary 61.6, sizing 44.0, held tension 3.1, Monte Carlo rigid 2.9, lumped 3.9,
+# three-body 1.6, Monte Carlo controlled 24.8 (177 in all); length law 91.7, its tables 3.0,
+# closed loop 73.4, elastic 3.3, exact gravity about 7 (178). With the searches' quantities
+# inlined by numba at every call site (load about 10) 32.9, 78.9, 50.3, 2.0, 2.5, 3.3, 0.9, 20.6
+# (191); 108.4, 3.0, 89.5, 1.7, 6.8 (209).
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
