@@ -205,10 +205,10 @@ SETUP = "setup"   # compiled by make setup, after the demo's
 # length law's) share a lane, so that two processes do not compile the same function at once;
 # the one integrator that every right-hand side runs on (core/jitarg.py's RightHandSide) is
 # needed by the first path of both (both build it at once: the one duplicate). The lanes are of
-# about the same length: with an empty cache (CPU s, AMD EPYC 2 cores, load 4.8-11) demo 35.1,
-# flyby summary 61.6, sizing 44.0, held tension 3.1, Monte Carlo rigid 2.9, lumped 3.9,
-# three-body 1.6, Monte Carlo controlled 24.8 (177 in all); length law 91.7, its tables 3.0,
-# closed loop 73.4, elastic 3.3, exact gravity about 7 (178). With the searches' quantities
+# about the same length: with an empty cache (CPU s, AMD EPYC 2 cores, load 2.5-3.7) demo 34.3,
+# flyby summary 48.0, sizing 35.7, held tension 2.4, Monte Carlo rigid 2.0, lumped 4.0,
+# three-body 1.1, Monte Carlo controlled 21.7 (149 in all); length law 81.7, its tables 2.6,
+# closed loop 59.4, elastic 2.0, exact gravity 7.5 (153). With the searches' quantities
 # inlined by numba at every call site (load about 10) 32.9, 78.9, 50.3, 2.0, 2.5, 3.3, 0.9, 20.6
 # (191); 108.4, 3.0, 89.5, 1.7, 6.8 (209).
 PATHS = {
