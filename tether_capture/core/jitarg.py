@@ -12,9 +12,13 @@ recompiled in every process), and a compiled caller that passes it cannot be cac
   with one numba type for every right-hand side, so that the integrator (core/dop853.py) and
   the compiled loops around it are compiled once for all models instead of once per model. In
   compiled code ``call(fun, t, y, a, b, c, out)`` calls it through that address, with numba's
-  own calling convention (the call a jitted function makes to another, through a pointer). It
-  costs what a call costs: the right-hand side is not inlined into the stage loop (measured in
-  benchmarks/bench_core.py, docs/performance.md). ``fn`` is compiled with
+  own calling convention (the call a jitted function makes to another, through a pointer). The
+  address is that of a small entry compiled for ``fn`` (``_entry``) that takes each array as its
+  data pointer and its length (12 arguments) and rebuilds the arrays (``numba.carray``) around
+  ``fn``, inlined into it: passed as arrays, numba's convention spreads each of the five over seven
+  arguments (38 a call, 16 calls a step), and that was most of what the call cost against the
+  right-hand side inlined into the stage loop (measured in benchmarks/bench_core.py,
+  docs/performance.md). ``fn`` is compiled with
   ``error_model="numpy"``, as the integrator runs it (a division by zero gives inf), and, where
   it calls nothing that allocates, without reference counting (``_nrt=False``: the flyby's
   right-hand sides, which were inlined into the integrator's loop compiled so).
@@ -22,8 +26,9 @@ recompiled in every process), and a compiled caller that passes it cannot be cac
   after the function (module and qualified name) and the key of the module defining it (its
   syntax tree and those of the package modules it imports: core/_numba_cache.py), the same in
   every process until that module or one it depends on changes in more than comments. The
-  caller is specialised to it and ``call_quantity(fun, q, t, y, a, b, c)`` inlines it where it is
-  ``inline="always"``, so passing it in costs nothing against calling it by name. A compiled
+  caller is specialised to it and ``call_quantity(fun, q, t, y, a, b, c)`` calls it as if by name
+  (inlined by numba where it is ``inline="always"``; else a call that LLVM inlines, as the
+  searches' quantities are), so passing it in costs nothing against calling it by name. A compiled
   caller holding one as a global stays cacheable (the value carries no data: what is called is
   fixed by the type).
 """
@@ -36,7 +41,7 @@ import types as pytypes
 import warnings
 from pathlib import Path
 
-from numba import types
+from numba import njit, types
 from numba.core import cgutils
 from numba.core.dispatcher import Dispatcher
 from numba.core.errors import NumbaIRAssumptionWarning, TypingError
@@ -73,6 +78,9 @@ class CompiledFunction:
 # t, y, a, b, c, out: what every right-hand side takes (core/ode.py)
 RHS_ARGUMENTS = (types.float64,) + (types.Array(types.float64, 1, "C"),) * 5
 RHS_SIGNATURE = types.none(*RHS_ARGUMENTS)
+# what the address takes (after the function's own placeholder): t, then each array's data and length
+_POINTER = types.CPointer(types.float64)
+ENTRY_ARGUMENTS = (types.float64,) + (_POINTER, types.intp) * 5
 
 
 class RightHandSideType(types.Type):
@@ -99,13 +107,18 @@ class RightHandSide(CompiledFunction):
         self._address = None
         _RIGHT_HAND_SIDES[self.name] = self
 
+        self.function_type = CompiledFunctionType(self.name, self.digest)
+
     def compile_result(self):
-        """numba's compilation of the function for RHS_SIGNATURE (from the cache if it is there)."""
-        return self.fn.get_compile_result(RHS_SIGNATURE)
+        """numba's compilation of the function's entry (``_entry`` specialised to it: the function
+        inlined; from the cache if it is there)."""
+        entry = _entry if self.fn.targetoptions.get("_nrt", True) is False else _entry_counted
+        return entry.get_compile_result(types.none(self.function_type, *ENTRY_ARGUMENTS))
 
     @property
     def address(self) -> int:
-        """The address of the compiled function (numba's calling convention), compiled at first use."""
+        """The address of the function's compiled entry (numba's calling convention), compiled at
+        first use."""
         if self._address is None:
             cres = self.compile_result()
             self._address = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
@@ -239,9 +252,15 @@ def _call_address(typingctx, fun, t, y, a, b, c, out):
 
     def codegen(context, builder, sig, args):
         vals = [context.cast(builder, v, have, want) for v, have, want in zip(args[1:], sig.args[1:], RHS_ARGUMENTS)]
-        fnty = context.call_conv.get_function_type(types.none, RHS_ARGUMENTS)
+        flat = [vals[0]]
+        for v, ty in zip(vals[1:], RHS_ARGUMENTS[1:]):
+            ary = context.make_array(ty)(context, builder, value=v)
+            flat += [ary.data, cgutils.unpack_tuple(builder, ary.shape, 1)[0]]
+        # the entry's own first parameter (the function's placeholder, a pointer nobody reads)
+        argtys = (types.voidptr,) + ENTRY_ARGUMENTS
+        fnty = context.call_conv.get_function_type(types.none, argtys)
         status, _ = context.call_conv.call_function(builder, builder.bitcast(args[0], fnty.as_pointer()), types.none,
-                                                    RHS_ARGUMENTS, vals)
+                                                    argtys, [cgutils.voidptr_t(None)] + flat)
         with cgutils.if_unlikely(builder, status.is_error):
             context.call_conv.return_status_propagate(builder, status)
         return context.get_dummy_value()
@@ -294,6 +313,44 @@ def _inline_caller(params: str):
 
 overload(call, inline="always")(_inline_caller("t, y, a, b, c, out"))
 overload(call_quantity, inline="always")(_inline_caller("q, t, y, a, b, c"))
+
+
+@intrinsic
+def _vector_at(typingctx, data, n):
+    """The contiguous float64 vector of ``n`` elements at ``data``, owning nothing (``numba.carray``
+    without its call: a function that returns a new array does not compile without reference
+    counting)."""
+    if data != _POINTER:
+        return None
+    vector = types.Array(types.float64, 1, "C")
+
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(vector)(context, builder)
+        itemsize = context.get_constant(types.intp, 8)
+        context.populate_array(ary, data=args[0], shape=[args[1]], strides=[itemsize], itemsize=itemsize,
+                               meminfo=None)
+        return ary._getvalue()
+
+    return vector(data, types.intp), codegen
+
+
+# compiled as the right-hand side it calls (which numba inlines into it): without reference
+# counting, as the integrator's step loop, for one compiled so (the vectors own nothing); with it
+# for one that allocates
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _entry(fun, t, y, ny, a, na, b, nb, c, nc, out, nout):
+    """What a RightHandSide's address calls: ``fun`` (a CompiledFunction, inlined) on the vectors
+    rebuilt from their data pointers and lengths."""
+    call(fun, t, _vector_at(y, ny), _vector_at(a, na), _vector_at(b, nb), _vector_at(c, nc),
+         _vector_at(out, nout))
+
+
+@njit(cache=True, error_model="numpy")
+def _entry_counted(fun, t, y, ny, a, na, b, nb, c, nc, out, nout):
+    """``_entry`` for a right-hand side compiled with reference counting (its body again: a call to
+    ``_entry`` would compile the function inlined into it with ``_entry``'s options)."""
+    call(fun, t, _vector_at(y, ny), _vector_at(a, na), _vector_at(b, nb), _vector_at(c, nc),
+         _vector_at(out, nout))
 
 
 def python_twin(fn):
