@@ -14,7 +14,20 @@ os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN + (int(_WORKER[2:]) if _WORKER el
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="tether_capture_test_roslog_")
 
-from suite_helpers import COMPILED, paper_flyby, record_compiles  # noqa: E402  (after the ROS environment above)
+from suite_helpers import COMPILED, PATIENT_TIMEOUT_S, paper_flyby, record_compiles  # noqa: E402  (after the ROS environment above)
+
+# --- the lockstep watchdog does not depend on the machine's speed ------------------------------
+# The watchdog (command_timeout_s, wall time) integrates a step on the held tension when an answer
+# is late, which changes the run. A busy machine can hold a process longer than the 2-s default
+# (it did, under load 19-23, inside an in-process suite), so in this test session a scenario that
+# does not set command_timeout_s waits PATIENT_TIMEOUT_S: no lockstep run can depend on the clock. The
+# watchdog's own tests set theirs; a run in another process gets suite_helpers.PATIENT_ARGS.
+from dataclasses import replace as _replace  # noqa: E402
+
+from tether_capture import scenario as _scenario  # noqa: E402
+
+for _table in (_scenario.SCHEMA, _scenario.ALL_SCHEMA):     # the tables the scenarios and nodes read
+    _table["command_timeout_s"] = _replace(_table["command_timeout_s"], default=PATIENT_TIMEOUT_S)
 
 
 @pytest.fixture

@@ -27,6 +27,11 @@ def paper_flyby(planet, theta0_deg, rate_deg_s, length_m=None, tether_mass=0.0, 
                             length=length_m, tether_mass=tether_mass, control=control)
 
 
+# The lockstep's wait for an answer in the tests (the schema's upper limit, s): test/conftest.py makes
+# it the default in the test process; PATIENT_ARGS give it to a run started as another process.
+PATIENT_TIMEOUT_S = 3600.0
+PATIENT_ARGS = ("--ros-args", "-p", f"command_timeout_s:={PATIENT_TIMEOUT_S!r}")
+
 VENUS_SIZED_MT = 37.124   # the rigid sizing's tether at the Venus optimum, kg (Table 3: 37.1)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from suite_helpers import SCENARIOS, scenario
+from suite_helpers import PATIENT_ARGS, SCENARIOS, scenario
 from tether_capture.core.stepper import FAULT_NONE
 from tether_capture.ros import environment  # noqa: F401
 from tether_capture.ros import qos
@@ -135,7 +135,7 @@ def test_two_suites_on_one_domain_give_their_solo_results(tmp_path):
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
     domain = os.environ["ROS_DOMAIN_ID"]
     argv = {name: [str(exe), "run", str(SCENARIOS / f"{name}.yaml"), "--domain-id", domain, "--json",
-                   "--no-progress", "--step-s", "5"] for name in ("table3_venus", "table3_earth")}
+                   "--no-progress", "--step-s", "5", *PATIENT_ARGS] for name in ("table3_venus", "table3_earth")}
     solo = {n: json.loads(subprocess.run(a, env=env, capture_output=True, text=True, timeout=600).stdout)
             for n, a in argv.items()}
     procs = {n: subprocess.Popen(a, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -158,7 +158,7 @@ def test_two_namespaced_controlled_runs_on_one_domain_give_their_solo_results_st
 
     def argv(ns, bag):
         return [str(exe), "run", str(SCENARIOS / "table4_case1.yaml"), "--step-s", "20", "--namespace", ns,
-                "--record", str(bag), "--json", "--no-progress"]
+                "--record", str(bag), "--json", "--no-progress", *PATIENT_ARGS]
 
     solo = subprocess.run(argv("/controlled_solo", tmp_path / "solo"), env=env, capture_output=True, text=True,
                           timeout=600)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suite_helpers import SCENARIOS, ScriptedController, scenario
+from suite_helpers import PATIENT_ARGS, SCENARIOS, ScriptedController, scenario
 from tether_capture import bag as bagmod
 from tether_capture.core.stepper import FAULT_BAD_COMMAND, FAULT_NONE
 from tether_capture.ros import environment  # noqa: F401
@@ -209,7 +209,7 @@ def test_two_suites_side_by_side(tmp_path):
     procs = []
     for domain, name in ((11, "table3_venus"), (12, "table3_earth")):
         procs.append(subprocess.Popen([str(exe), "run", str(SCENARIOS / f"{name}.yaml"), "--domain-id", str(domain),
-                                       "--json", "--no-progress", "--step-s", "5"], env=env,
+                                       "--json", "--no-progress", "--step-s", "5", *PATIENT_ARGS], env=env,
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
     outs = [json.loads(p.communicate(timeout=120)[0]) for p in procs]
     assert all(p.returncode == 0 for p in procs)

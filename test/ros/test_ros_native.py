@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from suite_helpers import SCENARIOS, Probe, scenario
+from suite_helpers import PATIENT_ARGS, SCENARIOS, Probe, scenario
 from tether_capture import cli
 from tether_capture.ros import environment  # noqa: F401
 from tether_capture.ros.bringup import run_suite
@@ -245,7 +245,7 @@ def test_live_gain_change_applies_at_the_next_step_and_is_recorded():
 # --- four nodes, four processes -----------------------------------------------------------------
 
 # a watchdog that never fires on a loaded machine (the stream must not depend on speed)
-PATIENT = ("-p", "command_timeout_s:=60.0")
+PATIENT = PATIENT_ARGS[1:]
 
 
 def run_separate_processes(params_file, ros_args=(), node_args=None, probe_ros_args=(), timeout=600):
