@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from numba import njit, prange
+from numba import njit
 
 from suite_helpers import paper_flyby
 from tether_capture import data
@@ -27,16 +27,17 @@ def _all_dense(ts, ys, Fs, have, p, nf, nl):
         dop853.ensure_dense(K.RHS, k, ts, ys, Fs, have, p, nf, nl)
 
 
-@njit(cache=False, parallel=True)
+# serial: a prange loop compiles about twice as long and gains nothing beside another test worker
+@njit(cache=False)
 def _dense_values(ts, ys, Fs, p, nf, nl, n_points):
     """Tension (eq 29) and e2 at n_points equally spaced over [ts[0], ts[-1]] of the dense output."""
     tension = np.empty(n_points)
     e2 = np.empty(n_points)
     span = ts[-1] - ts[0]
-    for i in prange(n_points):
+    y = np.empty(ys.shape[1])
+    for i in range(n_points):
         f = ts[0] + span * i / (n_points - 1) if i < n_points - 1 else ts[-1]
         k = K.interval_index(ts, f)
-        y = np.empty(ys.shape[1])
         dop853.dense_eval(Fs, k, ts[k], ts[k + 1] - ts[k], ys, f, y)
         tension[i] = K.quantity(K.Q_TENSION_CM, f, y, p, nf, nl)
         e2[i] = K.quantity(K.Q_PAYLOAD_ECC, f, y, p, nf, nl)
