@@ -25,6 +25,15 @@ def venus_controlled():
     return run_suite(scenario("table3_venus", controller=True), keep_states=True)
 
 
+# the swap-in controllers fly 10-s steps (560 a run, not 5,600): the built-in's result at the same steps
+SWAP_STEP_S = 10.0
+
+
+@pytest.fixture(scope="module")
+def venus_controlled_swap_steps():
+    return run_suite(scenario("table3_venus", controller=True, step_s=SWAP_STEP_S))
+
+
 def test_venus_capture_through_the_suite(venus_rigid):
     r = venus_rigid
     assert r.captured and r.fault == FAULT_NONE
@@ -90,11 +99,12 @@ def _scripted(scen, script, **kw):
     return run_suite(scen, builtin_controller=False, extra_nodes=[make], start_subscribers=2, **kw)
 
 
-def test_in_process_swap_in_matches_builtin(venus_controlled):
-    scen = scenario("table3_venus", controller=True)
+def test_in_process_swap_in_matches_builtin(venus_controlled_swap_steps):
+    builtin = venus_controlled_swap_steps
+    scen = scenario("table3_venus", controller=True, step_s=SWAP_STEP_S)
     r = _scripted(scen, lambda k: None)
-    assert r.captured
-    assert r.release.payload.eccentricity == pytest.approx(venus_controlled.release.payload.eccentricity, abs=1e-6)
+    assert r.captured and builtin.captured and r.steps == builtin.steps
+    assert r.release.payload.eccentricity == pytest.approx(builtin.release.payload.eccentricity, abs=1e-6)
 
 
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf"), -5.0, 0.0, 1e12])
@@ -192,8 +202,8 @@ CONTROLLER_SCRIPT = textwrap.dedent('''
 ''')
 
 
-def test_swap_in_controller_in_a_separate_process(tmp_path, venus_controlled):
-    scen = scenario("table3_venus", controller=True)
+def test_swap_in_controller_in_a_separate_process(tmp_path, venus_controlled_swap_steps):
+    scen = scenario("table3_venus", controller=True, step_s=SWAP_STEP_S)
     script = tmp_path / "swap_controller.py"
     script.write_text(CONTROLLER_SCRIPT)
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
@@ -208,7 +218,9 @@ def test_swap_in_controller_in_a_separate_process(tmp_path, venus_controlled):
         except subprocess.TimeoutExpired:
             proc.kill()
     assert r.captured and r.fault == FAULT_NONE and r.stale_commands == 0
-    assert r.release.payload.eccentricity == pytest.approx(venus_controlled.release.payload.eccentricity, abs=1e-6)
+    assert r.steps == venus_controlled_swap_steps.steps
+    assert r.release.payload.eccentricity == pytest.approx(venus_controlled_swap_steps.release.payload.eccentricity,
+                                                           abs=1e-6)
     assert proc.returncode == 0, proc.stderr.read()
 
 
