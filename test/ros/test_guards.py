@@ -129,16 +129,23 @@ def test_a_run_is_isolated_by_a_namespace_of_its_own():
                      start_timeout_s=0.5).extra["namespace"] is None
 
 
-def test_two_suites_on_one_domain_give_their_solo_results(tmp_path):
+def _solo(capsys, argv):
+    """``tether-capture argv`` run alone, in this process (the same entry point): its --json object."""
+    from tether_capture import cli
+    capsys.readouterr()
+    assert cli.main(argv) in (0, 1)
+    return json.loads(capsys.readouterr().out)
+
+
+def test_two_suites_on_one_domain_give_their_solo_results(tmp_path, capsys):
     """Both on the same domain at once: each gives the result it gives alone."""
     exe = Path(sys.executable).with_name("tether-capture")
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
     domain = os.environ["ROS_DOMAIN_ID"]
-    argv = {name: [str(exe), "run", str(SCENARIOS / f"{name}.yaml"), "--domain-id", domain, "--json",
+    argv = {name: ["run", str(SCENARIOS / f"{name}.yaml"), "--domain-id", domain, "--json",
                    "--no-progress", "--step-s", "5", *PATIENT_ARGS] for name in ("table3_venus", "table3_earth")}
-    solo = {n: json.loads(subprocess.run(a, env=env, capture_output=True, text=True, timeout=600).stdout)
-            for n, a in argv.items()}
-    procs = {n: subprocess.Popen(a, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    solo = {n: _solo(capsys, a) for n, a in argv.items()}
+    procs = {n: subprocess.Popen([str(exe), *a], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for n, a in argv.items()}
     together = {n: json.loads(p.communicate(timeout=600)[0]) for n, p in procs.items()}
     for n in argv:
@@ -149,7 +156,7 @@ def test_two_suites_on_one_domain_give_their_solo_results(tmp_path):
         assert together[n]["rejected_commands"] == 0 and together[n]["stale_commands"] == 0
 
 
-def test_two_namespaced_controlled_runs_on_one_domain_give_their_solo_results_step_for_step(tmp_path):
+def test_two_namespaced_controlled_runs_on_one_domain_give_their_solo_results_step_for_step(tmp_path, capsys):
     """Two tension-controlled runs, each in its --namespace, on one domain at once: every state each
     records is the state it records alone (each follows its own clock, NS/clock)."""
     from tether_capture import bag as bagmod
@@ -157,13 +164,11 @@ def test_two_namespaced_controlled_runs_on_one_domain_give_their_solo_results_st
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
 
     def argv(ns, bag):
-        return [str(exe), "run", str(SCENARIOS / "table4_case1.yaml"), "--step-s", "20", "--namespace", ns,
+        return ["run", str(SCENARIOS / "table4_case1.yaml"), "--step-s", "20", "--namespace", ns,
                 "--record", str(bag), "--json", "--no-progress", *PATIENT_ARGS]
 
-    solo = subprocess.run(argv("/controlled_solo", tmp_path / "solo"), env=env, capture_output=True, text=True,
-                          timeout=600)
-    assert solo.returncode in (0, 1), solo.stderr[-2000:]
-    pair = {ns: subprocess.Popen(argv(ns, tmp_path / ns.strip("/")), env=env, stdout=subprocess.PIPE,
+    assert _solo(capsys, argv("/controlled_solo", tmp_path / "solo"))["namespace"] == "/controlled_solo"
+    pair = {ns: subprocess.Popen([str(exe), *argv(ns, tmp_path / ns.strip("/"))], env=env, stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, text=True) for ns in ("/controlled_a", "/controlled_b")}
     outs = {ns: json.loads(p.communicate(timeout=600)[0]) for ns, p in pair.items()}
     reference = bagmod.state_rows(bagmod.read_bag(tmp_path / "solo").states)
