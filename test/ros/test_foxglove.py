@@ -274,7 +274,9 @@ class ControlClient(threading.Thread):
 
 def test_a_client_sets_the_controller_gain_and_steps_the_suite_through_the_bridge():
     # 100-s steps: by step 1 the length is far enough from its command for k1 to tell
-    scen = scenario("table4_case1", step_s=100.0)
+    # a patient watchdog, but not the test session's 3600 s: with that, the paused run does not end
+    # after the client's quit (ros/sim_control), which a minute does not show
+    scen = scenario("table4_case1", step_s=100.0, command_timeout_s=60.0)
     port = _free_port()
     new_k1 = 1.0e5        # the scenario's k1 is 100 (Table 4)
     client = ControlClient(port, "/fox_control/tether_controller", new_k1)
