@@ -16,7 +16,7 @@ import yaml
 
 from ...core import InputError
 from ...core.schema import FAULT_KINDS
-from ...topics import TOPIC_STATE, TOPIC_STATE_MEASURED
+from ...topics import TOPIC_STATE, controller_state_topic
 from ..montecarlo import PARAMETERS, draw
 from .plan import PYTHON, Campaign, Controller, break_load, sample_scenario
 
@@ -92,13 +92,14 @@ class OutsideController:
     (its tension_command publisher in the graph), stopped (SIGINT, then SIGKILL) and reaped."""
 
     def __init__(self, controller: Controller, namespace: str, params_file: str, timeout_s: float,
-                 measured: bool = False):
+                 sensor=None):
         self.controller = controller
         self.timeout_s = timeout_s
         cmd = [sys.executable if a == PYTHON else a for a in controller.command]
         cmd += ["--ros-args", "-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
-        if measured:     # with a sensor model the controller reads the measured states (docs/interfaces.md)
-            cmd += ["-r", f"{TOPIC_STATE}:={TOPIC_STATE_MEASURED}"]
+        state_topic = controller_state_topic(sensor)   # the states a controller reads (docs/interfaces.md)
+        if state_topic != TOPIC_STATE:
+            cmd += ["-r", f"{TOPIC_STATE}:={state_topic}"]
         cmd += ["--params-file", params_file]
         self.log = tempfile.TemporaryFile("w+")
         try:
@@ -163,7 +164,7 @@ def run_sample(c: Campaign, index: int, controller: Controller, *, extra_nodes=(
     outside = None
     try:
         if not controller.builtin:
-            outside = OutsideController(controller, ns, tmp.name, c.start_timeout_s, bool(scen["sensor"]))
+            outside = OutsideController(controller, ns, tmp.name, c.start_timeout_s, scen["sensor"])
         result = run_suite(scen, params_file=tmp.name, builtin_controller=controller.builtin, keep_states=True,
                            namespace=ns, extra_nodes=extra_nodes,
                            start_timeout_s=c.start_timeout_s + 30.0 if outside else None,
