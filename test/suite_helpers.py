@@ -14,7 +14,7 @@ from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 from tether_capture import data
 from tether_capture.analysis.report import TABLE3  # noqa: F401  (the paper's Table 3, kept once)
 from tether_capture.ros import qos
-from tether_capture.scenario import load_scenario
+from tether_capture.scenario import SCHEMA, load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "config" / "scenarios"
@@ -29,7 +29,7 @@ def paper_flyby(planet, theta0_deg, rate_deg_s, length_m=None, tether_mass=0.0, 
 
 # The lockstep's wait for an answer in the tests (the schema's upper limit, s): test/conftest.py makes
 # it the default in the test process; PATIENT_ARGS give it to a run started as another process.
-PATIENT_TIMEOUT_S = 3600.0
+PATIENT_TIMEOUT_S = SCHEMA["command_timeout_s"].high
 PATIENT_ARGS = ("--ros-args", "-p", f"command_timeout_s:={PATIENT_TIMEOUT_S!r}")
 
 VENUS_SIZED_MT = 37.124   # the rigid sizing's tether at the Venus optimum, kg (Table 3: 37.1)
