@@ -93,8 +93,12 @@ def test_an_outside_controller_from_the_recipe_gives_the_builtins_samples_bit_fo
         card = obj["scorecards"][name]
         assert card["samples"] == 3
         assert card["captured_ci95"] == M.wilson_interval(card["captured"], 3)
-    # the worst sample of each flown again into a bag: the table's run again
+    # the worst sample of each flown again into a bag: the table's run again, and the bag replays
+    # (its dispersed scenario, fault, sensor draws and, for the outside controller, its commands)
     assert [k["same_as_table"] for k in obj["bags"]] == [True, True]
+    for kept in obj["bags"]:
+        assert cli.main(["replay", kept["bag"], "--no-progress", "--json"]) == 0, kept["bag"]
+        assert json.loads(capsys.readouterr().out)["identical_within_tolerance"]
     for f in obj["files"]["figures"]:
         assert f.endswith(".png") and (out_dir / f.split("/")[-1]).stat().st_size > 0
 
