@@ -19,11 +19,22 @@ last. The probe takes what its reader holds every PROBE_DRAIN_S, and nothing in 
 woken by a state: an observer woken at every state takes CPU from the suite's processes on a
 2-core machine, which the one-process reference has no observer to pay. Each node's start: from its process's start to its
 publisher being seen in the graph (imports, parameters read, publishers up).
+Each row is run ``--repeats`` times, the one-process reference and the processes alternated
+(pairs), and printed as the median with the spread (the lowest and highest) of each figure and
+of the pairs' ratios: on two cores one run of a second says little.
+The floor (``floor``): a bare ping-pong of two rclpy nodes in two processes, raw subscriptions
+with the suite's QoS (``qos.STREAM``), its Fast DDS profile (ros/environment.py) and its
+executor spun as ``run_node`` spins it: one sends a TetherState-sized state, the other reads its
+step by ``struct`` (``wire.state_reader``) and answers with a StepAck (``wire.ack_bytes``), the
+first reads that (``wire.ack_fields``) and sends the next; round trips per second, beside the same
+two nodes in one process on one executor. A Venus step across processes is one such round trip
+plus the suite's own work on each side; the floor is what the transport and the executors allow.
 Then each node started alone, one after the other (``alone``): its start with nothing else
 starting beside it.
-``--quick``: Table 4 case 1 at 10-s steps (the same lockstep, a fifth of the steps) and each
-node alone once: about a minute and a half on the idle machine.
-Run: .venv/bin/python benchmarks/bench_cross_process.py [--quick] [--runs venus,case1,outside,outside_fast,alone]
+``--quick``: Table 4 case 1 at 5-s steps (the same lockstep, 2,256 steps), three repeats, and
+each node alone once: about two minutes on the idle machine.
+Run: .venv/bin/python benchmarks/bench_cross_process.py [--quick] [--repeats N]
+     [--runs venus,case1,outside,outside_fast,floor,alone]
 """
 from __future__ import annotations
 
@@ -53,6 +64,7 @@ PUBLISHES = {"tether_dynamics": "tether_state", "length_profile": "length_comman
              "tether_controller": "tension_command", "outside_controller": "tension_command",
              "outside_fast_controller": "tension_command"}
 RUN_TIMEOUT_S = 900.0
+FLOOR_TRIPS = 5000        # round trips of the ping-pong (the Venus run has 11,272 steps)
 PROBE_DRAIN_S = 0.05      # the states a run publishes in this time stay well within the reader's depth (1000)
 
 
@@ -122,6 +134,132 @@ def outside_fast_controller(namespace: str, params: str):
             executor.spin_until_future_complete(never, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+
+
+def _pong_node(context, namespace: str):
+    """The answering side of the floor's ping-pong: a state in, its step read by ``struct``, a
+    StepAck of that step out (what the release monitor does, without its policy)."""
+    from rclpy.node import Node
+    from tether_capture.ros import qos, wire
+    from tether_capture_msgs.msg import StepAck, TetherState
+
+    node = Node("bench_pong", namespace=namespace, context=context)
+    pub = node.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM)
+    name = wire.cdr_string(node.get_fully_qualified_name())
+    read = wire.state_reader("s.step")
+
+    def on_state(data):
+        sec, nsec, step = read(data)
+        pub.publish(wire.ack_bytes(sec, nsec, step, name))
+    node.create_subscription(TetherState, qos.TOPIC_STATE, on_state, qos.STREAM, raw=True)
+    return node
+
+
+def _ping_node(context, namespace: str, trips: int, done):
+    """The stepping side of the floor's ping-pong: state k out (the bytes made beforehand), the
+    ack of step k in, then state k+1; ``done`` gets the round trips per second once ``trips`` are
+    over. Until the first answer it sends state 0 every 0.1 s (a reader may not have matched yet);
+    an ack of another step is dropped, so one chain runs."""
+    from rclpy.node import Node
+    from rclpy.serialization import serialize_message
+    from tether_capture.ros import qos, wire
+    from tether_capture.ros.convert import FRAME_ID
+    from tether_capture_msgs.msg import StepAck, TetherState
+
+    node = Node("bench_ping", namespace=namespace, context=context)
+    pub = node.create_publisher(TetherState, qos.TOPIC_STATE, qos.STREAM)
+    msg = TetherState()
+    msg.header.frame_id = FRAME_ID
+    states = []
+    for k in range(trips + 1):
+        msg.step = k
+        states.append(serialize_message(msg))
+    at = {"k": 0, "t0": None}
+
+    def on_ack(data):
+        ack = wire.ack_fields(data)
+        if ack is None or ack.step != at["k"] or done.done():
+            return
+        if at["k"] == 0:
+            at["t0"] = time.perf_counter()
+        if at["k"] == trips:
+            done.set_result(trips / (time.perf_counter() - at["t0"]))
+            return
+        at["k"] += 1
+        pub.publish(states[at["k"]])
+
+    def first():
+        if at["t0"] is None and pub.get_subscription_count() > 0:
+            pub.publish(states[0])
+    node.create_subscription(StepAck, qos.TOPIC_ACK, on_ack, qos.STREAM, raw=True)
+    node.create_timer(0.1, first)
+    return node
+
+
+def _spin_until(executor, future, timeout_s: float):
+    """Spin as ``run_node`` does (many events per call, back at least every 0.1 s) until ``future``."""
+    end = time.monotonic() + timeout_s
+    while not future.done() and time.monotonic() < end:
+        executor.spin_until_future_complete(future, timeout_sec=0.1)
+
+
+def pong(namespace: str):
+    """The floor's answering process, until SIGINT/SIGTERM."""
+    from tether_capture.ros import environment  # noqa: F401  (before rclpy)
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.task import Future
+    from tether_capture.ros.executable import events_executor
+
+    rclpy.init(args=[])
+    node = _pong_node(None, namespace)
+    executor = events_executor(node.context)
+    executor.add_node(node)
+    try:
+        _spin_until(executor, Future(), float("inf"))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
+def floor(trips: int) -> dict:
+    """The ping-pong's round trips per second in one process (both nodes on one executor) and
+    across two (the answering side in a process of its own)."""
+    from tether_capture.ros import environment  # noqa: F401  (before rclpy)
+    import rclpy
+    from rclpy.task import Future
+    from tether_capture.ros.executable import events_executor
+
+    out = {}
+    for where in ("one process", "2 processes"):
+        ns = f"/bench_xp_{os.getpid()}_floor_{len(out)}"
+        context = rclpy.Context()
+        rclpy.init(args=[], context=context)
+        done = Future()
+        nodes = [_ping_node(context, ns, trips, done)]
+        proc = None
+        if where == "one process":
+            nodes.append(_pong_node(context, ns))
+        else:
+            proc = subprocess.Popen([sys.executable, __file__, "--pong", ns], stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL, cwd=str(ROOT))
+        executor = events_executor(context)
+        for n in nodes:
+            executor.add_node(n)
+        try:
+            _spin_until(executor, done, RUN_TIMEOUT_S)
+        finally:
+            executor.shutdown()
+            for n in nodes:
+                n.destroy_node()
+            rclpy.shutdown(context=context)
+            if proc is not None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+        out[where] = done.result() if done.done() else float("nan")
+    return out
 
 
 def _command(n: str, ns: str, params: str) -> list:
@@ -230,7 +368,8 @@ def in_process(params: str) -> dict:
     return {"steps": r.steps, "steps_per_s": r.steps / r.wall_s}
 
 
-QUICK_STEP_S = 10.0       # --quick: Table 4 case 1 at 10-s steps
+QUICK_STEP_S = 5.0        # --quick: Table 4 case 1 at 5-s steps
+QUICK_REPEATS = 3
 
 
 def params_file(run: str, quick: bool) -> str:
@@ -249,32 +388,59 @@ def params_file(run: str, quick: bool) -> str:
     return str(out)
 
 
+def _spread(values) -> str:
+    """``median (lowest-highest)`` of ``values``."""
+    import statistics
+    fmt = "{:,.0f}" if max(values) >= 10 else "{:.2f}"
+    med = fmt.format(statistics.median(values))
+    return med if len(values) == 1 else f"{med} ({fmt.format(min(values))}-{fmt.format(max(values))})"
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--runs", default="venus,case1,outside,outside_fast,alone")
-    ap.add_argument("--quick", action="store_true", help=f"Table 4 case 1 at {QUICK_STEP_S:g}-s steps")
+    ap.add_argument("--runs", default="venus,case1,outside,outside_fast,floor,alone")
+    ap.add_argument("--quick", action="store_true",
+                    help=f"Table 4 case 1 at {QUICK_STEP_S:g}-s steps, {QUICK_REPEATS} repeats")
+    ap.add_argument("--repeats", type=int, default=None,
+                    help=f"runs of each row, alternated with its reference (default {QUICK_REPEATS} with --quick, else 1)")
     ap.add_argument("--outside-controller", nargs=2, metavar=("NS", "PARAMS"), help=argparse.SUPPRESS)
     ap.add_argument("--outside-fast-controller", nargs=2, metavar=("NS", "PARAMS"), help=argparse.SUPPRESS)
+    ap.add_argument("--pong", metavar="NS", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.outside_controller:
         return outside_controller(*a.outside_controller)
     if a.outside_fast_controller:
         return outside_fast_controller(*a.outside_fast_controller)
-    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at the start")
+    if a.pong:
+        return pong(a.pong)
+    repeats = a.repeats if a.repeats is not None else (QUICK_REPEATS if a.quick else 1)
+    print(f"machine: {machine()}; load average {os.getloadavg()[0]:.2f} at the start; "
+          f"each row: median (lowest-highest) of {repeats}")
     for run in a.runs.split(","):
         if run == "alone":
             ready = ", ".join(f"{n} {ready_alone(n):.1f} s" for n in MODULES)
             print(f"each node started alone (Table 4 case 1's parameters), up after: {ready} "
                   f"(load {os.getloadavg()[0]:.2f})")
             continue
+        if run == "floor":
+            got = [floor(FLOOR_TRIPS) for _ in range(repeats)]
+            one, two = [g["one process"] for g in got], [g["2 processes"] for g in got]
+            print(f"{'floor':12s} (ping-pong, {FLOOR_TRIPS} round trips): one process {_spread(one)} round trips/s; "
+                  f"2 processes {_spread(two)} round trips/s, ratio {_spread([b / o for o, b in zip(one, two)])} "
+                  f"(load {os.getloadavg()[0]:.2f})", flush=True)
+            continue
         params = params_file(run, a.quick)
-        ref = in_process(params)
-        xp = cross_process(run, params)
-        ready = ", ".join(f"{n} {t:.1f} s" for n, t in xp["ready_s"].items())
+        refs, xps = [], []
+        for _ in range(repeats):
+            refs.append(in_process(params))
+            xps.append(cross_process(run, params))
+        ref_rate, xp_rate = [r["steps_per_s"] for r in refs], [x["steps_per_s"] for x in xps]
+        ready = ", ".join(f"{n} {_spread([x['ready_s'].get(n, float('nan')) for x in xps])} s"
+                          for n in xps[-1]["ready_s"])
         print(f"{run:12s} ({RUNS[run][0]}{', quick' if params != str(SCENARIOS / (RUNS[run][0] + '.yaml')) else ''}): "
-              f"one process {ref['steps_per_s']:6.0f} steps/s ({ref['steps']} steps); "
-              f"{len(RUNS[run][1])} processes {xp['steps_per_s']:6.0f} steps/s ({xp['steps']} steps, "
-              f"exit {xp['exit']}), ratio {xp['steps_per_s'] / ref['steps_per_s']:.2f} "
+              f"one process {_spread(ref_rate)} steps/s ({refs[-1]['steps']} steps); "
+              f"{len(RUNS[run][1])} processes {_spread(xp_rate)} steps/s ({xps[-1]['steps']} steps, "
+              f"exit {sorted({x['exit'] for x in xps}, key=str)}), ratio {_spread([x / r for r, x in zip(ref_rate, xp_rate)])} "
               f"(load {os.getloadavg()[0]:.2f}); up after: {ready}", flush=True)
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
