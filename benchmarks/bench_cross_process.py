@@ -23,7 +23,7 @@ Each row is run ``--repeats`` times, the one-process reference and the processes
 (pairs), and printed as the median with the spread (the lowest and highest) of each figure and
 of the pairs' ratios: on two cores one run of a second says little.
 The floor (``floor``): a bare ping-pong of two rclpy nodes in two processes, raw subscriptions
-with the suite's QoS (``qos.STREAM``), its Fast DDS profile (ros/environment.py) and its
+with the suite's QoS (reliable writers, ``qos.STREAM``; best-effort readers, ``qos.LOCKSTEP_READER``), its Fast DDS profile (ros/environment.py) and its
 executor spun as ``run_node`` spins it: one sends a TetherState-sized state, the other reads its
 step by ``struct`` (``wire.state_reader``) and answers with a StepAck (``wire.ack_bytes``), the
 first reads that (``wire.ack_fields``) and sends the next; round trips per second, beside the same
@@ -151,7 +151,7 @@ def _pong_node(context, namespace: str):
     def on_state(data):
         sec, nsec, step = read(data)
         pub.publish(wire.ack_bytes(sec, nsec, step, name))
-    node.create_subscription(TetherState, qos.TOPIC_STATE, on_state, qos.STREAM, raw=True)
+    node.create_subscription(TetherState, qos.TOPIC_STATE, on_state, qos.LOCKSTEP_READER, raw=True)
     return node
 
 
@@ -191,7 +191,7 @@ def _ping_node(context, namespace: str, trips: int, done):
     def first():
         if at["t0"] is None and pub.get_subscription_count() > 0:
             pub.publish(states[0])
-    node.create_subscription(StepAck, qos.TOPIC_ACK, on_ack, qos.STREAM, raw=True)
+    node.create_subscription(StepAck, qos.TOPIC_ACK, on_ack, qos.LOCKSTEP_READER, raw=True)
     node.create_timer(0.1, first)
     return node
 

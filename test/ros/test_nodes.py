@@ -115,6 +115,38 @@ def test_release_monitor_node_never_cuts_above_its_threshold(ctx):
         b.close()
 
 
+def test_the_nodes_read_the_lockstep_topics_best_effort_from_reliable_writers(ctx):
+    """The suite's own readers of states, acks, tensions and lengths are best effort (no
+    acknowledgement per message to wake the writer's process), its writers reliable: a reliable
+    reader such as a recorder still matches them, and a reliable writer such as an outside
+    controller is heard by them (DDS: a best-effort reader matches a reliable writer, not the
+    reverse)."""
+    from rclpy.qos import QoSCompatibility, ReliabilityPolicy, qos_check_compatible
+    from tether_capture.ros import qos
+    from tether_capture.ros.nodes.controller import ControllerNode
+    from tether_capture.ros.nodes.release import ReleaseNode
+
+    scen = scenario("table4_case1")
+    nodes = [ReleaseNode(context=ctx), ControllerNode(context=ctx, parameter_overrides=overrides(scen, "tether_controller"))]
+    try:
+        readers = {(n.get_name(), s.topic_name.lstrip("/")): s.qos_profile.reliability
+                   for n in nodes for s in n.subscriptions}
+        writers = {(n.get_name(), p.topic_name.lstrip("/")): p.qos_profile.reliability for n in nodes for p in n.publishers}
+        for key in (("release_monitor", qos.TOPIC_STATE), ("tether_controller", qos.TOPIC_STATE),
+                    ("tether_controller", qos.TOPIC_LENGTH)):
+            assert readers[key] == ReliabilityPolicy.BEST_EFFORT, key
+        for key in (("release_monitor", qos.TOPIC_ACK), ("tether_controller", qos.TOPIC_TENSION)):
+            assert writers[key] == ReliabilityPolicy.RELIABLE, key
+        # (writer, reader): the suite's writer with its own reader and with a reliable one; a
+        # best-effort writer would be heard by no reliable reader
+        assert qos_check_compatible(qos.STREAM, qos.LOCKSTEP_READER)[0] != QoSCompatibility.ERROR
+        assert qos_check_compatible(qos.STREAM, qos.STREAM)[0] != QoSCompatibility.ERROR
+        assert qos_check_compatible(qos.LOCKSTEP_READER, qos.STREAM)[0] == QoSCompatibility.ERROR
+    finally:
+        for n in nodes:
+            n.destroy_node()
+
+
 def test_tension_law_node_answers_with_the_documented_law(ctx):
     """TetherState.msg documents eq (43) in SI terms; the controller's command must be that, clamped."""
     from tether_capture.ros import qos

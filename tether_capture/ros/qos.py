@@ -65,6 +65,16 @@ def _profiles() -> dict:
             # flight, so the depth only matters in free_run.
             STREAM=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE),
+            # The suite's own readers of the lockstep topics (the release monitor's and the controller's
+            # states, the dynamics' acks, tensions and lengths): best effort, with the writers reliable,
+            # so that a reliable reader (a recorder, an outside controller) still gets every message
+            # resent. The lockstep keeps one message in flight per topic, which the shared-memory
+            # transport on one host does not lose; a reliable reader's acknowledgements woke the
+            # other process at every message (docs/interfaces.md, "what they cost"). A message lost
+            # all the same (another host, over UDP) leaves its step to the watchdog.
+            LOCKSTEP_READER=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                                       reliability=ReliabilityPolicy.BEST_EFFORT,
+                                       durability=DurabilityPolicy.VOLATILE),
             # The release event: one message, kept for late joiners.
             LATCHED=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL),
@@ -86,8 +96,8 @@ def _profiles() -> dict:
 
 
 def __getattr__(name):
-    """qos.STREAM, qos.LATCHED, qos.LATCHED_READER, qos.CLOCK, qos.DIAGNOSTICS, qos.WAKE: built at first use."""
-    if name in ("STREAM", "LATCHED", "LATCHED_READER", "CLOCK", "DIAGNOSTICS", "WAKE"):
+    """qos.STREAM, qos.LOCKSTEP_READER, qos.LATCHED, qos.LATCHED_READER, qos.CLOCK, qos.DIAGNOSTICS, qos.WAKE: built at first use."""
+    if name in ("STREAM", "LOCKSTEP_READER", "LATCHED", "LATCHED_READER", "CLOCK", "DIAGNOSTICS", "WAKE"):
         return _profiles()[name]
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 

@@ -61,8 +61,8 @@ class ControllerNode(Node):
         # raw: a wired controller takes the dynamics node's own state object and never decodes the bytes
         # with a sensor model (core/sensor.py) the law reads the measured states, not the truth
         self.create_subscription(TetherState, controller_state_topic(self.scen["sensor"]), self._on_raw_state,
-                                 qos.STREAM, raw=True)
-        self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length, qos.STREAM, raw=True)
+                                 qos.LOCKSTEP_READER, raw=True)
+        self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length, qos.LOCKSTEP_READER, raw=True)
         self.add_on_set_parameters_callback(live_update_check(self.scen, ROLE))
         self.add_post_set_parameters_callback(self._on_parameters_set)
 

@@ -105,19 +105,19 @@ class DynamicsNode(Node):
         self.tension_pin = None     # the one tension source accepted where the topic is the only link
         if self.stepper.tension_controlled:
             self.tension_pin = guards.SourcePin(self, TensionCommand, self.resolve_topic_name(qos.TOPIC_TENSION),
-                                                qos.STREAM, on_foreign=t.count_foreign)
+                                                qos.LOCKSTEP_READER, on_foreign=t.count_foreign)
             on_tension = self.tension_pin.wrap(on_tension, active=lambda: self.started and not self.finished)
         self.tension_sub = self.create_subscription(TensionCommand, qos.TOPIC_TENSION, on_tension,
-                                                    qos.STREAM, raw=True)
+                                                    qos.LOCKSTEP_READER, raw=True)
         self.ack_sub = self.create_subscription(StepAck, qos.TOPIC_ACK, t.wrap(
             "release_ack", self.take_ack, lambda m: self.resolve_node_name(m.participant) == self.wired_release,
-            msgtype=StepAck, read=wire.ack_fields), qos.STREAM, raw=True)
+            msgtype=StepAck, read=wire.ack_fields), qos.LOCKSTEP_READER, raw=True)
         self.release_sub = self.create_subscription(ReleaseEvent, qos.TOPIC_RELEASE,
                                                     t.wrap("release", self.take_release), qos.LATCHED_READER)
         self.length_sub = None
         if self.stepper.tension_controlled:
             self.length_sub = self.create_subscription(LengthCommand, qos.TOPIC_LENGTH, self._on_raw_length,
-                                                       qos.STREAM, raw=True)
+                                                       qos.LOCKSTEP_READER, raw=True)
         self._start_timer = self.create_timer(0.01, self._try_start)
         self._tick_timer = None
         self._catching_up = False          # free run, late: the current step runs when its command comes

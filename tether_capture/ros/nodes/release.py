@@ -43,7 +43,7 @@ class ReleaseNode(Node):
         self.ack_pub = recordable(self, self.create_publisher(StepAck, qos.TOPIC_ACK, qos.STREAM))
         self.release_pub = recordable(self, self.create_publisher(ReleaseEvent, qos.TOPIC_RELEASE, qos.LATCHED))
         # raw: a wired monitor takes the dynamics node's own state object and never decodes the bytes
-        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_raw_state, qos.STREAM, raw=True)
+        self.create_subscription(TetherState, qos.TOPIC_STATE, self._on_raw_state, qos.LOCKSTEP_READER, raw=True)
 
     def use_direct_link(self, state_of, *, release, ack):
         """Link to a dynamics node in this process (ros/guards.wire): ``state_of(raw)`` is its own
