@@ -32,7 +32,7 @@ plus the suite's own work on each side; the floor is what the transport and the 
 Then each node started alone, one after the other (``alone``): its start with nothing else
 starting beside it.
 ``--quick``: Table 4 case 1 at 5-s steps (the same lockstep, 2,256 steps), three repeats, and
-each node alone once: about two minutes on the idle machine.
+each node alone once: 2 min 19 s at a load of 3.7-5.0.
 Run: .venv/bin/python benchmarks/bench_cross_process.py [--quick] [--repeats N]
      [--runs venus,case1,outside,outside_fast,floor,alone]
 """
