@@ -68,10 +68,11 @@ def _profiles() -> dict:
             # The suite's own readers of the lockstep topics (the release monitor's and the controller's
             # states, the dynamics' acks, tensions and lengths): best effort, with the writers reliable,
             # so that a reliable reader (a recorder, an outside controller) still gets every message
-            # resent. The lockstep keeps one message in flight per topic, which the shared-memory
-            # transport on one host does not lose; a reliable reader's acknowledgements woke the
-            # other process at every message (docs/interfaces.md, "what they cost"). A message lost
-            # all the same (another host, over UDP) leaves its step to the watchdog.
+            # resent. The lockstep keeps one message in flight per topic, and Fast DDS's shared-memory
+            # transport (between processes of one host) drops a best-effort sample only when a
+            # reader's queue is full; a reliable reader's acknowledgements wake the other process
+            # between the steps (docs/interfaces.md, "what they cost"). A message lost all the same
+            # (another host, over UDP) leaves its step to the watchdog.
             LOCKSTEP_READER=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                                        reliability=ReliabilityPolicy.BEST_EFFORT,
                                        durability=DurabilityPolicy.VOLATILE),
