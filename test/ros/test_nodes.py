@@ -115,8 +115,19 @@ def test_release_monitor_node_never_cuts_above_its_threshold(ctx):
         b.close()
 
 
+def test_the_lockstep_readers_are_reliable_when_another_host_can_take_part():
+    from rclpy.qos import ReliabilityPolicy
+    from tether_capture.ros.qos import lockstep_reader_reliability as rel
+    assert rel({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) == ReliabilityPolicy.BEST_EFFORT
+    for env in ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"},
+                {"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}, {},
+                {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_STATIC_PEERS": "192.168.0.7"}):
+        assert rel(env) == ReliabilityPolicy.RELIABLE, env
+
+
 def test_the_nodes_read_the_lockstep_topics_best_effort_from_reliable_writers(ctx):
-    """The suite's own readers of states, acks, tensions and lengths are best effort (no
+    """On one host (the suite's default discovery range, which the tests keep), the suite's own
+    readers of states, acks, tensions and lengths are best effort (no
     acknowledgement per message to wake the writer's process), its writers reliable: a reliable
     reader such as a recorder still matches them, and a reliable writer such as an outside
     controller is heard by them (DDS: a best-effort reader matches a reliable writer, not the

@@ -7,6 +7,8 @@ below ros/ and bag/; this module adds what a node needs of it: the QoS profiles 
 """
 from __future__ import annotations
 
+import os
+
 from ..topics import (RECORDED_TYPES, TOPIC_ACK, TOPIC_CLOCK, TOPIC_DIAGNOSTICS, TOPIC_LENGTH,  # noqa: F401
                       TOPIC_MARKERS, TOPIC_RELEASE, TOPIC_STATE, TOPIC_TENSION, TOPICS, Topic)
 
@@ -56,6 +58,16 @@ def profile(name: str):
 _PROFILES = {}
 
 
+def lockstep_reader_reliability(env):
+    """BEST_EFFORT when ``env`` (os.environ) keeps discovery on this host (ROS_AUTOMATIC_DISCOVERY_RANGE
+    LOCALHOST, which the suite sets unless the user chose otherwise, and no ROS_STATIC_PEERS),
+    else RELIABLE."""
+    from rclpy.qos import ReliabilityPolicy
+    local = (env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() == "LOCALHOST"
+             and not env.get("ROS_STATIC_PEERS", "").strip())
+    return ReliabilityPolicy.BEST_EFFORT if local else ReliabilityPolicy.RELIABLE
+
+
 def _profiles() -> dict:
     if not _PROFILES:
         from . import environment  # noqa: F401
@@ -66,15 +78,15 @@ def _profiles() -> dict:
             STREAM=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE),
             # The suite's own readers of the lockstep topics (the release monitor's and the controller's
-            # states, the dynamics' acks, tensions and lengths): best effort, with the writers reliable,
-            # so that a reliable reader (a recorder, an outside controller) still gets every message
-            # resent. The lockstep keeps one message in flight per topic, and Fast DDS's shared-memory
-            # transport (between processes of one host) drops a best-effort sample only when a
-            # reader's queue is full; a reliable reader's acknowledgements wake the other process
-            # between the steps (docs/interfaces.md, "what they cost"). A message lost all the same
-            # (another host, over UDP) leaves its step to the watchdog.
+            # states, the dynamics' acks, tensions and lengths), with the writers reliable, so that a
+            # reliable reader (a recorder, an outside controller) still gets every message resent.
+            # Best effort while the graph is this host's alone (lockstep_reader_reliability): the
+            # lockstep keeps one message in flight per topic, Fast DDS's shared-memory transport
+            # drops a best-effort sample only when a reader's queue is full, and a reliable reader's
+            # acknowledgements wake the other process between the steps (docs/interfaces.md, "what
+            # they cost"). Reliable when another host can take part, where UDP can lose a message.
             LOCKSTEP_READER=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                                       reliability=ReliabilityPolicy.BEST_EFFORT,
+                                       reliability=lockstep_reader_reliability(os.environ),
                                        durability=DurabilityPolicy.VOLATILE),
             # The release event: one message, kept for late joiners.
             LATCHED=QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
