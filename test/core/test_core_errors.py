@@ -20,6 +20,17 @@ def test_system(args, name):
     assert "\n" not in str(exc.value) and "allowed" in str(exc.value)
 
 
+@pytest.mark.parametrize("mass", [-1.0, float("nan"), float("inf")])
+def test_a_new_tether_mass_is_checked_and_the_rest_kept(mass):
+    system = TetherSystem(8000.0, 800.0, 1e5)
+    with pytest.raises(InputError, match="tether_mass_kg"):
+        system.with_tether_mass(mass)
+    heavier = system.with_tether_mass(37.1)
+    assert heavier == TetherSystem(8000.0, 800.0, 1e5, 37.1) and system.tether_mass == 0.0
+    with pytest.raises(AttributeError):   # still frozen
+        heavier.tether_mass = 1.0
+
+
 @pytest.mark.parametrize("args,name", [((0.0, 970.0, 1.5), "strength"), ((4e9, -1.0, 1.5), "density"),
                                        ((4e9, 970.0, 0.99), "safety_factor")])
 def test_material(args, name):

@@ -117,3 +117,11 @@ def test_run_validity_takes_the_longest_length_flown():
     assert judge("margin", 0.99, ok).captured
     grown = run_validity(fb, 0.1, VENUS, 10.0, 6.6e6, longest=400e3)   # reeled out past 348 km
     assert judge("margin", 0.99, grown).condition == "clearance"
+
+
+def test_run_validity_carries_the_runs_slack_threshold():
+    fb = data.paper_flyby("venus", math.radians(95.0), math.radians(0.16))
+    assert judge("margin", 0.99, run_validity(fb, 0.1, VENUS, 10.0, 6.6e6)).captured
+    floored = run_validity(fb, 0.1, VENUS, 10.0, 6.6e6, slack_threshold=20.0)   # 10 N flown, a 20-N floor
+    assert floored.slack_threshold == 20.0
+    assert judge("margin", 0.99, floored).condition == "slack"

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -182,9 +182,8 @@ def _verdict(case: ControlCase, fb: Flyby, e2, f_rel, tmin, lmax, apo, q):
     """core.capture.judge on what a closed loop measured up to the release (the control tension's
     minimum against the case's tension floor, the longest length, the payload's orbit from its e2
     and apoapsis)."""
-    validity = replace(run_validity(fb, float(f_rel), data.heliocentric(case["planet"]), float(tmin),
-                                    periapsis_radius(float(apo), float(e2)), float(lmax)),
-                       slack_threshold=floor_threshold(case))
+    validity = run_validity(fb, float(f_rel), data.heliocentric(case["planet"]), float(tmin),
+                            periapsis_radius(float(apo), float(e2)), float(lmax), slack_threshold=floor_threshold(case))
     return judge(case["capture"], float(e2), validity, q, case["hill_fraction"], case["capture_eccentricity"])
 
 

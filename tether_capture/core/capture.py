@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .schema import CAPTURE_RULES
+from .schema import ARGUMENTS, CAPTURE_RULES
 
 BOUND_ECCENTRICITY = 1.0            # e2 below this: an elliptic (bound) orbit
 DESIGN_MARGIN_ECCENTRICITY = 0.995  # eq (38): min e2 < 0.995
@@ -52,7 +52,6 @@ STABLE_HILL_FRACTION = 0.5   # k: stable when apoapsis <= k r_H
 
 
 def check_criterion(criterion: str) -> str:
-    from .schema import ARGUMENTS
     return ARGUMENTS["capture"].choice(str(criterion))
 
 
@@ -81,7 +80,12 @@ def is_captured(criterion: str, eccentricity: float, apoapsis_hill_ratio: float 
     """The single capture rule: ``criterion`` one of CAPTURE_CRITERIA (``threshold``: the margin
     rule's e2 bound, a scenario's or case's capture_eccentricity; ``survival``: the survives rule's
     propagation, without which that rule cannot say captured)."""
-    c = check_criterion(criterion)
+    return _rule_holds(check_criterion(criterion), eccentricity, apoapsis_hill_ratio, k, threshold, survival)
+
+
+def _rule_holds(c: str, eccentricity: float, apoapsis_hill_ratio: float, k: float, threshold: float,
+                survival: Survival | None) -> bool:
+    """``is_captured`` for a criterion ``c`` checked already (check_criterion)."""
     if c == "bound":
         return is_bound(eccentricity)
     if c == "margin":
@@ -197,7 +201,7 @@ def judge(criterion: str, eccentricity: float, validity: Validity | None,
     if bad is not None:
         return Verdict(False, bad[1], bad[0])
     c = check_criterion(criterion)
-    if is_captured(c, eccentricity, apoapsis_hill_ratio, k, threshold, survival):
+    if _rule_holds(c, eccentricity, apoapsis_hill_ratio, k, threshold, survival):
         if c == "survives":
             return Verdict(True, f"captured: survives {survival.orbits:g} orbits in all {survival.orientations} "
                                  f"orientations")

@@ -128,22 +128,22 @@ def _store_row(K, s, v):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp, kout):
-    """One DOP853 step: stages into K, the 8th-order result into y_new (``kout``: scratch, each
-    stage's derivative before it is stored into K)."""
+def _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp):
+    """One DOP853 step: stages into K, the 8th-order result into y_new. Each stage's derivative
+    is written by the right-hand side straight into its row of K (the row ``K[s]``: a view, which
+    the step loop, compiled without reference counting, makes for free), not into a scratch
+    vector copied over after the call."""
     n = y.shape[0]
     _store_row(K, 0, fy)
     for s in range(1, N_STAGES):
         _stage_state(s, y, h, K, tmp)
-        call(fun, f + C[s] * h, tmp, p, nf, nl, kout)
-        _store_row(K, s, kout)
+        call(fun, f + C[s] * h, tmp, p, nf, nl, K[s])
     for j in range(n):
         acc = 0.0
         for r in range(N_STAGES):
             acc += B[r] * K[r, j]
         y_new[j] = y[j] + h * acc
-    call(fun, f + h, y_new, p, nf, nl, kout)
-    _store_row(K, N_STAGES, kout)
+    call(fun, f + h, y_new, p, nf, nl, K[N_STAGES])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -212,14 +212,14 @@ def initial_step(fun, f0, y0, fy0, f1, p, nf, nl, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _dense_from_stages(fun, K, y, y_new, h, tmp, kout, p, nf, nl, f, F):
+def _dense_from_stages(fun, K, y, y_new, h, tmp, p, nf, nl, f, F):
     """Step (f, y) -> y_new's dense-output coefficients (scipy's F layout) into F, from the
-    step's own stages K[0..12]: the 3 extra interpolation stages go into K[13..15]."""
+    step's own stages K[0..12]: the 3 extra interpolation stages go into K[13..15] (written
+    there by the right-hand side, as in ``_stages``)."""
     n = y.shape[0]
     for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
         _stage_state(s, y, h, K, tmp)
-        call(fun, f + C[s] * h, tmp, p, nf, nl, kout)
-        _store_row(K, s, kout)
+        call(fun, f + C[s] * h, tmp, p, nf, nl, K[s])
     for j in range(n):
         dlt = y_new[j] - y[j]
         F[0, j] = dlt
@@ -279,7 +279,6 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
     y_new = np.empty(n)
     tmp = np.empty(n)
     fy = np.empty(n)
-    kout = np.empty(n)
     F = np.empty((INTERPOLATOR_POWER, n))
     call(fun, f0, y, p, nf, nl, fy)
     nfev = 1
@@ -301,7 +300,7 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
     while True:
         f, h_abs, count, nfev, status, full = _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl,
                                                      rtol, atol, max_steps, dense, ts, ys, Fs, K, y, y_new,
-                                                     tmp, fy, kout, F)
+                                                     tmp, fy, F)
         if not full:
             break
         # the arrays are full: grow them here, outside the step loop (arrays reassigned inside
@@ -330,7 +329,7 @@ def _integrate(fun, f0, f1, y0, p, nf, nl, rtol, atol, h_start, max_steps, dense
 # (jitarg.RightHandSide): one that allocated would fail to compile rather than leak.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl, rtol, atol, max_steps, dense,
-           ts, ys, Fs, K, y, y_new, tmp, fy, kout, F):
+           ts, ys, Fs, K, y, y_new, tmp, fy, F):
     """The step loop of ``_integrate`` on its preallocated arrays, from (f, y) until f1, a
     failure, max_steps or full arrays (ts has no room for another step): returns
     (f, h_abs, count, nfev, status, full). Takes no slice and makes no array inside the loop,
@@ -361,7 +360,7 @@ def _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl, rtol, atol, max
                 f_new = f1
             h = f_new - f
             h_abs = abs(h)
-            _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp, kout)
+            _stages(fun, f, y, fy, h, p, nf, nl, K, y_new, tmp)
             nfev += N_STAGES
             err = _error_norm(K, h, y, y_new, rtol, atol)
             if not math.isfinite(err):
@@ -384,7 +383,7 @@ def _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl, rtol, atol, max
         if not accepted:
             break
         if dense:
-            _dense_from_stages(fun, K, y, y_new, h, tmp, kout, p, nf, nl, f, F)
+            _dense_from_stages(fun, K, y, y_new, h, tmp, p, nf, nl, f, F)
             nfev += N_STAGES_EXTENDED - N_STAGES - 1
             for i in range(INTERPOLATOR_POWER):
                 for j in range(n):
@@ -418,9 +417,8 @@ def dense_coefficients(fun, ts, ys, k, p, nf, nl, F):
     call(fun, f, y, p, nf, nl, fy)
     # bitwise the same stages as the accepted step (same f, y, h), so stage 12
     # is the derivative at the stored ys[k + 1]
-    kout = np.empty(n)
-    _stages(fun, f, y, fy, h, p, nf, nl, K, np.empty(n), tmp, kout)
-    _dense_from_stages(fun, K, y, y_new, h, tmp, kout, p, nf, nl, f, F)
+    _stages(fun, f, y, fy, h, p, nf, nl, K, np.empty(n), tmp)
+    _dense_from_stages(fun, K, y, y_new, h, tmp, p, nf, nl, f, F)
     return 1 + N_STAGES + 1 + (N_STAGES_EXTENDED - N_STAGES - 1)
 
 

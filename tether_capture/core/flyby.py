@@ -364,14 +364,18 @@ def validity(sol: Solution, f_release: float, helio, tension_min: float | None =
 
 
 def run_validity(fb: Flyby, f_release: float, helio, tension_min: float, payload_periapsis: float,
-                 longest: float | None = None, f_slack: float | None = None) -> Validity:
+                 longest: float | None = None, f_slack: float | None = None,
+                 slack_threshold: float = 0.0) -> Validity:
     """core.capture.Validity of a run of ``fb`` released at ``f_release`` (rad) given what its model
     measured: the centre of mass on the flyby's conic (its lowest radius up to the release), the
-    longest deployed length (default: the initial length, a fixed-length tether)."""
+    longest deployed length (default: the initial length, a fixed-length tether); ``slack_threshold``
+    the run's (N, Validity's)."""
     c = fb.conic
     f0 = fb.f_start
-    lowest = c.periapsis_radius if f0 <= 0.0 <= f_release else min(c.radius(f0), c.radius(f_release))
+    start = float(c.radius(f0))
+    lowest = c.periapsis_radius if f0 <= 0.0 <= f_release else min(start, c.radius(f_release))
     if longest is None:
         longest = fb.system.length * fb.initial.length_ratio
-    return Validity(float(c.radius(f0)), helio.sphere_of_influence, float(lowest), float(longest),
-                    helio.clearance_radius, float(tension_min), f_slack, float(payload_periapsis))
+    return Validity(start, helio.sphere_of_influence, float(lowest), float(longest),
+                    helio.clearance_radius, float(tension_min), f_slack, float(payload_periapsis),
+                    float(slack_threshold))

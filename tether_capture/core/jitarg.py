@@ -103,11 +103,11 @@ class RightHandSide(CompiledFunction):
             raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' "
                             "(as the integrator runs it)")
         super().__init__(fn)
+        # the function's own type (what its entry is specialised to); the wrapper's is RIGHT_HAND_SIDE
+        self.function_type = self.numba_type
         self.numba_type = RIGHT_HAND_SIDE
         self._address = None
         _RIGHT_HAND_SIDES[self.name] = self
-
-        self.function_type = CompiledFunctionType(self.name, self.digest)
 
     def compile_result(self):
         """numba's compilation of the function's entry (``_entry`` specialised to it: the function
@@ -284,8 +284,11 @@ def call_quantity(fun, q, t, y, a, b, c):
 
 # inlining the right-hand side inside the inlined ``call`` trips a pedantic check of numba's
 # inliner (a renamed variable "not in scope"); the compiled code is right (the integrator gives
-# the bits it gave with the right-hand side called by name: test/ros/test_golden_stream.py)
-warnings.filterwarnings("ignore", message=r"variable '.*impl.*' is not in scope", category=NumbaIRAssumptionWarning)
+# the bits it gave with the right-hand side called by name: test/ros/test_golden_stream.py).
+# numba highlights the message with terminal escapes ahead of its text, and a filter's message
+# is matched from the start: the escapes are allowed before it.
+warnings.filterwarnings("ignore", message=r"(\x1b\[[0-9;]*m)*variable '.*impl.*' is not in scope",
+                        category=NumbaIRAssumptionWarning)
 
 
 def _through_address(fun, t, y, a, b, c, out):

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from . import errors
 from . import schema
@@ -64,7 +64,12 @@ class TetherSystem:
                    material.density * area_from_diameter(diameter) * errors.positive("tether_length_m", length))
 
     def with_tether_mass(self, tether_mass: float) -> "TetherSystem":
-        return replace(self, tether_mass=tether_mass)
+        """This system with another tether mass: only the new mass is checked (the other fields are
+        this system's, checked when it was made); a sizing makes one a call."""
+        new = object.__new__(TetherSystem)
+        object.__setattr__(new, "__dict__", dict(self.__dict__))
+        object.__setattr__(new, "tether_mass", errors.non_negative("tether_mass_kg", tether_mass))
+        return new
 
     @property
     def line_density(self) -> float:
