@@ -31,6 +31,24 @@ def test_a_new_tether_mass_is_checked_and_the_rest_kept(mass):
         heavier.tether_mass = 1.0
 
 
+def test_a_flyby_with_another_tether_mass_is_that_flyby_with_its_own_parameters():
+    from tether_capture import data
+    from tether_capture.core import kernels as K
+
+    fb = data.paper_flyby("venus", math.radians(95.0), math.radians(0.16))
+    p = fb.params()
+    p[K.P_MU] = 0.0                       # a caller's copy: the flyby's own is untouched
+    assert fb.params()[K.P_MU] == fb.conic.mu
+    heavier = fb.with_tether_mass(37.1)
+    assert heavier == fb.with_system(fb.system.with_tether_mass(37.1)) and heavier.system.tether_mass == 37.1
+    # the mass is in the parameters (m* of eqs 7-10 changes with it), the state and nodes are the same
+    assert (heavier.params() != fb.params()).any()
+    assert (heavier.params() == heavier.with_system(heavier.system).params()).all()
+    assert (heavier.initial_state() == fb.initial_state()).all()
+    with pytest.raises(InputError, match="tether_mass_kg"):
+        fb.with_tether_mass(-1.0)
+
+
 @pytest.mark.parametrize("args,name", [((0.0, 970.0, 1.5), "strength"), ((4e9, -1.0, 1.5), "density"),
                                        ((4e9, 970.0, 0.99), "safety_factor")])
 def test_material(args, name):

@@ -141,27 +141,50 @@ class Flyby:
     def with_system(self, system: TetherSystem) -> "Flyby":
         return replace(self, system=system)
 
+    def with_tether_mass(self, tether_mass: float) -> "Flyby":
+        """This flyby with another tether mass (TetherSystem.with_tether_mass): none of the flyby's
+        own checks involves the mass, so they are not run again (a sizing makes one a call)."""
+        new = object.__new__(Flyby)
+        object.__setattr__(new, "__dict__", {f: v for f, v in self.__dict__.items() if not f.startswith("_")})
+        object.__setattr__(new, "system", self.system.with_tether_mass(tether_mass))
+        return new
+
     def with_control(self, control: LengthControl) -> "Flyby":
         return replace(self, control=control)
 
     def with_initial(self, initial: InitialConditions) -> "Flyby":
         return replace(self, initial=initial)
 
+    # params, nodes and initial_state are built once a flyby (it is frozen, and so is what it holds)
+    # and handed out as copies (callers write the tether mass into p): every solve and sizing asks
+    # for all three, which cost about 5 us built afresh, as much as a twentieth of an integration
+    def _built(self, name, build):
+        value = self.__dict__.get(name)
+        if value is None:
+            value = build()
+            object.__setattr__(self, name, value)
+        return value
+
     def params(self) -> np.ndarray:
-        c, s, u = self.conic, self.system, self.control
-        return K.build_params(c.eccentricity, c.mu, c.semi_latus_rectum, s.main_mass, s.payload_mass, s.length,
-                              s.tether_mass, u.mode, u.k1, u.k2, u.held_tension)
+        def build():
+            c, s, u = self.conic, self.system, self.control
+            return K.build_params(c.eccentricity, c.mu, c.semi_latus_rectum, s.main_mass, s.payload_mass, s.length,
+                                  s.tether_mass, u.mode, u.k1, u.k2, u.held_tension)
+        return self._built("_params", build).copy()
 
     def nodes(self):
-        return (np.asarray(self.control.node_true_anomaly, dtype=float),
-                np.asarray(self.control.node_length_ratio, dtype=float))
+        nf, nl = self._built("_nodes", lambda: (np.asarray(self.control.node_true_anomaly, dtype=float),
+                                                np.asarray(self.control.node_length_ratio, dtype=float)))
+        return nf.copy(), nl.copy()
 
     def initial_state(self) -> np.ndarray:
         """Nondimensional state at f_start: rates divided by df/dt there."""
-        fd = self.conic.anomaly_rate(self.f_start)
-        ic = self.initial
-        return np.array([ic.theta, ic.theta_rate / fd, ic.phi, ic.phi_rate / fd,
-                         ic.length_ratio, ic.length_rate / (self.system.length * fd)])
+        def build():
+            fd = self.conic.anomaly_rate(self.f_start)
+            ic = self.initial
+            return np.array([ic.theta, ic.theta_rate / fd, ic.phi, ic.phi_rate / fd,
+                             ic.length_ratio, ic.length_rate / (self.system.length * fd)])
+        return self._built("_initial_state", build).copy()
 
 
 @dataclass

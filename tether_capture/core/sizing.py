@@ -151,7 +151,7 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
     t0 = time.perf_counter()
     length = flyby.system.length
     # the flyby with no tether mass (a dataclass copy only when it has one: the copies cost as much as a search)
-    sized = flyby if flyby.system.tether_mass == 0.0 else flyby.with_system(flyby.system.with_tether_mass(0.0))
+    sized = flyby if flyby.system.tether_mass == 0.0 else flyby.with_tether_mass(0.0)
     p = sized.params()
     sol = None
     rigid = not flyby.control.varies_length
@@ -179,7 +179,7 @@ def size_tether(flyby: Flyby, material: Material, integrator: str = "compiled",
                                 "a spin a finite tether holds at this length: eq (30) diverges, the tether's own "
                                 "spin load outgrowing its strength")
     mass = material.density * max(area, 0.0) * length
-    sized = sized.with_system(sized.system.with_tether_mass(mass))
+    sized = sized.with_tether_mass(mass)
     if summary is None:
         K.set_tether_mass(p, mass)
         sol = solve(sized, integrator, rtol, atol, params=p.copy())
