@@ -332,8 +332,8 @@ def _steps(fun, f, f1, direction, h_abs, count, nfev, p, nf, nl, rtol, atol, max
            ts, ys, Fs, K, y, y_new, tmp, fy, F):
     """The step loop of ``_integrate`` on its preallocated arrays, from (f, y) until f1, a
     failure, max_steps or full arrays (ts has no room for another step): returns
-    (f, h_abs, count, nfev, status, full). Takes no slice and makes no array inside the loop,
-    so that numba keeps no reference count there."""
+    (f, h_abs, count, nfev, status, full). Makes no array inside the loop (a stage's row ``K[s]``
+    is a view, which costs nothing here: numba keeps no reference counts in this function)."""
     n = y.shape[0]
     cap = ts.shape[0]
     status = STATUS_OK
