@@ -74,9 +74,10 @@ def value(q, f, y, p, nf, nl):
 # (min e2, eq 29) have call-free evaluations: ``quantity`` with q fixed, every callee inlined.
 # ``evaluator(q)`` picks one. Each is compiled once, as a function of its own (numba types its
 # body once, not again at each of the searches' call sites: about a third of the summary's
-# compile), and called from the search loops, which are compiled without reference counting;
-# LLVM inlines it there (it is linked into the search's code), so the loops run what they ran
-# with its body inlined by numba.
+# compile), and called from the search loops, which are compiled without reference counting.
+# LLVM inlines eq (29)'s there (it is linked into the search's code); e2's is too large for its
+# threshold and stays a call (numba's convention, each array spread over seven arguments): 8 %
+# of the closed loop's searches, 2 % of the simulation, not worth a body inlined at every site.
 @njit(cache=True, error_model="numpy", _nrt=False)
 def payload_eccentricity(q, f, y, p, nf, nl):
     """``value(Q_PAYLOAD_ECC, ...)`` without the dispatch (the same operations)."""

@@ -27,10 +27,11 @@ recompiled in every process), and a compiled caller that passes it cannot be cac
   syntax tree and those of the package modules it imports: core/_numba_cache.py), the same in
   every process until that module or one it depends on changes in more than comments. The
   caller is specialised to it and ``call_quantity(fun, q, t, y, a, b, c)`` calls it as if by name
-  (inlined by numba where it is ``inline="always"``; else a call that LLVM inlines, as the
-  searches' quantities are), so passing it in costs nothing against calling it by name. A compiled
-  caller holding one as a global stays cacheable (the value carries no data: what is called is
-  fixed by the type).
+  (inlined by numba where it is ``inline="always"``; else a call, which LLVM inlines where the
+  function is small: in the searches eq (29), the reel rate and the length, not e2 nor the closed
+  loop's law tension), so passing it in costs what calling it by name costs. A compiled caller
+  holding one as a global stays cacheable (the value carries no data: what is called is fixed by
+  the type).
 """
 from __future__ import annotations
 
