@@ -27,10 +27,11 @@ recompiled in every process), and a compiled caller that passes it cannot be cac
   syntax tree and those of the package modules it imports: core/_numba_cache.py), the same in
   every process until that module or one it depends on changes in more than comments. The
   caller is specialised to it and ``call_quantity(fun, q, t, y, a, b, c)`` calls it as if by name
-  (inlined by numba where it is ``inline="always"``; else a call that LLVM inlines, as the
-  searches' quantities are), so passing it in costs nothing against calling it by name. A compiled
-  caller holding one as a global stays cacheable (the value carries no data: what is called is
-  fixed by the type).
+  (inlined by numba where it is ``inline="always"``; else a call, which LLVM inlines where the
+  function is small: in the searches eq (29), the reel rate and the length, not e2 nor the closed
+  loop's law tension), so passing it in costs what calling it by name costs. A compiled caller
+  holding one as a global stays cacheable (the value carries no data: what is called is fixed by
+  the type).
 """
 from __future__ import annotations
 
@@ -103,11 +104,11 @@ class RightHandSide(CompiledFunction):
             raise TypeError(f"{fn!r}: a right-hand side is compiled with error_model='numpy' "
                             "(as the integrator runs it)")
         super().__init__(fn)
+        # the function's own type (what its entry is specialised to); the wrapper's is RIGHT_HAND_SIDE
+        self.function_type = self.numba_type
         self.numba_type = RIGHT_HAND_SIDE
         self._address = None
         _RIGHT_HAND_SIDES[self.name] = self
-
-        self.function_type = CompiledFunctionType(self.name, self.digest)
 
     def compile_result(self):
         """numba's compilation of the function's entry (``_entry`` specialised to it: the function
@@ -284,8 +285,11 @@ def call_quantity(fun, q, t, y, a, b, c):
 
 # inlining the right-hand side inside the inlined ``call`` trips a pedantic check of numba's
 # inliner (a renamed variable "not in scope"); the compiled code is right (the integrator gives
-# the bits it gave with the right-hand side called by name: test/ros/test_golden_stream.py)
-warnings.filterwarnings("ignore", message=r"variable '.*impl.*' is not in scope", category=NumbaIRAssumptionWarning)
+# the bits it gave with the right-hand side called by name: test/ros/test_golden_stream.py).
+# numba highlights the message with terminal escapes ahead of its text, and a filter's message
+# is matched from the start: the escapes are allowed before it.
+warnings.filterwarnings("ignore", message=r"(\x1b\[[0-9;]*m)*variable '.*impl.*' is not in scope",
+                        category=NumbaIRAssumptionWarning)
 
 
 def _through_address(fun, t, y, a, b, c, out):
