@@ -176,3 +176,30 @@ def test_a_controller_swapped_in_is_recorded_by_subscription(tmp_path):
     assert "/tension_command" not in rec.recorded_at_publisher and "/length_command" in rec.recorded_at_publisher
     assert r.stale_commands == 0 and rec.counts["/tension_command"] == len(sent) > 50
     assert rec.counts["/tether_state"] == r.steps + 1
+
+
+def test_a_publishers_gid_is_read_with_another_ros_install_first_on_the_library_path(tmp_path):
+    """rclpy loads rmw from the first LD_LIBRARY_PATH entry that has it (a sourced ROS, another
+    venv); the recorder's GID reader uses the copy rclpy loaded, which alone accepts its publishers."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    other = tmp_path / "other_ros_lib"
+    other.mkdir()
+    shutil.copy(os.path.join(sys.prefix, "lib", "librmw_fastrtps_cpp.so"), other)
+    script = ("import rclpy\n"
+              "from rclpy.qos import QoSProfile\n"
+              "from tether_capture.ros import environment\n"
+              "from tether_capture.ros.raw_tap import _Gids\n"
+              "from std_msgs.msg import String\n"
+              "rclpy.init()\n"
+              "node = rclpy.create_node('gid_probe')\n"
+              "pub = node.create_publisher(String, 'gid_probe', QoSProfile(depth=1))\n"
+              "gid = _Gids().of_publisher(pub)\n"
+              "print(len(gid), gid != bytes(len(gid)))\n")
+    env = dict(os.environ, LD_LIBRARY_PATH=os.pathsep.join(
+        [str(other), os.path.join(sys.prefix, "lib"), os.environ.get("LD_LIBRARY_PATH", "")]))
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-2:] == ["16", "True"]

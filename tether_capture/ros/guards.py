@@ -194,16 +194,27 @@ def wire(dynamics, release=None, controller=None):
         t.wired.add("tension")
 
 
+def loaded_library(name: str):
+    """The ctypes handle of the shared library ``name`` (``librcl.so``) that this process has loaded,
+    else the venv's. rclpy finds rcl and rmw through LD_LIBRARY_PATH, which may name another ROS
+    install (a sourced /opt/ros, another venv) before this one: a second copy of rmw refuses the
+    first copy's publishers ("does not match rmw implementation")."""
+    import ctypes
+    import sys
+    try:
+        return ctypes.CDLL(name, mode=os.RTLD_NOLOAD)
+    except OSError:
+        return ctypes.CDLL(os.path.join(sys.prefix, "lib", name))
+
+
 class _RclTake:
     """rcl_take_serialized_message through ctypes: the bytes and the publisher GID of a message."""
 
     def __init__(self):
         import ctypes
-        import sys
-        lib = os.path.join(sys.prefix, "lib")
         self.ct = ctypes
-        rcl = ctypes.CDLL(os.path.join(lib, "librcl.so"))
-        rcu = ctypes.CDLL(os.path.join(lib, "librcutils.so"))
+        rcl = loaded_library("librcl.so")
+        rcu = loaded_library("librcutils.so")
 
         class Allocator(ctypes.Structure):
             _fields_ = [(n, ctypes.c_void_p) for n in ("allocate", "deallocate", "reallocate", "zero_allocate",

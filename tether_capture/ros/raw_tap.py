@@ -23,9 +23,7 @@ nothing is lost and nothing is written twice.
 from __future__ import annotations
 
 import ctypes
-import os
 import struct
-import sys
 import weakref
 
 from . import environment  # noqa: F401
@@ -141,10 +139,9 @@ class _Gids:
 
     def __init__(self):
         from rclpy.utilities import get_rmw_implementation_identifier
-        from .guards import _RclTake
-        lib = os.path.join(sys.prefix, "lib")
-        rcl = ctypes.CDLL(os.path.join(lib, "librcl.so"))
-        rmw = ctypes.CDLL(os.path.join(lib, f"lib{get_rmw_implementation_identifier()}.so"))
+        from .guards import _RclTake, loaded_library
+        rcl = loaded_library("librcl.so")
+        rmw = loaded_library(f"lib{get_rmw_implementation_identifier()}.so")
 
         class Gid(ctypes.Structure):            # rmw_gid_t (RMW_GID_STORAGE_SIZE 16)
             _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * 16)]
