@@ -35,14 +35,15 @@ $(STAMP): requirements.txt setup.py $(MSG_SOURCES)
 	       $(PY) -m pip list -q --format=freeze --exclude-editable > $(VENV)/.constraints \
 	       && $(PY) -m pip install -q --no-compile -r requirements.txt -c $(VENV)/.constraints \
 	       && $(PY) -m pip install -q --no-deps -e . \
-	       && $(PY) -m compileall -q -j 0 $(VENV)/lib; rest=$$?; \
+	       && $(PY) -m compileall -q -j 0 -x '/tests/' $(VENV)/lib; rest=$$?; \
 	       wait $$msgs && test $$rest -eq 0; }; installed=$$?; \
 	  wait $$warm && exit $$installed
 	$(PY) -m compileall -q -j 0 $(VENV)/lib/python*/site-packages/tether_capture_msgs
 	touch $(STAMP)
 
 # The install above byte-compiles the venv's modules once (the message package's after its build,
-# which ends later), and setup the package's own (pip's
+# which ends later; not the installed packages' own test suites, which nothing here imports: a
+# quarter of the venv's source), and setup the package's own (pip's
 # --no-compile saves that time while installing, and an environment with PYTHONDONTWRITEBYTECODE
 # never writes a .pyc on import): without it,
 # every process compiles numpy, numba, scipy and rclpy from source as it imports them, about
@@ -66,10 +67,13 @@ demo: $(STAMP)
 # quick report, a planet added to the YAML, a controller law and a TetherState field added on a copy
 # of the package, the full four-process scenario files) no longer fit CI's 10-minute budget:
 # `make test-all`.
-# Two pytest workers (pytest-xdist), a test file to a worker so that a module's fixtures are built once:
-# the ROS tests spend much of their time waiting on other processes, so this halves the wall time on 2 cores.
+# Three pytest workers (pytest-xdist) on 2 cores, a test file to a worker so that a module's fixtures
+# are built once: the ROS tests spend much of their time waiting on other processes (a node's start,
+# discovery, a subprocess's run), and with two workers the cores stood idle for about a third of the
+# test phase; a third worker fills those waits (docs/performance.md, `.ci/run`). No test depends on
+# the machine's speed (test/conftest.py), so a worker more only shares the cores.
 # `make test TEST_WORKERS=0` runs in one process.
-TEST_WORKERS ?= 2
+TEST_WORKERS ?= 3
 # A test that compiles what the set-up's warm-up did not fails, naming it (test/conftest.py).
 test: setup
 	TETHER_CAPTURE_NO_TEST_COMPILE=1 $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
