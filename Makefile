@@ -67,13 +67,12 @@ demo: $(STAMP)
 # quick report, a planet added to the YAML, a controller law and a TetherState field added on a copy
 # of the package, the full four-process scenario files) no longer fit CI's 10-minute budget:
 # `make test-all`.
-# Three pytest workers (pytest-xdist) on 2 cores, a test file to a worker so that a module's fixtures
-# are built once: the ROS tests spend much of their time waiting on other processes (a node's start,
-# discovery, a subprocess's run), and with two workers the cores stood idle for about a third of the
-# test phase; a third worker fills those waits (docs/performance.md, `.ci/run`). No test depends on
-# the machine's speed (test/conftest.py), so a worker more only shares the cores.
+# Two pytest workers (pytest-xdist), a test file to a worker so that a module's fixtures are built once:
+# the ROS tests spend much of their time waiting on other processes, so this halves the wall time on 2 cores.
+# A third worker was measured side by side and not taken: 8 % more CPU (its collection, its own module
+# fixtures), no shorter wall time, and a fixed 30-s wait in a ROS test ran out (docs/performance.md).
 # `make test TEST_WORKERS=0` runs in one process.
-TEST_WORKERS ?= 3
+TEST_WORKERS ?= 2
 # A test that compiles what the set-up's warm-up did not fails, naming it (test/conftest.py).
 test: setup
 	TETHER_CAPTURE_NO_TEST_COMPILE=1 $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
