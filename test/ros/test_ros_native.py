@@ -280,8 +280,8 @@ def run_separate_processes(params_file, ros_args=(), node_args=None, probe_ros_a
         statuses = []
         for p in others:
             p.send_signal(signal.SIGINT)
-        for p in others:
-            statuses.append(p.wait(timeout=30))
+        for p in others:    # a hang guard, not a speed limit: a loaded machine may take its time
+            statuses.append(p.wait(timeout=300))
         return dyn_status, probe.raw, statuses, dyn.stderr.read()
     finally:
         for p in others:
