@@ -22,6 +22,7 @@ from rclpy.node import Node
 from tether_capture_msgs.msg import LengthCommand, TensionCommand, TetherState
 
 from ...core.control import TensionLaw
+from ...lockstep import MAX_LENGTHS_KEPT
 from ...scenario import check_value, make_tension_law
 from ...topics import controller_state_topic
 from .. import guards, qos, wire
@@ -146,10 +147,10 @@ class ControllerNode(Node):
         self._last_length = value
         if step == 0 and self._answered >= 0:
             self._next_run = {}          # a reset's step 0 (ResetSimulation): kept for when its state comes
-        kept = self._next_run is not None and len(self._next_run) <= 1000
+        kept = self._next_run is not None and len(self._next_run) <= MAX_LENGTHS_KEPT
         if kept:
             self._next_run[step] = value   # with the ones after it (the profile is a step ahead)
-        if step <= self._answered or len(self._lengths) > 1000:
+        if step <= self._answered or len(self._lengths) > MAX_LENGTHS_KEPT:
             if not kept:
                 self.rejected_lengths += 1   # stale, duplicate, or a flood from the future
             return
