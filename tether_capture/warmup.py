@@ -208,9 +208,7 @@ SETUP = "setup"   # compiled by make setup, after the demo's
 # about the same length: with an empty cache (CPU s, AMD EPYC 2 cores, load 2.5-3.7) demo 34.3,
 # flyby summary 48.0, sizing 35.7, held tension 2.4, Monte Carlo rigid 2.0, lumped 4.0,
 # three-body 1.1, Monte Carlo controlled 21.7 (149 in all); length law 81.7, its tables 2.6,
-# closed loop 59.4, elastic 2.0, exact gravity 7.5 (153). With the searches' quantities
-# inlined by numba at every call site (load about 10) 32.9, 78.9, 50.3, 2.0, 2.5, 3.3, 0.9, 20.6
-# (191); 108.4, 3.0, 89.5, 1.7, 6.8 (209).
+# closed loop 59.4, elastic 2.0, exact gravity 7.5 (153).
 PATHS = {
     "demo-scenario": (demo_scenario, DEMO, 0),
     "flyby-summary": (flyby_summary, SETUP, 0),
