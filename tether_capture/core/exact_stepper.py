@@ -119,6 +119,10 @@ class ExactFlybyStepper(FlybyStepper):
         acc_u = float(np.dot(d[3:6], u)) + r1 * w2
         return s.q[Q_M1] * (acc_u - (gx * u[0] + gy * u[1] + gz * u[2])) * s.units.force()
 
+    def prepare_next(self) -> bool:
+        """Nothing to prepare: every step reads the flyby's one solution."""
+        return False
+
     def advance(self, tension: float | None = None) -> StepState:
         if self.done:
             raise RuntimeError("the flyby is over")

@@ -138,6 +138,7 @@ class FlybyStepper:
         self.actuator = Actuator()          # between the command and the held tension (core/actuator.py)
         self.actuator.state[1] = self.applied_tension
         self.faults = FaultSchedule(step_s=self.step_s)   # none; scenario.make_stepper sets the scenario's
+        self._prepared = None               # prepare_next's span: (inputs, f_next, _span's result)
 
     # --- time ---------------------------------------------------------------
     def sim_time(self, k: int | None = None) -> float:
@@ -212,12 +213,41 @@ class FlybyStepper:
         return t
 
     # --- stepping -------------------------------------------------------------
+    def _span(self, f: float, f_next: float, y, h: float):
+        """The span of one step, from (f, y) to f_next with the initial step h, on the stepper's
+        parameter vector as it is: (y_next, h_next, nfev, accepted), y_next None when the span
+        was not accepted (``span_accepted``). Mutates nothing of the stepper: ``advance`` and
+        ``prepare_next`` both integrate through it."""
+        ts, ys, nfev, status, h_next = ode.integrate_span(self.integrator, K.rhs_for(self.p), f, f_next, y,
+                                                          (self.p, self.nf, self.nl), self.rtol, self.atol, h,
+                                                          MAX_STEPS_PER_INTERVAL)
+        accepted = span_accepted(status, ys)
+        return (ys[-1].copy() if accepted else None), h_next, int(nfev), accepted
+
+    def _inputs(self) -> tuple:
+        """Everything the next step's span depends on, as values (bytes for the arrays): a span
+        prepared on these inputs is the span ``advance`` would integrate while they are unchanged."""
+        return (self.k, self.f, self._h, self.y.tobytes(), self.p.tobytes(), self.rtol, self.atol, self.integrator)
+
+    def prepare_next(self) -> bool:
+        """Integrate the next step's span now, for ``advance`` to take if nothing it depends on
+        changes first (the lockstep's dynamics node calls this while its state is being answered).
+        Only a rigid, attached run whose fault schedule has nothing left to fire prepares: a
+        controlled step needs its tension, a released one integrates nothing, and a fault may
+        change the model. The span's evaluations count when ``advance`` uses it. True: prepared."""
+        self._prepared = None
+        if self.done or self.released or self.tension_controlled or self.faults.pending:
+            return False
+        f_next = self.true_anomaly_of_step(self.k + 1)
+        self._prepared = (self._inputs(), f_next, self._span(self.f, f_next, self.y, self._h))
+        return True
+
     def advance(self, tension: float | None = None) -> StepState:
         """Integrate to the next step; ``tension`` (N) is held over it when tension-controlled."""
         if self.done:
             raise RuntimeError("the flyby is over")
+        prepared, self._prepared = self._prepared, None
         k_next = self.k + 1
-        f_next = self.true_anomaly_of_step(k_next)
         if not self.released:
             if self.tension_controlled:
                 if tension is not None:
@@ -227,15 +257,19 @@ class FlybyStepper:
                     self.fault = FAULT_SLACK_TETHER   # the actuator delivers no tension (as run_steps)
                     return self.state()
                 K.set_held_tension(self.p, self.applied_tension)
-            ts, ys, nfev, status, h = ode.integrate_span(self.integrator, K.rhs_for(self.p), self.f, f_next, self.y,
-                                                         (self.p, self.nf, self.nl), self.rtol, self.atol, self._h,
-                                                         MAX_STEPS_PER_INTERVAL)
-            self.rhs_evaluations += int(nfev)
-            if not span_accepted(status, ys):
+            if prepared is not None and prepared[0] == self._inputs():
+                f_next, (y_next, h, nfev, accepted) = prepared[1], prepared[2]
+            else:
+                f_next = self.true_anomaly_of_step(k_next)
+                y_next, h, nfev, accepted = self._span(self.f, f_next, self.y, self._h)
+            self.rhs_evaluations += nfev
+            if not accepted:
                 self.fault = FAULT_INTEGRATION
                 return self.state()
             self._h = h
-            self.y = ys[-1].copy()
+            self.y = y_next
+        else:
+            f_next = self.true_anomaly_of_step(k_next)
         self.f = f_next
         self.k = k_next
         if not self.released:
