@@ -265,6 +265,10 @@ class DynamicsNode(Node):
             self.control.published(s)
         if s.finished:
             self.end_run()
+        elif self.lockstep:
+            # the next step's span while state k crosses to its answerers (FlybyStepper.prepare_next:
+            # a rigid, attached run; advance takes it only if its inputs are unchanged)
+            self.stepper.prepare_next()
 
     def _publish_measured(self, s: StepState):
         """What the controller reads of ``s`` (core/sensor.py) on tether_state/measured; a lost
