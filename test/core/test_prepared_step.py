@@ -50,6 +50,16 @@ def _fly(scen, prepare: bool, release_at: int):
     return st, ls, states, prepared, calls[0]
 
 
+def _acknowledged(scen, steps: int):
+    """A stepper and its coordinator after ``steps`` steps, each acknowledged by the monitor."""
+    st = make_stepper(scen)
+    ls = Lockstep(st, (MONITOR,))
+    for _ in range(steps):
+        ls.offer_ack(MONITOR, st.k)
+        ls.advance(ls.tension())
+    return st, ls
+
+
 def test_a_prepared_step_is_the_unprepared_step_to_the_bit_and_counted_once():
     scen = _scen()
     cut = 20
@@ -66,11 +76,7 @@ def test_a_prepared_step_is_the_unprepared_step_to_the_bit_and_counted_once():
 
 def test_a_release_after_a_prepare_integrates_nothing_more_and_the_state_is_the_cuts():
     scen = _scen()
-    st = make_stepper(scen)
-    ls = Lockstep(st, (MONITOR,))
-    for _ in range(10):
-        ls.offer_ack(MONITOR, st.k)
-        ls.advance(ls.tension())
+    st, ls = _acknowledged(scen, 10)
     y_cut, evaluations = st.y.tobytes(), st.rhs_evaluations
     assert st.prepare_next()
     assert ls.offer_release(st.k, (MONITOR,))
@@ -94,11 +100,7 @@ def test_a_reset_after_a_prepare_starts_from_step_0():
     """ResetSimulation gives the node a new stepper and the coordinator starts over on it
     (DynamicsNode.restart): the new run's first step is step 0's, not the old prepared one."""
     scen = _scen()
-    st = make_stepper(scen)
-    ls = Lockstep(st, (MONITOR,))
-    for _ in range(5):
-        ls.offer_ack(MONITOR, st.k)
-        ls.advance(ls.tension())
+    st, ls = _acknowledged(scen, 5)
     assert st.prepare_next()
     fresh = make_stepper(scen)
     ls.restart(fresh)
@@ -149,11 +151,7 @@ def test_a_fault_schedule_prepares_only_once_nothing_is_left_to_fire():
     assert ls.release_state.step == 32 == st.release_step      # decided at 30, cut 2 steps later
     assert prepared[:6] == [False] * 6 and all(prepared[6:33]) and not any(prepared[33:])
     # a fault that fires between the prepare and the step (scheduled after the prepare)
-    st = make_stepper(_scen())
-    ls = Lockstep(st, (MONITOR,))
-    for _ in range(8):
-        ls.offer_ack(MONITOR, st.k)
-        ls.advance(ls.tension())
+    st, ls = _acknowledged(_scen(), 8)
     y_cut, evaluations = st.y.tobytes(), st.rhs_evaluations
     assert st.prepare_next()
     st.faults.pending = [{"kind": "tether_severed", "at_s": st.sim_time()}]
