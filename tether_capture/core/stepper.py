@@ -227,7 +227,8 @@ class FlybyStepper:
     def _inputs(self) -> tuple:
         """Everything the next step's span depends on, as values (bytes for the arrays): a span
         prepared on these inputs is the span ``advance`` would integrate while they are unchanged."""
-        return (self.k, self.f, self._h, self.y.tobytes(), self.p.tobytes(), self.rtol, self.atol, self.integrator)
+        return (self.k, self.f, self._h, self.y.tobytes(), self.p.tobytes(), self.nf.tobytes(), self.nl.tobytes(),
+                self.rtol, self.atol, self.integrator)
 
     def prepare_next(self) -> bool:
         """Integrate the next step's span now, for ``advance`` to take if nothing it depends on
