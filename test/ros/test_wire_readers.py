@@ -41,6 +41,31 @@ def test_state_reader_gives_what_rclpy_decodes():
     assert read(b"\x00\x01\x00\x00" + bytes(10)) is None and read(b"") is None
 
 
+def test_read_state_gives_the_state_rclpy_decodes_and_the_laws_tension_to_the_bit():
+    """The controller's reader: every field of the core state read from the bytes is the decoded
+    message's (the message written from it compares equal to rclpy's), and the tension law gives
+    the same bits on it as on the decoded message."""
+    from tether_capture.ros.convert import state_msg
+    from tether_capture.scenario import load_scenario
+    from tether_capture.core.control import LengthRateLaw
+    from suite_helpers import SCENARIOS
+
+    wire, stamp, states, _, _ = _messages()
+    scen = load_scenario(SCENARIOS / "table4_case1.yaml")
+    law = LengthRateLaw.from_values(scen.flyby().params(), scen.values)
+    for s in states:
+        raw = wire.state_bytes(s)
+        m = deserialize_message(raw, TetherState)
+        sec, nanosec, got = wire.read_state(raw)
+        assert (sec, nanosec) == (m.header.stamp.sec, m.header.stamp.nanosec)
+        assert state_msg(got) == m
+        assert wire.read_state(raw + bytes(3)) is not None          # a transport's padding to 4 bytes
+        assert law.command(got, 1.01 * m.nominal_length) == law.command(m, 1.01 * m.nominal_length)
+        m.header.frame_id = "another_frame"                         # not the suite's layout: decoded instead
+        assert wire.read_state(serialize_message(m)) is None
+    assert wire.read_state(b"\x00\x01\x00\x00" + bytes(10)) is None and wire.read_state(b"") is None
+
+
 def test_ack_and_tension_fields_give_what_rclpy_decodes():
     wire, stamp, _, sec, ns = _messages()
     for name in ("/ns/release_monitor", "/a/b/c_é", ""):

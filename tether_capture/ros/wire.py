@@ -164,14 +164,67 @@ def state_reader(*fields):
     ``"s.payload.eccentricity"``), or None when the bytes are not such a message (another frame_id
     or layout: decode them instead)."""
     at = [4 + _STATE_VALUES.index(f) for f in fields]
-    size, frame_end = _STATE.size, 12 + len(_FRAME)
 
     def read(data: bytes):
-        if not size <= len(data) < size + 4 or data[12:frame_end] != _FRAME or data[:4] != _ENCAPSULATION:
-            return None
-        v = _STATE.unpack_from(data)
-        return (v[1], v[2], *[v[i] for i in at])
+        v = _state_values(data)
+        return None if v is None else (v[1], v[2], *[v[i] for i in at])
     return read
+
+
+def _state_values(data: bytes):
+    """The unpacked values of a serialized TetherState in the suite's frame (the encapsulation,
+    sec, nanosec, frame_id, then _STATE_VALUES' fields), or None when the bytes are not one."""
+    if not _STATE.size <= len(data) < _STATE.size + 4 or data[12:12 + len(_FRAME)] != _FRAME \
+            or data[:4] != _ENCAPSULATION:
+        return None
+    return _STATE.unpack_from(data)
+
+
+def _state_maker_source() -> str:
+    """read_state's body, written out from _STATE_VALUES (each value's expression names the core
+    state's attribute it was written from): the core StepState of the unpacked values."""
+    top, bodies = [], {}
+    for i, expr in enumerate(_STATE_VALUES):
+        v = f"v[{4 + i}]"
+        if expr.startswith("_LENGTH_MODE[bool(s."):
+            top.append(f"{expr[len('_LENGTH_MODE[bool(s.'):-2]}={v} == {LENGTH_MODE_TENSION}")
+        elif expr.startswith("bool(s."):
+            top.append(f"{expr[len('bool(s.'):-1]}=bool({v})")
+        elif expr.count(".") == 1:
+            top.append(f"{expr[2:]}={v}")
+        else:
+            body, attr = expr[2:].split(".")
+            name, _, index = attr.partition("[")
+            fields = bodies.setdefault(body, {})
+            if index:
+                fields.setdefault(name, []).append(v)
+            else:
+                fields[name] = v
+    for body, fields in bodies.items():
+        args = ", ".join(f"{k}=({', '.join(v)},)" if isinstance(v, list) else f"{k}={v}" for k, v in fields.items())
+        top.append(f"{body}=BodyState({args})")
+    return ("def read_state(data):\n"
+            "    v = _state_values(data)\n"
+            "    if v is None:\n"
+            "        return None\n"
+            f"    return v[1], v[2], StepState(sim_time=v[1] + v[2] * 1e-9, {', '.join(top)})\n")
+
+
+_read_state = None
+
+
+def read_state(data: bytes):
+    """``(sec, nanosec, state)`` of a serialized TetherState in the suite's frame, ``state`` the core
+    StepState of its fields (its sim_time from the stamp; not the integrator's ``nondimensional``),
+    read by one struct call: what a controller's law takes without rclpy's decoding, tens of times
+    dearer. None when the bytes are not such a message (decode them instead)."""
+    global _read_state
+    if _read_state is None:
+        from ..core.stepper import BodyState, StepState   # the core only where a state is read
+        scope = {"_state_values": _state_values, "BodyState": BodyState, "StepState": StepState}
+        exec(compile(_state_maker_source(), __file__, "exec"), scope)
+        _read_state = scope["read_state"]
+    return _read_state(data)
 
 
 def ack_fields(data: bytes):

@@ -97,6 +97,13 @@ class ControllerNode(Node):
 
     # --- inputs (each topic handled in one place) ------------------------------------
     def _on_raw_state(self, data: bytes):
+        if self._state_of is None:
+            read = wire.read_state(data)     # a state in the suite's frame: its fields, not decoded
+            if read is not None:
+                sec, nanosec, s = read
+                if s.tension_controlled or s.released or s.finished:
+                    self.on_state(_Pending(s.step, s.released, s.finished, sec, nanosec, FRAME_ID, s))
+                return
         got = guards.received_state(self, data, TetherState, self._state_of)
         if got is None:
             return
