@@ -97,27 +97,24 @@ class ControllerNode(Node):
 
     # --- inputs (each topic handled in one place) ------------------------------------
     def _on_raw_state(self, data: bytes):
-        if self._state_of is None:
-            read = wire.read_state(data)     # a state in the suite's frame: its fields, not decoded
-            if read is not None:
-                sec, nanosec, s = read
-                if s.tension_controlled or s.released or s.finished:
-                    self.on_state(_Pending(s.step, s.released, s.finished, sec, nanosec, FRAME_ID, s))
+        # a state in the suite's frame from another process: its fields by one struct call, not decoded
+        read = wire.read_state(data) if self._state_of is None else None
+        if read is None:
+            got = guards.received_state(self, data, TetherState, self._state_of)
+            if got is None:
                 return
-        got = guards.received_state(self, data, TetherState, self._state_of)
-        if got is None:
-            return
-        msg, s = got
-        if s is None:
-            if msg.length_mode != TetherState.LENGTH_MODE_TENSION and not (msg.released or msg.finished):
+            msg, s = got
+            if s is None:
+                if msg.length_mode != TetherState.LENGTH_MODE_TENSION and not (msg.released or msg.finished):
+                    return
+                stamp = msg.header.stamp
+                self.on_state(_Pending(msg.step, msg.released, msg.finished, stamp.sec, stamp.nanosec,
+                                        msg.header.frame_id, msg))
                 return
-            stamp = msg.header.stamp
-            self.on_state(_Pending(msg.step, msg.released, msg.finished, stamp.sec, stamp.nanosec,
-                                    msg.header.frame_id, msg))
-            return
-        if not (s.tension_controlled or s.released or s.finished):
-            return
-        self.on_state(_Pending(s.step, s.released, s.finished, *wire.stamp_parts(s.sim_time), FRAME_ID, s))
+            read = (*wire.stamp_parts(s.sim_time), s)       # the dynamics node's own state
+        sec, nanosec, s = read
+        if s.tension_controlled or s.released or s.finished:
+            self.on_state(_Pending(s.step, s.released, s.finished, sec, nanosec, FRAME_ID, s))
 
     def on_state(self, p):
         """The one path of a state: ``p``, the state to answer (from a decoded message or the
