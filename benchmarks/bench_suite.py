@@ -5,7 +5,7 @@ in-core run (the same stepper, no messages), the suite on rclpy's EventsExecutor
 best of three, alternated with the in-core run so both see the same load) and, for comparison,
 the suite on the SingleThreadedExecutor (10 s steps). Besides wall-clock rates it prints the
 CPU time per step (every thread of this process, `time.process_time`): on a loaded machine the
-wall clock counts the other processes' time too, the CPU time much less so. The issue-15 targets
+wall clock counts the other processes' time too, the CPU time much less so. The targets
 (10,000 rigid, 6,000 controlled steps/s) are absolute: the script says whether the measured wall
 rate meets them, and what the rate would be from the CPU time per step alone (1 / CPU time,
 the rate with a core to itself). The suite's cost against the in-core run is given both ways:

@@ -7,7 +7,7 @@ theta_rate0_deg_s: 0.0
 nodes: 33
 k1: 100.0
 k2: 10.0
-# The paper bounds no node. [0.9, 1.1] (before issue 15's fourth pass) was active in both variants:
+# The paper bounds no node. A box of [0.9, 1.1] would be active in both variants:
 # uncapped the nodes sat at 1.1 (J = 13.0 m/s; 5.7 m/s without it), capped at 157.7 km at 0.9
 # (32.28 m/s; 30.02 without it). This box is not reached by either optimum.
 node_bounds: [0.6, 1.3]

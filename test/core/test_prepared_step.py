@@ -1,8 +1,8 @@
-"""The next step's span integrated while state k is being answered (FlybyStepper.prepare_next,
+"""The next step and its state taken while state k is being answered (FlybyStepper.prepare_next,
 which the lockstep's dynamics node calls after publishing a state): the step that takes it is
-the unprepared step to the bit, its evaluations counted once, and a prepared span never outlives
-a change of what it was integrated from (a release, a reset, a fault that fires, another state or
-model). The reference of each test is the same stepper's unprepared path: two paths that must
+the unprepared step to the bit, its evaluations counted once, and a prepared step never outlives
+a change of what it was taken from (a release, a reset, a fault that fires, another state or
+model, a counter its state reports). The reference of each test is the same stepper's unprepared path: two paths that must
 give the same bits."""
 from pathlib import Path
 
@@ -68,9 +68,10 @@ def test_a_prepared_step_is_the_unprepared_step_to_the_bit_and_counted_once():
     assert ref_states[cut + 1].released and ref.n_steps == len(ref_states) - 1 > cut + 1
     assert states == ref_states and ls.release_state == ref_ls.release_state
     assert st.y.tobytes() == ref.y.tobytes() and st.rhs_evaluations == ref.rhs_evaluations
-    # every attached state prepared its next step and that step took it: one span a step, and one
-    # more for the step the release made void (never counted among the evaluations)
-    assert prepared == [True] * (cut + 1) + [False] * (len(prepared) - cut - 1)
+    # every state prepared its next step and that step took it: one span an attached step, and one
+    # more for the step the release made void (never counted among the evaluations); a released
+    # step integrates nothing, prepared or not
+    assert prepared == [True] * len(prepared)
     assert ref_spans == cut and spans == cut + 1
 
 
@@ -85,7 +86,15 @@ def test_a_release_after_a_prepare_integrates_nothing_more_and_the_state_is_the_
     assert st.y.tobytes() == y_cut and st.rhs_evaluations == evaluations
     assert ls.release_state.step == 10 and ls.release_state.nondimensional == tuple(
         float(v) for v in ref_y(scen, 10))
-    assert not st.prepare_next()          # released: nothing left to integrate
+    # released: the next state is prepared too, without integrating, and is the unprepared one's
+    ref = make_stepper(scen)
+    for _ in range(10):
+        ref.advance()
+    ref.release()
+    ref.advance()
+    calls = _counting(st)
+    assert st.prepare_next() and st.k == 11
+    assert st.advance() == ref.advance() and calls[0] == 0 and st.k == ref.k == 12
 
 
 def ref_y(scen, k):
@@ -142,14 +151,14 @@ def test_a_fault_schedule_prepares_only_once_nothing_is_left_to_fire():
     assert st.faults.fired == ref.faults.fired and [f["step"] for f in st.faults.fired] == [5, 15]
     assert states == ref_states and st.rhs_evaluations == ref.rhs_evaluations
     assert ls.release_state is not None and ls.release_state.step == 15 and states[16].released
-    assert prepared[:16] == [False] * 16 and not any(prepared[16:])
+    assert prepared[:16] == [False] * 16 and all(prepared[16:])      # released, nothing pending
     # a schedule whose last fault has fired prepares again: the delay alone fires at step 5
     scen = _scen(faults=[{"kind": "release_delay", "at_s": 5 * STEP_S, "delay_s": 2 * STEP_S}])
     ref, _, ref_states, _, _ = _fly(scen, False, release_at=30)
     st, ls, states, prepared, _ = _fly(scen, True, release_at=30)
     assert states == ref_states and st.rhs_evaluations == ref.rhs_evaluations
     assert ls.release_state.step == 32 == st.release_step      # decided at 30, cut 2 steps later
-    assert prepared[:6] == [False] * 6 and all(prepared[6:33]) and not any(prepared[33:])
+    assert prepared[:6] == [False] * 6 and all(prepared[6:])
     # a fault that fires between the prepare and the step (scheduled after the prepare)
     st, ls = _acknowledged(_scen(), 8)
     y_cut, evaluations = st.y.tobytes(), st.rhs_evaluations
@@ -165,3 +174,32 @@ def test_a_fault_schedule_prepares_only_once_nothing_is_left_to_fire():
 def test_a_controlled_step_is_never_prepared():
     st = make_stepper(_scen("table4_case1"))
     assert st.tension_controlled and not st.prepare_next()
+
+
+def test_a_prepared_state_reports_the_counters_as_they_are_when_the_step_goes():
+    """A refused command or a stale step counted after the prepare is in the next state, as
+    without the prepare: the prepared step is dropped and taken again."""
+    scen = _scen()
+    for count in (lambda s: s.reject(), lambda s: setattr(s, "stale_commands", s.stale_commands + 1)):
+        st, ref = make_stepper(scen), make_stepper(scen)
+        for s in (st, ref):
+            for _ in range(4):
+                s.advance()
+        assert st.prepare_next()
+        count(st)
+        count(ref)
+        got = st.advance()
+        assert got == ref.advance() and got.rejected_commands + got.stale_commands == 1
+        assert st.rhs_evaluations == ref.rhs_evaluations
+
+
+def test_preparing_leaves_the_stepper_at_its_step():
+    """Between the prepare and the step the stepper still is at step k: its state is state k."""
+    st = make_stepper(_scen())
+    for _ in range(6):
+        st.advance()
+    before = st.state()
+    values = (st.k, st.f, st.y.tobytes(), st._h, st.rhs_evaluations, st.longest_length)
+    assert st.prepare_next()
+    assert st.state() == before and (st.k, st.f, st.y.tobytes(), st._h, st.rhs_evaluations,
+                                     st.longest_length) == values

@@ -9,6 +9,7 @@ Keplerian orbits.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field, make_dataclass
 
 import numpy as np
@@ -138,7 +139,7 @@ class FlybyStepper:
         self.actuator = Actuator()          # between the command and the held tension (core/actuator.py)
         self.actuator.state[1] = self.applied_tension
         self.faults = FaultSchedule(step_s=self.step_s)   # none; scenario.make_stepper sets the scenario's
-        self._prepared = None               # prepare_next's span: (inputs, f_next, _span's result)
+        self._prepared = None               # prepare_next's step: (inputs, the step's values, its state)
 
     # --- time ---------------------------------------------------------------
     def sim_time(self, k: int | None = None) -> float:
@@ -216,8 +217,7 @@ class FlybyStepper:
     def _span(self, f: float, f_next: float, y, h: float):
         """The span of one step, from (f, y) to f_next with the initial step h, on the stepper's
         parameter vector as it is: (y_next, h_next, nfev, accepted), y_next None when the span
-        was not accepted (``span_accepted``). Mutates nothing of the stepper: ``advance`` and
-        ``prepare_next`` both integrate through it."""
+        was not accepted (``span_accepted``). Mutates nothing of the stepper."""
         ts, ys, nfev, status, h_next = ode.integrate_span(self.integrator, K.rhs_for(self.p), f, f_next, y,
                                                           (self.p, self.nf, self.nl), self.rtol, self.atol, h,
                                                           MAX_STEPS_PER_INTERVAL)
@@ -225,22 +225,37 @@ class FlybyStepper:
         return (ys[-1].copy() if accepted else None), h_next, int(nfev), accepted
 
     def _inputs(self) -> tuple:
-        """Everything the next step's span depends on, as values (bytes for the arrays): a span
-        prepared on these inputs is the span ``advance`` would integrate while they are unchanged."""
+        """Everything the next step and its state depend on, as values (bytes for the arrays): a
+        step prepared on these inputs is the step ``advance`` would take while they are unchanged."""
         return (self.k, self.f, self._h, self.y.tobytes(), self.p.tobytes(), self.nf.tobytes(), self.nl.tobytes(),
-                self.rtol, self.atol, self.integrator)
+                self.rtol, self.atol, self.integrator, self.released, self.fault, self.stale_commands,
+                self.rejected_commands)
+
+    # what a step of a run that prepares changes of the stepper (its snapshot buffer is scratch:
+    # every reader fills it first); the arrays are replaced by a step, never written in place
+    _STEP_FIELDS = ("k", "f", "y", "_h", "rhs_evaluations", "fault", "longest_length")
+    _step_values = property(operator.attrgetter(*_STEP_FIELDS))
+
+    def _set_step_values(self, values: tuple):
+        self.__dict__.update(zip(self._STEP_FIELDS, values))
 
     def prepare_next(self) -> bool:
-        """Integrate the next step's span now, for ``advance`` to take if nothing it depends on
-        changes first (the lockstep's dynamics node calls this while its state is being answered).
-        Only a rigid, attached run whose fault schedule has nothing left to fire prepares: a
-        controlled step needs its tension, a released one integrates nothing, and a fault may
-        change the model. The span's evaluations count when ``advance`` uses it. True: prepared."""
+        """Take the next step now and keep it, with its state, for ``advance`` to return if nothing
+        it depends on changes first; the stepper itself stays at step k. The lockstep's dynamics
+        node calls this while its state is being answered, so that the step and its state are
+        ready when the answer comes. Only a run that needs no tension prepares (rigid or
+        released; a controlled step needs its command) whose fault schedule has nothing left to
+        fire (a fault may change the model). The span's evaluations count when ``advance`` takes
+        it. True: prepared."""
         self._prepared = None
-        if self.done or self.released or self.tension_controlled or self.faults.pending:
+        if self.done or (self.tension_controlled and not self.released) or self.faults.pending:
             return False
-        f_next = self.true_anomaly_of_step(self.k + 1)
-        self._prepared = (self._inputs(), f_next, self._span(self.f, f_next, self.y, self._h))
+        inputs, before = self._inputs(), self._step_values
+        try:
+            state = self._step(None)
+            self._prepared = (inputs, self._step_values, state)
+        finally:
+            self._set_step_values(before)
         return True
 
     def advance(self, tension: float | None = None) -> StepState:
@@ -248,6 +263,13 @@ class FlybyStepper:
         if self.done:
             raise RuntimeError("the flyby is over")
         prepared, self._prepared = self._prepared, None
+        if prepared is not None and prepared[0] == self._inputs():
+            self._set_step_values(prepared[1])
+            return prepared[2]
+        return self._step(tension)
+
+    def _step(self, tension: float | None) -> StepState:
+        """The one step: ``advance``'s, or ``prepare_next``'s ahead of it."""
         k_next = self.k + 1
         if not self.released:
             if self.tension_controlled:
@@ -258,11 +280,8 @@ class FlybyStepper:
                     self.fault = FAULT_SLACK_TETHER   # the actuator delivers no tension (as run_steps)
                     return self.state()
                 K.set_held_tension(self.p, self.applied_tension)
-            if prepared is not None and prepared[0] == self._inputs():
-                f_next, (y_next, h, nfev, accepted) = prepared[1], prepared[2]
-            else:
-                f_next = self.true_anomaly_of_step(k_next)
-                y_next, h, nfev, accepted = self._span(self.f, f_next, self.y, self._h)
+            f_next = self.true_anomaly_of_step(k_next)
+            y_next, h, nfev, accepted = self._span(self.f, f_next, self.y, self._h)
             self.rhs_evaluations += nfev
             if not accepted:
                 self.fault = FAULT_INTEGRATION
