@@ -39,7 +39,7 @@ NAMESPACE = "/golden_stream"
 TOPICS = ((qos.TOPIC_STATE, TetherState, qos.STREAM), (qos.TOPIC_CLOCK, Clock, qos.CLOCK),
           (qos.TOPIC_TENSION, TensionCommand, qos.STREAM), (qos.TOPIC_LENGTH, LengthCommand, qos.STREAM),
           (qos.TOPIC_ACK, StepAck, qos.STREAM), (qos.TOPIC_RELEASE, ReleaseEvent, qos.LATCHED_READER))
-WALL_CLOCK_FIELDS = ("wall_s", "steps_per_s")
+WALL_CLOCK_FIELDS = ("wall_s", "steps_per_s", "start_wait_s")
 
 # name -> (scenario file, changes): the default test runs the cheap ones, the slow test all
 RUNS = {

@@ -211,7 +211,9 @@ def test_swap_in_controller_in_a_separate_process(tmp_path, venus_controlled_swa
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == "ready"
+        t0 = time.perf_counter()
         r = run_suite(scen, builtin_controller=False)
+        elapsed = time.perf_counter() - t0
     finally:
         try:
             proc.wait(timeout=30)
@@ -222,6 +224,8 @@ def test_swap_in_controller_in_a_separate_process(tmp_path, venus_controlled_swa
     assert r.release.payload.eccentricity == pytest.approx(venus_controlled_swap_steps.release.payload.eccentricity,
                                                            abs=1e-6)
     assert proc.returncode == 0, proc.stderr.read()
+    # the run's wall time starts at step 0: the discovery of the other process before it is counted apart
+    assert r.start_wait_s > 0.0 and r.wall_s > 0.0 and r.start_wait_s + r.wall_s <= elapsed
 
 
 def test_slack_tether_is_a_fault():

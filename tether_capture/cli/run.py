@@ -157,7 +157,8 @@ def main(args):
         emit(args, out, msg)
         return EXIT_NOT_STARTED
     lines = [f"{Path(args.scenario).name}: {result.steps} steps in {result.wall_s:.2f} s "
-             f"({out['steps_per_s']:.0f} steps/s, {scen['mode']})"]
+             f"({out['steps_per_s']:.0f} steps/s, {scen['mode']})"
+             + (f", after {result.start_wait_s:.1f} s waiting for the participants" if result.start_wait_s >= 0.1 else "")]
     rel = out["release"]
     if rel is not None:
         lines.append(f"  release at step {rel['step']}, t = {rel['time_s']:.1f} s, f = {rel['true_anomaly_deg']:.3f} deg, "

@@ -45,6 +45,7 @@ class SuiteResult:
     faults_fired: list = field(default_factory=list)   # {"kind", "t_s", "step"} of each fault (core/faults.py)
     release_kind: str | None = None   # commanded, delayed, failed (never cut), severed; None: no decision
     dropped_measurements: int = 0     # states the sensor model lost (the controller never saw them)
+    start_wait_s: float = 0.0         # wall time before step 0, waiting for the participants (wall_s starts after it)
 
     @property
     def fault_name(self) -> str:
@@ -186,6 +187,8 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
             if interrupt is not None and interrupt():
                 break
         wall = time.perf_counter() - t0
+        # the stepping's time from step 0 on; the wait for the participants before it is its own figure
+        waited = wall if dynamics.started_at is None else min(wall, max(0.0, dynamics.started_at - t0))
         _drain(executor)
         st = dynamics.stepper
         final = dynamics.last_state
@@ -193,7 +196,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
         verdict = st.verdict(release.scen["capture_eccentricity"], heliocentric(dynamics.scen["planet"]), rel)
         control = dynamics.control
         loaded = control.loaded if control is not None else None
-        result = SuiteResult(verdict.captured, st.k, wall, rel, final, st.fault, dynamics.start_failed,
+        result = SuiteResult(verdict.captured, st.k, wall - waited, rel, final, st.fault, dynamics.start_failed,
                            dynamics.saturated_steps, st.rejected_commands,
                            st.stale_commands, states, {"nodes": {n.get_name(): n for n in nodes},
                                                        "dynamics": dynamics, "release_monitor": release,
@@ -203,7 +206,7 @@ def run_suite(scen: Scenario | None = None, *, params_file=None, ros_args=(), bu
                                                        if control is not None and control.meter else None,
                                                        "simulation_control": control.summary()
                                                        if sim_control and control is not None else None},
-                             verdict.reason, *_faults_of(dynamics))
+                             verdict.reason, *_faults_of(dynamics), start_wait_s=waited)
     finally:
         for peer in peers:
             peer.finish(nodes)
@@ -288,6 +291,7 @@ def summary_dict(result: SuiteResult) -> dict:
     rel = result.release
     out = {"captured": result.captured, "verdict": result.verdict, "steps": result.steps, "wall_s": result.wall_s,
            "steps_per_s": result.steps / result.wall_s if result.wall_s > 0 else None,
+           "start_wait_s": result.start_wait_s,
            "fault": result.fault, "fault_name": result.fault_name,
            "stale_commands": result.stale_commands, "rejected_commands": result.rejected_commands,
            "saturated_steps": result.saturated_steps, "start_failed": result.start_failed, "release": None}

@@ -79,6 +79,7 @@ class DynamicsNode(Node):
         self.stop_requested = stop_requested   # checked before every step: a signal stops the run here
         self.interrupted = False
         self.started = False
+        self.started_at = None             # perf_counter() when step 0 went out: the stepping's wall time starts here
         self.finished = False
         self.start_failed = False
         self.ignored_messages = 0          # acks and commands that arrived before the start or after the end
@@ -216,6 +217,7 @@ class DynamicsNode(Node):
                 self._fault(FAULT_START_TIMEOUT)
             return
         self.started = True
+        self.started_at = time.perf_counter()
         self._start_timer.cancel()
         if self.tension_pin is not None:
             self.tension_pin.pin_from_graph()
