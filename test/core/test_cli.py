@@ -1,5 +1,6 @@
 """The command line: JSON contracts and bad input (one line, exit status 2)."""
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -50,6 +51,29 @@ def test_simulate_writes_outputs(capsys, tmp_path):
     assert len(lines) == 202 and lines[0].startswith("true_anomaly_rad,time_s")
     assert Path(obj["figure_file"]).stat().st_size > 10_000
     assert json.loads(Path(obj["summary_file"]).read_text())["e2_min"] == obj["e2_min"]
+
+
+def test_simulate_reports_a_warm_call_and_the_first_call_apart(capsys, tmp_path, monkeypatch):
+    """The first call in a process loads (or compiles) the compiled path: the flyby is integrated
+    again and wall_s is that warm call's, the first call's time given apart; both calls give the
+    same summary."""
+    import tether_capture.core as core
+
+    calls = []
+    real = core.simulate
+
+    def counted(*a, **k):
+        sol, summ = real(*a, **k)
+        calls.append(summ)
+        return sol, summ
+    monkeypatch.setattr(core, "simulate", counted)
+    code, out, err = run(capsys, "simulate", *VENUS, "--out", str(tmp_path / "c"), "--no-plot", "--json")
+    obj = json.loads(out)
+    assert code == 0 and len(calls) == 2 and obj["wall_s"] == calls[1].wall_s
+    assert obj["first_call_s"] >= calls[0].wall_s > 0.0
+    assert calls[0].e2_min == calls[1].e2_min == obj["e2_min"]
+    code, out, _ = run(capsys, "simulate", *VENUS, "--out", str(tmp_path / "t"), "--no-plot")
+    assert code == 0 and re.search(r"ms \(the first call, (loading|compiling) the compiled path, [0-9.]+ s\)", out)
 
 
 def test_simulate_npz_and_scipy(capsys, tmp_path):

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 from ..core import schema
@@ -46,7 +47,14 @@ def main(args):
     ensure_writable_dir(out.parent if out.parent != Path("") else Path("."), "out")
     if args.gravity == "exact":
         return _simulate_exact(args, flyby, mt, samples, out)
+    from ..core._numba_cache import compiled_in_this_process
+    # the first call in a process loads the compiled path from the cache (or compiles it, at its
+    # first use): the time reported is the same flyby integrated again, warm, the first call apart
+    t0 = time.perf_counter()
+    simulate(flyby, args.integrator, args.rtol, args.atol)
+    first_s = time.perf_counter() - t0
     sol, summ = simulate(flyby, args.integrator, args.rtol, args.atol)
+    first_did = "compiling" if compiled_in_this_process() else "loading"
     traj = write_table(out.with_suffix("." + args.format), trajectory_columns(sol, samples))
     payload = body_elements(sol, summ.f_at_e2_min, BODY_PAYLOAD)
     hill = hill_fields(args.planet, payload["apoapsis_m"])
@@ -59,7 +67,7 @@ def main(args):
         "e1_at_e2_min": summ.e1_at_e2_min,
         "tension_max_n": summ.tension_max, "f_at_tension_max_deg": math.degrees(summ.f_at_tension_max),
         "tension_min_n": summ.tension_min, "tether_mass_kg": mt, "steps": summ.steps,
-        "rhs_evaluations": summ.rhs_evaluations, "wall_s": summ.wall_s,
+        "rhs_evaluations": summ.rhs_evaluations, "wall_s": summ.wall_s, "first_call_s": first_s,
         "f_start_deg": math.degrees(flyby.f_start), "f_end_deg": math.degrees(flyby.f_end),
         "trajectory_file": str(traj),
     }
@@ -78,7 +86,8 @@ def main(args):
             f"  main spacecraft e1 there = {summ.e1_at_e2_min:.6f}\n"
             f"  tension eq (29): max {summ.tension_max:.1f} N at f = {result['f_at_tension_max_deg']:.2f}°, "
             f"min {summ.tension_min:.1f} N\n"
-            f"  {summ.steps} steps, {summ.rhs_evaluations} rhs evaluations, {summ.wall_s * 1e3:.3f} ms\n"
+            f"  {summ.steps} steps, {summ.rhs_evaluations} rhs evaluations, {summ.wall_s * 1e3:.3f} ms"
+            f" (the first call, {first_did} the compiled path, {first_s:.2f} s)\n"
             f"  wrote {result['trajectory_file']}, {result['summary_file']}"
             + (f", {result['figure_file']}" if "figure_file" in result else ""))
     emit(args, result, text)

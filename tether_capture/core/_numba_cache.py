@@ -259,6 +259,12 @@ _TOLD: list = []    # the module of the first function this process compiled
 _READY: set = set()  # the directories this process has made sure of
 
 
+def compiled_in_this_process() -> bool:
+    """Has this process compiled a function into the cache (not only loaded from it)? A timing
+    taken across a first use that compiled counts the compile."""
+    return bool(_TOLD)
+
+
 def cache_root() -> str | None:
     return _ROOT[0] if _ROOT else None
 
