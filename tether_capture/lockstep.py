@@ -63,7 +63,7 @@ class Lockstep:
 
     @property
     def expects_tension(self) -> bool:
-        return self.stepper.tension_controlled and not self.stepper.released
+        return self.stepper.expects_tension
 
     # --- answers --------------------------------------------------------------------------------
     def offer_tension(self, step: int, tension: float, saturated: bool = False, length: float = 0.0) -> bool:

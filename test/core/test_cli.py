@@ -67,7 +67,7 @@ def test_simulate_reports_a_warm_call_and_the_first_call_apart(capsys, tmp_path,
         calls.append(summ)
         return sol, summ
     monkeypatch.setattr(core, "simulate", counted)
-    code, out, err = run(capsys, "simulate", *VENUS, "--out", str(tmp_path / "c"), "--no-plot", "--json")
+    code, out, _ = run(capsys, "simulate", *VENUS, "--out", str(tmp_path / "c"), "--no-plot", "--json")
     obj = json.loads(out)
     assert code == 0 and len(calls) == 2 and obj["wall_s"] == calls[1].wall_s
     assert obj["first_call_s"] >= calls[0].wall_s > 0.0

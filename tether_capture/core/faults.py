@@ -108,7 +108,7 @@ class FaultSchedule:
                 self.cut_state = stepper.release()
                 self.release = RELEASE_SEVERED
         elif kind == "reel_jam":
-            if stepper.tension_controlled and not stepper.released:
+            if stepper.expects_tension:
                 K.set_mode(stepper.p, K.MODE_RIGID)
                 stepper.tension_controlled = False
         elif kind == "tension_bias" and act is not None:

@@ -162,6 +162,12 @@ class FlybyStepper:
     def done(self) -> bool:
         return self.k >= self.n_steps or self.fault != FAULT_NONE
 
+    @property
+    def expects_tension(self) -> bool:
+        """The next step needs a tension command: the length is tension-controlled and the tether
+        not yet cut."""
+        return self.tension_controlled and not self.released
+
     # --- state --------------------------------------------------------------
     def state(self) -> StepState:
         t = self.sim_time()
@@ -248,7 +254,7 @@ class FlybyStepper:
         fire (a fault may change the model). The span's evaluations count when ``advance`` takes
         it. True: prepared."""
         self._prepared = None
-        if self.done or (self.tension_controlled and not self.released) or self.faults.pending:
+        if self.done or self.expects_tension or self.faults.pending:
             return False
         inputs, before = self._inputs(), self._step_values
         try:
