@@ -17,7 +17,7 @@ from . import errors, kernels as K
 from .conic import KeplerBody
 from .exact_gravity import Q_M1, Q_R1, Q_R2, EXACT_TOLERANCE, solve_exact, tension_cm
 from .flyby import Flyby
-from .stepper import FAULT_NONE, FAULT_SLACK_TETHER, BodyState, FlybyStepper, StepState
+from .stepper import FAULT_SLACK_TETHER, BodyState, FlybyStepper, StepState
 
 
 def _body(pos, vel, mu) -> BodyState:
@@ -149,7 +149,3 @@ class ExactFlybyStepper(FlybyStepper):
         self.released = True
         self.release_step = self.k
         return at_cut
-
-    @property
-    def done(self) -> bool:
-        return self.k >= self.n_steps or self.fault != FAULT_NONE
