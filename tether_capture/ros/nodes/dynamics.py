@@ -268,8 +268,8 @@ class DynamicsNode(Node):
         if s.finished:
             self.end_run()
         elif self.lockstep:
-            # the next step's span while state k crosses to its answerers (FlybyStepper.prepare_next:
-            # a rigid, attached run; advance takes it only if its inputs are unchanged)
+            # the next step and its state while state k crosses to its answerers (FlybyStepper.
+            # prepare_next: a run that needs no tension; advance takes it only if its inputs are unchanged)
             self.stepper.prepare_next()
 
     def _publish_measured(self, s: StepState):
